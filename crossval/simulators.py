@@ -1,0 +1,37 @@
+"""One entry point for every simulator: the analytic models and the engine builds."""
+
+from __future__ import annotations
+
+from models.column import ColumnParams, ColumnState, ParameterError
+from models.engines import ENGINES, get_engine
+from models.settings import RunSettings
+from models.trajectory import Trajectory
+from reference.integrate import simulate_model
+from reference.models import MODELS
+
+#: every name accepted by ``simulate`` / ``crossval simulate --engine``
+SIMULATORS: tuple[str, ...] = tuple(MODELS) + tuple(ENGINES)
+
+
+def check_simulator(name: str, field: str = "engine") -> str:
+    if name not in SIMULATORS:
+        raise ParameterError(field, name, f"must be one of {', '.join(SIMULATORS)}")
+    return name
+
+
+def resolve_settings(name: str, settings: RunSettings) -> RunSettings:
+    """The settings ``name`` will really use (engine defaults filled in)."""
+    check_simulator(name)
+    if name in ENGINES:
+        return get_engine(name)().resolve(settings)
+    return settings
+
+
+def simulate(name: str, params: ColumnParams, state0: ColumnState,
+             settings: RunSettings, **engine_options) -> Trajectory:
+    """Simulate the column with the analytic model or engine ``name``."""
+    check_simulator(name)
+    if name in MODELS:
+        return simulate_model(name, params, state0, settings)
+    engine = get_engine(name)(**engine_options)
+    return engine.simulate(params, state0, engine.resolve(settings))

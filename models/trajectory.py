@@ -1,0 +1,112 @@
+"""The common result of every analytic model and every engine: a ``Trajectory``.
+
+Angles are always the paper's absolute angles q1, q2 (rad) from the vertical,
+rates in rad/s, time in s. A run that stopped early keeps the samples it had
+and says why in ``status`` / ``message`` / ``t_fail``; samples are never padded
+with NaN.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+#: status values
+OK = "ok"                # reached t_end
+DIVERGED = "diverged"    # non-finite state or angle beyond the stated bound; stopped at t_fail
+FAILED = "failed"        # the integrator or engine raised / refused; stopped at t_fail
+STATUSES = (OK, DIVERGED, FAILED)
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Samples of one run.
+
+    t     : (n,) s
+    q     : (n, 2) rad, absolute angles (q1, q2)
+    qdot  : (n, 2) rad/s
+    source: model or engine name ("exact", "paper", "exudyn", ...)
+    settings: the resolved settings (dt, rtol, method, ...) as a plain dict
+    status: "ok" | "diverged" | "failed"; message: why; t_fail: s, or None
+    wall_time: s of wall-clock spent in the integrator/engine
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    qdot: np.ndarray
+    source: str
+    settings: dict = field(default_factory=dict)
+    status: str = OK
+    message: str = ""
+    t_fail: float | None = None
+    wall_time: float = 0.0
+
+    def __post_init__(self):
+        t = np.asarray(self.t, dtype=float)
+        q = np.asarray(self.q, dtype=float).reshape(len(t), 2)
+        qd = np.asarray(self.qdot, dtype=float).reshape(len(t), 2)
+        if self.status not in STATUSES:
+            raise ValueError(f"status must be one of {STATUSES}, got {self.status!r}")
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
+            raise ValueError(f"{self.source}: trajectory holds non-finite samples; "
+                             "truncate at the last finite sample and set status='diverged'")
+        object.__setattr__(self, "t", t)
+        object.__setattr__(self, "q", q)
+        object.__setattr__(self, "qdot", qd)
+
+    @property
+    def ok(self) -> bool:
+        return self.status == OK
+
+    @property
+    def y(self) -> np.ndarray:
+        """(n, 4) samples of [q1, q2, q1dot, q2dot]."""
+        return np.hstack([self.q, self.qdot])
+
+    def to_csv(self, path: str | os.PathLike) -> None:
+        """Write ``t,q1,q2,q1dot,q2dot`` atomically (temp file + rename)."""
+        data = np.column_stack([self.t, self.q, self.qdot])
+        atomic_write(Path(path), lambda fh: np.savetxt(
+            fh, data, delimiter=",", header="t,q1,q2,q1dot,q2dot", comments="", fmt="%.17g"))
+
+
+def atomic_write(path: Path, writer, mode: str = "w") -> None:
+    """Call ``writer(fh)`` on a temp file in ``path``'s folder, then rename it onto ``path``.
+
+    A crash or Ctrl-C never leaves a half-written ``path``.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, mode) as fh:
+            writer(fh)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+
+
+def truncate_at_first_bad(t, y, max_angle: float):
+    """Split raw samples at the first non-finite or out-of-bound sample.
+
+    Returns (t_good, y_good, t_fail or None, reason).
+    """
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    finite = np.all(np.isfinite(y), axis=1)
+    inside = np.all(np.abs(np.where(finite[:, None], y[:, :2], 0.0)) <= max_angle, axis=1)
+    good = finite & inside
+    if good.all():
+        return t, y, None, ""
+    i = int(np.argmin(good))
+    reason = ("non-finite state" if not finite[i]
+              else f"angle beyond the bound |q| <= {max_angle:g} rad")
+    return t[:i], y[:i], float(t[i]), reason

@@ -1,0 +1,117 @@
+"""Time integration of the analytic models into a ``Trajectory``.
+
+Adaptive: scipy ``solve_ivp`` (DOP853, order 8; Radau, order 5; RK45, order 5)
+with settable rtol/atol. Fixed step: the classical fourth-order Runge-Kutta
+scheme the paper plans for its step-by-step integration (Sec. 4).
+
+A run whose state becomes non-finite or whose angle leaves |q| <= max_angle is
+stopped there and returned with status "diverged" and the time it happened;
+an integrator that gives up is returned with status "failed".
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from models.column import ColumnState
+from models.settings import RunSettings
+from models.trajectory import DIVERGED, FAILED, OK, Trajectory, truncate_at_first_bad
+from reference.models.base import AnalyticModel
+
+#: convergence order of each integrator (declared metadata, checked by tests)
+ORDER = {"DOP853": 8, "Radau": 5, "RK45": 5, "RK4": 4}
+
+DEFAULT_RTOL = 1e-10
+DEFAULT_ATOL = 1e-12
+
+
+def rk4_step(fun, t, y, h):
+    """One classical RK4 step (order 4); y may be (4,) or a batch (4, n)."""
+    k1 = fun(t, y)
+    k2 = fun(t + 0.5 * h, y + 0.5 * h * k1)
+    k3 = fun(t + 0.5 * h, y + 0.5 * h * k2)
+    k4 = fun(t + h, y + h * k3)
+    return y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+def rk4(fun, y0, t_grid, max_angle=np.inf):
+    """Integrate with RK4 on ``t_grid`` (one step per interval).
+
+    Returns (t, Y) with Y of shape (len(t), 4), stopping after the first sample
+    that is non-finite or beyond ``max_angle`` (that sample included, so the
+    caller can report the time of failure).
+    """
+    t_grid = np.asarray(t_grid, dtype=float)
+    ys = np.empty((len(t_grid), len(y0)))
+    y = np.asarray(y0, dtype=float)
+    ys[0] = y
+    with np.errstate(all="ignore"):
+        for i in range(1, len(t_grid)):
+            y = rk4_step(fun, t_grid[i - 1], y, t_grid[i] - t_grid[i - 1])
+            ys[i] = y
+            if not np.all(np.isfinite(y)) or np.max(np.abs(y[:2])) > max_angle:
+                return t_grid[: i + 1], ys[: i + 1]
+    return t_grid, ys
+
+
+def _bound_events(max_angle):
+    def ev(i):
+        def event(t, y):
+            return max_angle - abs(y[i])
+        event.terminal = True
+        event.direction = -1
+        return event
+    return [ev(0), ev(1)]
+
+
+def integrate(model: AnalyticModel, state0: ColumnState, settings: RunSettings) -> Trajectory:
+    """Integrate ``model`` from ``state0`` over [0, settings.t_end].
+
+    The output grid is the uniform ``settings.dt`` grid when given (for RK4 it is
+    also the step, and then required), else the adaptive integrator's own steps.
+    """
+    method = settings.method
+    y0 = state0.y
+    info = {"method": method, "order": ORDER[method], **settings.as_dict()}
+    start = time.perf_counter()
+    status, message, t_fail = OK, "", None
+    if method == "RK4":
+        grid = settings.output_grid()
+        if grid is None:
+            raise ValueError("dt is required for the fixed-step RK4 integrator")
+        t, Y = rk4(model.rhs, y0, grid, settings.max_angle)
+    else:
+        rtol = settings.rtol if settings.rtol is not None else DEFAULT_RTOL
+        atol = settings.atol if settings.atol is not None else DEFAULT_ATOL
+        info.update(rtol=rtol, atol=atol)
+        with np.errstate(all="ignore"):
+            sol = solve_ivp(model.rhs, (0.0, settings.t_end), y0, method=method, rtol=rtol,
+                            atol=atol, t_eval=settings.output_grid(),
+                            events=_bound_events(settings.max_angle))
+        t, Y = sol.t, sol.y.T
+        if sol.status == 1:  # a bound event
+            t_ev = min((te[0] for te in sol.t_events if len(te)), default=sol.t[-1])
+            status, t_fail = DIVERGED, float(t_ev)
+            message = f"angle beyond the bound |q| <= {settings.max_angle:g} rad at t = {t_ev:.6g} s"
+        elif sol.status == -1:
+            status, t_fail = FAILED, float(sol.t[-1]) if len(sol.t) else 0.0
+            message = f"{method} gave up at t = {t_fail:.6g} s: {sol.message}"
+    t, Y, t_bad, reason = truncate_at_first_bad(t, Y, settings.max_angle)
+    if t_bad is not None and status == OK:
+        status, t_fail = DIVERGED, t_bad
+        message = f"{reason} at t = {t_bad:.6g} s"
+    elif status == OK and t[-1] < settings.t_end * (1 - 1e-12):
+        status, t_fail = FAILED, float(t[-1])
+        message = f"stopped early at t = {t[-1]:.6g} s"
+    return Trajectory(t=t, q=Y[:, :2], qdot=Y[:, 2:], source=model.name, settings=info,
+                      status=status, message=message, t_fail=t_fail,
+                      wall_time=time.perf_counter() - start)
+
+
+def simulate_model(name: str, params, state0: ColumnState, settings: RunSettings) -> Trajectory:
+    """Build the named analytic model for ``params`` and integrate it."""
+    from reference.models import get_model
+    return integrate(get_model(name)(params), state0, settings)

@@ -1,0 +1,121 @@
+"""One small abstract base for the analytic models of the two-bar column.
+
+Every model has the same structure, Eq. (31) divided by m L^2:
+
+    [[3, c(q)], [c(q), 1]] q'' = R(q, q')
+
+    R1 = -s(q) q2'^2 - w_k (2 q1 - q2) + w_g G1(q) + w_F P(q)
+    R2 = +s(q) q1'^2 - w_k (q2 - q1)   + w_g G2(q)
+
+with w_k = k/(m L^2), w_g = g/L, w_F = F/(m L). The models differ only in four
+terms: the inertia coupling c (exact: cos(q1 - q2)), the gyroscopic factor s
+(exact: sin(q1 - q2)), the self-weight torques G (exact: 3 sin q1, sin q2) and
+the follower-force torque P (exact: sin(q1 - q2)). A subclass declares those
+four terms (each with its equation in the docstring) and its metadata; the
+base class supplies the closed-form right-hand side (2x2 mass matrix inverted
+analytically, no linear solve per call), which works on a single state of
+shape (4,) or on a batch of shape (4, n).
+"""
+
+from __future__ import annotations
+
+import abc
+from typing import ClassVar
+
+import numpy as np
+
+from models.column import ColumnParams
+
+
+class AnalyticModel(abc.ABC):
+    """An analytic model of the column: metadata plus the first-order RHS y' = f(t, y)."""
+
+    #: short name used by the CLI, the registry and the suite ("paper", "exact", ...)
+    name: ClassVar[str]
+    #: one line for humans
+    description: ClassVar[str]
+    #: which equation of the paper (or of reference/DERIVATION.md) it implements
+    equation: ClassVar[str]
+    #: highest order in the angles kept in the equations of motion (None: untruncated)
+    truncation_order: ClassVar[int | None]
+
+    def __init__(self, params: ColumnParams):
+        self.params = params
+        self.w_k = params.k / (params.m * params.L**2)
+        self.w_g = params.g / params.L
+        self.w_F = params.F / (params.m * params.L)
+
+    @abc.abstractmethod
+    def rhs(self, t, y):
+        """State derivative of y = [q1, q2, q1', q2'] (shape (4,) or (4, n))."""
+
+    @abc.abstractmethod
+    def error_order(self) -> int | None:
+        """Predicted order p of the trajectory error against ``exact`` over a fixed time,
+        err ~ a^p for initial amplitude a -> 0 (None for ``exact`` itself)."""
+
+    def __call__(self, t, y):
+        return self.rhs(t, y)
+
+    def __repr__(self):
+        return f"{type(self).__name__}({self.params!r})"
+
+
+class TwoBarColumnModel(AnalyticModel):
+    """Base of the four models: the common structure of Eq. (31)/(41) with four terms."""
+
+    # -- the four terms (per unit of m L^2, F L and m g L) --------------------
+    @staticmethod
+    @abc.abstractmethod
+    def coupling(q1, q2):
+        """Off-diagonal inertia M12 / (m L^2)."""
+
+    @staticmethod
+    @abc.abstractmethod
+    def gyroscopic(q1, q2):
+        """Factor s of the velocity-squared terms: +s q2'^2 in row 1, -s q1'^2 in row 2."""
+
+    @staticmethod
+    @abc.abstractmethod
+    def gravity(q1, q2):
+        """Self-weight generalized forces / (m g L) as a pair (G1, G2)."""
+
+    @staticmethod
+    @abc.abstractmethod
+    def follower(q1, q2):
+        """Follower-force generalized force F1 / (F L); F2 = 0 (Eq. 30)."""
+
+    # -- derived ------------------------------------------------------------
+    def error_order(self) -> int | None:
+        return None
+
+    def residual(self, y):
+        """R(q, q') of the module docstring (shape (2,) or (2, n)); mass matrix excluded."""
+        q1, q2, w1, w2 = y[0], y[1], y[2], y[3]
+        s = self.gyroscopic(q1, q2)
+        g1, g2 = self.gravity(q1, q2)
+        r1 = -s * w2 * w2 - self.w_k * (2.0 * q1 - q2) + self.w_g * g1 + self.w_F * self.follower(q1, q2)
+        r2 = s * w1 * w1 - self.w_k * (q2 - q1) + self.w_g * g2
+        return r1, r2
+
+    def mass_matrix(self, y) -> np.ndarray:
+        """M(q) / (m L^2) = [[3, c], [c, 1]] for a single state (Eq. 32 form)."""
+        c = float(self.coupling(y[0], y[1]))
+        return np.array([[3.0, c], [c, 1.0]])
+
+    def rhs(self, t, y):
+        """Closed form: q1'' = (R1 - c R2)/(3 - c^2), q2'' = (3 R2 - c R1)/(3 - c^2)."""
+        y = np.asarray(y, dtype=float)
+        c = self.coupling(y[0], y[1])
+        r1, r2 = self.residual(y)
+        inv_det = 1.0 / (3.0 - c * c)
+        a1 = (r1 - c * r2) * inv_det
+        a2 = (3.0 * r2 - c * r1) * inv_det
+        return np.stack([y[2], y[3], a1, a2])
+
+    def rhs_solve(self, t, y):
+        """The same RHS through ``numpy.linalg.solve`` (the naive baseline; single state)."""
+        y = np.asarray(y, dtype=float)
+        r = np.array(self.residual(y), dtype=float)
+        acc = np.linalg.solve(self.mass_matrix(y), r)
+        return np.array([y[2], y[3], acc[0], acc[1]])

@@ -1,0 +1,230 @@
+"""Linear stability of the straight column under the follower force.
+
+Linearized equations (``reference.models.linear``):
+
+    M q'' + K(F) q = 0,   M = m L^2 [[3, 1], [1, 1]],
+    K(F) = [[2k - 3mgL - F L, -k + F L], [-k, k - mgL]]        (circulatory: K not symmetric)
+
+With q = v exp(s t) and lambda = -s^2 = omega^2, det(K - lambda M) = 0 gives, in the
+dimensionless groups f = F L/k, gamma = m g L/k and Lambda = lambda m L^2/k,
+
+    2 Lambda^2 + (2 f + 6 gamma - 7) Lambda + (3 gamma^2 - 5 gamma + f gamma + 1) = 0.   (S1)
+
+* Flutter (coalescence of the two frequencies, complex Lambda) where the discriminant
+  4 f^2 + (16 gamma - 28) f + (12 gamma^2 - 44 gamma + 41) of (S1) is negative, i.e. for
+
+    f_flutter = 7/2 - 2 gamma - sqrt((1 - gamma)(2 - gamma)) < f < 7/2 - 2 gamma + sqrt(...)  (S2)
+
+  At gamma = 0 this is Ziegler's (7/2 - sqrt 2) k/L.
+* Divergence (static buckling, a real Lambda through zero) where the constant term of (S1)
+  vanishes: f_div = 5 - 3 gamma - 1/gamma (gamma > 0). At gamma = 0 there is none
+  (Ziegler's paradox: the static criterion finds no critical follower load).
+* Beyond the upper flutter boundary the two roots are real and negative: divergence.
+
+The numerical functions here work from the matrices (eigenvalues of the 4x4 state
+matrix, root finding on the discriminant); the closed forms (S2) are kept apart so
+that tests can compare the two.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq
+
+from models.column import ColumnParams
+
+STABLE, FLUTTER, DIVERGENCE = "stable", "flutter", "divergence"
+
+
+def linear_matrices(params: ColumnParams):
+    """(M, K) of the linearization, SI units (Eqs. 34, 37 and the linear part of Eq. 29)."""
+    p = params
+    mL2, mgL, FL, k = p.m * p.L**2, p.m * p.g * p.L, p.F * p.L, p.k
+    M = mL2 * np.array([[3.0, 1.0], [1.0, 1.0]])
+    K = np.array([[2 * k - 3 * mgL - FL, -k + FL], [-k, k - mgL]])
+    return M, K
+
+
+def state_matrix(params: ColumnParams) -> np.ndarray:
+    """A of y' = A y with y = [q1, q2, q1', q2']."""
+    M, K = linear_matrices(params)
+    A = np.zeros((4, 4))
+    A[:2, 2:] = np.eye(2)
+    A[2:, :2] = -np.linalg.solve(M, K)
+    return A
+
+
+def eigenvalues(params: ColumnParams) -> np.ndarray:
+    """Eigenvalues s of the state matrix (1/s), sorted by imaginary then real part."""
+    s = np.linalg.eigvals(state_matrix(params))
+    return s[np.lexsort((s.real, s.imag))]
+
+
+def characteristic_coefficients(params: ColumnParams):
+    """(a2, a1, a0) of det(K - lambda M) = a2 lambda^2 + a1 lambda + a0, lambda = omega^2."""
+    M, K = linear_matrices(params)
+    a2 = np.linalg.det(M)
+    a1 = -(K[0, 0] * M[1, 1] + K[1, 1] * M[0, 0] - K[0, 1] * M[1, 0] - K[1, 0] * M[0, 1])
+    a0 = np.linalg.det(K)
+    return a2, a1, a0
+
+
+def _discriminant(params: ColumnParams, F: float) -> float:
+    a2, a1, a0 = characteristic_coefficients(params.with_(F=F))
+    return a1 * a1 - 4.0 * a2 * a0
+
+
+def classify(params: ColumnParams) -> str:
+    """"stable", "flutter" (complex omega^2) or "divergence" (a real omega^2 <= 0)."""
+    a2, a1, a0 = characteristic_coefficients(params)
+    disc = a1 * a1 - 4 * a2 * a0
+    if disc < 0:
+        return FLUTTER
+    lam = np.roots([a2, a1, a0]).real
+    return STABLE if np.all(lam > 0) else DIVERGENCE
+
+
+def _loads_where_quadratic_vanishes(params: ColumnParams, fun) -> list[float]:
+    """Roots F >= 0 of ``fun(F)``, a quadratic in F: fit it exactly from three samples,
+    then polish each real root with brentq on ``fun`` itself."""
+    scale = params.k / params.L
+    Fs = np.array([0.0, 1.0, 2.0]) * scale
+    coeffs = np.polyfit(Fs / scale, [fun(F) for F in Fs], 2)
+    roots = []
+    for r in np.roots(coeffs):
+        if abs(r.imag) > 1e-9 * max(1.0, abs(r.real)) or r.real < -1e-12:
+            continue
+        F0 = max(r.real, 0.0) * scale
+        lo, hi = F0 * (1 - 1e-6) - 1e-12 * scale, F0 * (1 + 1e-6) + 1e-12 * scale
+        if fun(lo) * fun(hi) < 0:
+            F0 = brentq(fun, lo, hi, xtol=1e-15 * scale, rtol=4 * np.finfo(float).eps, maxiter=200)
+        roots.append(float(F0))
+    return sorted(roots)
+
+
+def flutter_boundaries(params: ColumnParams) -> list[float]:
+    """Loads F >= 0 (N) where the two squared frequencies coalesce (discriminant of S1 = 0)."""
+    return _loads_where_quadratic_vanishes(params, lambda F: _discriminant(params, F))
+
+
+def flutter_load(params: ColumnParams) -> float | None:
+    """Lowest F >= 0 (N) at which the straight column loses stability by flutter (frequency
+    coalescence with omega^2 > 0); None if there is none. Numerical, from the matrices."""
+    for F in flutter_boundaries(params):
+        a2, a1, _ = characteristic_coefficients(params.with_(F=F))
+        if -a1 / (2 * a2) > 0:  # coalescence at a positive omega^2: flutter, not divergence
+            below = params.with_(F=max(F * (1 - 1e-7), 0.0))
+            if F == 0.0 or classify(below) == STABLE:
+                return F
+    return None
+
+
+def divergence_load(params: ColumnParams) -> float | None:
+    """Lowest F >= 0 (N) at which a squared frequency passes through zero (static buckling,
+    det K(F) = 0) with the column stable just below; None if there is none (always at g = 0)."""
+    def detK(F):
+        return characteristic_coefficients(params.with_(F=F))[2]
+    for F in _loads_where_quadratic_vanishes(params, detK):
+        if F > 0 and classify(params.with_(F=F * (1 - 1e-7))) == STABLE:
+            return F
+    return None
+
+
+def flutter_load_closed_form(params: ColumnParams) -> float | None:
+    """Closed form (S2): F = (k/L) [7/2 - 2 gamma - sqrt((1 - gamma)(2 - gamma))], valid for
+    gamma < 2/3 (coalescence at positive omega^2); None otherwise."""
+    gam = params.gamma
+    if gam >= 2.0 / 3.0:
+        return None
+    f = 3.5 - 2.0 * gam - math.sqrt((1.0 - gam) * (2.0 - gam))
+    return f * params.k / params.L if f >= 0 else None
+
+
+def ziegler_flutter_load(params: ColumnParams) -> float:
+    """Ziegler's classical flutter load of the weightless column, (7/2 - sqrt 2) k/L."""
+    return (3.5 - math.sqrt(2.0)) * params.k / params.L
+
+
+def dead_load_buckling_load(params: ColumnParams) -> float:
+    """Euler buckling load (N) of the same column under a *dead* vertical tip load at g = 0,
+    ((3 - sqrt 5)/2) k/L: the static load the follower load is usually compared with."""
+    return (3.0 - math.sqrt(5.0)) / 2.0 * params.k / params.L
+
+
+@dataclass(frozen=True)
+class ModalSummary:
+    """Linear modal data at one load: frequencies (rad/s) and growth rates (1/s)."""
+
+    classification: str
+    frequencies: tuple[float, ...]
+    growth_rates: tuple[float, ...]
+    eigenvalues: tuple[complex, ...]
+
+
+def modal_summary(params: ColumnParams) -> ModalSummary:
+    """Frequencies = Im(s) > 0 of the eigenvalue pairs, growth rates = their Re(s); for
+    real eigenvalues (divergence) the frequency is 0 and the growth rate the largest s."""
+    s = eigenvalues(params)
+    osc = sorted((z for z in s if z.imag > 1e-12 * max(1.0, abs(z))), key=lambda z: z.imag)
+    real = sorted((z.real for z in s if abs(z.imag) <= 1e-12 * max(1.0, abs(z))), reverse=True)
+    freqs = [float(z.imag) for z in osc]
+    rates = [float(z.real) for z in osc]
+    if real:
+        freqs.append(0.0)
+        rates.append(float(real[0]))
+    return ModalSummary(classify(params), tuple(freqs), tuple(rates), tuple(complex(z) for z in s))
+
+
+def natural_frequencies(params: ColumnParams) -> tuple[float, ...]:
+    """Linear natural frequencies (rad/s) at the given F, ascending."""
+    return modal_summary(params).frequencies
+
+
+def stability_report(params: ColumnParams) -> dict:
+    """Everything ``crossval stability`` prints, as plain JSON-able data (SI)."""
+    ms = modal_summary(params)
+    bounds = flutter_boundaries(params)
+    fl = flutter_load(params)
+    upper = next((F for F in bounds if fl is not None and F > fl), None)
+    return {
+        "params": params.as_dict(),
+        "dimensionless": {"f": params.f, "gamma": params.gamma, "time_scale": params.time_scale},
+        "classification": ms.classification,
+        "flutter_load": fl,
+        "flutter_load_closed_form": flutter_load_closed_form(params),
+        "flutter_upper_load": upper,
+        "divergence_load": divergence_load(params),
+        "ziegler_flutter_load_g0": ziegler_flutter_load(params),
+        "frequencies": list(ms.frequencies),
+        "growth_rates": list(ms.growth_rates),
+        "eigenvalues": [[z.real, z.imag] for z in ms.eigenvalues],
+        "units": {"loads": "N", "frequencies": "rad/s", "growth_rates": "1/s"},
+    }
+
+
+def frequency_paths(params: ColumnParams, loads) -> dict[str, np.ndarray]:
+    """Im and Re of the eigenvalues s (upper half plane pairs) along a list of loads F (N):
+    arrays of shape (len(loads), 2), NaN where a pair does not exist. For plots."""
+    loads = np.asarray(loads, dtype=float)
+    im = np.full((len(loads), 2), np.nan)
+    re = np.full((len(loads), 2), np.nan)
+    for i, F in enumerate(loads):
+        s = eigenvalues(params.with_(F=F))
+        top = sorted(s, key=lambda z: (-z.imag, z.real))[:2]
+        im[i] = sorted(abs(z.imag) for z in top)
+        re[i] = sorted(z.real for z in top)
+    return {"F": loads, "frequency": im, "growth_rate": re}
+
+
+def stability_map(params: ColumnParams, f_values, gamma_values) -> np.ndarray:
+    """Classification on a (gamma, f) grid: 0 stable, 1 flutter, 2 divergence."""
+    code = {STABLE: 0, FLUTTER: 1, DIVERGENCE: 2}
+    out = np.zeros((len(gamma_values), len(f_values)), dtype=int)
+    for i, gam in enumerate(gamma_values):
+        for j, f in enumerate(f_values):
+            p = params.with_(g=gam * params.k / (params.m * params.L), F=f * params.k / params.L)
+            out[i, j] = code[classify(p)]
+    return out

@@ -52,3 +52,14 @@ class Engine(abc.ABC):
                  settings: RunSettings) -> Trajectory:
         """Run from ``state0`` over [0, settings.t_end]; output on the ``settings.dt`` grid
         (fixed-step engines: dt is also the step) and angles as the paper's q1, q2."""
+
+    @abc.abstractmethod
+    def tip_force(self, params: ColumnParams, state: ColumnState):
+        """The tip load as the engine itself applies it in configuration ``state``.
+
+        Builds the engine model in ``state`` and reads back, from the engine (its load
+        evaluation, or the exact vector handed to its force call after converting the
+        engine's own link pose), the application point C and the force vector, both as
+        2-vectors in the paper's plane (x right, y up, SI). Used by tests to show that the
+        load follows C->B of the current configuration.
+        """

@@ -1,0 +1,147 @@
+"""Helpers shared by the two Exudyn builds of the column (``exudyn``, ``exudyn-tree``).
+
+Only plumbing lives here: quiet simulation settings, a post-step recorder that stores
+every accepted Exudyn step in the paper's angles and stops the solver when the state
+leaves the bounds, and the conversion of the record into a ``Trajectory``. The
+dynamics are always Exudyn's own (bodies, joints, springs, loads); nothing here
+evaluates an equation of motion.
+
+Sign convention at the boundary: Exudyn rotations are counter-clockwise about +z,
+the paper's angles are measured from the vertical, clockwise positive
+(B = L (sin q1, cos q1)), so a body or link whose local +y axis points from its
+joint along the bar has Exudyn rotation theta = -q.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Callable
+
+import numpy as np
+
+import exudyn as exu
+
+from models.column import ParameterError
+from models.settings import RunSettings
+from models.trajectory import DIVERGED, FAILED, OK, Trajectory
+
+
+def quiet_exudyn() -> None:
+    """Silence Exudyn's console output (solver statistics, step information)."""
+    exu.config.printToConsole = False
+
+
+def quiet_simulation_settings(t_end: float) -> "exu.SimulationSettings":
+    """SimulationSettings that write no files, no sensor output and print nothing."""
+    ss = exu.SimulationSettings()
+    ss.timeIntegration.endTime = t_end
+    ss.timeIntegration.verboseMode = 0
+    ss.timeIntegration.verboseModeFile = 0
+    ss.solution.file.write = False          # default would create ./solution/coordinatesSolution
+    ss.solution.sensors.active = False
+    ss.solution.restart.write = False
+    ss.show.computationTime = False
+    ss.show.statistics = False
+    ss.show.globalTimers = False
+    return ss
+
+
+class StepRecorder:
+    """Exudyn post-step user function: record each accepted step, stop at divergence.
+
+    The paper's angles are a linear map of two ODE2 coordinates of the Exudyn system,
+    q = T y[index] (likewise the rates and accelerations), given by the engine. Exudyn
+    calls the function after every accepted step (and once for the initial state);
+    returning False stops the solver after that step. A step whose state is non-finite
+    or has |q| > max_angle is not stored; its time is ``t_fail``. Kept lean (plain floats,
+    raw values converted once at the end): it runs once per step.
+    """
+
+    def __init__(self, mbs, index, T, max_angle: float, accelerations: bool = False):
+        self._data = mbs.systemData
+        self._i, self._j = (int(k) for k in index)
+        self.T = np.asarray(T, dtype=float).reshape(2, 2)
+        (self._t11, self._t12), (self._t21, self._t22) = self.T.tolist()
+        self.max_angle = max_angle
+        self.accelerations = accelerations
+        self.t: list[float] = []
+        self._raw: list[tuple[float, ...]] = []
+        self.t_fail: float | None = None
+        self.reason = ""
+
+    def __call__(self, mbs, t: float) -> bool:
+        if self.t and t <= self.t[-1]:      # initial call of a continued run: already stored
+            return True
+        d = self._data
+        i, j = self._i, self._j
+        y, v = d.GetODE2Coordinates(), d.GetODE2Coordinates_t()
+        y1, y2, v1, v2 = float(y[i]), float(y[j]), float(v[i]), float(v[j])
+        q1 = self._t11 * y1 + self._t12 * y2
+        q2 = self._t21 * y1 + self._t22 * y2
+        if not all(map(math.isfinite, (y1, y2, v1, v2))):
+            self.t_fail, self.reason = float(t), "non-finite state"
+            return False
+        if abs(q1) > self.max_angle or abs(q2) > self.max_angle:
+            self.t_fail = float(t)
+            self.reason = f"angle beyond the bound |q| <= {self.max_angle:g} rad"
+            return False
+        if self.accelerations:
+            a = d.GetODE2Coordinates_tt()
+            self._raw.append((y1, y2, v1, v2, float(a[i]), float(a[j])))
+        else:
+            self._raw.append((y1, y2, v1, v2))
+        self.t.append(float(t))
+        return True
+
+    def arrays(self):
+        """(t, q, qdot, qddot) in the paper's angles; qddot is None without accelerations."""
+        n = len(self.t)
+        raw = np.asarray(self._raw, dtype=float).reshape(n, 6 if self.accelerations else 4)
+        q, qdot = raw[:, 0:2] @ self.T.T, raw[:, 2:4] @ self.T.T
+        qddot = raw[:, 4:6] @ self.T.T if self.accelerations else None
+        return np.asarray(self.t, dtype=float), q, qdot, qddot
+
+    def set_acceleration(self, k: int, accel_exudyn) -> None:
+        """Replace the accelerations (Exudyn coordinates) stored for sample ``k``."""
+        a = np.asarray(accel_exudyn, dtype=float)
+        self._raw[k] = self._raw[k][:4] + (float(a[self._i]), float(a[self._j]))
+
+
+def run_exudyn(solve: Callable[[], bool]) -> tuple[bool, str]:
+    """Call ``solve()`` (an Exudyn solver run); return (success, message) instead of raising."""
+    try:
+        ok = bool(solve())
+    except Exception as exc:  # Exudyn raises its own error types on solver failure
+        return False, f"Exudyn solver error: {' '.join(str(exc).split())[:300]}"
+    return ok, "" if ok else "Exudyn solver returned failure (Newton or step-size control)"
+
+
+def finish_trajectory(source: str, rec: StepRecorder, t, q, qdot, settings: RunSettings,
+                      info: dict, solver_ok: bool, solver_message: str,
+                      wall_time: float) -> Trajectory:
+    """Trajectory from the recorded samples with the right status.
+
+    diverged: the recorder saw a non-finite state or |q| > max_angle (t_fail = that step);
+    failed  : the Exudyn solver raised or gave up (t_fail = last accepted step);
+    ok      : t_end reached.
+    """
+    status, message, t_fail = OK, "", None
+    last = rec.t[-1] if rec.t else 0.0
+    if rec.t_fail is not None:
+        status, t_fail = DIVERGED, rec.t_fail
+        message = f"{rec.reason} at t = {rec.t_fail:.6g} s"
+    elif not solver_ok:
+        status, t_fail = FAILED, float(last)
+        message = f"{solver_message} (last accepted step at t = {last:.6g} s)"
+    elif last < settings.t_end * (1.0 - 1e-12):
+        status, t_fail = FAILED, float(last)
+        message = f"Exudyn stopped early at t = {last:.6g} s"
+    return Trajectory(t=t, q=q, qdot=qdot, source=source, settings=info, status=status,
+                      message=message, t_fail=t_fail, wall_time=wall_time)
+
+
+def check_max_steps(field: str, value: float, n_steps: float, limit: int) -> None:
+    """Refuse a run that would need more than ``limit`` solver steps."""
+    if not math.isfinite(n_steps) or n_steps > limit:
+        raise ParameterError(field, value, f"gives {n_steps:.3g} steps; at most {limit:.0e} "
+                             "steps per run are allowed (raise the step or shorten t_end)")

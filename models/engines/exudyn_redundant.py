@@ -1,0 +1,304 @@
+"""Exudyn build of the column in redundant coordinates: two planar rigid bodies.
+
+Model (all Exudyn items; no equation of motion is typed in):
+
+* body AB: ``NodeRigidBody2D`` + ``ObjectRigidBody2D`` with its reference point (centre
+  of mass) at B, mass 2m, rotational inertia 0 (massless bar, point mass at B);
+* body BC: the same at C, mass m, inertia 0;
+* ``ObjectJointRevolute2D`` between ground and AB at A (local (0, -L) of AB) and between
+  AB and BC at B (local (0, 0) of AB, (0, -L) of BC);
+* torsional springs k as ``ObjectConnectorCoordinateSpringDamper`` on the rotation
+  coordinates: ground - theta_AB (spring at A, absolute rotation of AB) and
+  theta_AB - theta_BC (spring at B, relative rotation), no damping, zero offset:
+  exactly linear springs, U = k/2 [q1^2 + (q2 - q1)^2] (Eq. 10 without truncation);
+* self-weight: ``LoadMassProportional`` (0, -g) on each body;
+* follower force: ``LoadForceVector`` at C with ``bodyFixed=True`` and local vector
+  (0, -F), i.e. magnitude F along BC's own axis from C towards B (Eq. 28). With
+  ``tip_load="dead"`` the vector is F times the C->B direction of the initial
+  configuration, fixed in the world frame (``bodyFixed=False``).
+
+Zero rotational inertia: the 6x6 mass matrix diag(2m, 2m, 0, m, m, 0) is singular,
+but the saddle-point matrix [[M, C_q^T], [C_q, 0]] of the constrained system (the
+structure of every implicit step's Newton matrix) is not: the four joint-constraint
+rows have full rank, and M is positive definite on their null space, the tangent
+space of the constraints, where it is the physical 2x2 mass matrix
+m L^2 [[3, cos(q1 - q2)], [cos(q1 - q2), 1]] (exact form of Eq. 8). Exudyn solves it as
+is (initial accelerations included); no fake inertia is added.
+
+Coordinates: body rotations theta are counter-clockwise, the paper's angles clockwise
+from the vertical, so q1 = -theta_AB, q2 = -theta_BC (absolute angles; no unwrapping
+needed, Exudyn's rotation coordinate is continuous).
+
+Solver: Exudyn's implicit Newmark rule with beta = 1/4, gamma = 1/2 (the trapezoidal,
+average-acceleration rule; generalized-alpha with spectral radius rho_inf = 1 gives the
+same beta, gamma with alpha_m = alpha_f = 1/2) and the joint constraints imposed at
+velocity level (``TrapezoidalIndex2``). Second order; no numerical damping: its
+amplification matrix for an undamped linear mode has both eigenvalues of modulus 1 at
+every omega dt. Fixed step = ``settings.dt``; every step is an output sample.
+
+Why index 2: the index-3 variant (``useIndex2Constraints=False``, rho_inf = 1) leaves an
+undamped period-2 oscillation in the velocities of the two zero-inertia rotation
+coordinates. It is harmless at small amplitude but grows in the flutter regime until
+Newton fails (measured: F = 1.25 flutter load, q0 = (0.1, 0.1), index 3 fails at
+t = 4.7 s with dt = 1e-3 and at t = 4.1 s with dt = 1e-4; index 2 runs the 10 s and
+converges at order 2). The price of index 2 is a drift of the joint positions off the
+position constraints: measured at most 1.3e-9 m over the 10 s study run at dt = 1e-4
+(4e-7 m at 1.25 flutter load, where the motion grows to ~1 rad).
+
+Convergence study (10 s, q0 = (0.1, 0.1), F = 0.5 flutter load of the default column,
+g on; error = max over the run and over q1, q2 of |q - q_exact|, exact at rtol 1e-13;
+times per simulated second on the shared 2-core box (wall time noisy, CPU time steadier;
+~13 us of CPU per step). Reproduce with ``python -m models.engines.exudyn_redundant``.
+
+    dt (s)    max |dq| (rad)   wall / CPU time per simulated s
+    1e-3      9.17e-5          0.018 s / 0.013 s
+    5e-4      2.29e-5          0.056 s / 0.027 s
+    2e-4      3.67e-6          0.13 s  / 0.064 s
+    1e-4      9.17e-7          0.24 s  / 0.13 s
+    5e-5      2.30e-7          0.40 s  / 0.25 s
+    fitted order 2.00 (declared 2: trapezoidal rule)
+
+Default dt = 1e-4 s: 9.2e-7 rad, the ~1e-6 rad target (floor: 1e-5 rad at dt = 1e-4), at
+~0.13 s of CPU per simulated second; each halving of the error costs 1.4x the time
+(order 2), so 1e-4 is where the target is met without paying for more. The velocities
+converge at the same order (max |dqdot| 1.2e-5 rad/s at dt = 1e-4).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+import exudyn as exu
+from exudyn.itemInterface import (LoadForceVector, LoadMassProportional, MarkerBodyMass,
+                                  MarkerBodyPosition, MarkerBodyRigid, MarkerNodeCoordinate,
+                                  NodePointGround, NodeRigidBody2D, ObjectConnectorCoordinateSpringDamper,
+                                  ObjectGround, ObjectJointRevolute2D, ObjectRigidBody2D)
+
+from models.column import ColumnParams, ColumnState, follower_direction, node_positions, \
+    node_velocities
+from models.engines._exudyn_common import (StepRecorder, check_max_steps, finish_trajectory,
+                                           quiet_exudyn, quiet_simulation_settings, run_exudyn)
+from models.engines.base import Engine
+from models.settings import RunSettings
+from models.trajectory import Trajectory
+
+#: index of the rotation coordinate of each body in the system's ODE2 vector (x, y, theta)
+_THETA_AB, _THETA_BC = 2, 5
+
+
+class _RedundantModel:
+    """The Exudyn system of the column in ``state`` (built and assembled)."""
+
+    def __init__(self, params: ColumnParams, state: ColumnState, tip_load: str):
+        quiet_exudyn()
+        p = params
+        q1, q2 = state.q
+        w1, w2 = state.qdot
+        _, B, C = node_positions(q1, q2, p.L)
+        vB, vC = node_velocities(q1, q2, w1, w2, p.L)
+        self.SC = exu.SystemContainer()
+        mbs = self.mbs = self.SC.AddSystem()
+
+        ground = mbs.AddObject(ObjectGround())
+        ground_node = mbs.AddNode(NodePointGround())
+        # theta = -q (Exudyn counter-clockwise, paper clockwise from the vertical)
+        self.node_AB = mbs.AddNode(NodeRigidBody2D(
+            referenceCoordinates=[0.0, 0.0, 0.0], initialCoordinates=[B[0], B[1], -q1],
+            initialVelocities=[vB[0], vB[1], -w1]))
+        self.node_BC = mbs.AddNode(NodeRigidBody2D(
+            referenceCoordinates=[0.0, 0.0, 0.0], initialCoordinates=[C[0], C[1], -q2],
+            initialVelocities=[vC[0], vC[1], -w2]))
+        body_AB = mbs.AddObject(ObjectRigidBody2D(mass=2.0 * p.m, inertia=0.0,
+                                                  nodeNumber=self.node_AB))
+        body_BC = mbs.AddObject(ObjectRigidBody2D(mass=p.m, inertia=0.0, nodeNumber=self.node_BC))
+
+        # revolute joints at A (ground - AB) and at B (AB - BC)
+        mA_ground = mbs.AddMarker(MarkerBodyPosition(bodyNumber=ground, localPosition=[0.0, 0.0, 0.0]))
+        mA_AB = mbs.AddMarker(MarkerBodyPosition(bodyNumber=body_AB, localPosition=[0.0, -p.L, 0.0]))
+        mB_AB = mbs.AddMarker(MarkerBodyPosition(bodyNumber=body_AB, localPosition=[0.0, 0.0, 0.0]))
+        mB_BC = mbs.AddMarker(MarkerBodyPosition(bodyNumber=body_BC, localPosition=[0.0, -p.L, 0.0]))
+        mbs.AddObject(ObjectJointRevolute2D(markerNumbers=[mA_ground, mA_AB]))
+        mbs.AddObject(ObjectJointRevolute2D(markerNumbers=[mB_AB, mB_BC]))
+
+        # linear torsional springs on the rotation coordinates: A absolute, B relative
+        c_ground = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=ground_node, coordinate=0))
+        c_AB = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=self.node_AB, coordinate=2))
+        c_BC = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=self.node_BC, coordinate=2))
+        mbs.AddObject(ObjectConnectorCoordinateSpringDamper(markerNumbers=[c_ground, c_AB],
+                                                            stiffness=p.k, damping=0.0, offset=0.0))
+        mbs.AddObject(ObjectConnectorCoordinateSpringDamper(markerNumbers=[c_AB, c_BC],
+                                                            stiffness=p.k, damping=0.0, offset=0.0))
+
+        # self-weight, y up
+        for body in (body_AB, body_BC):
+            mbs.AddLoad(LoadMassProportional(markerNumber=mbs.AddMarker(MarkerBodyMass(bodyNumber=body)),
+                                             loadVector=[0.0, -p.g, 0.0]))
+
+        # tip load at C: follower = body-fixed (0, -F) in BC's frame (C -> B)
+        self.marker_C = mbs.AddMarker(MarkerBodyRigid(bodyNumber=body_BC, localPosition=[0.0, 0.0, 0.0]))
+        if tip_load == "follower":
+            vec, body_fixed = [0.0, -p.F, 0.0], True
+        else:
+            d = follower_direction(q2)           # C->B of the initial configuration, kept fixed
+            vec, body_fixed = [p.F * d[0], p.F * d[1], 0.0], False
+        self.tip_load = mbs.AddLoad(LoadForceVector(markerNumber=self.marker_C, loadVector=vec,
+                                                    bodyFixed=body_fixed))
+        mbs.Assemble()
+        self.ode2_BC = mbs.systemData.GetNodeLTGODE2(self.node_BC)
+
+    def positions_BC(self) -> tuple[np.ndarray, np.ndarray]:
+        """Exudyn's current positions of B and C (the two bodies' reference points)."""
+        return tuple(np.asarray(self.mbs.GetNodeOutput(n, exu.OutputVariableType.Position))[:2]
+                     for n in (self.node_AB, self.node_BC))
+
+    #: paper angles from the ODE2 vector: q = TO_PAPER y[ANGLE_INDEX], i.e. q_i = -theta_i
+    ANGLE_INDEX = (_THETA_AB, _THETA_BC)
+    TO_PAPER = -np.eye(2)
+
+    @classmethod
+    def to_paper(cls, q_exu, v_exu, a_exu):
+        """Exudyn ODE2 coordinates, velocities, accelerations -> paper angles and rates."""
+        i = list(cls.ANGLE_INDEX)
+        return tuple(cls.TO_PAPER @ np.asarray(x)[i] for x in (q_exu, v_exu, a_exu))
+
+
+class ExudynRedundantColumn(Engine):
+    """Two planar rigid bodies, revolute joints, coordinate springs, body-fixed follower load;
+    implicit Newmark trapezoidal rule (beta = 1/4, gamma = 1/2, index-2 constraints), fixed dt."""
+
+    name = "exudyn"
+    description = ("Exudyn, redundant coordinates: 2 rigid bodies (point masses, zero inertia), "
+                   "revolute joints, coordinate springs, body-fixed follower load; "
+                   "implicit trapezoidal Newmark (no numerical damping), fixed step")
+    step_kind = "fixed"
+    order = 2.0
+    default_dt = 1e-4
+    #: Newmark parameters of the trapezoidal rule (average acceleration): spectral radius 1,
+    #: no numerical damping (generalized-alpha with rho_inf = 1 gives the same pair)
+    NEWMARK_BETA, NEWMARK_GAMMA = 0.25, 0.5
+    #: Newton tolerances of each implicit step (Exudyn's residual norms); far below the
+    #: step's truncation error at every dt of the study
+    NEWTON_RTOL, NEWTON_ATOL = 1e-10, 1e-10
+    MAX_STEPS = 100_000_000
+
+    def simulation_settings(self, t_end: float, dt: float) -> "exu.SimulationSettings":
+        """The Exudyn settings of a run (exposed so tests can read the scheme back)."""
+        ss = quiet_simulation_settings(t_end)
+        ti = ss.timeIntegration
+        ti.numberOfSteps = max(1, int(round(t_end / dt)))
+        ti.adaptiveStep = False                      # a fixed step: accuracy set by dt alone
+        ga = ti.generalizedAlpha
+        ga.useNewmark = True                         # Newmark with the trapezoidal parameters,
+        ga.newmarkBeta, ga.newmarkGamma = self.NEWMARK_BETA, self.NEWMARK_GAMMA
+        ga.useIndex2Constraints = True               # velocity-level joint constraints (see above)
+        ga.computeInitialAccelerations = True
+        ti.solverType = exu.DynamicSolverType.TrapezoidalIndex2
+        ti.newton.relativeTolerance = self.NEWTON_RTOL
+        ti.newton.absoluteTolerance = self.NEWTON_ATOL
+        return ss
+
+    def check_settings(self, settings: RunSettings) -> RunSettings:
+        settings = self.resolve(settings)
+        check_max_steps("dt", settings.dt, settings.t_end / settings.dt, self.MAX_STEPS)
+        return settings
+
+    def simulate(self, params: ColumnParams, state0: ColumnState,
+                 settings: RunSettings) -> Trajectory:
+        settings = self.check_settings(settings)
+        dt, t_end = settings.dt, settings.t_end
+        model = _RedundantModel(params, state0, self.tip_load)
+        mbs = model.mbs
+        rec = StepRecorder(mbs, model.ANGLE_INDEX, model.TO_PAPER, settings.max_angle)
+        mbs.SetPostStepUserFunction(rec)
+
+        # whole steps of dt; a last shorter step if t_end is not a multiple of dt
+        # (the restart is seamless: the Newmark rule carries only q, q', q'', and the
+        # restart recomputes q'' from the state)
+        n_full = int(math.floor(t_end / dt + 1e-9))
+        segments = [(0.0, n_full * dt, n_full)]
+        if t_end - n_full * dt > 1e-12 * t_end:
+            segments.append((n_full * dt, t_end, 1))
+        info = {"engine": self.name, "solver": "TrapezoidalIndex2", "order": self.order,
+                "tip_load": self.tip_load, **settings.as_dict()}
+        start = time.perf_counter()
+        ok, message = True, ""
+        for i, (t0, t1, n) in enumerate(segments):
+            if n == 0:
+                continue
+            ss = self.simulation_settings(t1 - t0, (t1 - t0) / n)
+            ss.timeIntegration.startTime = t0
+            ss.timeIntegration.endTime = t1
+            ok, message = run_exudyn(lambda: mbs.SolveDynamic(
+                ss, solverType=exu.DynamicSolverType.TrapezoidalIndex2,
+                updateInitialValues=i + 1 < len(segments), storeSolver=True))
+            solver = mbs.sys.get("dynamicSolver")
+            if solver is not None:   # the scheme as Exudyn's solver used it (its own
+                # ``spectralRadius`` field reads 1 in Newmark mode whatever beta, gamma are)
+                info.update(newmark_beta=solver.newmarkBeta, newmark_gamma=solver.newmarkGamma)
+            if not ok or rec.t_fail is not None:
+                break
+        wall = time.perf_counter() - start
+
+        t, q, qdot, _ = rec.arrays()
+        grid = settings.output_grid()[: len(t)]
+        if len(t) and np.max(np.abs(t - grid)) < 1e-9 * dt:
+            t = grid                                  # Exudyn's step times are the grid
+        return finish_trajectory(self.name, rec, t, q, qdot, settings, info, ok, message, wall)
+
+    def tip_force(self, params: ColumnParams, state: ColumnState):
+        """C and the tip force from Exudyn's own load evaluation in ``state``.
+
+        BC's node coordinates are the position of C, so the tip load's share of Exudyn's
+        ODE2 right-hand side on those two coordinates IS the force vector: it is read as
+        RHS(with the load) - RHS(load set to zero).
+        """
+        model = _RedundantModel(params, state, self.tip_load)
+        mbs = model.mbs
+        ss = self.simulation_settings(1.0, 1.0)
+        solver = exu.MainSolverImplicitSecondOrder()
+        solver.InitializeSolver(mbs, ss)
+        solver.ComputeODE2RHS(mbs)
+        rhs_loaded = np.array(solver.GetSystemResidual())
+        solver.FinalizeSolver(mbs, ss)
+        mbs.SetLoadParameter(model.tip_load, "loadVector", [0.0, 0.0, 0.0])
+        mbs.Assemble()
+        solver.InitializeSolver(mbs, ss)
+        solver.ComputeODE2RHS(mbs)
+        rhs_unloaded = np.array(solver.GetSystemResidual())
+        solver.FinalizeSolver(mbs, ss)
+        xy = model.ode2_BC[:2]
+        force = (rhs_loaded - rhs_unloaded)[xy]
+        C = np.asarray(mbs.GetMarkerOutput(model.marker_C, exu.OutputVariableType.Position))[:2]
+        return C, force
+
+
+def convergence_study(dts=(1e-3, 5e-4, 2e-4, 1e-4, 5e-5)):
+    """Print the table of the module docstring (error vs dt against ``exact`` at rtol 1e-13)."""
+    from models.column import DEFAULT_COLUMN
+    from reference.integrate import simulate_model
+    from reference.stability import flutter_load
+
+    params = DEFAULT_COLUMN.with_(F=0.5 * flutter_load(DEFAULT_COLUMN))
+    state0 = ColumnState(q=(0.1, 0.1))
+    engine = ExudynRedundantColumn()
+    errors = []
+    for dt in dts:
+        settings = RunSettings(t_end=10.0, dt=dt)
+        ref = simulate_model("exact", params, state0, RunSettings(t_end=10.0, dt=dt, rtol=1e-13,
+                                                                   atol=1e-14))
+        cpu = time.process_time()
+        traj = engine.simulate(params, state0, settings)
+        cpu = time.process_time() - cpu
+        err = float(np.max(np.abs(traj.q - ref.q)))
+        errors.append(err)
+        print(f"dt = {dt:8.1e}  max|dq| = {err:9.2e} rad  wall/sim-s = "
+              f"{traj.wall_time / 10.0:7.3f} s  cpu/sim-s = {cpu / 10.0:7.3f} s  status = {traj.status}")
+    slope = np.polyfit(np.log(dts), np.log(errors), 1)[0]
+    print(f"fitted order {slope:.2f} (declared {engine.order})")
+
+
+if __name__ == "__main__":
+    convergence_study()

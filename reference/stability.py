@@ -18,8 +18,14 @@ dimensionless groups f = F L/k, gamma = m g L/k and Lambda = lambda m L^2/k,
   At gamma = 0 this is Ziegler's (7/2 - sqrt 2) k/L.
 * Divergence (static buckling, a real Lambda through zero) where the constant term of (S1)
   vanishes: f_div = 5 - 3 gamma - 1/gamma (gamma > 0). At gamma = 0 there is none
-  (Ziegler's paradox: the static criterion finds no critical follower load).
-* Beyond the upper flutter boundary the two roots are real and negative: divergence.
+  (Ziegler's paradox: the static criterion finds no critical follower load). The constant
+  term grows with f (slope gamma >= 0), so the follower load never *causes* divergence: for
+  gamma > (5 - sqrt 13)/6 the column buckles under its own weight at F = 0 and f_div is the
+  load above which the follower force re-stabilises it (``divergence_boundaries``);
+  ``static_buckling_load`` (Euler's static criterion) is therefore None for every g >= 0.
+* Beyond the upper flutter boundary f = 7/2 - 2 gamma + sqrt((1 - gamma)(2 - gamma)) the two
+  roots are real and negative: divergence. ``divergence_load`` is the lowest load of the
+  divergence regime, reached either way (for the default column: the upper flutter boundary).
 
 The numerical functions here work from the matrices (eigenvalues of the 4x4 state
 matrix, root finding on the discriminant); the closed forms (S2) are kept apart so
@@ -93,6 +99,9 @@ def _loads_where_quadratic_vanishes(params: ColumnParams, fun) -> list[float]:
     scale = params.k / params.L
     Fs = np.array([0.0, 1.0, 2.0]) * scale
     coeffs = np.polyfit(Fs / scale, [fun(F) for F in Fs], 2)
+    # a fun that is only linear or constant in F (det K) leaves round-off in the leading
+    # coefficients, whose spurious roots (~1e16 k/L) must not be reported
+    coeffs = np.trim_zeros(np.where(np.abs(coeffs) < 1e-9 * np.max(np.abs(coeffs)), 0.0, coeffs), "f")
     roots = []
     for r in np.roots(coeffs):
         if abs(r.imag) > 1e-9 * max(1.0, abs(r.real)) or r.real < -1e-12:
@@ -110,6 +119,12 @@ def flutter_boundaries(params: ColumnParams) -> list[float]:
     return _loads_where_quadratic_vanishes(params, lambda F: _discriminant(params, F))
 
 
+def divergence_boundaries(params: ColumnParams) -> list[float]:
+    """Loads F >= 0 (N) where a squared frequency is zero (det K(F) = 0, constant term of S1)."""
+    return _loads_where_quadratic_vanishes(
+        params, lambda F: characteristic_coefficients(params.with_(F=F))[2])
+
+
 def flutter_load(params: ColumnParams) -> float | None:
     """Lowest F >= 0 (N) at which the straight column loses stability by flutter (frequency
     coalescence with omega^2 > 0); None if there is none. Numerical, from the matrices."""
@@ -122,15 +137,42 @@ def flutter_load(params: ColumnParams) -> float | None:
     return None
 
 
-def divergence_load(params: ColumnParams) -> float | None:
-    """Lowest F >= 0 (N) at which a squared frequency passes through zero (static buckling,
-    det K(F) = 0) with the column stable just below; None if there is none (always at g = 0)."""
-    def detK(F):
-        return characteristic_coefficients(params.with_(F=F))[2]
-    for F in _loads_where_quadratic_vanishes(params, detK):
+def static_buckling_load(params: ColumnParams) -> float | None:
+    """Euler's static criterion: lowest F > 0 (N) at which a squared frequency passes through
+    zero (det K(F) = 0) with the column stable just below; None if there is none. For the
+    follower load det K grows with F, so this is None for every g >= 0 (Ziegler's paradox:
+    the static method finds no critical follower load)."""
+    for F in divergence_boundaries(params):
         if F > 0 and classify(params.with_(F=F * (1 - 1e-7))) == STABLE:
             return F
     return None
+
+
+def divergence_load(params: ColumnParams) -> float | None:
+    """Lowest F >= 0 (N) at which the linearized column is in the divergence regime (a real,
+    non-oscillatory growing mode), whichever way it gets there: through a zero frequency
+    (``static_buckling_load``) or, after the flutter interval, through the second coalescence
+    of the squared frequencies onto the negative real axis (upper boundary of S2). 0 if the
+    column already diverges at F = 0 (buckling under self-weight); None if never."""
+    if classify(params.with_(F=0.0)) == DIVERGENCE:
+        return 0.0
+    candidates = sorted(set(flutter_boundaries(params)) | set(divergence_boundaries(params)))
+    for F in candidates:
+        above = params.with_(F=F * (1 + 1e-7) + 1e-12 * params.k / params.L)
+        if classify(above) == DIVERGENCE:
+            return F
+    return None
+
+
+def divergence_load_closed_form(params: ColumnParams) -> float | None:
+    """Closed form for a column stable at F = 0 (gamma < (5 - sqrt 13)/6): the upper flutter
+    boundary of (S2), F = (k/L) [7/2 - 2 gamma + sqrt((1 - gamma)(2 - gamma))], where the two
+    squared frequencies re-coalesce at Lambda = -(gamma + sqrt(...))/2 < 0 (divergence).
+    At gamma = 0: (7/2 + sqrt 2) k/L. None outside that range of gamma."""
+    gam = params.gamma
+    if gam >= (5.0 - math.sqrt(13.0)) / 6.0:
+        return None
+    return (3.5 - 2.0 * gam + math.sqrt((1.0 - gam) * (2.0 - gam))) * params.k / params.L
 
 
 def flutter_load_closed_form(params: ColumnParams) -> float | None:
@@ -197,6 +239,8 @@ def stability_report(params: ColumnParams) -> dict:
         "flutter_load_closed_form": flutter_load_closed_form(params),
         "flutter_upper_load": upper,
         "divergence_load": divergence_load(params),
+        "divergence_load_closed_form": divergence_load_closed_form(params),
+        "static_buckling_load": static_buckling_load(params),
         "ziegler_flutter_load_g0": ziegler_flutter_load(params),
         "frequencies": list(ms.frequencies),
         "growth_rates": list(ms.growth_rates),

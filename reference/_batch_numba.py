@@ -1,0 +1,332 @@
+"""Numba-compiled per-member DOP853 loop for ``reference.batch`` (optional: the ``fast`` extra).
+
+The same algorithm as ``scipy.integrate.solve_ivp(method="DOP853")`` with a terminal
+bound event (``reference.integrate._bound_events``), written as a scalar loop so that
+numba compiles it: the 12-stage 8(5,3) pair with scipy's tableau
+(``scipy.integrate._ivp.dop853_coefficients``), scipy's initial-step choice, error norm
+and step-size controller (safety 0.9, factors 0.2..10, exponent -1/8), the 7th-order
+dense output on three extra stages, and the bound event
+``g_j(t) = max_angle - |q_j(t)|`` (direction -1) located on the dense output to
+4 eps, as ``brentq`` does in ``solve_ivp``. scipy's solver is Python per step; this
+loop exists only because that per-step cost is what the batch path removes.
+
+The right-hand side is compiled from the model's own four term functions
+(``coupling``, ``gyroscopic``, ``gravity``, ``follower``) and the closed form of
+``TwoBarColumnModel.rhs``, Eq. (31) / m L^2:
+
+    q1'' = (R1 - c R2) / (3 - c^2),  q2'' = (3 R2 - c R1) / (3 - c^2),
+    R1 = -s q2'^2 - w_k (2 q1 - q2) + w_g G1 + w_F P,   R2 = s q1'^2 - w_k (q2 - q1) + w_g G2.
+
+The integrator is compiled once (and cached on disk by numba); the four term
+functions reach it as first-class function values (``numba.cfunc``), compiled per
+model and cached by the identity of those functions *and* the current values of the
+module-level numbers they read (e.g. ``paper.FOLLOWER_CUBE``), so that a
+monkeypatched coefficient is compiled in, never silently ignored.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+from scipy.integrate._ivp import dop853_coefficients as _dop
+
+#: status codes written by the kernel (mapped to models.trajectory statuses by the caller)
+CODE_OK, CODE_DIVERGED, CODE_FAILED = 0, 1, 2
+
+_NS = _dop.N_STAGES            # 12 stages of the 8th-order step
+_NSE = _dop.N_STAGES_EXTENDED   # 16 with the 3 extra dense-output stages
+_IP = _dop.INTERPOLATOR_POWER   # 7 coefficient rows of the dense output
+_A = np.ascontiguousarray(_dop.A, dtype=float)
+_B = np.ascontiguousarray(_dop.B, dtype=float)
+_E3 = np.ascontiguousarray(_dop.E3, dtype=float)
+_E5 = np.ascontiguousarray(_dop.E5, dtype=float)
+_D = np.ascontiguousarray(_dop.D, dtype=float)
+
+SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0   # scipy.integrate._ivp.rk
+ERROR_EXPONENT = -1.0 / 8.0                       # -1 / (error_estimator_order + 1)
+ROOT_XTOL = 4.0 * np.finfo(float).eps             # brentq xtol = rtol = 4 eps in solve_ivp
+
+TERM_NAMES = ("coupling", "gyroscopic", "gravity", "follower")
+_SIG_SCALAR = numba.types.float64(numba.types.float64, numba.types.float64)
+_SIG_PAIR = numba.types.UniTuple(numba.types.float64, 2)(numba.types.float64, numba.types.float64)
+_TERM_SIGNATURES = {"coupling": _SIG_SCALAR, "gyroscopic": _SIG_SCALAR,
+                    "gravity": _SIG_PAIR, "follower": _SIG_SCALAR}
+_TERMS: dict = {}
+
+
+def term_key(model_cls) -> tuple:
+    """Cache key of a model class: its four term functions and the numbers they read."""
+    key = []
+    for name in TERM_NAMES:
+        fn = getattr(model_cls, name)
+        consts = tuple((g, fn.__globals__[g]) for g in fn.__code__.co_names
+                       if isinstance(fn.__globals__.get(g), (int, float)))
+        key.append((fn, consts))
+    return tuple(key)
+
+
+def get_terms(model_cls) -> tuple:
+    """The model's four term functions compiled as cfuncs (compiled once per key)."""
+    key = term_key(model_cls)
+    terms = _TERMS.get(key)
+    if terms is None:
+        terms = tuple(numba.cfunc(_TERM_SIGNATURES[name])(getattr(model_cls, name))
+                      for name in TERM_NAMES)
+        _TERMS[key] = terms
+    return terms
+
+
+
+
+@numba.njit(cache=True)
+def _rhs(cpl, gyr, grv, fol, y, wk, wg, wf, out):
+    """Closed form of TwoBarColumnModel.rhs for one state (see the module docstring)."""
+    q1, q2, w1, w2 = y[0], y[1], y[2], y[3]
+    c = cpl(q1, q2)
+    s = gyr(q1, q2)
+    g1, g2 = grv(q1, q2)
+    p = fol(q1, q2)
+    r1 = -s * w2 * w2 - wk * (2.0 * q1 - q2) + wg * g1 + wf * p
+    r2 = s * w1 * w1 - wk * (q2 - q1) + wg * g2
+    inv_det = 1.0 / (3.0 - c * c)
+    out[0] = w1
+    out[1] = w2
+    out[2] = (r1 - c * r2) * inv_det
+    out[3] = (3.0 * r2 - c * r1) * inv_det
+
+
+@numba.njit(cache=True)
+def _rms(v):
+    acc = 0.0
+    for j in range(4):
+        acc += v[j] * v[j]
+    return math.sqrt(acc / 4.0)
+
+
+@numba.njit(cache=True)
+def _dense_eval(F, y_old, x, out):
+    """Dop853DenseOutput: nested Horner in x and (1 - x), then + y_old."""
+    for j in range(4):
+        out[j] = 0.0
+    for i in range(_IP):
+        for j in range(4):
+            out[j] += F[_IP - 1 - i, j]
+            out[j] *= x if i % 2 == 0 else (1.0 - x)
+    for j in range(4):
+        out[j] += y_old[j]
+
+@numba.njit(cache=True)
+def _integrate_one(cpl, gyr, grv, fol, y0, wk, wg, wf, t_eval, rtol, atol, max_angle,
+                   out_y, K, F, work):
+    """One member. Returns (n_samples, status code, t_fail, nfev, n_steps)."""
+    t_end = t_eval[-1]
+    m = t_eval.shape[0]
+    y, y_new, y_old, tmp, f, f_new, ys = (work[0], work[1], work[2], work[3], work[4],
+                                          work[5], work[6])
+    for j in range(4):
+        y[j] = y0[j]
+    _rhs(cpl, gyr, grv, fol, y, wk, wg, wf, f)
+    nfev = 1
+    # -- select_initial_step (scipy.integrate._ivp.common), error estimator order 7
+    for j in range(4):
+        tmp[j] = y[j] / (atol + abs(y[j]) * rtol)
+    d0 = _rms(tmp)
+    for j in range(4):
+        tmp[j] = f[j] / (atol + abs(y[j]) * rtol)
+    d1 = _rms(tmp)
+    h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
+    h0 = min(h0, t_end)
+    for j in range(4):
+        ys[j] = y[j] + h0 * f[j]
+    _rhs(cpl, gyr, grv, fol, ys, wk, wg, wf, f_new)
+    nfev += 1
+    for j in range(4):
+        tmp[j] = (f_new[j] - f[j]) / (atol + abs(y[j]) * rtol)
+    d2 = _rms(tmp) / h0
+    if d1 <= 1e-15 and d2 <= 1e-15:
+        h1 = max(1e-6, h0 * 1e-3)
+    else:
+        h1 = (0.01 / max(d1, d2)) ** (1.0 / 8.0)
+    h_abs = min(100.0 * h0, h1, t_end)
+
+    t = 0.0
+    i_out = 0
+    g1_old = max_angle - abs(y[0])
+    g2_old = max_angle - abs(y[1])
+    n_steps = 0
+    while True:
+        # -- one accepted step (RungeKutta._step_impl)
+        min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
+        if h_abs < min_step:
+            h_abs = min_step
+        rejected = False
+        while True:
+            if h_abs < min_step:
+                return i_out, CODE_FAILED, t, nfev, n_steps
+            t_new = t + h_abs
+            if t_new > t_end:
+                t_new = t_end
+            h = t_new - t
+            h_abs = abs(h)
+            for j in range(4):
+                K[0, j] = f[j]
+            for s in range(1, _NS):
+                for j in range(4):
+                    acc = 0.0
+                    for r in range(s):
+                        acc += K[r, j] * _A[s, r]
+                    ys[j] = y[j] + acc * h
+                _rhs(cpl, gyr, grv, fol, ys, wk, wg, wf, tmp)
+                for j in range(4):
+                    K[s, j] = tmp[j]
+            for j in range(4):
+                acc = 0.0
+                for r in range(_NS):
+                    acc += K[r, j] * _B[r]
+                y_new[j] = y[j] + h * acc
+            _rhs(cpl, gyr, grv, fol, y_new, wk, wg, wf, f_new)
+            nfev += _NS
+            for j in range(4):
+                K[_NS, j] = f_new[j]
+            # -- DOP853._estimate_error_norm
+            e5 = 0.0
+            e3 = 0.0
+            for j in range(4):
+                sc = atol + max(abs(y[j]), abs(y_new[j])) * rtol
+                a5 = 0.0
+                a3 = 0.0
+                for r in range(_NS + 1):
+                    a5 += K[r, j] * _E5[r]
+                    a3 += K[r, j] * _E3[r]
+                a5 /= sc
+                a3 /= sc
+                e5 += a5 * a5
+                e3 += a3 * a3
+            if e5 == 0.0 and e3 == 0.0:
+                err = 0.0
+            else:
+                err = h_abs * e5 / math.sqrt((e5 + 0.01 * e3) * 4.0)
+            if err < 1.0:
+                if err == 0.0:
+                    factor = MAX_FACTOR
+                else:
+                    factor = min(MAX_FACTOR, SAFETY * err ** ERROR_EXPONENT)
+                if rejected:
+                    factor = min(1.0, factor)
+                h_abs *= factor
+                break
+            factor = SAFETY * err ** ERROR_EXPONENT
+            if not factor > MIN_FACTOR:       # also catches a NaN error norm
+                factor = MIN_FACTOR
+            h_abs *= factor
+            rejected = True
+        n_steps += 1
+        t_old = t
+        for j in range(4):
+            y_old[j] = y[j]
+            y[j] = y_new[j]
+            f[j] = f_new[j]
+        t = t_new
+
+        # -- bound event (solve_ivp find_active_events, direction -1) and output points
+        g1_new = max_angle - abs(y[0])
+        g2_new = max_angle - abs(y[1])
+        hit1 = g1_old >= 0.0 and g1_new <= 0.0
+        hit2 = g2_old >= 0.0 and g2_new <= 0.0
+        g1_old = g1_new
+        g2_old = g2_new
+        t_stop = np.inf if (hit1 or hit2) else t
+        i_hi = i_out
+        while i_hi < m and t_eval[i_hi] <= t:
+            i_hi += 1
+        if i_hi > i_out or hit1 or hit2:
+            # -- DOP853._dense_output_impl: three extra stages and the F coefficients
+            for s in range(_NS + 1, _NSE):
+                for j in range(4):
+                    acc = 0.0
+                    for r in range(s):
+                        acc += K[r, j] * _A[s, r]
+                    ys[j] = y_old[j] + acc * h
+                _rhs(cpl, gyr, grv, fol, ys, wk, wg, wf, tmp)
+                for j in range(4):
+                    K[s, j] = tmp[j]
+            nfev += _NSE - _NS - 1
+            for j in range(4):
+                dy = y[j] - y_old[j]
+                F[0, j] = dy
+                F[1, j] = h * K[0, j] - dy
+                F[2, j] = 2.0 * dy - h * (f[j] + K[0, j])
+                for r in range(_IP - 3):
+                    acc = 0.0
+                    for s in range(_NSE):
+                        acc += _D[r, s] * K[s, j]
+                    F[3 + r, j] = h * acc
+            for jq in range(2):
+                if (jq == 0 and hit1) or (jq == 1 and hit2):
+                    # bisection on the dense output, to 4 eps as brentq in solve_ivp
+                    lo = t_old
+                    hi = t
+                    while hi - lo > ROOT_XTOL * (1.0 + abs(hi)):
+                        mid = 0.5 * (lo + hi)
+                        _dense_eval(F, y_old, (mid - t_old) / h, tmp)
+                        if max_angle - abs(tmp[jq]) > 0.0:
+                            lo = mid
+                        else:
+                            hi = mid
+                    root = 0.5 * (lo + hi)
+                    if root < t_stop:
+                        t_stop = root
+            while i_out < m and t_eval[i_out] <= t_stop:
+                _dense_eval(F, y_old, (t_eval[i_out] - t_old) / h, tmp)
+                for j in range(4):
+                    out_y[i_out, j] = tmp[j]
+                i_out += 1
+            if hit1 or hit2:
+                return i_out, CODE_DIVERGED, t_stop, nfev, n_steps
+        if t >= t_end:
+            return i_out, CODE_OK, np.nan, nfev, n_steps
+
+
+@numba.njit(cache=True)
+def _kernel(cpl, gyr, grv, fol, Y0, W, t_eval, rtol, atol, max_angle, out_y, out_n, out_code,
+            out_tfail, out_nfev, out_nsteps):
+    """All members in turn: Y0 (n, 4), W (n, 3) = (w_k, w_g, w_F), rtol and atol (n,),
+    out_y (n, m, 4)."""
+    K = np.empty((_NSE, 4))
+    F = np.empty((_IP, 4))
+    work = np.empty((7, 4))
+    for i in range(Y0.shape[0]):
+        n_out, code, t_fail, nfev, n_steps = _integrate_one(
+            cpl, gyr, grv, fol, Y0[i], W[i, 0], W[i, 1], W[i, 2], t_eval, rtol[i], atol[i],
+            max_angle, out_y[i], K, F, work)
+        out_n[i] = n_out
+        out_code[i] = code
+        out_tfail[i] = t_fail
+        out_nfev[i] = nfev
+        out_nsteps[i] = n_steps
+
+
+def run(model_cls, Y0: np.ndarray, W: np.ndarray, t_eval: np.ndarray, rtol: np.ndarray,
+        atol: np.ndarray, max_angle: float):
+    """Integrate members Y0 (n, 4) with coefficients W (n, 3) and tolerances rtol, atol (n,).
+
+    Returns (y (n, m, 4) NaN after a member stopped, n_samples, status code, t_fail,
+    nfev, n_steps).
+    """
+    terms = get_terms(model_cls)
+    n, m = Y0.shape[0], t_eval.shape[0]
+    out_y = np.empty((n, m, 4))
+    out_n = np.zeros(n, dtype=np.int64)
+    out_code = np.zeros(n, dtype=np.int64)
+    out_tfail = np.full(n, np.nan)
+    out_nfev = np.zeros(n, dtype=np.int64)
+    out_nsteps = np.zeros(n, dtype=np.int64)
+    _kernel(*terms, np.ascontiguousarray(Y0, dtype=float), np.ascontiguousarray(W, dtype=float),
+            np.ascontiguousarray(t_eval, dtype=float), np.ascontiguousarray(rtol, dtype=float),
+            np.ascontiguousarray(atol, dtype=float), float(max_angle), out_y, out_n, out_code,
+            out_tfail, out_nfev, out_nsteps)
+    for i in np.flatnonzero(out_n < m):
+        out_y[i, out_n[i]:] = np.nan
+    return out_y, out_n, out_code, out_tfail, out_nfev, out_nsteps

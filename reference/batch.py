@@ -1,0 +1,526 @@
+"""Batch integration of the analytic models: many initial states and parameter sets at once.
+
+Every member of a batch is integrated with its own DOP853 step sequence (per-member
+error control, as if it were a single ``solve_ivp(method="DOP853")`` run): the
+12-stage 8(5,3) pair of Hairer, Norsett & Wanner (Sec. II.10) with scipy's tableau
+(``scipy.integrate._ivp.dop853_coefficients``), scipy's initial-step choice, error
+norm and step-size controller, its 7th-order dense output (used to sample a common
+``t_eval`` grid), and the same terminal bound event as ``reference.integrate``:
+``g_j(t) = max_angle - |q_j(t)|`` crossing zero downwards stops that member as
+"diverged" at the root ``t_fail`` (located on the dense output to 4 eps) without
+touching the other members.
+
+Two interchangeable backends compute it:
+
+- ``"numba"`` (the ``fast`` extra): a compiled scalar loop per member,
+  ``reference/_batch_numba.py``, whose right-hand side is compiled from the model's
+  own four term functions;
+- ``"numpy"``: the members advance in lock step, one step attempt per member per
+  pass with its own step size (stages vectorized over the batch through the
+  model's ``rhs`` on y of shape (4, n) with coefficients w_k, w_g, w_F of shape (n,));
+  finished, diverged and failed members leave the active set.
+
+``"auto"`` takes numba when it is importable (and the model's terms compile), else numpy.
+The right-hand side of both is Eq. (31) / m L^2 in closed form (``TwoBarColumnModel.rhs``).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.integrate._ivp import dop853_coefficients as _dop
+
+from models.column import ColumnParams, ColumnState, ParameterError, _check_real
+from models.trajectory import DIVERGED, FAILED, OK, Trajectory
+from reference.integrate import DEFAULT_ATOL, DEFAULT_RTOL, ORDER
+from reference.models import MODELS, TwoBarColumnModel, get_model
+
+BACKENDS = ("auto", "numba", "numpy")
+CODE_OK, CODE_DIVERGED, CODE_FAILED = 0, 1, 2
+_STATUS = {CODE_OK: OK, CODE_DIVERGED: DIVERGED, CODE_FAILED: FAILED}
+
+_NS = _dop.N_STAGES                      # 12 stages of the 8th-order step
+_NSE = _dop.N_STAGES_EXTENDED            # 16 with the 3 extra dense-output stages
+_IP = _dop.INTERPOLATOR_POWER            # 7 coefficient rows of the dense output
+SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0   # scipy.integrate._ivp.rk
+ERROR_EXPONENT = -1.0 / 8.0                       # -1 / (error estimator order 7 + 1)
+ROOT_XTOL = 4.0 * np.finfo(float).eps             # brentq xtol = rtol = 4 eps in solve_ivp
+
+
+def numba_available() -> bool:
+    try:
+        import numba  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+# -- the result -------------------------------------------------------------------
+@dataclass(frozen=True)
+class BatchResult:
+    """Samples of n members on one grid.
+
+    t        : (m,) s, the common output grid
+    y        : (n, m, 4) [q1, q2, q1dot, q2dot]; the samples after a member stopped
+               (diverged / failed) are NaN -- use ``n_samples`` or ``trajectory(i)``
+    n_samples: (n,) number of valid leading samples of each member
+    status   : per member "ok" | "diverged" | "failed"; t_fail (n,) s, NaN when ok
+    models, params, states0: what each member integrated
+    nfev, n_steps: (n,) right-hand-side evaluations and accepted steps per member
+    settings : method, order, rtol, atol, max_angle, t_end, backend
+    wall_time: s for the whole batch
+    """
+
+    t: np.ndarray
+    y: np.ndarray
+    n_samples: np.ndarray
+    status: tuple[str, ...]
+    t_fail: np.ndarray
+    message: tuple[str, ...]
+    models: tuple[str, ...]
+    params: tuple[ColumnParams, ...]
+    states0: np.ndarray
+    nfev: np.ndarray
+    n_steps: np.ndarray
+    settings: dict = field(default_factory=dict)
+    wall_time: float = 0.0
+
+    def __len__(self) -> int:
+        return len(self.status)
+
+    @property
+    def ok(self) -> np.ndarray:
+        """(n,) bool: member reached t_end."""
+        return np.array([s == OK for s in self.status])
+
+    def trajectory(self, i: int) -> Trajectory:
+        """Member ``i`` as a ``Trajectory`` (valid samples only; wall time = batch share)."""
+        k = int(self.n_samples[i])
+        y = self.y[i, :k]
+        t_fail = None if math.isnan(self.t_fail[i]) else float(self.t_fail[i])
+        settings = {**self.settings, "n_steps": int(self.n_steps[i]), "nfev": int(self.nfev[i])}
+        return Trajectory(t=self.t[:k], q=y[:, :2], qdot=y[:, 2:], source=self.models[i],
+                          settings=settings, status=self.status[i],
+                          message=self.message[i], t_fail=t_fail,
+                          wall_time=self.wall_time / len(self))
+
+
+# -- input handling ---------------------------------------------------------------
+def _as_list(value, n_field: str, kinds) -> list:
+    if isinstance(value, kinds):
+        return [value]
+    if isinstance(value, np.ndarray) and value.ndim == 2:
+        return list(value)
+    try:
+        return list(value)
+    except TypeError:
+        raise ParameterError(n_field, value, "must be one item or a sequence of them") from None
+
+
+def _model_class(item) -> type[TwoBarColumnModel]:
+    if isinstance(item, str):
+        if item not in MODELS:
+            raise ParameterError("model", item, f"must be one of {', '.join(MODELS)} "
+                                 "or a TwoBarColumnModel subclass")
+        return get_model(item)
+    if isinstance(item, type) and issubclass(item, TwoBarColumnModel):
+        return item
+    raise ParameterError("model", item, f"must be one of {', '.join(MODELS)} "
+                         "or a TwoBarColumnModel subclass")
+
+
+def _state_row(item) -> np.ndarray:
+    if isinstance(item, ColumnState):
+        return item.y
+    row = np.asarray(item, dtype=float).ravel()
+    if row.shape != (4,):
+        raise ParameterError("states", item, "each state must be a ColumnState or "
+                             "[q1, q2, q1dot, q2dot]")
+    return ColumnState(q=(row[0], row[1]), qdot=(row[2], row[3])).y  # validates ranges
+
+
+def _check_t_eval(t_eval) -> np.ndarray:
+    try:
+        t = np.asarray(t_eval, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError("t_eval", t_eval, "must be a 1-D array of times (s)") from None
+    if t.ndim != 1 or t.size < 2 or not np.all(np.isfinite(t)):
+        raise ParameterError("t_eval", t_eval, "must be a 1-D array of >= 2 finite times (s)")
+    if t[0] != 0.0 or not np.all(np.diff(t) > 0.0):
+        raise ParameterError("t_eval", f"[{t[0]:g} .. {t[-1]:g}]",
+                             "must start at 0 and increase strictly (s)")
+    return t
+
+
+def _tolerances(name: str, value, n: int) -> np.ndarray:
+    """rtol / atol: one value or one per member, each in (0, 0.1] as in RunSettings."""
+    values = np.atleast_1d(np.asarray(value, dtype=object))
+    if values.ndim != 1:
+        raise ParameterError(name, value, "must be a number or one number per member")
+    checked = [_check_real(name, v, lower=0.0, upper=0.1) for v in values]
+    return np.array(_broadcast(name, checked, n), dtype=float)
+
+
+def _scalar_or_list(values: np.ndarray):
+    return float(values[0]) if np.all(values == values[0]) else values.tolist()
+
+
+def _broadcast(name: str, items: list, n: int) -> list:
+    if len(items) == n:
+        return items
+    if len(items) == 1:
+        return items * n
+    raise ParameterError(name, f"{len(items)} items", f"must have 1 or {n} items (the batch size)")
+
+
+# -- the numpy backend ------------------------------------------------------------
+# the stage times c_i h of the tableau are not needed: every model is autonomous
+_A, _B, _E3, _E5, _D = _dop.A, _dop.B, _dop.E3, _dop.E5, _dop.D
+
+
+class _SubsetRHS:
+    """The model's vectorized ``rhs`` restricted to some members of the batch."""
+
+    def __init__(self, model_cls, params_list):
+        singles = [model_cls(p) for p in params_list]
+        self.model = model_cls(params_list[0])
+        self.model.params = tuple(params_list)  # array coefficients: many parameter sets
+        self.w = {name: np.array([getattr(s, name) for s in singles])
+                  for name in ("w_k", "w_g", "w_F")}
+
+    def __call__(self, members: np.ndarray, y: np.ndarray) -> np.ndarray:
+        for name, values in self.w.items():
+            setattr(self.model, name, values[members])
+        return self.model.rhs(0.0, y)  # autonomous: t is not used
+
+
+def _rms(v):  # scipy.integrate._ivp.common.norm, per member (rows = components)
+    return np.sqrt(np.sum(v * v, axis=0) / v.shape[0])
+
+
+def _dense(F, y_old, x):
+    """Dop853DenseOutput: nested Horner in x and (1 - x) over F (7, 4, k), then + y_old."""
+    out = np.zeros_like(y_old)
+    for i in range(_IP):
+        out += F[_IP - 1 - i]
+        out *= x if i % 2 == 0 else (1.0 - x)
+    return out + y_old
+
+
+def _integrate_numpy(rhs: _SubsetRHS, Y0, t_eval, RT, AT, max_angle):
+    """Lock-step DOP853 over the members Y0 (n, 4) with tolerances RT, AT (n,)."""
+    n, m = Y0.shape[0], t_eval.shape[0]
+    t_end = t_eval[-1]
+    out_y = np.empty((n, m, 4))
+    out_n = np.zeros(n, dtype=np.int64)
+    code = np.zeros(n, dtype=np.int64)
+    t_fail = np.full(n, np.nan)
+    nfev = np.zeros(n, dtype=np.int64)
+    n_steps = np.zeros(n, dtype=np.int64)
+
+    idx = np.arange(n)                       # batch indices of the active members
+    y = Y0.T.copy()                          # (4, na)
+    f = rhs(idx, y)
+    rtol, atol = RT, AT
+    # select_initial_step (scipy.integrate._ivp.common), error estimator order 7
+    scale = atol + np.abs(y) * rtol
+    d0, d1 = _rms(y / scale), _rms(f / scale)
+    h0 = np.where((d0 < 1e-5) | (d1 < 1e-5), 1e-6, 0.01 * d0 / np.where(d1 > 0, d1, 1.0))
+    h0 = np.minimum(h0, t_end)
+    d2 = _rms((rhs(idx, y + h0 * f) - f) / scale) / h0
+    nfev += 2
+    with np.errstate(divide="ignore"):
+        h1 = np.where((d1 <= 1e-15) & (d2 <= 1e-15), np.maximum(1e-6, h0 * 1e-3),
+                      (0.01 / np.maximum(d1, d2)) ** (1.0 / 8.0))
+    h_abs = np.minimum(np.minimum(100 * h0, h1), t_end)
+    t = np.zeros(n)
+    i_out = np.zeros(n, dtype=np.int64)
+    g_old = max_angle - np.abs(y[:2])
+    rejected = np.zeros(n, dtype=bool)
+
+    with np.errstate(all="ignore"):
+        while idx.size:
+            na = idx.size
+            done = np.zeros(na, dtype=bool)
+            # RungeKutta._step_impl, one attempt per member
+            min_step = 10.0 * np.abs(np.nextafter(t, np.inf) - t)
+            fresh = ~rejected
+            h_abs[fresh] = np.maximum(h_abs[fresh], min_step[fresh])
+            too_small = h_abs < min_step
+            if too_small.any():
+                code[idx[too_small]] = CODE_FAILED
+                t_fail[idx[too_small]] = t[too_small]
+                done |= too_small
+            t_new = np.minimum(t + h_abs, t_end)
+            h = t_new - t
+            h_abs = np.abs(h)
+            K = np.empty((_NSE, 4, na))
+            K[0] = f
+            for s in range(1, _NS):
+                K[s] = rhs(idx, y + np.tensordot(_A[s, :s], K[:s], axes=1) * h)
+            y_new = y + h * np.tensordot(_B, K[:_NS], axes=1)
+            K[_NS] = rhs(idx, y_new)
+            nfev[idx] += _NS
+            scale = AT[idx] + np.maximum(np.abs(y), np.abs(y_new)) * RT[idx]
+            e5 = np.sum((np.tensordot(_E5, K[:_NS + 1], axes=1) / scale) ** 2, axis=0)
+            e3 = np.sum((np.tensordot(_E3, K[:_NS + 1], axes=1) / scale) ** 2, axis=0)
+            err = np.where((e5 == 0) & (e3 == 0), 0.0, h_abs * e5 / np.sqrt((e5 + 0.01 * e3) * 4))
+            accepted = (err < 1.0) & ~done
+            grow = np.where(err == 0.0, MAX_FACTOR,
+                            np.minimum(MAX_FACTOR, SAFETY * err ** ERROR_EXPONENT))
+            grow = np.where(rejected, np.minimum(1.0, grow), grow)
+            shrink = SAFETY * err ** ERROR_EXPONENT
+            shrink = np.where(shrink > MIN_FACTOR, shrink, MIN_FACTOR)   # NaN norm -> 0.2
+            h_abs = h_abs * np.where(accepted, grow, shrink)
+            rejected = ~accepted
+
+            a = np.flatnonzero(accepted)
+            if a.size:
+                t_old, y_old, h_a = t[a], y[:, a], h[a]
+                t[a], y[:, a], f[:, a] = t_new[a], y_new[:, a], K[_NS][:, a]
+                n_steps[idx[a]] += 1
+                g_new = max_angle - np.abs(y_new[:2, a])
+                hit = (g_old[:, a] >= 0.0) & (g_new <= 0.0)
+                g_old[:, a] = g_new
+                hit_any = hit.any(axis=0)
+                i_hi = np.searchsorted(t_eval, t_new[a], side="right")
+                need = np.flatnonzero((i_hi > i_out[a]) | hit_any)
+                if need.size:
+                    d = a[need]
+                    Kd = K[:, :, d]
+                    hd, yd, td = h_a[need], y_old[:, need], t_old[need]
+                    for s in range(_NS + 1, _NSE):
+                        Kd[s] = rhs(idx[d], yd + np.tensordot(_A[s, :s], Kd[:s], axes=1) * hd)
+                    nfev[idx[d]] += _NSE - _NS - 1
+                    dy = y[:, d] - yd
+                    F = np.empty((_IP, 4, d.size))
+                    F[0] = dy
+                    F[1] = hd * Kd[0] - dy
+                    F[2] = 2.0 * dy - hd * (Kd[_NS] + Kd[0])
+                    F[3:] = hd * np.tensordot(_D, Kd, axes=1)
+                    hit_d = hit[:, need]
+                    t_stop = np.where(hit_d.any(axis=0), np.inf, t_new[d])
+                    for jq in (0, 1):  # bisection on the dense output, as brentq to 4 eps
+                        sel = np.flatnonzero(hit_d[jq])
+                        if not sel.size:
+                            continue
+                        Fs, ys_, ts_, hs_ = F[:, :, sel], yd[:, sel], td[sel], hd[sel]
+                        lo, hi = ts_.copy(), t_new[d][sel]
+                        while True:
+                            open_ = hi - lo > ROOT_XTOL * (1.0 + np.abs(hi))
+                            if not open_.any():
+                                break
+                            mid = 0.5 * (lo + hi)
+                            q = _dense(Fs, ys_, (mid - ts_) / hs_)[jq]
+                            inside = max_angle - np.abs(q) > 0.0
+                            lo = np.where(open_ & inside, mid, lo)
+                            hi = np.where(open_ & ~inside, mid, hi)
+                        t_stop[sel] = np.minimum(t_stop[sel], 0.5 * (lo + hi))
+                    lo_i = i_out[d]
+                    hi_i = np.searchsorted(t_eval, t_stop, side="right")
+                    counts = hi_i - lo_i
+                    total = int(counts.sum())
+                    if total:
+                        rep = np.repeat(np.arange(d.size), counts)
+                        gi = (np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts)
+                              + np.repeat(lo_i, counts))
+                        x = (t_eval[gi] - td[rep]) / hd[rep]
+                        vals = _dense(F[:, :, rep], yd[:, rep], x)
+                        out_y[idx[d][rep], gi, :] = vals.T
+                    i_out[d] = hi_i
+                    div = hit_any[need]
+                    if div.any():
+                        code[idx[d[div]]] = CODE_DIVERGED
+                        t_fail[idx[d[div]]] = t_stop[div]
+                        done[d[div]] = True
+                done[a[t_new[a] >= t_end]] = True
+            if done.any():
+                out_n[idx[done]] = i_out[done]
+                keep = ~done
+                idx, y, f, t = idx[keep], y[:, keep], f[:, keep], t[keep]
+                h_abs, rejected = h_abs[keep], rejected[keep]
+                g_old, i_out = g_old[:, keep], i_out[keep]
+    for i in np.flatnonzero(out_n < m):
+        out_y[i, out_n[i]:] = np.nan
+    return out_y, out_n, code, t_fail, nfev, n_steps
+
+
+# -- the entry point --------------------------------------------------------------
+def _resolve_backend(backend: str) -> str:
+    if backend not in BACKENDS:
+        raise ParameterError("backend", backend, f"must be one of {', '.join(BACKENDS)}")
+    if backend == "numba" and not numba_available():
+        raise ParameterError("backend", backend, "needs numba (pip install '.[fast]'); "
+                             "use 'numpy' or 'auto'")
+    if backend == "auto":
+        return "numba" if numba_available() else "numpy"
+    return backend
+
+
+def _run_group(backend, strict, model_cls, params_list, Y0, t_eval, rtol, atol, max_angle):
+    """Integrate one model's members with ``backend``; returns (arrays, backend used).
+
+    With ``strict`` False (backend "auto") a model whose terms numba cannot compile
+    falls back to the numpy backend with a warning.
+    """
+    if backend == "numba":
+        from numba.core.errors import NumbaError
+
+        from reference import _batch_numba
+        W = np.array([[mdl.w_k, mdl.w_g, mdl.w_F] for mdl in (model_cls(p) for p in params_list)])
+        try:
+            return _batch_numba.run(model_cls, Y0, W, t_eval, rtol, atol, max_angle), "numba"
+        except NumbaError as exc:  # a term numba cannot compile: numpy computes the same
+            if strict:
+                raise
+            import warnings
+            warnings.warn(f"numba could not compile model {model_cls.name!r} "
+                          f"({type(exc).__name__}); using the numpy backend", RuntimeWarning)
+    return _integrate_numpy(_SubsetRHS(model_cls, params_list), Y0, t_eval, rtol, atol,
+                            max_angle), "numpy"
+
+
+def integrate_batch(models, params, states, t_eval, *, rtol: float = DEFAULT_RTOL,
+                    atol: float = DEFAULT_ATOL, max_angle: float = math.pi,
+                    backend: str = "auto") -> BatchResult:
+    """Integrate n members (model, parameters, initial state) over [0, t_eval[-1]].
+
+    models : a model name / ``TwoBarColumnModel`` subclass, or one per member
+    params : a ``ColumnParams``, or one per member
+    states : a ``ColumnState`` / [q1, q2, q1dot, q2dot], or one per member (array (n, 4))
+    t_eval : (m,) output grid, starting at 0, strictly increasing; t_end = t_eval[-1]
+    rtol, atol: as ``RunSettings`` (defaults of ``reference.integrate``), or one per member
+    max_angle: rad, the bound of every member (as ``RunSettings.max_angle``)
+    backend: "auto" | "numba" | "numpy"
+
+    Singletons are broadcast to the batch size. Each member follows
+    ``reference.integrate.integrate(model, state, RunSettings(method="DOP853", ...))``:
+    same step control, same bound event, same statuses.
+    """
+    models_l = [_model_class(mdl) for mdl in _as_list(models, "models", (str, type))]
+    params_l = _as_list(params, "params", ColumnParams)
+    for p in params_l:
+        if not isinstance(p, ColumnParams):
+            raise ParameterError("params", p, "each item must be a ColumnParams")
+    states_l = _as_list(states, "states", ColumnState)
+    if (len(states_l) == 4 and not isinstance(states_l[0], ColumnState)
+            and np.ndim(states_l[0]) == 0):
+        states_l = [states_l]                       # a single [q1, q2, q1dot, q2dot]
+    n = max(len(models_l), len(params_l), len(states_l))
+    if n == 0:
+        raise ParameterError("states", states, "the batch must have at least one member")
+    models_l = _broadcast("models", models_l, n)
+    params_l = _broadcast("params", params_l, n)
+    Y0 = np.array([_state_row(s) for s in _broadcast("states", states_l, n)])
+    t_eval = _check_t_eval(t_eval)
+    RT = _tolerances("rtol", rtol, n)
+    AT = _tolerances("atol", atol, n)
+    max_angle = _check_real("max_angle", max_angle, lower=0.0, unit="rad")
+    strict = backend == "numba"
+    backend = _resolve_backend(backend)
+
+    start = time.perf_counter()
+    groups: dict[type, list[int]] = {}
+    for i, cls in enumerate(models_l):
+        groups.setdefault(cls, []).append(i)
+    used, parts = set(), []
+    for cls, members in groups.items():
+        sel = np.array(members)
+        arrays, how = _run_group(backend, strict, cls, [params_l[i] for i in members], Y0[sel],
+                                 t_eval, RT[sel], AT[sel], max_angle)
+        parts.append((sel, arrays))
+        used.add(how)
+    if len(parts) == 1:
+        y, n_samples, codes, t_fail, nfev, n_steps = parts[0][1]
+    else:
+        y, n_samples, codes, t_fail, nfev, n_steps = (
+            np.empty((n,) + a.shape[1:], dtype=a.dtype) for a in parts[0][1])
+        for sel, arrays in parts:
+            for whole, part in zip((y, n_samples, codes, t_fail, nfev, n_steps), arrays):
+                whole[sel] = part
+    # as reference.integrate (truncate_at_first_bad): no kept sample may be non-finite or
+    # beyond the bound; a member with such a sample is cut there and reported diverged
+    kept = np.arange(t_eval.size)[None, :] < n_samples[:, None]
+    finite = np.all(np.isfinite(y), axis=2)
+    inside = np.all(np.abs(np.where(finite[..., None], y[..., :2], 0.0)) <= max_angle, axis=2)
+    bad = kept & ~(finite & inside)
+    reasons = {}
+    for i in np.flatnonzero(bad.any(axis=1)):
+        j = int(np.argmax(bad[i]))
+        reasons[i] = ("non-finite state" if not finite[i, j]
+                      else f"angle beyond the bound |q| <= {max_angle:g} rad")
+        y[i, j:] = np.nan
+        n_samples[i] = j
+        if codes[i] == CODE_OK:
+            codes[i], t_fail[i] = CODE_DIVERGED, t_eval[j]
+        else:
+            reasons.pop(i)
+    status, messages = [], []
+    for i, c in enumerate(codes):
+        st = _STATUS[int(c)]
+        status.append(st)
+        if i in reasons:
+            messages.append(f"{reasons[i]} at t = {t_fail[i]:.6g} s")
+        elif st == DIVERGED:
+            messages.append(f"angle beyond the bound |q| <= {max_angle:g} rad at "
+                            f"t = {t_fail[i]:.6g} s")
+        elif st == FAILED:
+            messages.append(f"DOP853 gave up at t = {t_fail[i]:.6g} s: required step size "
+                            "is less than spacing between numbers")
+        else:
+            messages.append("")
+    settings = {"method": "DOP853", "order": ORDER["DOP853"], "t_end": float(t_eval[-1]),
+                "rtol": _scalar_or_list(RT), "atol": _scalar_or_list(AT), "max_angle": max_angle,
+                "backend": "+".join(sorted(used)), "batch_size": n}
+    return BatchResult(t=t_eval, y=y, n_samples=n_samples, status=tuple(status),
+                       t_fail=t_fail, message=tuple(messages),
+                       models=tuple(cls.name for cls in models_l), params=tuple(params_l),
+                       states0=Y0, nfev=nfev, n_steps=n_steps, settings=settings,
+                       wall_time=time.perf_counter() - start)
+
+
+def integrate_jobs(jobs) -> list[Trajectory]:
+    """Drop-in batch version of ``[integrate(model, state0, settings) for ... in jobs]``.
+
+    ``jobs``: (model instance, ``ColumnState``, ``RunSettings``) triples, as
+    ``crossval.truncation.integrate_jobs`` takes them. Jobs with method DOP853 and an
+    output grid (``settings.dt``) are integrated in batches, one per (grid, max_angle),
+    each member with its own parameters, model, rtol and atol; any other job (another
+    method, or no dt: the solver's own output grid) goes through
+    ``reference.integrate.integrate`` unchanged. Results keep the order of ``jobs``; each
+    Trajectory's settings are those ``integrate`` records, plus ``batch_backend``,
+    ``n_steps`` and ``nfev``.
+    """
+    from dataclasses import replace
+
+    from reference.integrate import integrate
+
+    jobs = list(jobs)
+    out: list[Trajectory | None] = [None] * len(jobs)
+    groups: dict[tuple, list[int]] = {}
+    for i, (model, state0, settings) in enumerate(jobs):
+        grid = settings.output_grid()
+        if (settings.method != "DOP853" or grid is None
+                or not isinstance(model, TwoBarColumnModel)):
+            out[i] = integrate(model, state0, settings)
+            continue
+        groups.setdefault((settings.t_end, settings.dt, settings.max_angle), []).append(i)
+    for (_, _, max_angle), members in groups.items():
+        first = jobs[members[0]][2]
+        rtols = [DEFAULT_RTOL if jobs[i][2].rtol is None else jobs[i][2].rtol for i in members]
+        atols = [DEFAULT_ATOL if jobs[i][2].atol is None else jobs[i][2].atol for i in members]
+        res = integrate_batch([type(jobs[i][0]) for i in members],
+                              [jobs[i][0].params for i in members],
+                              [jobs[i][1] for i in members], first.output_grid(),
+                              rtol=rtols, atol=atols, max_angle=max_angle)
+        for k, i in enumerate(members):
+            settings = jobs[i][2]
+            traj = res.trajectory(k)
+            info = {"method": "DOP853", "order": ORDER["DOP853"], **settings.as_dict(),
+                    "rtol": rtols[k], "atol": atols[k], "batch_backend": res.settings["backend"],
+                    "n_steps": traj.settings["n_steps"], "nfev": traj.settings["nfev"]}
+            out[i] = replace(traj, settings=info)
+    return out

@@ -64,8 +64,9 @@ class BatchResult:
     """Samples of n members on one grid.
 
     t        : (m,) s, the common output grid
-    y        : (n, m, 4) [q1, q2, q1dot, q2dot]; the samples after a member stopped
-               (diverged / failed) are NaN -- use ``n_samples`` or ``trajectory(i)``
+    y        : (n, m, 4) [q1, q2, q1dot, q2dot] as a masked array: the samples after a
+               member stopped (diverged / failed) are masked, never NaN in the output --
+               use ``n_samples`` or ``trajectory(i)``
     n_samples: (n,) number of valid leading samples of each member
     status   : per member "ok" | "diverged" | "failed"; t_fail (n,) s, NaN when ok
     models, params, states0: what each member integrated
@@ -88,6 +89,12 @@ class BatchResult:
     settings: dict = field(default_factory=dict)
     wall_time: float = 0.0
 
+    def __post_init__(self):
+        y = np.asarray(self.y, dtype=float)
+        valid = np.arange(y.shape[1])[None, :] < np.asarray(self.n_samples)[:, None]
+        mask = np.broadcast_to(~valid[:, :, None], y.shape)
+        object.__setattr__(self, "y", np.ma.array(np.where(mask, 0.0, y), mask=mask))
+
     def __len__(self) -> int:
         return len(self.status)
 
@@ -99,7 +106,7 @@ class BatchResult:
     def trajectory(self, i: int) -> Trajectory:
         """Member ``i`` as a ``Trajectory`` (valid samples only; wall time = batch share)."""
         k = int(self.n_samples[i])
-        y = self.y[i, :k]
+        y = np.ma.getdata(self.y[i, :k])
         t_fail = None if math.isnan(self.t_fail[i]) else float(self.t_fail[i])
         settings = {**self.settings, "n_steps": int(self.n_steps[i]), "nfev": int(self.nfev[i])}
         return Trajectory(t=self.t[:k], q=y[:, :2], qdot=y[:, 2:], source=self.models[i],

@@ -83,6 +83,7 @@ def atomic_write(path: Path, writer, mode: str = "w") -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
+        os.chmod(tmp, 0o644)  # mkstemp makes 0600; results are meant to be read by others
         with os.fdopen(fd, mode) as fh:
             writer(fh)
         os.replace(tmp, path)

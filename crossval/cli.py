@@ -93,6 +93,67 @@ def cmd_stability(args) -> int:
     return EXIT_OK
 
 
+def cmd_run(args) -> int:
+    """``crossval run``: validate the suite (exit 2, nothing written), run it, print the summary."""
+    from pathlib import Path
+
+    from crossval.runner import format_summary, run_suite
+    from crossval.suite import SuiteError, load_suite
+
+    if args.jobs is not None and args.jobs < 1:
+        raise UsageError(f"--jobs {args.jobs}: must be an integer >= 1")
+    if args.out is not None and Path(args.out).exists() and not Path(args.out).is_dir():
+        raise UsageError(f"--out {args.out}: exists and is not a directory")
+    try:
+        suite = load_suite(args.suite)
+    except SuiteError as exc:
+        raise UsageError(str(exc)) from None
+    outcome = run_suite(suite, out_dir=args.out, jobs=args.jobs, force=args.force)
+    print(format_summary(outcome))
+    if args.report:
+        try:
+            from crossval.report import build_report
+        except ImportError as exc:
+            print(f"crossval: --report skipped: crossval.report is not available ({exc})",
+                  file=sys.stderr)
+        else:
+            print(f"report: {build_report(outcome.out_dir)}")
+    return EXIT_OK if outcome.passed else EXIT_CHECK_FAILED
+
+
+def cmd_report(args) -> int:
+    """``crossval report``: one self-contained HTML file (+ summary.md) from stored results."""
+    from crossval.report import build_report
+
+    path = build_report(args.results_dir, out=args.out)
+    print(f"crossval: report written to {path} (summary: {path.with_name('summary.md')})")
+    return EXIT_OK
+
+
+def cmd_bench(args) -> int:
+    """``crossval bench``: throughput of the analytic paths, engine costs, suite time split."""
+    from crossval.bench import format_benchmark, run_benchmark
+
+    if args.n is not None and args.n < 1:
+        raise UsageError(f"--n {args.n}: must be an integer >= 1")
+    result = run_benchmark(n=args.n, quick=args.quick, run_json=args.run_json)
+    print(json.dumps(result, indent=2) if args.json else format_benchmark(result))
+    return EXIT_OK
+
+
+def cmd_golden(args) -> int:
+    """``crossval golden``: recompute the truncation regression figures and compare them with
+    the golden file (exit 1 if any moved); ``--update`` rewrites it deliberately."""
+    from crossval.golden import GoldenFileError, format_outcome, run_golden
+
+    try:
+        outcome = run_golden(args.golden, update=args.update)
+    except GoldenFileError as exc:
+        raise UsageError(str(exc)) from None
+    print(format_outcome(outcome))
+    return EXIT_OK if outcome.updated or outcome.passed else EXIT_CHECK_FAILED
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="crossval", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -114,6 +175,40 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--param", action="append", metavar="KEY=VALUE")
     s.add_argument("--json", action="store_true", help="print a JSON object")
     s.set_defaults(func=cmd_stability)
+
+    s = sub.add_parser("bench", help="benchmark: analytic paths (traj/s, x baseline), engine "
+                       "cost per simulated second, suite wall-time split")
+    s.add_argument("--n", type=int, metavar="N", help="batch members (default 1000; --quick 100)")
+    s.add_argument("--quick", action="store_true", help="small sizes (about half a minute)")
+    s.add_argument("--run-json", default="reports/default/run.json", metavar="FILE",
+                   help="run.json of the suite to split (default: reports/default/run.json)")
+    s.add_argument("--json", action="store_true", help="print the measurements as JSON")
+    s.set_defaults(func=cmd_bench)
+
+    s = sub.add_parser("run", help="run a cross-validation suite (TOML) -> results directory")
+    s.add_argument("suite", nargs="?", default=None, metavar="SUITE",
+                   help="a suite file (.toml) or a shipped suite name (default: default)")
+    s.add_argument("--out", metavar="DIR", help="results directory (default: reports/<suite name>)")
+    s.add_argument("--jobs", type=int, metavar="N", help="worker processes (default: the cores)")
+    s.add_argument("--force", action="store_true", help="ignore the cache, rerun every case")
+    s.add_argument("--report", action="store_true", help="build the report afterwards")
+    s.set_defaults(func=cmd_run)
+
+    s = sub.add_parser("report", help="render a results directory as one self-contained HTML "
+                       "file plus summary.md")
+    s.add_argument("results_dir", nargs="?", default="reports/default", metavar="RESULTS_DIR",
+                   help="directory written by `crossval run` (default: reports/default)")
+    s.add_argument("--out", metavar="FILE.html", help="HTML file to write (default: "
+                   "RESULTS_DIR/report.html); summary.md is written beside it")
+    s.set_defaults(func=cmd_report)
+
+    s = sub.add_parser("golden", help="regression figures of truncation accuracy: recompute and "
+                       "compare with the golden file (exit 1 if any moved)")
+    s.add_argument("--update", action="store_true",
+                   help="rewrite the golden file deliberately and print what moved")
+    s.add_argument("--golden", metavar="FILE", default=None,
+                   help="golden file (default: tests/golden/truncation_golden.json)")
+    s.set_defaults(func=cmd_golden)
     return parser
 
 

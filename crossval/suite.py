@@ -1,0 +1,581 @@
+"""Cross-validation suites: a TOML file of cases, checks and study sections, validated.
+
+A suite file (``crossval/suites/*.toml``) reads::
+
+    name = "default"                      # optional; default: the file's stem
+    description = "..."
+
+    [defaults]                            # every key a case may set, except name
+    simulators = ["exact", "paper", "consistent", "linear", "exudyn", "exudyn-tree", "pybullet"]
+    t_end = 10.0                          # s
+    dt_out = 0.01                         # s, output grid of the analytic models and of the metrics
+    max_angle = 1.5                       # rad, a run beyond it is stopped as diverged
+    params = { m = 1.0, L = 1.0, k = 100.0, g = 9.81 }
+    qdot0 = [0.0, 0.0]
+    [defaults.settings.exact]             # per simulator: dt, rtol, atol (+ method for models)
+    rtol = 1e-12
+
+    [[case]]
+    name = "a010_f050_g"                  # [A-Za-z0-9_.-], unique; used as a file name
+    description = "..."
+    params = { load_ratio = 0.5 }         # F in N, or load_ratio = F / flutter load of this column
+    q0 = [0.1, 0.1]                       # rad
+    growth_window = [0.002, 0.1]          # optional, rad: |q| envelope range of the growth fit
+
+    [[checks]]                            # a tolerance on a metric for a pair, all or named cases
+    metric = "max_err"
+    a = "exudyn"                          # the simulator judged
+    b = "exact"                           # its reference
+    max = 1e-4
+    cases = ["a*"]                        # optional: names or glob patterns; default every case
+
+    [truncation]                          # passed to crossval.truncation.run_truncation_study
+    [workprecision]                       # passed to crossval.workprecision.run_workprecision
+
+Case values override ``[defaults]``; ``params`` and ``settings`` merge key by key, and a case
+that sets ``F`` or ``load_ratio`` replaces the default's load. Everything is validated here,
+before any engine starts or any file is written: a bad file raises ``SuiteError`` naming the
+file, the case and the field (and the allowed range, from ``ParameterError``).
+"""
+
+from __future__ import annotations
+
+import fnmatch
+import hashlib
+import math
+import re
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from models.column import ColumnParams, ColumnState, ParameterError, _check_real
+from models.engines import ENGINES
+from models.settings import METHODS, RunSettings
+from crossval.metrics import METRIC_UNITS
+from reference.models import MODELS
+
+#: the shipped suites
+SUITES_DIR = Path(__file__).with_name("suites")
+DEFAULT_SUITE = "default"
+
+#: every simulator a suite may name: the analytic models, then the engine builds
+SIMULATOR_NAMES: tuple[str, ...] = tuple(MODELS) + tuple(ENGINES)
+
+
+_CASE_KEYS = {"name", "description", "simulators", "t_end", "dt_out", "max_angle", "params",
+              "q0", "qdot0", "settings", "growth_window"}
+_DEFAULT_KEYS = _CASE_KEYS - {"name", "description"}
+_TOP_KEYS = {"name", "description", "defaults", "case", "checks", "truncation", "workprecision"}
+_PARAM_KEYS = set(ColumnParams.field_names()) | {"load_ratio"}
+_MODEL_SETTING_KEYS = {"dt", "rtol", "atol", "method"}
+_ENGINE_SETTING_KEYS = {"dt", "rtol", "atol"}
+_CHECK_KEYS = {"metric", "a", "b", "max", "min", "cases"}
+_NAME_RE = re.compile(r"^[A-Za-z0-9_.-]+$")
+
+
+class SuiteError(ValueError):
+    """A bad suite file: names the file, the case (or section) and the field."""
+
+    def __init__(self, file, case: str, field: str, detail: str):
+        self.file, self.case, self.field, self.detail = str(file), case, field, detail
+        super().__init__(f"{file}: {case}: field '{field}': {detail}")
+
+
+# -- the validated objects ----------------------------------------------------
+@dataclass(frozen=True)
+class CaseSpec:
+    """One case, fully resolved: parameters (F in N), initial state, grid and, per simulator,
+    its ``RunSettings``: analytic models output on ``dt_out``; an engine gets ``dt`` only when
+    the suite sets it (for a fixed-step engine it is the step; without it, the engine's own
+    default step; an adaptive engine without it outputs on ``dt_out``, see the runner)."""
+
+    name: str
+    description: str
+    params: ColumnParams
+    flutter_load: float | None      # N, of this column (g included), None if there is none
+    load_ratio: float | None        # F / flutter_load
+    state0: ColumnState
+    t_end: float                    # s
+    dt_out: float                   # s
+    max_angle: float                # rad
+    simulators: tuple[str, ...]
+    settings: dict[str, RunSettings] = field(hash=False)
+    #: rad, |q| envelope range of the growth-rate fit (supercritical cases); None: the
+    #: runner's rule (``crossval.runner.measure_growth``)
+    growth_window: tuple[float, float] | None = None
+
+    def content(self) -> dict[str, Any]:
+        """Plain-data description of everything that determines the case's results."""
+        return {
+            "name": self.name, "params": self.params.as_dict(),
+            "q0": list(self.state0.q), "qdot0": list(self.state0.qdot),
+            "t_end": self.t_end, "dt_out": self.dt_out, "max_angle": self.max_angle,
+            "simulators": list(self.simulators),
+            "settings": {s: self.settings[s].as_dict() for s in self.simulators},
+            "growth_window": None if self.growth_window is None else list(self.growth_window),
+        }
+
+
+@dataclass(frozen=True)
+class Check:
+    """A tolerance: ``min <= metric(a vs b) <= max`` in every case whose name matches ``cases``."""
+
+    metric: str
+    a: str
+    b: str
+    max: float | None = None
+    min: float | None = None
+    cases: tuple[str, ...] | None = None   # glob patterns; None: every case
+    index: int = 0                         # position in the file, for messages
+
+    def applies_to(self, case_name: str) -> bool:
+        return self.cases is None or any(fnmatch.fnmatchcase(case_name, p) for p in self.cases)
+
+    @property
+    def pair(self) -> str:
+        return f"{self.a} vs {self.b}"
+
+    def limit_text(self) -> str:
+        parts = []
+        if self.min is not None:
+            parts.append(f">= {self.min:.3g}")
+        if self.max is not None:
+            parts.append(f"<= {self.max:.3g}")
+        return " and ".join(parts)
+
+    def passes(self, value: float) -> bool:
+        return ((self.max is None or value <= self.max)
+                and (self.min is None or value >= self.min))
+
+
+@dataclass(frozen=True)
+class StudySpec:
+    """A ``[truncation]`` / ``[workprecision]`` section: the column and the study's own config."""
+
+    kind: str
+    params: ColumnParams
+    config: dict = field(hash=False)
+
+
+@dataclass(frozen=True)
+class Suite:
+    name: str
+    description: str
+    path: Path
+    sha256: str
+    cases: tuple[CaseSpec, ...]
+    checks: tuple[Check, ...]
+    truncation: StudySpec | None = None
+    workprecision: StudySpec | None = None
+
+    def case(self, name: str) -> CaseSpec:
+        return next(c for c in self.cases if c.name == name)
+
+
+# -- helpers --------------------------------------------------------------------
+def metric_pairs(simulators) -> list[tuple[str, str]]:
+    """Every (judged, reference) pair that matters, in report order:
+    each engine vs exact (its error bar), engine vs engine, then every other analytic model
+    (paper, consistent, linear) vs exact and vs each engine (truncation errors)."""
+    sims = list(simulators)
+    engines = [s for s in sims if s in ENGINES]
+    models = [s for s in sims if s in MODELS and s != "exact"]
+    has_exact = "exact" in sims
+    pairs: list[tuple[str, str]] = []
+    if has_exact:
+        pairs += [(e, "exact") for e in engines]
+    pairs += [(e2, e1) for i, e1 in enumerate(engines) for e2 in engines[i + 1:]]
+    for m in models:
+        if has_exact:
+            pairs.append((m, "exact"))
+        pairs += [(m, e) for e in engines]
+    return pairs
+
+
+def resolve_suite_path(suite: str | Path | None) -> Path:
+    """A shipped suite name ("default", "smoke") or a path to a TOML file."""
+    if suite is None:
+        suite = DEFAULT_SUITE
+    p = Path(suite)
+    if p.suffix != ".toml" and not p.exists():
+        shipped = SUITES_DIR / f"{suite}.toml"
+        if shipped.exists():
+            return shipped
+        names = ", ".join(sorted(x.stem for x in SUITES_DIR.glob("*.toml")))
+        raise SuiteError(suite, "suite", "SUITE", f"no such file and no shipped suite of that "
+                         f"name; shipped: {names}")
+    if not p.is_file():
+        raise SuiteError(p, "suite", "SUITE", "no such file")
+    return p
+
+
+def _syntax_location(text: str, lineno: int | None, colno: int | None = None) -> tuple[str, str]:
+    """(case, field) around line ``lineno`` of a TOML text that failed to parse.
+
+    The field is the key assigned on that line; when the error sits at the start of a line
+    and the statement before it leaves a bracket open (``q0 = [0.1, 0.1`` on the line
+    before), it is that statement's key."""
+    if not lineno:
+        return "suite", "?"
+    lines = text.splitlines()
+
+    def key_of(line: str) -> str:
+        return line.split("=", 1)[0].strip() if "=" in line else line.strip()
+
+    line = lines[lineno - 1] if 0 < lineno <= len(lines) else ""
+    key = key_of(line)
+    if colno == 1:
+        prev = next((ln for ln in reversed(lines[:lineno - 1])
+                     if ln.strip() and not ln.strip().startswith("#")), "")
+        body = prev.split("#", 1)[0]
+        if body.count("[") > body.count("]") or body.count("{") > body.count("}"):
+            key = key_of(prev)
+    section, case = "suite", None
+    for raw in lines[:lineno - 1]:
+        s = raw.strip()
+        if s.startswith("["):
+            section, case = s, None
+        m = re.match(r'^name\s*=\s*"([^"]*)"', s)
+        if m and section == "[[case]]":
+            case = m.group(1)
+    if section == "[[case]]":
+        where = f"case '{case}'" if case else "a [[case]] (before its name)"
+    else:
+        where = section
+    return where, key or "?"
+
+
+def _type_error(file, where, fieldname, value, want) -> SuiteError:
+    return SuiteError(file, where, fieldname, f"{value!r} ({type(value).__name__}) is not {want}")
+
+
+def _number(file, where, fieldname, value, **bounds) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise _type_error(file, where, fieldname, value, "a number")
+    try:
+        return _check_real(fieldname, value, **bounds)
+    except ParameterError as exc:
+        raise SuiteError(file, where, fieldname, str(exc)) from None
+
+
+def _vector2(file, where, fieldname, value) -> tuple[float, float]:
+    if not isinstance(value, list) or len(value) != 2:
+        raise _type_error(file, where, fieldname, value, "a list of 2 numbers")
+    return tuple(_number(file, where, f"{fieldname}[{i}]", v) for i, v in enumerate(value))
+
+
+def _check_keys(file, where, table, allowed, prefix=""):
+    if not isinstance(table, dict):
+        raise _type_error(file, where, prefix.rstrip(".") or "table", table, "a table")
+    for key in table:
+        if key not in allowed:
+            raise SuiteError(file, where, f"{prefix}{key}", f"unknown key; allowed: "
+                             f"{', '.join(sorted(allowed))}")
+
+
+def _merge(defaults: dict, case: dict) -> dict:
+    """Case over defaults; ``params`` and ``settings`` (and each simulator's) key by key."""
+    out = {k: v for k, v in defaults.items()}
+    for key, value in case.items():
+        if key == "params" and isinstance(value, dict) and isinstance(out.get("params"), dict):
+            base = dict(out["params"])
+            if "F" in value or "load_ratio" in value:
+                base.pop("F", None)
+                base.pop("load_ratio", None)
+            base.update(value)
+            out["params"] = base
+        elif key == "settings" and isinstance(value, dict) and isinstance(out.get("settings"), dict):
+            merged = {s: dict(v) if isinstance(v, dict) else v for s, v in out["settings"].items()}
+            for sim, sv in value.items():
+                if isinstance(sv, dict) and isinstance(merged.get(sim), dict):
+                    merged[sim] = {**merged[sim], **sv}
+                else:
+                    merged[sim] = sv
+            out["settings"] = merged
+        else:
+            out[key] = value
+    return out
+
+
+def _resolve_params(file, where, table) -> tuple[ColumnParams, float | None, float | None]:
+    """params table -> (ColumnParams with F in N, flutter load, load ratio)."""
+    from reference.stability import flutter_load
+
+    _check_keys(file, where, table, _PARAM_KEYS, "params.")
+    if "F" in table and "load_ratio" in table:
+        raise SuiteError(file, where, "params.load_ratio", "give either F (N) or load_ratio "
+                         "(F / flutter load), not both")
+    values = {}
+    for key, val in table.items():
+        if isinstance(val, bool) or not isinstance(val, (int, float)):
+            raise _type_error(file, where, f"params.{key}", val, "a number")
+        values[key] = val
+    ratio = values.pop("load_ratio", None)
+    try:
+        base = ColumnParams(**values)
+    except ParameterError as exc:
+        raise SuiteError(file, where, f"params.{exc.field}", str(exc)) from None
+    fl = flutter_load(base.with_(F=0.0))
+    if ratio is not None:
+        ratio = _number(file, where, "params.load_ratio", ratio, lower=0.0, strict=False)
+        if fl is None:
+            raise SuiteError(file, where, "params.load_ratio", f"load_ratio = {ratio!r}: this "
+                             f"column (gamma = {base.gamma:.4g}) has no flutter load; give F in N")
+        params = base.with_(F=ratio * fl)
+    else:
+        params = base
+        ratio = params.F / fl if fl else None
+    return params, fl, ratio
+
+
+def _resolve_settings(file, where, sims, table, t_end, dt_out, max_angle) -> dict[str, RunSettings]:
+    if not isinstance(table, dict):
+        raise _type_error(file, where, "settings", table, "a table of simulator -> table")
+    for sim in table:
+        if sim not in SIMULATOR_NAMES:
+            raise SuiteError(file, where, f"settings.{sim}", f"unknown simulator; allowed: "
+                             f"{', '.join(SIMULATOR_NAMES)}")
+    out = {}
+    for sim in sims:
+        st = table.get(sim, {})
+        allowed = _MODEL_SETTING_KEYS if sim in MODELS else _ENGINE_SETTING_KEYS
+        _check_keys(file, where, st, allowed, f"settings.{sim}.")
+        kw = {}
+        for key in ("dt", "rtol", "atol"):
+            if key in st:
+                kw[key] = _number(file, where, f"settings.{sim}.{key}", st[key], lower=0.0)
+        if "method" in st:
+            if st["method"] not in METHODS:
+                raise SuiteError(file, where, f"settings.{sim}.method",
+                                 f"{st['method']!r}: must be one of {', '.join(METHODS)}")
+            kw["method"] = st["method"]
+        if sim in MODELS:
+            # the analytic models output on the case's grid; RK4 steps on its own dt
+            if kw.get("method") != "RK4":
+                kw["dt"] = dt_out
+            elif "dt" not in kw:
+                raise SuiteError(file, where, f"settings.{sim}.dt", "method RK4 needs a step dt (s)")
+        try:
+            out[sim] = RunSettings(t_end=t_end, max_angle=max_angle, **kw)
+        except ParameterError as exc:
+            raise SuiteError(file, where, f"settings.{sim}.{exc.field}", str(exc)) from None
+    return out
+
+
+def _build_case(file, raw: dict, defaults: dict, index: int) -> CaseSpec:
+    name = raw.get("name")
+    where = f"case #{index + 1}"
+    if name is None:
+        raise SuiteError(file, where, "name", "missing field (every [[case]] needs a name)")
+    if not isinstance(name, str) or not _NAME_RE.match(name):
+        raise SuiteError(file, where, "name", f"{name!r}: must be a string of letters, digits, "
+                         "'_', '.', '-' (it names the case's files)")
+    where = f"case '{name}'"
+    _check_keys(file, where, raw, _CASE_KEYS)
+    spec = _merge(defaults, raw)
+    for req in ("simulators", "t_end", "dt_out", "q0"):
+        if req not in spec:
+            raise SuiteError(file, where, req, "missing field (set it in the case or in [defaults])")
+    desc = spec.get("description", "")
+    if not isinstance(desc, str):
+        raise _type_error(file, where, "description", desc, "a string")
+    sims = spec["simulators"]
+    if not isinstance(sims, list) or not sims or not all(isinstance(s, str) for s in sims):
+        raise _type_error(file, where, "simulators", sims, "a non-empty list of names")
+    for s in sims:
+        if s not in SIMULATOR_NAMES:
+            raise SuiteError(file, where, "simulators", f"unknown simulator {s!r}; allowed: "
+                             f"{', '.join(SIMULATOR_NAMES)}")
+    if len(set(sims)) != len(sims):
+        raise SuiteError(file, where, "simulators", f"{sims!r} names a simulator twice")
+    t_end = _number(file, where, "t_end", spec["t_end"], lower=0.0, unit="s")
+    dt_out = _number(file, where, "dt_out", spec["dt_out"], lower=0.0, upper=t_end, unit="s")
+    max_angle = _number(file, where, "max_angle", spec.get("max_angle", math.pi), lower=0.0,
+                        unit="rad")
+    params, fl, ratio = _resolve_params(file, where, spec.get("params", {}))
+    q0 = _vector2(file, where, "q0", spec["q0"])
+    qdot0 = _vector2(file, where, "qdot0", spec.get("qdot0", [0.0, 0.0]))
+    try:
+        state0 = ColumnState(q=q0, qdot=qdot0)
+    except ParameterError as exc:
+        raise SuiteError(file, where, exc.field, str(exc)) from None
+    if max(abs(q0[0]), abs(q0[1])) >= max_angle:
+        raise SuiteError(file, where, "q0", f"{list(q0)!r}: must lie inside |q| < max_angle = "
+                         f"{max_angle:g} rad")
+    settings = _resolve_settings(file, where, sims, spec.get("settings", {}), t_end, dt_out,
+                                 max_angle)
+    gw = None
+    if "growth_window" in spec:
+        gw = _vector2(file, where, "growth_window", spec["growth_window"])
+        if not (0.0 <= gw[0] < gw[1] <= max_angle):
+            raise SuiteError(file, where, "growth_window", f"{list(gw)!r}: must be [lo, hi] rad "
+                             f"with 0 <= lo < hi <= max_angle = {max_angle:g}")
+    return CaseSpec(name=name, description=desc, params=params, flutter_load=fl, load_ratio=ratio,
+                    state0=state0, t_end=t_end, dt_out=dt_out, max_angle=max_angle,
+                    simulators=tuple(sims), settings=settings, growth_window=gw)
+
+
+def _build_check(file, raw, index: int, cases: tuple[CaseSpec, ...]) -> Check:
+    where = f"[[checks]] #{index + 1}"
+    _check_keys(file, where, raw, _CHECK_KEYS)
+    for req in ("metric", "a", "b"):
+        if req not in raw:
+            raise SuiteError(file, where, req, "missing field")
+    metric, a, b = raw["metric"], raw["a"], raw["b"]
+    if metric not in METRIC_UNITS:
+        raise SuiteError(file, where, "metric", f"unknown metric {metric!r}; allowed: "
+                         f"{', '.join(METRIC_UNITS)}")
+    for key, sim in (("a", a), ("b", b)):
+        if sim not in SIMULATOR_NAMES:
+            raise SuiteError(file, where, key, f"unknown simulator {sim!r}; allowed: "
+                             f"{', '.join(SIMULATOR_NAMES)}")
+    if "max" not in raw and "min" not in raw:
+        raise SuiteError(file, where, "max", "missing field (a check needs max, min or both)")
+    lim = {k: _number(file, where, k, raw[k]) for k in ("max", "min") if k in raw}
+    patterns = raw.get("cases")
+    if patterns is not None:
+        if isinstance(patterns, str):
+            patterns = [patterns]
+        if not isinstance(patterns, list) or not all(isinstance(p, str) for p in patterns):
+            raise _type_error(file, where, "cases", patterns, "a list of case names or patterns")
+        patterns = tuple(patterns)
+    check = Check(metric=metric, a=a, b=b, cases=patterns, index=index, **lim)
+    targeted = [c for c in cases if check.applies_to(c.name)]
+    if patterns is not None:
+        for p in patterns:
+            if not any(fnmatch.fnmatchcase(c.name, p) for c in cases):
+                raise SuiteError(file, where, "cases", f"{p!r} matches no case")
+    if not any((a, b) in metric_pairs(c.simulators) for c in targeted):
+        raise SuiteError(file, where, "a", f"pair {a} vs {b} is not compared in any case it "
+                         f"targets; compared pairs are each engine vs exact, engine vs engine, "
+                         f"and paper/consistent/linear vs exact and vs each engine")
+    return check
+
+
+#: the study sections: module, run function, config dataclass (when the module has one)
+STUDIES = {
+    "truncation": ("crossval.truncation", "run_truncation_study", "TruncationConfig"),
+    "workprecision": ("crossval.workprecision", "run_workprecision", "WorkPrecisionConfig"),
+}
+
+
+def study_config_class(kind: str):
+    """The study's config dataclass, or None (module not importable or no such class)."""
+    import importlib
+    module, _, cls_name = STUDIES[kind]
+    try:
+        mod = importlib.import_module(module)
+    except ImportError:
+        return None
+    return getattr(mod, cls_name, None)
+
+
+def _study_attr(kind: str, attr: str):
+    import importlib
+    try:
+        return getattr(importlib.import_module(STUDIES[kind][0]), attr, None)
+    except ImportError:
+        return None
+
+
+def _build_study(file, kind: str, raw, defaults: dict) -> StudySpec:
+    """A study section: an optional ``params`` table (merged over ``[defaults].params``) and
+    the study's own config, validated by its config dataclass when the module offers one."""
+    import dataclasses
+    where = f"[{kind}]"
+    if not isinstance(raw, dict):
+        raise _type_error(file, where, kind, raw, "a table")
+    config = {k: v for k, v in raw.items() if k != "params"}
+    table = dict(defaults.get("params", {}))
+    if "params" in raw:
+        if not isinstance(raw["params"], dict):
+            raise _type_error(file, where, "params", raw["params"], "a table")
+        table = _merge({"params": table}, {"params": raw["params"]})["params"]
+    params, _, _ = _resolve_params(file, where, table)
+    cls = study_config_class(kind)
+    defaults_table = _study_attr(kind, "DEFAULT_CONFIG")
+    if cls is None and isinstance(defaults_table, dict):
+        # a dict-configured study: the keys of its DEFAULT_CONFIG, and each value of the same
+        # kind (number, bool, list, string) as the default (None defaults accept anything)
+        _check_keys(file, where, config, set(defaults_table))
+        for key, val in config.items():
+            want = defaults_table[key]
+            if want is None:
+                continue
+            kinds = ((bool,) if isinstance(want, bool) else (int, float)
+                     if isinstance(want, (int, float)) else (list, tuple)
+                     if isinstance(want, (list, tuple)) else (type(want),))
+            if not isinstance(val, kinds) or (isinstance(val, bool) and bool not in kinds):
+                raise _type_error(file, where, key, val, f"of the same kind as the default "
+                                  f"{want!r}")
+    if cls is not None and dataclasses.is_dataclass(cls):
+        allowed = {f.name for f in dataclasses.fields(cls) if f.init} - {"params"}
+        _check_keys(file, where, config, allowed)
+        try:
+            cls(**config)
+        except ParameterError as exc:
+            raise SuiteError(file, where, exc.field, str(exc)) from None
+        except (TypeError, ValueError) as exc:
+            raise SuiteError(file, where, getattr(exc, "field", kind), str(exc)) from None
+    validator = _study_attr(kind, "validate_config")
+    if callable(validator):
+        try:
+            validator(config)
+        except ParameterError as exc:
+            raise SuiteError(file, where, exc.field, str(exc)) from None
+    return StudySpec(kind=kind, params=params, config=config)
+
+
+# -- loading --------------------------------------------------------------------------
+def load_suite(suite: str | Path | None = None) -> Suite:
+    """Read, parse and validate a suite (a shipped name or a path). Raises SuiteError."""
+    path = resolve_suite_path(suite)
+    data = path.read_bytes()
+    try:
+        text = data.decode("utf-8")
+        raw = tomllib.loads(text)
+    except UnicodeDecodeError as exc:
+        raise SuiteError(path, "suite", "?", f"not UTF-8 text: {exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        m = re.search(r"line (\d+), column (\d+)", str(exc))
+        where, key = _syntax_location(text, int(m.group(1)) if m else None,
+                                      int(m.group(2)) if m else None)
+        raise SuiteError(path, where, key, f"TOML syntax error: {exc}") from None
+    return build_suite(raw, path, hashlib.sha256(data).hexdigest())
+
+
+def build_suite(raw: dict, path: Path, sha256: str = "") -> Suite:
+    """Validate a parsed suite; see the module docstring for the schema."""
+    file = path
+    _check_keys(file, "suite", raw, _TOP_KEYS)
+    name = raw.get("name", Path(path).stem)
+    if not isinstance(name, str) or not _NAME_RE.match(name):
+        raise SuiteError(file, "suite", "name", f"{name!r}: must be letters, digits, '_', '.', '-'")
+    desc = raw.get("description", "")
+    if not isinstance(desc, str):
+        raise _type_error(file, "suite", "description", desc, "a string")
+    defaults = raw.get("defaults", {})
+    _check_keys(file, "[defaults]", defaults, _DEFAULT_KEYS)
+    raw_cases = raw.get("case")
+    if not raw_cases:
+        raise SuiteError(file, "suite", "case", "missing field: a suite needs at least one [[case]]")
+    if not isinstance(raw_cases, list):
+        raise _type_error(file, "suite", "case", raw_cases, "an array of tables [[case]]")
+    cases = []
+    for i, rc in enumerate(raw_cases):
+        if not isinstance(rc, dict):
+            raise _type_error(file, f"case #{i + 1}", "case", rc, "a table")
+        c = _build_case(file, rc, defaults, i)
+        if any(c.name == o.name for o in cases):
+            raise SuiteError(file, f"case '{c.name}'", "name", "duplicate case name")
+        cases.append(c)
+    cases = tuple(cases)
+    raw_checks = raw.get("checks", [])
+    if not isinstance(raw_checks, list):
+        raise _type_error(file, "suite", "checks", raw_checks, "an array of tables [[checks]]")
+    checks = tuple(_build_check(file, rc, i, cases) for i, rc in enumerate(raw_checks))
+    studies = {k: _build_study(file, k, raw[k], defaults) for k in ("truncation", "workprecision")
+               if k in raw}
+    return Suite(name=name, description=desc, path=Path(path), sha256=sha256, cases=cases,
+                 checks=checks, **studies)

@@ -64,7 +64,10 @@ def cmd_simulate(args) -> int:
     check_simulator(args.engine)
     params = parse_params(args.param)
     state0 = ColumnState(q=parse_vector("--q0", args.q0), qdot=parse_vector("--qdot0", args.qdot0))
-    settings = RunSettings(t_end=args.t_end, dt=args.dt, rtol=args.rtol)
+    try:
+        settings = RunSettings(t_end=args.t_end, dt=args.dt, rtol=args.rtol)
+    except ParameterError as exc:  # name the flag the user typed
+        raise UsageError(f"--{exc.field.replace('_', '-')}: {exc}") from None
     traj = simulate(args.engine, params, state0, settings)
     if args.out:
         traj.to_csv(args.out)

@@ -523,7 +523,7 @@ def provenance() -> dict:
 
 
 def build_document(specs: Sequence[FigureSpec], fresh: Fresh, probe: Fresh) -> dict:
-    from crossval.runner import jsonable
+    from crossval.serialize import jsonable
     suite, params, cfg = _study_setup()
     tol = assign_tolerances(specs, fresh, probe)
     figures = []
@@ -809,7 +809,7 @@ def stored_values(results_dir: str | Path, golden: dict) -> tuple[dict, dict, li
     tj = root / "truncation.json"
     if tj.is_file():
         study = json.loads(tj.read_text())
-        from crossval.runner import jsonable
+        from crossval.serialize import jsonable
         if jsonable(study.get("config")) != jsonable(golden["sources"]["truncation_config"]):
             notes.append("truncation.json was run with another study config: not compared")
         else:

@@ -56,6 +56,7 @@ from pathlib import Path
 
 import numpy as np
 
+from crossval.serialize import jsonable
 from crossval.suite import STUDIES, CaseSpec, Check, StudySpec, Suite, metric_pairs, study_config_class
 from models.engines import ENGINES
 from models.trajectory import DIVERGED, FAILED, OK, atomic_write
@@ -133,32 +134,6 @@ def case_key(case: CaseSpec, versions: dict, fingerprint: str) -> str:
 def study_key(spec: StudySpec, versions: dict, fingerprint: str) -> str:
     return _sha256_json({"study": spec.kind, "params": spec.params.as_dict(),
                          "config": spec.config, "versions": versions, "code": fingerprint})
-
-
-def jsonable(obj):
-    """Plain JSON data: numpy scalars/arrays to Python, NaN/inf to None, tuples to lists."""
-    if isinstance(obj, dict):
-        return {str(k): jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return jsonable(obj.tolist())
-    if isinstance(obj, (np.bool_, bool)):
-        return bool(obj)
-    if isinstance(obj, (np.integer, int)):
-        return int(obj)
-    if isinstance(obj, (np.floating, float)):
-        x = float(obj)
-        return x if math.isfinite(x) else None
-    if isinstance(obj, complex):
-        return [obj.real, obj.imag]
-    if obj is None or isinstance(obj, str):
-        return obj
-    if hasattr(obj, "as_dict"):
-        return jsonable(obj.as_dict())
-    if isinstance(obj, Path):
-        return str(obj)
-    return str(obj)
 
 
 # -- one case ----------------------------------------------------------------------------

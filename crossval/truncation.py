@@ -34,6 +34,7 @@ from typing import Iterable, Sequence
 import numpy as np
 from scipy.optimize import brentq
 
+from crossval.serialize import jsonable
 from crossval.metrics import (compare, fit_loglog_slope, frequency_estimate, oscillation_amplitude,
                               resample)
 from models.column import ColumnParams, ColumnState, ParameterError, _check_real
@@ -79,23 +80,6 @@ BACKBONE_T_END = 8.0       # s, about 5 periods of the lower mode of the default
 
 
 # -- small helpers ----------------------------------------------------------------
-def _json(x):
-    """numpy scalars/arrays -> Python; NaN/inf -> None (JSON has no NaN)."""
-    if isinstance(x, dict):
-        return {str(k): _json(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_json(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return _json(x.tolist())
-    if isinstance(x, (np.bool_, bool)):
-        return bool(x)
-    if isinstance(x, (np.integer,)):
-        return int(x)
-    if isinstance(x, (float, np.floating)):
-        return float(x) if math.isfinite(x) else None
-    return x
-
-
 def _amplitudes(values, field: str = "amplitudes") -> np.ndarray:
     try:
         a = np.array([float(v) for v in values], dtype=float)
@@ -269,7 +253,7 @@ def amplitude_sweep(params: ColumnParams, amplitudes, models=("paper", "consiste
             "status": status,
             "metrics": {k: [r[k] for r in rows] for k in rows[0]},
         }
-    return _json({
+    return jsonable({
         "params": params.as_dict(), "amplitudes": amps, "shape": shape,
         "qdot0": [0.0, 0.0] if np.isscalar(qdot0) else list(qdot0),
         "t_end": t_end, "rtol": rtol, "atol": "rtol * a", "dt_out": dt_out,
@@ -346,7 +330,7 @@ def backbone(params: ColumnParams, amplitudes, simulators=("exact", "paper", "co
                              "wall_time"), row):
             r[key].append(val)
     omegas = natural_frequencies(params)
-    return _json({
+    return jsonable({
         "params": params.as_dict(), "shape": shape_vec,
         "shape_kind": "mode1" if isinstance(shape, str) else "given",
         "t_end": t_end, "rtol": rtol, "dt_out": dt_out,
@@ -419,7 +403,7 @@ def error_budget(params: ColumnParams, amplitude: float = 0.1, t_end: float = DE
             "reduction_share": reductions[t] / total if total > 0 else None,
             "reduction_fraction_of_paper_error": reductions[t] / e_paper if e_paper > 0 else None,
         }
-    return _json({
+    return jsonable({
         "params": params.as_dict(), "amplitude": a, "shape": shape, "t_end": t_end,
         "rtol": rtol, "dt_out": dt_out, "t_compared": float(grid[-1] - grid[0]),
         "paper_max_err": e_paper,
@@ -512,7 +496,7 @@ def validity_amplitudes(params: ColumnParams, thresholds=(0.01, 0.10), sweep_amp
             entry["amplitude"] = a_star
             entry["rel_err_at_amplitude"] = paper_relative_error(params, a_star, **kw)
         results.append(entry)
-    return _json({
+    return jsonable({
         "params": params.as_dict(), "t_end": t_end, "rtol": rtol, "shape": _shape(shape),
         "a_max": a_max, "sweep_source": sweep_source, "sweep_amplitudes": amps, "sweep_rel_err": rel,
         "rel_err_definition": "max |q_paper - q_exact| / max |q_exact| over both angles, [0, t_end]",
@@ -580,7 +564,7 @@ def run_truncation_study(params: ColumnParams, config: dict | None = None) -> di
             if "paper" in sweep["models"]:
                 rel = [np.nan if v is None else v for v in sweep["models"]["paper"]["rel_err"]]
                 paper_sweep = (sweep["amplitudes"], rel)
-            variants.append(_json({
+            variants.append(jsonable({
                 "name": f"{'g' if grav else 'g0'}_F{frac:g}",
                 "gravity": bool(grav), "load_fraction": float(frac), "flutter_load": F_fl,
                 "params": p.as_dict(),
@@ -596,6 +580,6 @@ def run_truncation_study(params: ColumnParams, config: dict | None = None) -> di
                                      t_end=cfg["backbone_t_end"], rtol=cfg["rtol"],
                                      dt_out=cfg["dt_out"]),
             }))
-    return _json({"config": cfg, "base_params": params.as_dict(), "integrator": integrator_name(),
+    return jsonable({"config": cfg, "base_params": params.as_dict(), "integrator": integrator_name(),
                   "variants": variants,
                   "wall_time": time.perf_counter() - start})

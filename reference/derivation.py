@@ -808,7 +808,8 @@ def measure_effects() -> dict:
           ("flutter load, printed / derived U",
            f"{'none' if F_lit is None else f'{F_lit:.6g} N'} / {first_flutter_load(pe, base):.6g} N"),
           ("divergence load (static loss of stability), printed / derived U",
-           f"{'none' if D_lit is None else f'{D_lit:.6g} N'} / {'none' if D_pe is None else f'{D_pe:.6g} N'}"),
+           f"{'none' if D_lit is None else f'{D_lit:.6g} N'} / "
+           f"{'none' if D_pe is None else f'{D_pe:.6g} N'}"),
           ("linear frequencies at F = 0, printed / derived U",
            f"{w_lit[0]:.5g}, {w_lit[1]:.5g} rad/s / {w_pe[0]:.5g}, {w_pe[1]:.5g} rad/s")]
     m_lit = symbolic_model(lit, p, "paper-literal-U")

@@ -92,7 +92,7 @@ def test_characteristic_polynomial_is_S1(dv):
 
 
 def test_closed_forms_D12(dv):
-    f, gam = D.f_, D.gamma_
+    gam = D.gamma_
     cf = D.stability_closed_forms(dv.eom_exact)
     expected_flutter = {7 / sp.Integer(2) - 2 * gam - sp.sqrt((1 - gam) * (2 - gam)),
                         7 / sp.Integer(2) - 2 * gam + sp.sqrt((1 - gam) * (2 - gam))}

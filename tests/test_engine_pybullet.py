@@ -20,7 +20,7 @@ import models.engines.pybullet_column as pbc
 from models.column import (ColumnParams, ColumnState, ParameterError, follower_direction,
                            node_positions, node_velocities)
 from models.engines import get_engine
-from models.engines.pybullet_column import (MAX_JOINT_VELOCITY, PyBulletColumn,
+from models.engines.pybullet_column import (PyBulletColumn,
                                             PyBulletColumnBuild, absolute_to_joint,
                                             joint_to_absolute, plane_to_world)
 from models.settings import RunSettings

@@ -19,7 +19,6 @@ from crossval.cli import main as cli_main
 from models.column import DEFAULT_COLUMN, ColumnState, follower_direction, mechanical_energy, node_positions
 from models.engines import ENGINES, get_engine
 from models.settings import RunSettings
-from reference.integrate import integrate
 from reference.models import ExactModel
 from reference.stability import flutter_load, linear_matrices, natural_frequencies
 

@@ -78,7 +78,6 @@ def error_vs_exact(tr, ref=None) -> float:
 
 
 # -- convergence ------------------------------------------------------------------
-@pytest.mark.slow
 @pytest.mark.parametrize("name", ENGINE_NAMES)
 def test_observed_order_matches_declared(name):
     """Error vs step (or tolerance) on the canonical run: log-log slope within +-0.3 of the
@@ -100,8 +99,13 @@ def test_observed_order_matches_declared(name):
     assert abs(slope - engine.order) <= 0.3, (
         f"{name}: observed order {slope:.3f} vs declared {engine.order} "
         f"({setting} ladder {ladder}, errors {['%.3e' % e for e in errs]})")
-    # absolute cap: the finest setting of the ladder must reach the issue's floor or better
-    assert errs[-1] <= 1e-3, f"{name}: error {errs[-1]:.3e} rad at {setting}={ladder[-1]:g} is not converging"
+    # absolute cap at the finest setting: for the fixed-step engines dt = 1e-4 s is the setting
+    # of the issue's floors; for the adaptive engine the global error of a tolerance-
+    # proportional controller is C rtol with C ~ 1e2 here (atol = 100 rtol, ~6 periods), so
+    # 1e3 x rtol bounds it with margin
+    cap = FLOORS[name][2] if engine.step_kind == "fixed" else 1e3 * ladder[-1]
+    assert errs[-1] <= cap, (f"{name}: error {errs[-1]:.3e} rad at {setting}={ladder[-1]:g} "
+                             f"exceeds the cap {cap:.1e} rad")
 
 
 @pytest.mark.parametrize("name", ENGINE_NAMES)

@@ -337,17 +337,20 @@ _AXIS_LABEL = {"dt": "step dt (s)", "mean_step": "mean step t_end / n_steps (s)"
                "rtol": "relative tolerance rtol (-)"}
 
 
+def _finished_points(series: list[dict]):
+    """(series, its finished points with an error) for every available series that has some."""
+    for s in series:
+        pts = [p for p in s["points"] if p["status"] == "ok" and p["max_err"]] if s.get("available") else []
+        if pts:
+            yield s, pts
+
+
 def convergence(series: list[dict], floor: float | None, title: str) -> Figure:
     """Error vs step size (left: dt or mean step, s) and vs tolerance (right: rtol), log-log,
     with each series' fitted and declared order in its label."""
     fig, axes = _new((9.6, 4.0), 1, 2)
     left, right = axes[0, 0], axes[0, 1]
-    for s in series:
-        if not s.get("available"):
-            continue
-        pts = [p for p in s["points"] if p["status"] == "ok" and p["max_err"]]
-        if not pts:
-            continue
+    for s, pts in _finished_points(series):
         p_fit = s.get("fitted_order")
         lab = label(s["name"]) + (f": order {p_fit:.2f}" if p_fit is not None else "")
         lab += f" (declared {s['declared_order']:g} in {s['axis'].replace('_', ' ')})"
@@ -375,12 +378,7 @@ def work_precision(series: list[dict], floor: float | None, title: str) -> Figur
     """Max error (rad) vs wall-clock time (s), log-log, every engine and integrator."""
     fig, axes = _new((6.8, 4.6))
     ax = axes[0, 0]
-    for s in series:
-        if not s.get("available"):
-            continue
-        pts = [p for p in s["points"] if p["status"] == "ok" and p["max_err"]]
-        if not pts:
-            continue
+    for s, pts in _finished_points(series):
         x = [p["wall_time"] for p in pts]
         y = [p["max_err"] for p in pts]
         ax.loglog(x, y, **_line_kw(s["name"], marker=True))

@@ -226,6 +226,7 @@ def test_redundant_last_partial_step_lands_on_t_end():
     t_end, dt = 0.1005, 1e-3
     tr = ExudynRedundantColumn().simulate(HALF_FLUTTER, ColumnState(q=Q0),
                                           RunSettings(t_end=t_end, dt=dt))
+    # sample times are k dt: their differences equal dt up to round-off of the products
     assert tr.ok and tr.t[-1] == t_end and np.allclose(np.diff(tr.t[:-1]), dt, rtol=1e-9, atol=0)
     err = np.max(np.abs(tr.q - exact_dense(HALF_FLUTTER, t_end=t_end)(tr.t)[:2].T), axis=1)
     assert err[-1] <= 2 * np.max(err[:-1]), f"last sample error {err[-1]:.3e} vs {np.max(err[:-1]):.3e}"

@@ -357,6 +357,7 @@ def test_flutter_run_stops_as_diverged():
     assert traj.status == "diverged", traj.status
     assert traj.t_fail is not None and traj.t_fail < settings.t_end
     assert np.all(np.abs(traj.q) <= settings.max_angle)
+    # the failing step is the one after the last kept sample; times are k dt: round-off only
     assert np.isclose(traj.t_fail, traj.t[-1] + settings.dt, rtol=0, atol=1e-12)
     assert "bound" in traj.message
 

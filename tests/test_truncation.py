@@ -204,6 +204,7 @@ def test_run_truncation_study_is_json_and_complete():
     text = json.dumps(res, allow_nan=False)          # NaN would not be valid JSON
     assert json.loads(text)["config"]["t_end"] == 1.0
     (v,) = res["variants"]
+    # the same product of the same floats: equal up to one rounding
     assert v["params"]["F"] == pytest.approx(0.5 * flutter_load(DEFAULT_COLUMN), rel=1e-15)
     assert set(v) >= {"amplitude_sweep", "error_budget", "validity", "backbone"}
     assert set(v["backbone"]["simulators"]) == {"exact", "paper", "consistent", "linear"}

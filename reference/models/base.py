@@ -111,6 +111,8 @@ class TwoBarColumnModel(AnalyticModel):
         inv_det = 1.0 / (3.0 - c * c)
         a1 = (r1 - c * r2) * inv_det
         a2 = (3.0 * r2 - c * r1) * inv_det
+        if y.ndim == 1:  # single state: np.array of four scalars is ~5x cheaper than np.stack
+            return np.array((y[2], y[3], a1, a2))
         return np.stack([y[2], y[3], a1, a2])
 
     def rhs_solve(self, t, y):

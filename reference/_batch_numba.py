@@ -118,6 +118,20 @@ def _dense_eval(F, y_old, x, out):
         out[j] += y_old[j]
 
 @numba.njit(cache=True)
+def _stages(cpl, gyr, grv, fol, K, y, h, s_lo, s_hi, wk, wg, wf, ys, tmp):
+    """Runge-Kutta stages s_lo..s_hi-1 into K: K[s] = f(y + h sum_r A[s, r] K[r])."""
+    for s in range(s_lo, s_hi):
+        for j in range(4):
+            acc = 0.0
+            for r in range(s):
+                acc += K[r, j] * _A[s, r]
+            ys[j] = y[j] + acc * h
+        _rhs(cpl, gyr, grv, fol, ys, wk, wg, wf, tmp)
+        for j in range(4):
+            K[s, j] = tmp[j]
+
+
+@numba.njit(cache=True)
 def _integrate_one(cpl, gyr, grv, fol, y0, wk, wg, wf, t_eval, rtol, atol, max_angle,
                    out_y, K, F, work):
     """One member. Returns (n_samples, status code, t_fail, nfev, n_steps)."""
@@ -172,15 +186,7 @@ def _integrate_one(cpl, gyr, grv, fol, y0, wk, wg, wf, t_eval, rtol, atol, max_a
             h_abs = abs(h)
             for j in range(4):
                 K[0, j] = f[j]
-            for s in range(1, _NS):
-                for j in range(4):
-                    acc = 0.0
-                    for r in range(s):
-                        acc += K[r, j] * _A[s, r]
-                    ys[j] = y[j] + acc * h
-                _rhs(cpl, gyr, grv, fol, ys, wk, wg, wf, tmp)
-                for j in range(4):
-                    K[s, j] = tmp[j]
+            _stages(cpl, gyr, grv, fol, K, y, h, 1, _NS, wk, wg, wf, ys, tmp)
             for j in range(4):
                 acc = 0.0
                 for r in range(_NS):
@@ -243,15 +249,7 @@ def _integrate_one(cpl, gyr, grv, fol, y0, wk, wg, wf, t_eval, rtol, atol, max_a
             i_hi += 1
         if i_hi > i_out or hit1 or hit2:
             # -- DOP853._dense_output_impl: three extra stages and the F coefficients
-            for s in range(_NS + 1, _NSE):
-                for j in range(4):
-                    acc = 0.0
-                    for r in range(s):
-                        acc += K[r, j] * _A[s, r]
-                    ys[j] = y_old[j] + acc * h
-                _rhs(cpl, gyr, grv, fol, ys, wk, wg, wf, tmp)
-                for j in range(4):
-                    K[s, j] = tmp[j]
+            _stages(cpl, gyr, grv, fol, K, y_old, h, _NS + 1, _NSE, wk, wg, wf, ys, tmp)
             nfev += _NSE - _NS - 1
             for j in range(4):
                 dy = y[j] - y_old[j]

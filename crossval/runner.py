@@ -341,6 +341,17 @@ def _execute(task):
 
 
 # -- storage -------------------------------------------------------------------------------
+def _read_record(path: Path, key: str) -> dict | None:
+    """The ``record`` of a cache file whose ``key`` equals ``key``; None if missing or stale."""
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    if data.get("key") != key:
+        return None
+    return data.get("record") or {}
+
+
 def _write_json(path: Path, obj) -> None:
     text = json.dumps(jsonable(obj), indent=1, sort_keys=False)
     atomic_write(path, lambda fh: fh.write(text + "\n"))
@@ -403,13 +414,8 @@ class ResultsDir:
 
     def load_case(self, name: str, key: str) -> dict | None:
         """The cached record of case ``name`` if its key matches and its trajectories exist."""
-        try:
-            data = json.loads(self.case_record(name).read_text())
-        except (OSError, ValueError):
-            return None
-        rec = data.get("record") or {}
-        if (data.get("key") != key or rec.get("status") == CASE_ERROR
-                or not self.case_npz(name).is_file()):
+        rec = _read_record(self.case_record(name), key)
+        if rec is None or rec.get("status") == CASE_ERROR or not self.case_npz(name).is_file():
             return None
         return rec
 
@@ -418,12 +424,9 @@ class ResultsDir:
         _write_json(self.case_record(name), {"key": key, "record": payload["record"]})
 
     def load_study(self, kind: str, key: str) -> dict | None:
-        try:
-            data = json.loads(self.study_record(kind).read_text())
-        except (OSError, ValueError):
-            return None
-        rec = data.get("record") or {}
-        if data.get("key") != key or rec.get("status") != "ok" or not self.study_result(kind).is_file():
+        """The cached record of study ``kind`` if its key matches, it finished and its file exists."""
+        rec = _read_record(self.study_record(kind), key)
+        if rec is None or rec.get("status") != "ok" or not self.study_result(kind).is_file():
             return None
         return rec
 

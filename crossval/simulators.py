@@ -19,14 +19,6 @@ def check_simulator(name: str, field: str = "engine") -> str:
     return name
 
 
-def resolve_settings(name: str, settings: RunSettings) -> RunSettings:
-    """The settings ``name`` will really use (engine defaults filled in)."""
-    check_simulator(name)
-    if name in ENGINES:
-        return get_engine(name)().resolve(settings)
-    return settings
-
-
 def simulate(name: str, params: ColumnParams, state0: ColumnState,
              settings: RunSettings, **engine_options) -> Trajectory:
     """Simulate the column with the analytic model or engine ``name``."""

@@ -190,12 +190,6 @@ def ziegler_flutter_load(params: ColumnParams) -> float:
     return (3.5 - math.sqrt(2.0)) * params.k / params.L
 
 
-def dead_load_buckling_load(params: ColumnParams) -> float:
-    """Euler buckling load (N) of the same column under a *dead* vertical tip load at g = 0,
-    ((3 - sqrt 5)/2) k/L: the static load the follower load is usually compared with."""
-    return (3.0 - math.sqrt(5.0)) / 2.0 * params.k / params.L
-
-
 @dataclass(frozen=True)
 class ModalSummary:
     """Linear modal data at one load: frequencies (rad/s) and growth rates (1/s)."""

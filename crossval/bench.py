@@ -225,7 +225,7 @@ def suite_time_split(run: dict) -> dict:
             "met": (harness / capacity <= TARGET_HARNESS_SHARE) if capacity > 0 else None}
 
 
-def _suite(run_json: Path) -> dict:
+def suite_timing(run_json: Path) -> dict:
     run_json = Path(run_json)
     if not run_json.is_file():
         return {"available": False, "reason": f"{run_json} not found: run `crossval run` first"}
@@ -247,7 +247,7 @@ def run_benchmark(n: int | None = None, quick: bool = False,
            "quick": quick,
            "analytic": _analytic(int(n), SUBSET_QUICK if quick else SUBSET_DEFAULT),
            "engines": _engines(ENGINE_T_END_QUICK if quick else ENGINE_T_END),
-           "suite": _suite(Path(run_json))}
+           "suite": suite_timing(Path(run_json))}
     out["wall_time"] = time.perf_counter() - start
     return out
 

@@ -8,10 +8,14 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 
 from models.column import ColumnParams, ColumnState, ParameterError
 
 EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+#: the golden file of the regression tests, relative to the project root (the directory the
+#: commands are run from, as the default results directory reports/default)
+DEFAULT_GOLDEN_FILE = Path("tests") / "golden" / "truncation_golden.json"
 
 
 class UsageError(Exception):
@@ -209,8 +213,9 @@ def build_parser() -> argparse.ArgumentParser:
                        "compare with the golden file (exit 1 if any moved)")
     s.add_argument("--update", action="store_true",
                    help="rewrite the golden file deliberately and print what moved")
-    s.add_argument("--golden", metavar="FILE", default=None,
-                   help="golden file (default: tests/golden/truncation_golden.json)")
+    s.add_argument("--golden", metavar="FILE", default=str(DEFAULT_GOLDEN_FILE),
+                   help=f"golden file (default: {DEFAULT_GOLDEN_FILE}, relative to the "
+                   "current directory: the project root)")
     s.set_defaults(func=cmd_golden)
     return parser
 

@@ -1,12 +1,13 @@
 """Regression figures of truncation accuracy: compute them, compare them with the golden file,
 rewrite it deliberately.
 
-The golden file (``tests/golden/truncation_golden.json``, written only by
+The golden file (the path is always passed in: the CLI's default is
+``tests/golden/truncation_golden.json`` of the project, written only by
 ``crossval golden --update``) holds, for a canonical set of cases, figures of five groups:
 
 suite      per-case metrics of the shipped default suite (``crossval/suites/default.toml``),
            computed exactly as ``crossval run`` computes them: the suite's own case resolution,
-           the settings each simulator gets there (``crossval.runner._settings_for``) and
+           the settings each simulator gets there (``crossval.runner.simulator_settings``) and
            ``crossval.metrics.compare`` on the common grid of step ``dt_out``. ``max_err`` of
            ``paper`` and ``consistent`` vs ``exact`` in nine cases (amplitudes 0.01-0.5 rad,
            loads 0-0.95 x flutter, g on/off, one with initial rates); in the canonical case
@@ -47,8 +48,6 @@ from typing import Iterable, Sequence
 from models.column import ParameterError
 from models.trajectory import OK, atomic_write
 
-#: the golden file shipped with the tests
-GOLDEN_FILE = Path(__file__).resolve().parents[1] / "tests" / "golden" / "truncation_golden.json"
 SCHEMA_VERSION = 1
 
 #: the suite whose cases and truncation study the figures are taken from
@@ -123,7 +122,7 @@ def _study_setup():
     if suite.truncation is None:
         raise ParameterError("suite", SUITE, "must have a [truncation] section (the golden "
                              "sweep, budget and validity figures are those of its study)")
-    return suite, suite.truncation.params, tr._merge_config(suite.truncation.config)
+    return suite, suite.truncation.params, tr.resolve_config(suite.truncation.config)
 
 
 def study_variants(params, cfg) -> list[tuple[str, object]]:
@@ -228,7 +227,7 @@ def _case_hash(case, sims) -> str:
 
 def _suite_figures(specs, probe: bool, out: Fresh) -> None:
     from crossval.metrics import common_grid, compare
-    from crossval.runner import _settings_for
+    from crossval.runner import simulator_settings
     from crossval.simulators import simulate
     from crossval.suite import load_suite
     from reference.models import MODELS
@@ -253,7 +252,7 @@ def _suite_figures(specs, probe: bool, out: Fresh) -> None:
             if name not in case.simulators:
                 errors[name] = f"{name} is not a simulator of case {case_name}"
                 continue
-            settings = _settings_for(case, name)
+            settings = simulator_settings(case, name)
             if probe:
                 settings = replace(settings, rtol=PROBE_RTOL, atol=PROBE_ATOL)
             try:
@@ -325,7 +324,7 @@ def _study_figures(specs, probe: bool, out: Fresh) -> None:
                 for m, d in sweep["models"].items():
                     ok = ["ok" if s1 == "ok" and s2 == "ok" else "stopped"
                           for s1, s2 in zip(d["status"], sweep["exact_status"])]
-                    d.update(tr._fit_order(sweep["amplitudes"], d["max_err"], d["rel_err"],
+                    d.update(tr.fit_error_order(sweep["amplitudes"], d["max_err"], d["rel_err"],
                                            cfg["rtol"], ok))
         for s in sweep_specs:
             out.values[s.id] = sweep_figure(sweep, s)
@@ -548,7 +547,7 @@ def build_document(specs: Sequence[FigureSpec], fresh: Fresh, probe: Fresh) -> d
     })
 
 
-def load_golden(path: str | Path = GOLDEN_FILE) -> dict:
+def load_golden(path: str | Path) -> dict:
     path = Path(path)
     try:
         doc = json.loads(path.read_text())
@@ -563,7 +562,7 @@ def load_golden(path: str | Path = GOLDEN_FILE) -> dict:
     return doc
 
 
-def write_golden(doc: dict, path: str | Path = GOLDEN_FILE) -> Path:
+def write_golden(doc: dict, path: str | Path) -> Path:
     """Write the golden file atomically (temp file + rename)."""
     import os
     text = json.dumps(doc, indent=1) + "\n"
@@ -599,7 +598,7 @@ class FigureCheck:
         return abs(self.new - self.golden)
 
 
-def _fmt(v) -> str:
+def fmt_figure(v) -> str:
     return "null" if v is None else f"{v:.10g}"
 
 
@@ -631,23 +630,23 @@ def compare_figures(golden: dict, values: dict, details: dict | None = None,
         g = entries.get(fid)
         if g is None:
             out.append(FigureCheck(fid, fid, "?", "", None, new, 0.0, 0.0, False,
-                                   f"{fid}: {source} {_fmt(new)} is not in the golden file "
+                                   f"{fid}: {source} {fmt_figure(new)} is not in the golden file "
                                    f"(regenerate it deliberately: crossval golden --update)"))
             continue
         rel, abs_ = float(g["tolerance"]["rel"]), float(g["tolerance"]["abs"])
         ok = within(g["value"], new, rel, abs_)
         head = f"{g['figure']} [case {g['case']}] ({fid})"
         if ok:
-            msg = f"{head}: golden {_fmt(g['value'])}, {source} {_fmt(new)}: within tolerance"
+            msg = f"{head}: golden {fmt_figure(g['value'])}, {source} {fmt_figure(new)}: within tolerance"
         elif g["value"] is None or new is None:
             why = det.get("reason") or ""
-            msg = (f"{head}: golden {_fmt(g['value'])}, {source} {_fmt(new)}: the figure went "
+            msg = (f"{head}: golden {fmt_figure(g['value'])}, {source} {fmt_figure(new)}: the figure went "
                    f"from {'undefined' if g['value'] is None else 'a number'} to "
                    f"{'undefined' if new is None else 'a number'}" + (f" ({why})" if why else ""))
         else:
             allowed = abs_ + rel * abs(g["value"])
             d = abs(new - g["value"])
-            msg = (f"{head}: golden {_fmt(g['value'])} {g['unit']}, {source} {_fmt(new)} "
+            msg = (f"{head}: golden {fmt_figure(g['value'])} {g['unit']}, {source} {fmt_figure(new)} "
                    f"{g['unit']}: |{source} - golden| = {d:.3g} > allowed {allowed:.3g} "
                    f"(abs {abs_:.3g} + rel {rel:.3g} x |golden|; moved by "
                    f"{d / allowed if allowed else math.inf:.3g} x the tolerance). "
@@ -717,11 +716,11 @@ class GoldenOutcome:
         return not self.moved
 
 
-def run_golden(path: str | Path | None = None, update: bool = False,
+def run_golden(path: str | Path, update: bool = False,
                specs: Sequence[FigureSpec] | None = None) -> GoldenOutcome:
     """Recompute the golden figures and compare them with the golden file; with ``update``,
     rewrite the file (atomically) and report what moved relative to the previous one."""
-    path = Path(path) if path is not None else GOLDEN_FILE
+    path = Path(path)
     start = time.perf_counter()
     if not update:
         golden = load_golden(path)
@@ -766,7 +765,7 @@ def format_outcome(outcome: GoldenOutcome) -> str:
         for c in rows:
             tol = (f"<= {c.abs:.2g} abs" if c.id.startswith("through/") else
                    f"{c.abs:.2g} + {c.rel:.2g} rel")
-            lines.append(f"{c.id:<{w_fig}}  {_fmt(c.golden):>16}  {_fmt(c.new):>16}  "
+            lines.append(f"{c.id:<{w_fig}}  {fmt_figure(c.golden):>16}  {fmt_figure(c.new):>16}  "
                          f"{tol:>22}  {'ok' if c.passed else 'MOVED'}")
     moved = outcome.moved
     if moved:

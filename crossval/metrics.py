@@ -30,7 +30,7 @@ import numpy as np
 from scipy.interpolate import CubicHermiteSpline
 from scipy.stats import linregress
 
-from models.column import ParameterError, _check_real
+from models.column import ParameterError, check_real
 from models.trajectory import Trajectory
 
 #: the metric names of ``compare`` with their units, in the order reports list them
@@ -107,7 +107,7 @@ def resample(traj: Trajectory, t_grid) -> Resampled:
 
 def common_grid(trajs: Sequence[Trajectory], dt: float) -> np.ndarray:
     """Uniform grid of step ``dt`` (s) over the time span all ``trajs`` cover (end included)."""
-    dt_checked = _check_real("dt", dt, lower=0.0, unit="s")
+    dt_checked = check_real("dt", dt, lower=0.0, unit="s")
     if not trajs:
         raise ParameterError("trajs", trajs, "must hold at least one trajectory")
     start = max(float(tr.t[0]) for tr in trajs)

@@ -273,7 +273,7 @@ _INLINE = [
 ]
 
 
-def _inline(text: str) -> str:
+def inline_html(text: str) -> str:
     """Escape, then code spans, bold, italics; links keep their text only (no href)."""
     parts = re.split(r"(`[^`]*`)", text)
     out = []
@@ -308,7 +308,7 @@ def markdown_to_html(md: str, heading_offset: int = 2) -> str:
 
     def flush():
         if para:
-            out.append(f"<p>{_inline(' '.join(para))}</p>")
+            out.append(f"<p>{inline_html(' '.join(para))}</p>")
             para.clear()
 
     while i < len(lines):
@@ -328,7 +328,7 @@ def markdown_to_html(md: str, heading_offset: int = 2) -> str:
         if m:
             flush()
             level = min(len(m.group(1)) + heading_offset, 6)
-            out.append(f"<h{level}>{_inline(m.group(2))}</h{level}>")
+            out.append(f"<h{level}>{inline_html(m.group(2))}</h{level}>")
             i += 1
             continue
         if s.startswith("|") and i + 1 < len(lines) and re.match(r"^\|?\s*:?-{2,}", lines[i + 1].strip()):
@@ -339,8 +339,8 @@ def markdown_to_html(md: str, heading_offset: int = 2) -> str:
             while j < len(lines) and lines[j].strip().startswith("|"):
                 rows.append(_table_row(lines[j]))
                 j += 1
-            th = "".join(f"<th>{_inline(c)}</th>" for c in head)
-            body = "".join("<tr>" + "".join(f"<td>{_inline(c)}</td>" for c in r) + "</tr>"
+            th = "".join(f"<th>{inline_html(c)}</th>" for c in head)
+            body = "".join("<tr>" + "".join(f"<td>{inline_html(c)}</td>" for c in r) + "</tr>"
                            for r in rows)
             out.append(f'<div class="scroll" style="overflow-x:auto"><table class="md">'
                        f"<thead><tr>{th}</tr></thead><tbody>{body}</tbody></table></div>")
@@ -362,14 +362,14 @@ def markdown_to_html(md: str, heading_offset: int = 2) -> str:
                 else:
                     break
                 j += 1
-            out.append(f"<{tag}>" + "".join(f"<li>{_inline(it)}</li>" for it in items) + f"</{tag}>")
+            out.append(f"<{tag}>" + "".join(f"<li>{inline_html(it)}</li>" for it in items) + f"</{tag}>")
             i = j
             continue
         if not s:
             flush()
         elif s.startswith(">"):
             flush()
-            out.append(f"<blockquote>{_inline(s.lstrip('> '))}</blockquote>")
+            out.append(f"<blockquote>{inline_html(s.lstrip('> '))}</blockquote>")
         else:
             para.append(s)
         i += 1

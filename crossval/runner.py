@@ -185,7 +185,7 @@ def _sim_info(traj, wall: float) -> dict:
             "n_samples": int(len(traj.t)), "settings": jsonable(traj.settings)}
 
 
-def _settings_for(case: CaseSpec, name: str):
+def simulator_settings(case: CaseSpec, name: str):
     """The settings handed to simulator ``name``: the suite's; an adaptive engine without a
     ``dt`` gets the case's output grid (for a fixed-step engine dt would be its step, so a
     fixed-step engine without ``dt`` keeps its own default step)."""
@@ -235,7 +235,7 @@ def run_case(case: CaseSpec) -> dict:
     for name in case.simulators:
         t0 = time.perf_counter()
         try:
-            traj = simulate(name, case.params, case.state0, _settings_for(case, name))
+            traj = simulate(name, case.params, case.state0, simulator_settings(case, name))
         except Exception as exc:  # an engine that raises: error for this simulator only
             sims[name] = {"status": SIM_ERROR, "message": f"{type(exc).__name__}: {exc}",
                           "traceback": traceback.format_exc(limit=4), "t_fail": None,

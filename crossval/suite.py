@@ -49,7 +49,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from models.column import ColumnParams, ColumnState, ParameterError, _check_real
+from models.column import ColumnParams, ColumnState, ParameterError, check_real
 from models.engines import ENGINES
 from models.settings import METHODS, RunSettings
 from crossval.metrics import METRIC_UNITS
@@ -254,7 +254,7 @@ def _number(file, where, fieldname, value, **bounds) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise _type_error(file, where, fieldname, value, "a number")
     try:
-        return _check_real(fieldname, value, **bounds)
+        return check_real(fieldname, value, **bounds)
     except ParameterError as exc:
         raise SuiteError(file, where, fieldname, str(exc)) from None
 

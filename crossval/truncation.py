@@ -37,7 +37,7 @@ from scipy.optimize import brentq
 from crossval.serialize import jsonable
 from crossval.metrics import (compare, fit_loglog_slope, frequency_estimate, oscillation_amplitude,
                               resample)
-from models.column import ColumnParams, ColumnState, ParameterError, _check_real
+from models.column import ColumnParams, ColumnState, ParameterError, check_real
 from models.settings import RunSettings
 from models.trajectory import Trajectory
 from reference.models import MODELS, ExactModel, PaperModel, TwoBarColumnModel, get_model
@@ -188,7 +188,7 @@ def hybrid_model(restored: Iterable[str]) -> type[PaperModel]:
 
 
 # -- amplitude sweep ----------------------------------------------------------------
-def _fit_order(amps, max_err, rel_err, rtol, status) -> dict:
+def fit_error_order(amps, max_err, rel_err, rtol, status) -> dict:
     """Fit err ~ a^p on the small-amplitude range (see FIT_* above)."""
     amps, max_err, rel_err = (np.asarray(v, dtype=float) for v in (amps, max_err, rel_err))
     floor = FIT_REL_FLOOR_FACTOR * rtol
@@ -215,14 +215,14 @@ def amplitude_sweep(params: ColumnParams, amplitudes, models=("paper", "consiste
 
     For every a: the ``crossval.metrics.compare`` metrics of model vs exact over
     [0, t_end] (max_err, rel_max_err, freq_shift_rel, ...). Per model: the observed order
-    p of max_err ~ a^p fitted on the small-amplitude range (``_fit_order``) and the
+    p of max_err ~ a^p fitted on the small-amplitude range (``fit_error_order``) and the
     predicted ``error_order()`` (cubic truncation missing a cubic term: 3; complete cubic:
     5; linear: 3). Runs use DOP853 at ``rtol`` with atol = rtol * a.
     """
     amps = _amplitudes(amplitudes)
     shape = _shape(shape)
-    t_end = _check_real("t_end", t_end, lower=0.0, unit="s")
-    rtol = _check_real("rtol", rtol, lower=0.0, upper=1e-6)
+    t_end = check_real("t_end", t_end, lower=0.0, unit="s")
+    rtol = check_real("rtol", rtol, lower=0.0, upper=1e-6)
     for name in models:
         if name not in MODELS or name == "exact":
             raise ParameterError("models", name, "must be analytic models other than exact: "
@@ -247,7 +247,7 @@ def amplitude_sweep(params: ColumnParams, amplitudes, models=("paper", "consiste
         rel = [r["rel_max_err"] for r in rows]
         out_models[n] = {
             "predicted_order": instances[n].error_order(),
-            **_fit_order(amps, max_err, rel, rtol, both_ok),
+            **fit_error_order(amps, max_err, rel, rtol, both_ok),
             "max_err": max_err,
             "rel_err": rel,
             "status": status,
@@ -292,7 +292,7 @@ def backbone(params: ColumnParams, amplitudes, simulators=("exact", "paper", "co
     eng_amps = amps if engine_amplitudes is None else _amplitudes(engine_amplitudes,
                                                                   "engine_amplitudes")
     shape_vec = lowest_mode_shape(params) if isinstance(shape, str) and shape == "mode1" else _shape(shape)
-    t_end = _check_real("t_end", t_end, lower=0.0, unit="s")
+    t_end = check_real("t_end", t_end, lower=0.0, unit="s")
     from models.engines import ENGINES
     for name in simulators:
         if name not in MODELS and name not in ENGINES:
@@ -368,7 +368,7 @@ def error_budget(params: ColumnParams, amplitude: float = 0.1, t_end: float = DE
     With g = 0 the self-weight terms vanish from both models, the gravity hybrid *is* the
     paper model, and its reduction and shares are exactly 0.
     """
-    a = _check_real("amplitude", amplitude, lower=0.0, upper=np.pi, unit="rad")
+    a = check_real("amplitude", amplitude, lower=0.0, upper=np.pi, unit="rad")
     shape = _shape(shape)
     start = time.perf_counter()
     st, s = _state(a, shape, qdot0), _settings(t_end, rtol, a, dt_out)
@@ -454,8 +454,8 @@ def validity_amplitudes(params: ColumnParams, thresholds=(0.01, 0.10), sweep_amp
     cannot be excluded). None when the threshold is not reached at a <= a_max, or already
     exceeded at the smallest sweep amplitude (``below_sweep``).
     """
-    thresholds = [float(_check_real("thresholds", v, lower=0.0, upper=10.0)) for v in thresholds]
-    a_max = _check_real("a_max", a_max, lower=0.0, upper=np.pi, unit="rad")
+    thresholds = [float(check_real("thresholds", v, lower=0.0, upper=10.0)) for v in thresholds]
+    a_max = check_real("a_max", a_max, lower=0.0, upper=np.pi, unit="rad")
     start = time.perf_counter()
     kw = dict(t_end=t_end, rtol=rtol, shape=shape, qdot0=qdot0, dt_out=dt_out)
     if sweep is not None:
@@ -526,14 +526,16 @@ DEFAULT_CONFIG: dict = {
 }
 
 
-def _merge_config(config: dict | None) -> dict:
+def resolve_config(config: dict | None) -> dict:
+    """``DEFAULT_CONFIG`` updated with ``config`` (unknown keys and load fractions outside
+    [0, 1) raise ParameterError): the configuration the study runs with."""
     cfg = copy.deepcopy(DEFAULT_CONFIG)
     for key, val in (config or {}).items():
         if key not in cfg:
             raise ParameterError("config", key, "unknown key; allowed: " + ", ".join(cfg))
         cfg[key] = val
     for frac in cfg["load_fractions"]:
-        if _check_real("load_fractions", frac, lower=0.0, strict=False, upper=1.0) >= 1.0:
+        if check_real("load_fractions", frac, lower=0.0, strict=False, upper=1.0) >= 1.0:
             raise ParameterError("load_fractions", frac, "must be >= 0 and < 1 (below flutter)")
     return cfg
 
@@ -545,7 +547,7 @@ def run_truncation_study(params: ColumnParams, config: dict | None = None) -> di
     F = fraction * flutter_load of that g (so F is below the flutter load and the linear
     modes are real). Returns the JSON-able content of ``truncation.json``.
     """
-    cfg = _merge_config(config)
+    cfg = resolve_config(config)
     start = time.perf_counter()
     engines: list[str] = []
     if cfg["include_engines"]:

@@ -36,7 +36,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from models.column import DEFAULT_COLUMN, ColumnParams, ColumnState, ParameterError, _check_real
+from models.column import DEFAULT_COLUMN, ColumnParams, ColumnState, ParameterError, check_real
 from models.settings import RunSettings
 from models.trajectory import Trajectory
 
@@ -70,7 +70,7 @@ def _ladder(field_name: str, values, *, upper: float | None = None) -> tuple[flo
         raise ParameterError(field_name, values, "must be a list of positive numbers") from None
     if not vals:
         raise ParameterError(field_name, values, "must be a non-empty list of positive numbers")
-    return tuple(_check_real(field_name, v, lower=0.0, upper=upper) for v in vals)
+    return tuple(check_real(field_name, v, lower=0.0, upper=upper) for v in vals)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -107,9 +107,9 @@ class WorkPrecisionConfig:
 
     def __post_init__(self):
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731
-        set_("t_end", _check_real("t_end", self.t_end, lower=0.0, unit="s"))
+        set_("t_end", check_real("t_end", self.t_end, lower=0.0, unit="s"))
         if self.load_ratio is not None:
-            set_("load_ratio", _check_real("load_ratio", self.load_ratio, lower=0.0,
+            set_("load_ratio", check_real("load_ratio", self.load_ratio, lower=0.0,
                                            strict=False, upper=1.0))
         ColumnState(q=self.q0, qdot=self.qdot0)  # validates both vectors
         set_("q0", tuple(float(v) for v in self.q0))
@@ -131,7 +131,7 @@ class WorkPrecisionConfig:
         set_("dop853_rtols", _ladder("dop853_rtols", self.dop853_rtols, upper=0.1))
         set_("radau_rtols", _ladder("radau_rtols", self.radau_rtols, upper=0.1))
         set_("rk4_dts", _ladder("rk4_dts", self.rk4_dts, upper=self.t_end))
-        set_("dt_out", _check_real("dt_out", self.dt_out, lower=0.0, upper=self.t_end, unit="s"))
+        set_("dt_out", check_real("dt_out", self.dt_out, lower=0.0, upper=self.t_end, unit="s"))
         if isinstance(self.repeats, bool) or not isinstance(self.repeats, int) or self.repeats < 1:
             raise ParameterError("repeats", self.repeats, "must be an integer >= 1")
 

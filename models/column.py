@@ -33,7 +33,7 @@ class ParameterError(ValueError):
         super().__init__(f"{field} = {value!r} is out of range: {allowed}")
 
 
-def _check_real(field: str, value, *, lower: float | None = None, strict: bool = True,
+def check_real(field: str, value, *, lower: float | None = None, strict: bool = True,
                 upper: float | None = None, unit: str = "") -> float:
     """Return ``value`` as float or raise ParameterError naming ``field`` and the range."""
     lo = "" if lower is None else (f"> {lower:g}" if strict else f">= {lower:g}")
@@ -85,7 +85,7 @@ class ColumnParams:
 
     def __post_init__(self):
         for f in fields(self):
-            object.__setattr__(self, f.name, _check_real(f.name, getattr(self, f.name),
+            object.__setattr__(self, f.name, check_real(f.name, getattr(self, f.name),
                                                          **self._RANGES[f.name]))
 
     # -- dimensionless groups -------------------------------------------------
@@ -153,7 +153,7 @@ class ColumnState:
             if len(vals) != 2:
                 raise ParameterError(name, vec, "must be a vector of 2 numbers")
             checked = tuple(
-                _check_real(f"{name}{i + 1}", v, lower=None if bound is None else -bound,
+                check_real(f"{name}{i + 1}", v, lower=None if bound is None else -bound,
                             strict=False, upper=bound, unit=unit)
                 for i, v in enumerate(vals))
             object.__setattr__(self, name, checked)

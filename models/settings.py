@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from models.column import ParameterError, _check_real
+from models.column import ParameterError, check_real
 
 #: integrators available for the analytic models
 METHODS = ("DOP853", "Radau", "RK45", "RK4")
@@ -31,20 +31,20 @@ class RunSettings:
     max_angle: float = math.pi
 
     def __post_init__(self):
-        object.__setattr__(self, "t_end", _check_real("t_end", self.t_end, lower=0.0, unit="s"))
+        object.__setattr__(self, "t_end", check_real("t_end", self.t_end, lower=0.0, unit="s"))
         if self.dt is not None:
-            dt = _check_real("dt", self.dt, lower=0.0, unit="s")
+            dt = check_real("dt", self.dt, lower=0.0, unit="s")
             if dt > self.t_end:
                 raise ParameterError("dt", self.dt, f"must be > 0 and <= t_end = {self.t_end:g} s")
             object.__setattr__(self, "dt", dt)
         if self.rtol is not None:
-            object.__setattr__(self, "rtol", _check_real("rtol", self.rtol, lower=0.0, upper=0.1))
+            object.__setattr__(self, "rtol", check_real("rtol", self.rtol, lower=0.0, upper=0.1))
         if self.atol is not None:
-            object.__setattr__(self, "atol", _check_real("atol", self.atol, lower=0.0, upper=0.1))
+            object.__setattr__(self, "atol", check_real("atol", self.atol, lower=0.0, upper=0.1))
         if self.method not in METHODS:
             raise ParameterError("method", self.method, f"must be one of {', '.join(METHODS)}")
         object.__setattr__(self, "max_angle",
-                           _check_real("max_angle", self.max_angle, lower=0.0, unit="rad"))
+                           check_real("max_angle", self.max_angle, lower=0.0, unit="rad"))
 
     def output_grid(self):
         """Uniform grid 0, dt, 2 dt, ..., t_end (t_end included) or None."""

@@ -8,6 +8,7 @@ with NaN.
 
 from __future__ import annotations
 
+import math
 import os
 import tempfile
 from dataclasses import dataclass, field
@@ -95,19 +96,40 @@ def atomic_write(path: Path, writer, mode: str = "w") -> None:
         raise
 
 
-def truncate_at_first_bad(t, y, max_angle: float):
-    """Split raw samples at the first non-finite or out-of-bound sample.
+def bad_state_reason(y, max_angle: float) -> str:
+    """Why one state [q1, q2, q1dot, q2dot] may not be kept: "non-finite state", "angle
+    beyond the bound |q| <= max_angle rad", or "" when it is good. The per-step form of
+    ``truncate_at_first_bad`` for engines that stop stepping at the first bad state."""
+    q1, q2, w1, w2 = y
+    if not (math.isfinite(q1) and math.isfinite(q2) and math.isfinite(w1) and math.isfinite(w2)):
+        return "non-finite state"
+    if abs(q1) > max_angle or abs(q2) > max_angle:
+        return f"angle beyond the bound |q| <= {max_angle:g} rad"
+    return ""
 
-    Returns (t_good, y_good, t_fail or None, reason).
-    """
-    t = np.asarray(t, dtype=float)
+
+def first_bad_sample(y, max_angle: float) -> tuple[int | None, str]:
+    """(index, reason) of the first non-finite or out-of-bound sample of y (m, 4), or
+    (None, "") when every sample is good."""
     y = np.asarray(y, dtype=float)
     finite = np.all(np.isfinite(y), axis=1)
     inside = np.all(np.abs(np.where(finite[:, None], y[:, :2], 0.0)) <= max_angle, axis=1)
     good = finite & inside
     if good.all():
-        return t, y, None, ""
+        return None, ""
     i = int(np.argmin(good))
-    reason = ("non-finite state" if not finite[i]
-              else f"angle beyond the bound |q| <= {max_angle:g} rad")
+    return i, ("non-finite state" if not finite[i]
+               else f"angle beyond the bound |q| <= {max_angle:g} rad")
+
+
+def truncate_at_first_bad(t, y, max_angle: float):
+    """Split raw samples t (m,), y (m, 4) at the first non-finite or out-of-bound sample.
+
+    Returns (t_good, y_good, t_fail or None, reason).
+    """
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    i, reason = first_bad_sample(y, max_angle)
+    if i is None:
+        return t, y, None, ""
     return t[:i], y[:i], float(t[i]), reason

@@ -30,23 +30,18 @@ import math
 
 import numba
 import numpy as np
-from scipy.integrate._ivp import dop853_coefficients as _dop
 
-#: status codes written by the kernel (mapped to models.trajectory statuses by the caller)
-CODE_OK, CODE_DIVERGED, CODE_FAILED = 0, 1, 2
+# the tableau, controller constants and status codes: written once for both backends
+from reference.dop853 import (CODE_DIVERGED, CODE_FAILED, CODE_OK, ERROR_EXPONENT,
+                              INTERPOLATOR_POWER, MAX_FACTOR, MIN_FACTOR, N_STAGES,
+                              N_STAGES_EXTENDED, ROOT_XTOL, SAFETY)
+from reference.dop853 import A as _A
+from reference.dop853 import B as _B
+from reference.dop853 import D as _D
+from reference.dop853 import E3 as _E3
+from reference.dop853 import E5 as _E5
 
-_NS = _dop.N_STAGES            # 12 stages of the 8th-order step
-_NSE = _dop.N_STAGES_EXTENDED   # 16 with the 3 extra dense-output stages
-_IP = _dop.INTERPOLATOR_POWER   # 7 coefficient rows of the dense output
-_A = np.ascontiguousarray(_dop.A, dtype=float)
-_B = np.ascontiguousarray(_dop.B, dtype=float)
-_E3 = np.ascontiguousarray(_dop.E3, dtype=float)
-_E5 = np.ascontiguousarray(_dop.E5, dtype=float)
-_D = np.ascontiguousarray(_dop.D, dtype=float)
-
-SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0   # scipy.integrate._ivp.rk
-ERROR_EXPONENT = -1.0 / 8.0                       # -1 / (error_estimator_order + 1)
-ROOT_XTOL = 4.0 * np.finfo(float).eps             # brentq xtol = rtol = 4 eps in solve_ivp
+_NS, _NSE, _IP = N_STAGES, N_STAGES_EXTENDED, INTERPOLATOR_POWER
 
 TERM_NAMES = ("coupling", "gyroscopic", "gravity", "follower")
 _SIG_SCALAR = numba.types.float64(numba.types.float64, numba.types.float64)

@@ -31,23 +31,22 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.integrate._ivp import dop853_coefficients as _dop
-
-from models.column import ColumnParams, ColumnState, ParameterError, _check_real
-from models.trajectory import DIVERGED, FAILED, OK, Trajectory
+from models.column import ColumnParams, ColumnState, ParameterError, check_real
+from models.trajectory import DIVERGED, FAILED, OK, Trajectory, first_bad_sample
+from reference.dop853 import (CODE_DIVERGED, CODE_FAILED, CODE_OK, ERROR_EXPONENT,
+                              INTERPOLATOR_POWER, MAX_FACTOR, MIN_FACTOR, N_STAGES,
+                              N_STAGES_EXTENDED, ROOT_XTOL, SAFETY)
+from reference.dop853 import A as _A
+from reference.dop853 import B as _B
+from reference.dop853 import D as _D
+from reference.dop853 import E3 as _E3
+from reference.dop853 import E5 as _E5
 from reference.integrate import DEFAULT_ATOL, DEFAULT_RTOL, ORDER
 from reference.models import MODELS, TwoBarColumnModel, get_model
 
 BACKENDS = ("auto", "numba", "numpy")
-CODE_OK, CODE_DIVERGED, CODE_FAILED = 0, 1, 2
 _STATUS = {CODE_OK: OK, CODE_DIVERGED: DIVERGED, CODE_FAILED: FAILED}
-
-_NS = _dop.N_STAGES                      # 12 stages of the 8th-order step
-_NSE = _dop.N_STAGES_EXTENDED            # 16 with the 3 extra dense-output stages
-_IP = _dop.INTERPOLATOR_POWER            # 7 coefficient rows of the dense output
-SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0   # scipy.integrate._ivp.rk
-ERROR_EXPONENT = -1.0 / 8.0                       # -1 / (error estimator order 7 + 1)
-ROOT_XTOL = 4.0 * np.finfo(float).eps             # brentq xtol = rtol = 4 eps in solve_ivp
+_NS, _NSE, _IP = N_STAGES, N_STAGES_EXTENDED, INTERPOLATOR_POWER
 
 
 def numba_available() -> bool:
@@ -167,7 +166,7 @@ def _tolerances(name: str, value, n: int) -> np.ndarray:
     values = np.atleast_1d(np.asarray(value, dtype=object))
     if values.ndim != 1:
         raise ParameterError(name, value, "must be a number or one number per member")
-    checked = [_check_real(name, v, lower=0.0, upper=0.1) for v in values]
+    checked = [check_real(name, v, lower=0.0, upper=0.1) for v in values]
     return np.array(_broadcast(name, checked, n), dtype=float)
 
 
@@ -185,7 +184,6 @@ def _broadcast(name: str, items: list, n: int) -> list:
 
 # -- the numpy backend ------------------------------------------------------------
 # the stage times c_i h of the tableau are not needed: every model is autonomous
-_A, _B, _E3, _E5, _D = _dop.A, _dop.B, _dop.E3, _dop.E5, _dop.D
 
 
 class _SubsetRHS:
@@ -425,7 +423,7 @@ def integrate_batch(models, params, states, t_eval, *, rtol: float = DEFAULT_RTO
     t_eval = _check_t_eval(t_eval)
     RT = _tolerances("rtol", rtol, n)
     AT = _tolerances("atol", atol, n)
-    max_angle = _check_real("max_angle", max_angle, lower=0.0, unit="rad")
+    max_angle = check_real("max_angle", max_angle, lower=0.0, unit="rad")
     strict = backend == "numba"
     backend = _resolve_backend(backend)
 
@@ -450,21 +448,16 @@ def integrate_batch(models, params, states, t_eval, *, rtol: float = DEFAULT_RTO
                 whole[sel] = part
     # as reference.integrate (truncate_at_first_bad): no kept sample may be non-finite or
     # beyond the bound; a member with such a sample is cut there and reported diverged
-    kept = np.arange(t_eval.size)[None, :] < n_samples[:, None]
-    finite = np.all(np.isfinite(y), axis=2)
-    inside = np.all(np.abs(np.where(finite[..., None], y[..., :2], 0.0)) <= max_angle, axis=2)
-    bad = kept & ~(finite & inside)
     reasons = {}
-    for i in np.flatnonzero(bad.any(axis=1)):
-        j = int(np.argmax(bad[i]))
-        reasons[i] = ("non-finite state" if not finite[i, j]
-                      else f"angle beyond the bound |q| <= {max_angle:g} rad")
+    for i in range(n):
+        j, reason = first_bad_sample(y[i, :n_samples[i]], max_angle)
+        if j is None:
+            continue
         y[i, j:] = np.nan
         n_samples[i] = j
         if codes[i] == CODE_OK:
             codes[i], t_fail[i] = CODE_DIVERGED, t_eval[j]
-        else:
-            reasons.pop(i)
+            reasons[i] = reason
     status, messages = [], []
     for i, c in enumerate(codes):
         st = _STATUS[int(c)]

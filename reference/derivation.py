@@ -568,7 +568,7 @@ def _claim(equation, part, printed, derived, holds: bool, note="", erratum=None)
                    None if holds else erratum, "")
 
 
-def _total_degree(expr) -> int:
+def total_degree(expr) -> int:
     return max(sp.Poly(t, *ALL_COORDS).total_degree() for t in sp.Add.make_args(sp.expand(expr)))
 
 
@@ -614,7 +614,7 @@ def compare_with_paper() -> tuple[Finding, ...]:
     out.append(_compare("(8)", "T", pr["(8)"], T4,
                         note="equal to the 4th-order series of the exact T = m L^2/2 "
                              "[3 q1'^2 + q2'^2 + 2 q1' q2' cos(q1 - q2)]"))
-    deg8 = _total_degree(pr["(8)"])
+    deg8 = total_degree(pr["(8)"])
     out.append(_claim(
         "(8)", "text of Sec. 3.3: 'we neglect terms of higher order than third'",
         "energies truncated above third order", f"Eq. (8) keeps terms of total degree {deg8} "

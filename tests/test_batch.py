@@ -250,7 +250,7 @@ def test_trajectory_never_holds_nan_and_reports_the_stop():
 
 # -- the benchmark's bookkeeping (the benchmark itself measures; tests never time) ---------
 def test_suite_time_split_known_answer(tmp_path):
-    from crossval.bench import _suite, suite_time_split
+    from crossval.bench import suite_timing, suite_time_split
 
     run = {"wall_time": 100.0, "jobs": 2, "studies": {"truncation": {"wall_time": 60.0}},
            "cases": [
@@ -267,7 +267,7 @@ def test_suite_time_split_known_answer(tmp_path):
     assert split["harness"] == 60.0 and split["harness_share"] == 0.3 and split["met"] is False
     assert split["in_case_harness"] == 110.0 - 80.0
     assert (split["n_cases"], split["n_cached"]) == (3, 1)
-    missing = _suite(tmp_path / "run.json")
+    missing = suite_timing(tmp_path / "run.json")
     assert not missing["available"] and "run `crossval run` first" in missing["reason"]
 
 

@@ -51,7 +51,7 @@ def test_consistent_truncation_is_D9_as_written(dv):
 def test_consistent_truncation_keeps_exactly_the_terms_up_to_third_order(dv):
     """D9 = D7 + O(5): the neglected remainder starts at fifth order (odd EOM, no 4th order)."""
     assert D.lowest_order(dv.eom_exact - dv.eom_consistent) == 5
-    degrees = {D._total_degree(t) for row in dv.eom_consistent for t in sp.Add.make_args(row)}
+    degrees = {D.total_degree(t) for row in dv.eom_consistent for t in sp.Add.make_args(row)}
     assert degrees == {1, 3}, f"D9 term degrees {degrees}"
 
 

@@ -17,22 +17,14 @@ from scipy.integrate import solve_ivp
 
 from models.column import (DEFAULT_COLUMN, ColumnParams, ColumnState, ParameterError,
                            follower_direction, mechanical_energy, node_positions, node_velocities)
-from models.engines.exudyn_redundant import ExudynRedundantColumn, _RedundantModel
-from models.engines.exudyn_tree import ExudynTreeColumn, _TreeModel, _T
+from models.engines.exudyn_redundant import ExudynRedundantColumn, RedundantModel
+from models.engines.exudyn_tree import ExudynTreeColumn, TreeModel, T_JOINT_TO_PAPER
 from models.settings import RunSettings
 from reference.models import ExactModel
 from reference.stability import flutter_load, natural_frequencies
 
 Q0 = (0.1, 0.1)
 HALF_FLUTTER = DEFAULT_COLUMN.with_(F=0.5 * flutter_load(DEFAULT_COLUMN))
-
-
-def exact_dense(params, q0=Q0, qdot0=(0.0, 0.0), t_end=10.0):
-    """``exact`` at rtol 1e-13 with DOP853's dense output (error ~1e-12 rad)."""
-    sol = solve_ivp(ExactModel(params).rhs, (0.0, t_end), ColumnState(q=q0, qdot=qdot0).y,
-                    method="DOP853", rtol=1e-13, atol=1e-15, dense_output=True)
-    assert sol.success, sol.message
-    return sol.sol
 
 
 # -- the implicit scheme has no numerical damping -------------------------------------
@@ -111,7 +103,7 @@ HAND_CHECKED = [
 ]
 
 
-@pytest.mark.parametrize("model_cls", [_RedundantModel, _TreeModel], ids=["exudyn", "exudyn-tree"])
+@pytest.mark.parametrize("model_cls", [RedundantModel, TreeModel], ids=["exudyn", "exudyn-tree"])
 @pytest.mark.parametrize("q,B_hand,C_hand", HAND_CHECKED)
 def test_exudyn_positions_match_hand_checked_configurations(model_cls, q, B_hand, C_hand):
     """Exudyn's own B and C (node / marker positions) for a state given in the paper's angles
@@ -135,7 +127,7 @@ def test_exudyn_positions_match_hand_checked_configurations(model_cls, q, B_hand
     np.testing.assert_allclose(qdot_back, qdot, rtol=0, atol=1e-12, err_msg=f"qdot round trip at {q}")
     import exudyn as exu
     vB_ref, vC_ref = node_velocities(q[0], q[1], qdot[0], qdot[1], L_TEST)
-    if model_cls is _RedundantModel:
+    if model_cls is RedundantModel:
         v = [model.mbs.GetNodeOutput(n, exu.OutputVariableType.Velocity)[:2]
              for n in (model.node_AB, model.node_BC)]
     else:
@@ -158,7 +150,7 @@ def test_tree_generalized_tip_force_is_JT_f(tip_load):
     tau = engine.generalized_tip_force(params, ColumnState(q=q))
     L = params.L
     dC_dq = L * np.array([[math.cos(q[0]), math.cos(q[1])], [-math.sin(q[0]), -math.sin(q[1])]])
-    J_theta = dC_dq @ _T
+    J_theta = dC_dq @ T_JOINT_TO_PAPER
     want = J_theta.T @ (params.F * follower_direction(q[1]))
     np.testing.assert_allclose(tau, want, rtol=0, atol=1e-12 * params.F * L,
                                err_msg=f"generalized tip force ({tip_load})")
@@ -219,7 +211,7 @@ def test_runs_are_quiet_and_write_no_files(tmp_path, monkeypatch, capfd):
 
 
 # -- fixed-step output grid --------------------------------------------------------------------
-def test_redundant_last_partial_step_lands_on_t_end():
+def test_redundant_last_partial_step_lands_on_t_end(exact_dense):
     """t_end not a multiple of dt: the run ends with one shorter step exactly at t_end; its
     error is of the size of the full steps' (at most twice the largest earlier error, as the
     error grows smoothly along the run)."""
@@ -233,7 +225,7 @@ def test_redundant_last_partial_step_lands_on_t_end():
 
 
 # -- adaptive tree: tolerance, dense output -----------------------------------------------------
-def test_tree_order_in_tolerance_and_floor():
+def test_tree_order_in_tolerance_and_floor(exact_dense):
     """rtol ladder 1e-4 ... 1e-12 over the canonical 10 s run: slope within +-0.15 of the
     declared order 1 (tolerance proportionality of DOPRI5 with local extrapolation; measured
     0.97), and the issue's floor, 1e-8 rad at rtol 1e-12 (measured 7e-10)."""
@@ -250,7 +242,7 @@ def test_tree_order_in_tolerance_and_floor():
     assert errs[-1] <= 1e-8, f"floor: {errs[-1]:.3e} rad at rtol 1e-12"
 
 
-def test_tree_dense_output_adds_no_visible_error():
+def test_tree_dense_output_adds_no_visible_error(exact_dense):
     """The quintic Hermite interpolation onto the output grid has error O(h^6), below the
     integration error: the error on a 0.01 s grid is at most 1.5x the error at the accepted
     steps themselves (measured 1.00-1.05x for rtol 1e-6 ... 1e-12)."""
@@ -302,7 +294,7 @@ def test_bad_tip_load_raises(cls):
 
 # -- the redundant engine's study ladder (slow) ------------------------------------------------
 @pytest.mark.slow
-def test_redundant_order_over_the_study_ladder():
+def test_redundant_order_over_the_study_ladder(exact_dense):
     """dt ladder 1e-3 ... 1e-4 of the module docstring: slope within +-0.1 of the declared
     order 2 (trapezoidal rule; measured 2.00), and the floor 1e-5 rad at dt = 1e-4."""
     engine = ExudynRedundantColumn()

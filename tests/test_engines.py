@@ -8,7 +8,6 @@ load that makes the problem non-conservative: the follower force.
 
 from __future__ import annotations
 
-import functools
 import math
 
 import numpy as np
@@ -19,7 +18,6 @@ from crossval.cli import main as cli_main
 from models.column import DEFAULT_COLUMN, ColumnState, follower_direction, mechanical_energy, node_positions
 from models.engines import ENGINES, get_engine
 from models.settings import RunSettings
-from reference.models import ExactModel
 from reference.stability import flutter_load, linear_matrices, natural_frequencies
 
 ENGINE_NAMES = list(ENGINES)
@@ -46,18 +44,6 @@ def assert_close(name: str, field: str, case: str, got, want, atol: float, t=Non
                              f"got {got[i]:.12g}, want {want[i]:.12g}, |diff| = {err[i]:.3e} > {atol:.3e}")
 
 
-@functools.lru_cache(maxsize=None)
-def exact_reference(params=PARAMS, q0=Q0, t_end=T_END):
-    """``exact`` at rtol 1e-13 with DOP853's dense output (order-7 interpolant): its error,
-    ~1e-12 rad, is far below any engine's, so it can be evaluated on any engine's grid."""
-    from scipy.integrate import solve_ivp
-    y0 = ColumnState(q=q0).y
-    sol = solve_ivp(ExactModel(params).rhs, (0.0, t_end), y0, method="DOP853", rtol=1e-13,
-                    atol=1e-15, dense_output=True)
-    assert sol.success, sol.message
-    return sol.sol
-
-
 def run(name, setting=None, value=None, params=PARAMS, q0=Q0, qdot0=(0.0, 0.0), t_end=T_END,
         dt_out=OUT_DT, **engine_options):
     engine = get_engine(name)(**engine_options)
@@ -71,19 +57,19 @@ def run(name, setting=None, value=None, params=PARAMS, q0=Q0, qdot0=(0.0, 0.0), 
     return engine, tr
 
 
-def error_vs_exact(tr, ref=None) -> float:
-    """max |q - q_exact| over both angles and all samples of the run."""
-    ref = ref or exact_reference()
+def error_vs_exact(tr, ref) -> float:
+    """max |q - q_exact| over both angles and all samples of the run (``ref``: the dense
+    reference of ``tests/conftest.py``)."""
     return float(np.max(np.abs(tr.q - ref(tr.t)[:2].T)))
 
 
 # -- convergence ------------------------------------------------------------------
 @pytest.mark.parametrize("name", ENGINE_NAMES)
-def test_observed_order_matches_declared(name):
+def test_observed_order_matches_declared(name, exact_dense):
     """Error vs step (or tolerance) on the canonical run: log-log slope within +-0.3 of the
     order the engine declares; the errors must also stay below an absolute cap."""
     engine = get_engine(name)()
-    ref = exact_reference()
+    ref = exact_dense(PARAMS, Q0, t_end=T_END)
     if engine.step_kind == "fixed":
         ladder = [4e-4, 2e-4, 1e-4]  # s
         setting = "dt"
@@ -109,13 +95,13 @@ def test_observed_order_matches_declared(name):
 
 
 @pytest.mark.parametrize("name", ENGINE_NAMES)
-def test_accuracy_floor(name):
+def test_accuracy_floor(name, exact_dense):
     """Issue 3 floors on the canonical run: exudyn-tree at rtol 1e-12 within 1e-8 rad,
     exudyn at dt = 1e-4 s within 1e-5 rad, pybullet at dt = 1e-4 s within 2e-4 rad."""
     setting, value, floor = FLOORS[name]
     _, tr = run(name, setting, value)
     assert tr.ok, f"{name}: {tr.status} {tr.message}"
-    err = error_vs_exact(tr, exact_reference())
+    err = error_vs_exact(tr, exact_dense(PARAMS, Q0, t_end=T_END))
     assert err <= floor, f"{name} at {setting}={value:g}: max |q - q_exact| = {err:.3e} rad > floor {floor:g}"
 
 
@@ -203,10 +189,10 @@ def test_tip_force_points_from_C_to_B(name, q):
 
 
 @pytest.mark.parametrize("name", ENGINE_NAMES)
-def test_dead_load_changes_the_trajectory(name):
+def test_dead_load_changes_the_trajectory(name, exact_dense):
     """Replace the follower force by a dead load of fixed direction: the trajectory changes by
     far more than the engine's own error, while the follower version matches ``exact``."""
-    ref = exact_reference()
+    ref = exact_dense(PARAMS, Q0, t_end=T_END)
     _, follower = run(name)
     _, dead = run(name, tip_load="dead")
     err_follower = error_vs_exact(follower, ref)

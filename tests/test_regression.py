@@ -63,18 +63,18 @@ def _sha256(path: Path) -> str:
 
 
 @pytest.fixture(scope="module", autouse=True)
-def golden_file_untouched():
+def golden_file_untouched(golden_file):
     """The tests never rewrite the golden file: its bytes are the same after the module."""
-    before = _sha256(G.GOLDEN_FILE) if G.GOLDEN_FILE.is_file() else None
+    before = _sha256(golden_file) if golden_file.is_file() else None
     yield
-    after = _sha256(G.GOLDEN_FILE) if G.GOLDEN_FILE.is_file() else None
-    assert before == after, f"{G.GOLDEN_FILE} was modified by the tests"
+    after = _sha256(golden_file) if golden_file.is_file() else None
+    assert before == after, f"{golden_file} was modified by the tests"
 
 
 @pytest.fixture(scope="module")
-def golden() -> dict:
+def golden(golden_file) -> dict:
     try:
-        return G.load_golden()
+        return G.load_golden(golden_file)
     except G.GoldenFileError as exc:
         pytest.fail(str(exc))
 
@@ -176,7 +176,7 @@ def _assert_moved(checks: list[G.FigureCheck], must_move: str, mutation: str) ->
         f"{mutation}: {must_move} did not move; moved: {[c.id for c in moved]}")
     for c in moved:  # each failure names the figure, the case, the golden and the new value
         assert c.id in c.message and f"case {c.case}" in c.message, c.message
-        assert f"golden {G._fmt(c.golden)}" in c.message and G._fmt(c.new) in c.message, c.message
+        assert f"golden {G.fmt_figure(c.golden)}" in c.message and G.fmt_figure(c.new) in c.message, c.message
 
 
 def test_unmutated_mutation_set_passes(golden, fresh_default):
@@ -214,7 +214,7 @@ def _check_dead_load(engine: str, golden: dict, monkeypatch) -> None:
     assert must in {c.id for c in moved}, f"dead tip load of {engine}: {must} did not move"
     for c in moved:
         assert c.id in c.message and f"case {c.case}" in c.message, c.message
-        assert f"golden {G._fmt(c.golden)}" in c.message, c.message
+        assert f"golden {G.fmt_figure(c.golden)}" in c.message, c.message
     through = G.engine_through_checks(golden, fresh.values)
     assert through and not through[0].passed, [c.message for c in through]
 
@@ -273,7 +273,7 @@ def test_cli_golden_passes_and_then_reports_a_moved_figure(tmp_path, monkeypatch
     assert cli_main(["golden", "--golden", str(path)]) == 1
     out = capsys.readouterr().out
     assert f"MOVED {entry['figure']} [case {entry['case']}] ({CANONICAL_PAPER})" in out
-    assert G._fmt(entry["value"]) in out and G._fmt(fresh_default.values[CANONICAL_PAPER]) in out
+    assert G.fmt_figure(entry["value"]) in out and G.fmt_figure(fresh_default.values[CANONICAL_PAPER]) in out
     assert "FAILED" in out
 
 
@@ -298,3 +298,10 @@ def test_cli_golden_missing_file_is_bad_input(tmp_path, capsys):
     assert cli_main(["golden", "--golden", str(tmp_path / "none.json")]) == 2
     err = capsys.readouterr().err
     assert "none.json" in err and "crossval golden --update" in err
+
+
+def test_cli_default_golden_file_is_the_tests_one(golden_file):
+    """The library takes the golden file's path as an argument; the CLI's default, relative to
+    the project root (where the commands run), is the file these tests read."""
+    from crossval.cli import DEFAULT_GOLDEN_FILE
+    assert (golden_file.parents[2] / DEFAULT_GOLDEN_FILE).resolve() == golden_file

@@ -7,7 +7,6 @@ import csv
 import io
 import math
 import re
-import textwrap
 from html.parser import HTMLParser
 from pathlib import Path
 
@@ -94,19 +93,9 @@ rk4_dts = [0.01, 0.005]
 """
 
 
-def _run_suite(tmp: Path, text: str) -> Path:
-    from crossval.runner import run_suite
-    from crossval.suite import load_suite
-    suite_file = tmp / "suite.toml"
-    suite_file.write_text(textwrap.dedent(text))
-    out = tmp / "results"
-    run_suite(load_suite(suite_file), out, jobs=1, progress=False)
-    return out
-
-
 @pytest.fixture(scope="module")
-def built(tmp_path_factory):
-    results = _run_suite(tmp_path_factory.mktemp("tiny"), TINY_SUITE)
+def built(tmp_path_factory, run_suite_in):
+    results = run_suite_in(tmp_path_factory.mktemp("tiny"), TINY_SUITE)
     path = report.build_report(results)
     return results, path
 
@@ -343,7 +332,7 @@ def test_errata_section_renders_reference_errata(built):
         return
     for line in report.ERRATA_PATH.read_text(encoding="utf-8").splitlines():
         if line.startswith("## "):
-            title = report._inline(line[3:].strip())
+            title = report.inline_html(line[3:].strip())
             assert title in section, f"errata heading {line!r} not rendered"
 
 
@@ -364,10 +353,10 @@ def test_viewport_meta_wrappers_and_print_styles(built):
 
 # -- missing parts and bad input -----------------------------------------------------------
 @pytest.fixture(scope="module")
-def one_case(tmp_path_factory):
+def one_case(tmp_path_factory, run_suite_in):
     """Results of a one-case suite without the studies (and so without their JSON files)."""
     text = TINY_SUITE.split("[[case]]")[0] + "[[case]]" + TINY_SUITE.split("[[case]]")[3]
-    return _run_suite(tmp_path_factory.mktemp("one"), text.split("[[checks]]")[0])
+    return run_suite_in(tmp_path_factory.mktemp("one"), text.split("[[checks]]")[0])
 
 
 def test_markdown_subset_renders_tables_in_wrappers_and_drops_link_targets():

@@ -62,12 +62,6 @@ max = 0.5
 """
 
 
-def _suite(tmp_path: Path, text: str, name: str = "suite.toml") -> Path:
-    path = tmp_path / name
-    path.write_text(text)
-    return path
-
-
 def _read_csv(path: Path) -> list[dict]:
     with path.open(newline="") as fh:
         return list(csv.DictReader(fh))
@@ -121,9 +115,9 @@ def test_smoke_suite_end_to_end(tmp_path, capsys):
     assert "%|" not in captured.err
 
 
-def test_default_results_directory_and_missing_report_module(tmp_path, monkeypatch, capsys):
+def test_default_results_directory_and_missing_report_module(tmp_path, write_suite, monkeypatch, capsys):
     import sys
-    path = _suite(tmp_path, ANALYTIC)
+    path = write_suite(ANALYTIC)
     work = tmp_path / "work"
     work.mkdir()
     monkeypatch.chdir(work)
@@ -136,7 +130,7 @@ def test_default_results_directory_and_missing_report_module(tmp_path, monkeypat
     assert [p.name for p in work.iterdir()] == ["reports"]
 
 
-def test_impossible_tolerance_exits_1_naming_case_and_metric(tmp_path, capsys):
+def test_impossible_tolerance_exits_1_naming_case_and_metric(tmp_path, write_suite, capsys):
     text = ANALYTIC + """
 [[checks]]
 metric = "max_err"
@@ -146,7 +140,7 @@ max = 1e-30
 cases = ["c3"]
 """
     out = tmp_path / "out"
-    code = cli_main(["run", str(_suite(tmp_path, text)), "--out", str(out), "--jobs", "1"])
+    code = cli_main(["run", str(write_suite(text)), "--out", str(out), "--jobs", "1"])
     stdout = capsys.readouterr().out
     assert code == 1
     fails = [ln for ln in stdout.splitlines() if ln.startswith("FAIL")]
@@ -159,8 +153,8 @@ cases = ["c3"]
     assert failed[0]["value"] > 0 and run["passed"] is False
 
 
-def test_interrupted_run_keeps_finished_cases_and_resumes(tmp_path, monkeypatch, capsys):
-    path = _suite(tmp_path, ANALYTIC)
+def test_interrupted_run_keeps_finished_cases_and_resumes(tmp_path, write_suite, monkeypatch, capsys):
+    path = write_suite(ANALYTIC)
     out = tmp_path / "out"
     real_run_case = runner.run_case
     calls: list[str] = []
@@ -202,8 +196,8 @@ def test_interrupted_run_keeps_finished_cases_and_resumes(tmp_path, monkeypatch,
     capsys.readouterr()
 
 
-def test_changed_case_is_recomputed(tmp_path, monkeypatch):
-    path = _suite(tmp_path, ANALYTIC)
+def test_changed_case_is_recomputed(tmp_path, write_suite, monkeypatch):
+    path = write_suite(ANALYTIC)
     out = tmp_path / "out"
     assert cli_main(["run", str(path), "--out", str(out), "--jobs", "1"]) == 0
     real_run_case = runner.run_case
@@ -215,7 +209,7 @@ def test_changed_case_is_recomputed(tmp_path, monkeypatch):
     assert calls == ["c3"]
 
 
-def test_engine_that_raises_is_an_error_for_that_case_only(tmp_path, monkeypatch, capsys):
+def test_engine_that_raises_is_an_error_for_that_case_only(tmp_path, write_suite, monkeypatch, capsys):
     text = """\
 name = "raising"
 [defaults]
@@ -245,7 +239,7 @@ max = 1e-3
 
     monkeypatch.setattr(simulators, "simulate", simulate)
     out = tmp_path / "out"
-    code = cli_main(["run", str(_suite(tmp_path, text)), "--out", str(out), "--jobs", "1"])
+    code = cli_main(["run", str(write_suite(text)), "--out", str(out), "--jobs", "1"])
     stdout = capsys.readouterr().out
     assert code == 1  # the pybullet check cannot be evaluated in case "broken"
     rows = {r["case"]: r for r in _read_csv(out / "cases.csv")}
@@ -267,7 +261,7 @@ max = 1e-3
     assert "broken: pybullet error: RuntimeError: engine exploded on purpose" in stdout
 
 
-def test_diverging_run_is_reported_with_its_time(tmp_path, capsys):
+def test_diverging_run_is_reported_with_its_time(tmp_path, write_suite, capsys):
     # near the flutter load the linear model's beating reaches 1.33 rad from 0.3 rad, the exact
     # motion stays below 0.99 rad (measured): with a bound of 1.2 rad only `linear` is stopped
     text = """\
@@ -286,7 +280,7 @@ name = "calm"
 q0 = [0.01, 0.01]
 """
     out = tmp_path / "out"
-    assert cli_main(["run", str(_suite(tmp_path, text)), "--out", str(out), "--jobs", "1"]) == 0
+    assert cli_main(["run", str(write_suite(text)), "--out", str(out), "--jobs", "1"]) == 0
     stdout = capsys.readouterr().out
     rows = {r["case"]: r for r in _read_csv(out / "cases.csv")}
     assert rows["beating"]["status"] == "diverged" and rows["calm"]["status"] == "ok"
@@ -303,7 +297,7 @@ q0 = [0.01, 0.01]
     assert f"beating: linear diverged at t = {t_fail:.4g} s" in stdout
 
 
-def test_supercritical_case_is_flutter_with_the_linear_growth_rate(tmp_path, capsys):
+def test_supercritical_case_is_flutter_with_the_linear_growth_rate(tmp_path, write_suite, capsys):
     text = """\
 name = "flutter"
 [defaults]
@@ -323,7 +317,7 @@ qdot0 = [1e-3, 0.0]
 t_end = 4.5
 """
     out = tmp_path / "out"
-    assert cli_main(["run", str(_suite(tmp_path, text)), "--out", str(out), "--jobs", "1"]) == 0
+    assert cli_main(["run", str(write_suite(text)), "--out", str(out), "--jobs", "1"]) == 0
     capsys.readouterr()
     rows = {r["case"]: r for r in _read_csv(out / "cases.csv")}
     run = {c["case"]: c for c in json.loads((out / "run.json").read_text())["cases"]}

@@ -8,7 +8,6 @@ one), and neither the results directory nor ``reports/`` is created.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import pytest
 
@@ -80,14 +79,8 @@ BAD = [
 ]
 
 
-def _write(tmp_path: Path, text: str) -> Path:
-    path = tmp_path / "suite.toml"
-    path.write_text(text)
-    return path
-
-
-def test_good_suite_resolves_defaults_and_load_ratio(tmp_path):
-    suite = load_suite(_write(tmp_path, GOOD))
+def test_good_suite_resolves_defaults_and_load_ratio(tmp_path, write_suite):
+    suite = load_suite(write_suite(GOOD))
     assert suite.name == "mini" and [c.name for c in suite.cases] == ["first", "second"]
     first, second = suite.cases
     # load_ratio is F over the flutter load of that very column (self-weight on here)
@@ -104,13 +97,14 @@ def test_good_suite_resolves_defaults_and_load_ratio(tmp_path):
 
 @pytest.mark.parametrize("label, old, new, case, field, extra", BAD, ids=[b[0] for b in BAD])
 def test_bad_suite_exits_2_naming_file_case_field_and_writes_nothing(tmp_path, monkeypatch, capsys,
+                                                                      write_suite,
                                                                       label, old, new, case, field,
                                                                       extra):
     assert GOOD.count(old) >= 1, f"{label}: the test's text edit does not apply"
     bad_text = GOOD.replace(old, new, 1)
     suite_dir = tmp_path / "suites"
     suite_dir.mkdir()
-    path = _write(suite_dir, bad_text)
+    path = write_suite(bad_text, directory=suite_dir)
     work = tmp_path / "work"
     work.mkdir()
     monkeypatch.chdir(work)  # the default results directory reports/<name> would go here
@@ -131,19 +125,19 @@ def test_bad_suite_exits_2_naming_file_case_field_and_writes_nothing(tmp_path, m
     assert list(work.iterdir()) == []
 
 
-def test_suite_error_fields(tmp_path):
+def test_suite_error_fields(tmp_path, write_suite):
     with pytest.raises(SuiteError) as info:
-        load_suite(_write(tmp_path, GOOD.replace("load_ratio = 0.5", "load_ratio = -0.5")))
+        load_suite(write_suite(GOOD.replace("load_ratio = 0.5", "load_ratio = -0.5")))
     exc = info.value
     assert (exc.case, exc.field) == ("case 'first'", "params.load_ratio")
     assert ">= 0" in exc.detail
 
 
-def test_load_ratio_without_a_flutter_load_is_refused(tmp_path):
+def test_load_ratio_without_a_flutter_load_is_refused(tmp_path, write_suite):
     # gamma = m g L / k = 0.8 > 2/3: the column has no flutter load to take a fraction of
     text = GOOD.replace("params = { load_ratio = 0.5 }", "params = { g = 80.0, load_ratio = 0.5 }")
     with pytest.raises(SuiteError, match="no flutter load"):
-        load_suite(_write(tmp_path, text))
+        load_suite(write_suite(text))
 
 
 def test_unknown_suite_name_is_bad_input(tmp_path, monkeypatch, capsys):

@@ -23,7 +23,7 @@ import exudyn as exu
 
 from models.column import ParameterError
 from models.settings import RunSettings
-from models.trajectory import DIVERGED, FAILED, OK, Trajectory
+from models.trajectory import DIVERGED, FAILED, OK, Trajectory, bad_state_reason
 
 
 def quiet_exudyn() -> None:
@@ -78,12 +78,9 @@ class StepRecorder:
         y1, y2, v1, v2 = float(y[i]), float(y[j]), float(v[i]), float(v[j])
         q1 = self._t11 * y1 + self._t12 * y2
         q2 = self._t21 * y1 + self._t22 * y2
-        if not all(map(math.isfinite, (y1, y2, v1, v2))):
-            self.t_fail, self.reason = float(t), "non-finite state"
-            return False
-        if abs(q1) > self.max_angle or abs(q2) > self.max_angle:
-            self.t_fail = float(t)
-            self.reason = f"angle beyond the bound |q| <= {self.max_angle:g} rad"
+        reason = bad_state_reason((q1, q2, v1, v2), self.max_angle)
+        if reason:
+            self.t_fail, self.reason = float(t), reason
             return False
         if self.accelerations:
             a = d.GetODE2Coordinates_tt()

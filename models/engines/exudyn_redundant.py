@@ -89,7 +89,7 @@ from models.trajectory import Trajectory
 _THETA_AB, _THETA_BC = 2, 5
 
 
-class _RedundantModel:
+class RedundantModel:
     """The Exudyn system of the column in ``state`` (built and assembled)."""
 
     def __init__(self, params: ColumnParams, state: ColumnState, tip_load: str):
@@ -209,7 +209,7 @@ class ExudynRedundantColumn(Engine):
                  settings: RunSettings) -> Trajectory:
         settings = self.check_settings(settings)
         dt, t_end = settings.dt, settings.t_end
-        model = _RedundantModel(params, state0, self.tip_load)
+        model = RedundantModel(params, state0, self.tip_load)
         mbs = model.mbs
         rec = StepRecorder(mbs, model.ANGLE_INDEX, model.TO_PAPER, settings.max_angle)
         mbs.SetPostStepUserFunction(rec)
@@ -255,7 +255,7 @@ class ExudynRedundantColumn(Engine):
         ODE2 right-hand side on those two coordinates IS the force vector: it is read as
         RHS(with the load) - RHS(load set to zero).
         """
-        model = _RedundantModel(params, state, self.tip_load)
+        model = RedundantModel(params, state, self.tip_load)
         mbs = model.mbs
         ss = self.simulation_settings(1.0, 1.0)
         solver = exu.MainSolverImplicitSecondOrder()

@@ -93,18 +93,18 @@ from models.settings import RunSettings
 from models.trajectory import Trajectory
 
 #: joint angles -> paper angles: q = T theta (q1 = -theta1, q2 = -(theta1 + theta2))
-_T = np.array([[-1.0, 0.0], [-1.0, -1.0]])
-_T_INV = np.linalg.inv(_T)
+T_JOINT_TO_PAPER = np.array([[-1.0, 0.0], [-1.0, -1.0]])
+T_PAPER_TO_JOINT = np.linalg.inv(T_JOINT_TO_PAPER)
 
 
-class _TreeModel:
+class TreeModel:
     """The Exudyn kinematic tree of the column in ``state`` (built and assembled)."""
 
     def __init__(self, params: ColumnParams, state: ColumnState, tip_load: str):
         quiet_exudyn()
         p = params
-        theta0 = _T_INV @ np.asarray(state.q)
-        omega0 = _T_INV @ np.asarray(state.qdot)
+        theta0 = T_PAPER_TO_JOINT @ np.asarray(state.q)
+        omega0 = T_PAPER_TO_JOINT @ np.asarray(state.qdot)
         self.SC = exu.SystemContainer()
         mbs = self.mbs = self.SC.AddSystem()
         self.node = mbs.AddNode(NodeGenericODE2(
@@ -144,9 +144,9 @@ class _TreeModel:
         return tuple(np.asarray(self.mbs.GetMarkerOutput(mk, exu.OutputVariableType.Position))[:2]
                      for mk in (self.marker_B, self.marker_C))
 
-    #: paper angles from the ODE2 vector (theta1, theta2): q = _T theta
+    #: paper angles from the ODE2 vector (theta1, theta2): q = T_JOINT_TO_PAPER theta
     ANGLE_INDEX = (0, 1)
-    TO_PAPER = _T
+    TO_PAPER = T_JOINT_TO_PAPER
 
     @classmethod
     def to_paper(cls, theta, omega, alpha):
@@ -207,7 +207,7 @@ class ExudynTreeColumn(Engine):
                  settings: RunSettings) -> Trajectory:
         settings = self.check_settings(settings)
         rtol, atol = self.tolerances(settings)
-        model = _TreeModel(params, state0, self.tip_load)
+        model = TreeModel(params, state0, self.tip_load)
         mbs = model.mbs
         ss = self.simulation_settings(settings.t_end, rtol, atol, params.time_scale)
         rec = StepRecorder(mbs, model.ANGLE_INDEX, model.TO_PAPER, settings.max_angle,
@@ -226,8 +226,8 @@ class ExudynTreeColumn(Engine):
             rec.set_acceleration(0, alpha0)
         t_steps, q, qdot, qddot = rec.arrays()
         info["accepted_steps"] = max(len(t_steps) - 1, 0)
-        theta_max = max(float(np.max(np.abs(q @ _T_INV.T), initial=0.0)),
-                        float(np.max(np.abs(qdot @ _T_INV.T), initial=0.0)))
+        theta_max = max(float(np.max(np.abs(q @ T_PAPER_TO_JOINT.T), initial=0.0)),
+                        float(np.max(np.abs(qdot @ T_PAPER_TO_JOINT.T), initial=0.0)))
         grid = settings.output_grid()
         if grid is not None and len(t_steps) >= 2:
             grid = grid[grid <= t_steps[-1] * (1 + 1e-14)]
@@ -259,7 +259,7 @@ class ExudynTreeColumn(Engine):
         """C and the tip force from Exudyn's own pose of the load's marker in ``state``:
         C = marker position, force = marker rotation matrix times the body-fixed load
         vector (for the dead load: the world vector itself), both as Exudyn evaluates them."""
-        model = _TreeModel(params, state, self.tip_load)
+        model = TreeModel(params, state, self.tip_load)
         mbs = model.mbs
         C = np.asarray(mbs.GetMarkerOutput(model.marker_C, exu.OutputVariableType.Position))
         load = mbs.GetLoad(model.tip_load)
@@ -273,7 +273,7 @@ class ExudynTreeColumn(Engine):
     def generalized_tip_force(self, params: ColumnParams, state: ColumnState) -> np.ndarray:
         """The tip load's share of Exudyn's ODE2 right-hand side on (theta1, theta2):
         RHS(with the load) - RHS(load set to zero). For tests: it must equal J_C^T f."""
-        model = _TreeModel(params, state, self.tip_load)
+        model = TreeModel(params, state, self.tip_load)
         mbs = model.mbs
         ss = self.simulation_settings(1.0, 1e-6, 1e-6, params.time_scale)
         out = []

@@ -90,7 +90,7 @@ import numpy as np
 from models.column import ColumnParams, ColumnState, ParameterError
 from models.engines.base import Engine
 from models.settings import RunSettings
-from models.trajectory import DIVERGED, FAILED, OK, Trajectory
+from models.trajectory import DIVERGED, FAILED, OK, Trajectory, bad_state_reason
 
 
 def _import_pybullet_quietly():
@@ -354,18 +354,13 @@ class PyBulletColumn(Engine):
             if n >= 2 and grid[-1] - grid[-2] < settings.dt * (1 - 1e-9):
                 steps[-1] = float(grid[-1] - grid[-2])
             max_angle = settings.max_angle
-            isfinite = math.isfinite
             for i in range(n):
                 theta, theta_dot = build.joint_state()
                 y = (theta[0], theta[0] + theta[1], theta_dot[0], theta_dot[0] + theta_dot[1])
-                if not (isfinite(y[0]) and isfinite(y[1]) and isfinite(y[2]) and isfinite(y[3])):
+                reason = bad_state_reason(y, max_angle)
+                if reason:
                     status, t_fail = DIVERGED, float(grid[i])
-                    message = f"non-finite state at t = {grid[i]:.6g} s"
-                    break
-                if abs(y[0]) > max_angle or abs(y[1]) > max_angle:
-                    status, t_fail = DIVERGED, float(grid[i])
-                    message = (f"angle beyond the bound |q| <= {max_angle:g} rad at "
-                               f"t = {grid[i]:.6g} s")
+                    message = f"{reason} at t = {grid[i]:.6g} s"
                     break
                 Y[i] = y
                 filled = i + 1

@@ -1,0 +1,79 @@
+"""Fixtures shared by the test modules (one definition each, no copies between files).
+
+- ``golden_file``: the golden file of the regression tests (the library takes its path as an
+  argument; this is the one place the tests name it);
+- ``exact_dense``: the dense ``exact`` reference, ``exact_dense(params, q0, qdot0, t_end)``
+  -> DOP853 dense output ``sol(t)`` of shape (4,) or (4, len(t)), cached per argument set;
+- ``write_suite``: ``write_suite(text, name="suite.toml", directory=tmp_path)`` writes a suite
+  TOML file and returns its path;
+- ``run_suite_in``: ``run_suite_in(directory, text)`` writes the suite and runs it
+  serially (no progress bar) into ``directory / "results"``; returns that directory.
+"""
+
+from __future__ import annotations
+
+import functools
+import textwrap
+from pathlib import Path
+
+import pytest
+
+TESTS_DIR = Path(__file__).resolve().parent
+GOLDEN_FILE = TESTS_DIR / "golden" / "truncation_golden.json"
+
+#: tolerances of the dense reference: rtol 1e-13 (atol 1e-15) with DOP853's order-7 dense
+#: output gives an error of ~1e-12 rad over 10 s, far below any engine's or model's error
+EXACT_RTOL, EXACT_ATOL = 1e-13, 1e-15
+
+
+@functools.lru_cache(maxsize=None)
+def dense_exact(params, q0=(0.1, 0.1), qdot0=(0.0, 0.0), t_end=10.0):
+    """``exact`` at rtol 1e-13 with DOP853's dense output (order-7 interpolant): its error,
+    ~1e-12 rad, is far below any engine's, so it can be evaluated on any engine's grid."""
+    from scipy.integrate import solve_ivp
+
+    from models.column import ColumnState
+    from reference.models import ExactModel
+    y0 = ColumnState(q=tuple(q0), qdot=tuple(qdot0)).y
+    sol = solve_ivp(ExactModel(params).rhs, (0.0, t_end), y0, method="DOP853", rtol=EXACT_RTOL,
+                    atol=EXACT_ATOL, dense_output=True)
+    assert sol.success, sol.message
+    return sol.sol
+
+
+@pytest.fixture(scope="session")
+def exact_dense():
+    """The cached dense-reference builder (see ``dense_exact``)."""
+    return dense_exact
+
+
+@pytest.fixture(scope="session")
+def golden_file() -> Path:
+    return GOLDEN_FILE
+
+
+@pytest.fixture
+def write_suite(tmp_path):
+    """``write_suite(text, name="suite.toml", directory=tmp_path)`` -> the file's path."""
+    def write(text: str, name: str = "suite.toml", directory: Path | None = None) -> Path:
+        path = Path(directory if directory is not None else tmp_path) / name
+        path.write_text(text)
+        return path
+    return write
+
+
+def run_suite_text(directory: Path, text: str) -> Path:
+    """Write ``text`` as a suite into ``directory`` and run it serially; the results dir."""
+    from crossval.runner import run_suite
+    from crossval.suite import load_suite
+    suite_file = Path(directory) / "suite.toml"
+    suite_file.write_text(textwrap.dedent(text))
+    out = Path(directory) / "results"
+    run_suite(load_suite(suite_file), out, jobs=1, progress=False)
+    return out
+
+
+@pytest.fixture(scope="session")
+def run_suite_in():
+    """``run_suite_in(directory, text)``: see ``run_suite_text``."""
+    return run_suite_text

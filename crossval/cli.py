@@ -89,6 +89,16 @@ def cmd_simulate(args) -> int:
 def cmd_stability(args) -> int:
     from reference.stability import stability_report
 
+    if args.continuum:
+        from reference.continuum.beck import report as continuum_report
+        if args.param:
+            raise UsageError("--continuum: takes no --param (the continuum is dimensionless)")
+        report = continuum_report()
+        if args.json:
+            print(json.dumps(report, indent=2))
+        else:
+            print(f"Beck flutter coefficient P L^2/EI : {report['flutter_coefficient']:.12g}")
+        return EXIT_OK
     report = stability_report(parse_params(args.param))
     if args.json:
         print(json.dumps(report, indent=2))
@@ -181,6 +191,8 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("stability", help="linear stability: flutter and divergence loads")
     s.add_argument("--param", action="append", metavar="KEY=VALUE")
     s.add_argument("--json", action="store_true", help="print a JSON object")
+    s.add_argument("--continuum", action="store_true",
+                   help="Beck's continuous column instead: flutter coefficient P L^2/EI")
     s.set_defaults(func=cmd_stability)
 
     s = sub.add_parser("bench", help="benchmark: analytic paths (traj/s, x baseline), engine "

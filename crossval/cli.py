@@ -29,7 +29,7 @@ class _Parser(argparse.ArgumentParser):
 
 # -- parsing helpers ----------------------------------------------------------
 def parse_params(items: list[str] | None) -> ColumnParams:
-    """``KEY=VALUE`` pairs -> ColumnParams (KEY in m, L, k, g, F)."""
+    """``KEY=VALUE`` pairs -> ColumnParams (KEY in m, L, k, g, F, c1, c2)."""
     values: dict[str, float] = {}
     for item in items or []:
         key, sep, val = item.partition("=")
@@ -87,6 +87,7 @@ def cmd_simulate(args) -> int:
 
 
 def cmd_stability(args) -> int:
+    from reference.damped_stability import report_fields
     from reference.stability import stability_report
 
     if args.continuum:
@@ -99,14 +100,24 @@ def cmd_stability(args) -> int:
         else:
             print(f"Beck flutter coefficient P L^2/EI : {report['flutter_coefficient']:.12g}")
         return EXIT_OK
-    report = stability_report(parse_params(args.param))
+    beta = args.damping_limit
+    if beta is not None and not beta >= 0.0:
+        raise UsageError(f"--damping-limit {beta!r}: must be a number >= 0 (c2/c1, or inf)")
+    params = parse_params(args.param)
+    report = stability_report(params)
+    report.update(report_fields(params, beta))  # damped loads and eigenvalues if c1, c2 > 0
     if args.json:
         print(json.dumps(report, indent=2))
     else:
         fl, dv = report["flutter_load"], report["divergence_load"]
-        print(f"flutter load    : {fl if fl is None else f'{fl:.10g} N'}")
+        print(f"flutter load    : {fl if fl is None else f'{fl:.10g} N'}"
+              + (" (damped)" if params.damped else ""))
         print(f"divergence load : {dv if dv is None else f'{dv:.10g} N'}")
         print("frequencies     : " + ", ".join(f"{w:.8g}" for w in report["frequencies"]) + " rad/s")
+        if "damping_limit" in report:
+            lim = report["damping_limit"]
+            print(f"vanishing-damping flutter load (beta = c2/c1 = {lim['beta']:g}): "
+                  f"{lim['F']:.10g} N (f = {lim['f']:.12g})")
     return EXIT_OK
 
 
@@ -179,7 +190,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--engine", required=True, help="paper, exact, consistent, linear, "
                    "exudyn, exudyn-tree, pybullet")
     s.add_argument("--param", action="append", metavar="KEY=VALUE",
-                   help="column parameter, KEY in m, L, k, g, F (SI); repeatable")
+                   help="column parameter, KEY in m, L, k, g, F, c1, c2 (SI); repeatable")
     s.add_argument("--q0", required=True, metavar="Q1,Q2", help="initial angles (rad)")
     s.add_argument("--qdot0", metavar="W1,W2", help="initial rates (rad/s), default 0,0")
     s.add_argument("--t-end", type=float, required=True, metavar="T", help="duration (s)")
@@ -189,7 +200,11 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_simulate)
 
     s = sub.add_parser("stability", help="linear stability: flutter and divergence loads")
-    s.add_argument("--param", action="append", metavar="KEY=VALUE")
+    s.add_argument("--param", action="append", metavar="KEY=VALUE",
+                   help="column parameter, KEY in m, L, k, g, F, c1, c2 (SI); with c1 or c2 > 0 "
+                   "the flutter load and eigenvalues are the damped ones")
+    s.add_argument("--damping-limit", type=float, metavar="BETA",
+                   help="also give the flutter load of vanishing damping along c2/c1 = BETA")
     s.add_argument("--json", action="store_true", help="print a JSON object")
     s.add_argument("--continuum", action="store_true",
                    help="Beck's continuous column instead: flutter coefficient P L^2/EI")

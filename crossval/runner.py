@@ -227,7 +227,7 @@ def run_case(case: CaseSpec) -> dict:
     """
     from crossval.metrics import METRIC_UNITS, common_grid, compare
     from crossval.simulators import simulate
-    from reference.stability import FLUTTER, classify, modal_summary
+    from reference.damped_stability import FLUTTER, classify, modal_summary  # = undamped at c = 0
 
     start = time.perf_counter()
     sims: dict[str, dict] = {}

@@ -300,7 +300,7 @@ def _merge(defaults: dict, case: dict) -> dict:
 
 def _resolve_params(file, where, table) -> tuple[ColumnParams, float | None, float | None]:
     """params table -> (ColumnParams with F in N, flutter load, load ratio)."""
-    from reference.stability import flutter_load
+    from reference.damped_stability import flutter_load  # the damped one if c1 or c2 > 0
 
     _check_keys(file, where, table, _PARAM_KEYS, "params.")
     if "F" in table and "load_ratio" in table:

@@ -64,9 +64,16 @@ class ColumnParams:
     k : N m/rad, stiffness of each torsional spring (at A and at B)
     g : m/s^2, gravitational acceleration (self-weight); 0 switches it off
     F : N, follower force at C along C->B (compressive, F >= 0)
+    c1: N m s/rad, viscous rotational damper at A, torque -c1 q1' on bar AB (default 0)
+    c2: N m s/rad, viscous rotational damper at B, torque -c2 (q2' - q1') between the
+        bars, on the relative rate like the spring at B (default 0)
 
-    Keyword-only so that new fields (joint damping, number of links) can be
-    added later with defaults without breaking any caller.
+    The dampers enter through the Rayleigh dissipation function
+    D = c1/2 q1'^2 + c2/2 (q2' - q1')^2 (``reference/derivation_damping.py``); with
+    c1 = c2 = 0 (the default) the column is the paper's conservative-plus-follower one.
+
+    Keyword-only so that new fields (number of links) can be added later with
+    defaults without breaking any caller.
     """
 
     m: float = 1.0
@@ -74,6 +81,8 @@ class ColumnParams:
     k: float = 100.0
     g: float = 9.81
     F: float = 0.0
+    c1: float = 0.0
+    c2: float = 0.0
 
     _RANGES = {
         "m": dict(lower=0.0, unit="kg"),
@@ -81,6 +90,8 @@ class ColumnParams:
         "k": dict(lower=0.0, unit="N m/rad"),
         "g": dict(lower=0.0, strict=False, unit="m/s^2"),
         "F": dict(lower=0.0, strict=False, unit="N"),
+        "c1": dict(lower=0.0, strict=False, unit="N m s/rad"),
+        "c2": dict(lower=0.0, strict=False, unit="N m s/rad"),
     }
 
     def __post_init__(self):
@@ -103,6 +114,26 @@ class ColumnParams:
     def time_scale(self) -> float:
         """sqrt(m L^2 / k) in s; tau = t / time_scale."""
         return math.sqrt(self.m * self.L**2 / self.k)
+
+    @property
+    def damping_scale(self) -> float:
+        """sqrt(k m L^2) in N m s/rad: the unit of the dimensionless dampers."""
+        return math.sqrt(self.k * self.m * self.L**2)
+
+    @property
+    def zeta1(self) -> float:
+        """Dimensionless damper at A, c1 / sqrt(k m L^2)."""
+        return self.c1 / self.damping_scale
+
+    @property
+    def zeta2(self) -> float:
+        """Dimensionless damper at B, c2 / sqrt(k m L^2)."""
+        return self.c2 / self.damping_scale
+
+    @property
+    def damped(self) -> bool:
+        """True if any joint damper is non-zero."""
+        return self.c1 > 0.0 or self.c2 > 0.0
 
     def tau(self, t):
         """Dimensionless time tau = t sqrt(k / (m L^2))."""

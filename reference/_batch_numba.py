@@ -15,7 +15,8 @@ The right-hand side is compiled from the model's own four term functions
 ``TwoBarColumnModel.rhs``, Eq. (31) / m L^2:
 
     q1'' = (R1 - c R2) / (3 - c^2),  q2'' = (3 R2 - c R1) / (3 - c^2),
-    R1 = -s q2'^2 - w_k (2 q1 - q2) + w_g G1 + w_F P,   R2 = s q1'^2 - w_k (q2 - q1) + w_g G2.
+    R1 = -s q2'^2 - w_k (2 q1 - q2) + w_g G1 + w_F P - w_c1 q1' + w_c2 (q2' - q1'),
+    R2 = s q1'^2 - w_k (q2 - q1) + w_g G2 - w_c2 (q2' - q1').
 
 The integrator is compiled once (and cached on disk by numba); the four term
 functions reach it as first-class function values (``numba.cfunc``), compiled per
@@ -76,15 +77,18 @@ def get_terms(model_cls) -> tuple:
 
 
 @numba.njit(cache=True)
-def _rhs(cpl, gyr, grv, fol, y, wk, wg, wf, out):
-    """Closed form of TwoBarColumnModel.rhs for one state (see the module docstring)."""
+def _rhs(cpl, gyr, grv, fol, y, w, out):
+    """Closed form of TwoBarColumnModel.rhs for one state (see the module docstring);
+    w = (w_k, w_g, w_F, w_c1, w_c2)."""
+    wk, wg, wf, wc1, wc2 = w[0], w[1], w[2], w[3], w[4]
     q1, q2, w1, w2 = y[0], y[1], y[2], y[3]
     c = cpl(q1, q2)
     s = gyr(q1, q2)
     g1, g2 = grv(q1, q2)
     p = fol(q1, q2)
-    r1 = -s * w2 * w2 - wk * (2.0 * q1 - q2) + wg * g1 + wf * p
-    r2 = s * w1 * w1 - wk * (q2 - q1) + wg * g2
+    d2 = wc2 * (w2 - w1)
+    r1 = -s * w2 * w2 - wk * (2.0 * q1 - q2) + wg * g1 + wf * p - wc1 * w1 + d2
+    r2 = s * w1 * w1 - wk * (q2 - q1) + wg * g2 - d2
     inv_det = 1.0 / (3.0 - c * c)
     out[0] = w1
     out[1] = w2
@@ -113,7 +117,7 @@ def _dense_eval(F, y_old, x, out):
         out[j] += y_old[j]
 
 @numba.njit(cache=True)
-def _stages(cpl, gyr, grv, fol, K, y, h, s_lo, s_hi, wk, wg, wf, ys, tmp):
+def _stages(cpl, gyr, grv, fol, K, y, h, s_lo, s_hi, w, ys, tmp):
     """Runge-Kutta stages s_lo..s_hi-1 into K: K[s] = f(y + h sum_r A[s, r] K[r])."""
     for s in range(s_lo, s_hi):
         for j in range(4):
@@ -121,13 +125,13 @@ def _stages(cpl, gyr, grv, fol, K, y, h, s_lo, s_hi, wk, wg, wf, ys, tmp):
             for r in range(s):
                 acc += K[r, j] * _A[s, r]
             ys[j] = y[j] + acc * h
-        _rhs(cpl, gyr, grv, fol, ys, wk, wg, wf, tmp)
+        _rhs(cpl, gyr, grv, fol, ys, w, tmp)
         for j in range(4):
             K[s, j] = tmp[j]
 
 
 @numba.njit(cache=True)
-def _integrate_one(cpl, gyr, grv, fol, y0, wk, wg, wf, t_eval, rtol, atol, max_angle,
+def _integrate_one(cpl, gyr, grv, fol, y0, w, t_eval, rtol, atol, max_angle,
                    out_y, K, F, work):
     """One member. Returns (n_samples, status code, t_fail, nfev, n_steps)."""
     t_end = t_eval[-1]
@@ -136,7 +140,7 @@ def _integrate_one(cpl, gyr, grv, fol, y0, wk, wg, wf, t_eval, rtol, atol, max_a
                                           work[5], work[6])
     for j in range(4):
         y[j] = y0[j]
-    _rhs(cpl, gyr, grv, fol, y, wk, wg, wf, f)
+    _rhs(cpl, gyr, grv, fol, y, w, f)
     nfev = 1
     # -- select_initial_step (scipy.integrate._ivp.common), error estimator order 7
     for j in range(4):
@@ -149,7 +153,7 @@ def _integrate_one(cpl, gyr, grv, fol, y0, wk, wg, wf, t_eval, rtol, atol, max_a
     h0 = min(h0, t_end)
     for j in range(4):
         ys[j] = y[j] + h0 * f[j]
-    _rhs(cpl, gyr, grv, fol, ys, wk, wg, wf, f_new)
+    _rhs(cpl, gyr, grv, fol, ys, w, f_new)
     nfev += 1
     for j in range(4):
         tmp[j] = (f_new[j] - f[j]) / (atol + abs(y[j]) * rtol)
@@ -181,13 +185,13 @@ def _integrate_one(cpl, gyr, grv, fol, y0, wk, wg, wf, t_eval, rtol, atol, max_a
             h_abs = abs(h)
             for j in range(4):
                 K[0, j] = f[j]
-            _stages(cpl, gyr, grv, fol, K, y, h, 1, _NS, wk, wg, wf, ys, tmp)
+            _stages(cpl, gyr, grv, fol, K, y, h, 1, _NS, w, ys, tmp)
             for j in range(4):
                 acc = 0.0
                 for r in range(_NS):
                     acc += K[r, j] * _B[r]
                 y_new[j] = y[j] + h * acc
-            _rhs(cpl, gyr, grv, fol, y_new, wk, wg, wf, f_new)
+            _rhs(cpl, gyr, grv, fol, y_new, w, f_new)
             nfev += _NS
             for j in range(4):
                 K[_NS, j] = f_new[j]
@@ -244,7 +248,7 @@ def _integrate_one(cpl, gyr, grv, fol, y0, wk, wg, wf, t_eval, rtol, atol, max_a
             i_hi += 1
         if i_hi > i_out or hit1 or hit2:
             # -- DOP853._dense_output_impl: three extra stages and the F coefficients
-            _stages(cpl, gyr, grv, fol, K, y_old, h, _NS + 1, _NSE, wk, wg, wf, ys, tmp)
+            _stages(cpl, gyr, grv, fol, K, y_old, h, _NS + 1, _NSE, w, ys, tmp)
             nfev += _NSE - _NS - 1
             for j in range(4):
                 dy = y[j] - y_old[j]
@@ -285,14 +289,14 @@ def _integrate_one(cpl, gyr, grv, fol, y0, wk, wg, wf, t_eval, rtol, atol, max_a
 @numba.njit(cache=True)
 def _kernel(cpl, gyr, grv, fol, Y0, W, t_eval, rtol, atol, max_angle, out_y, out_n, out_code,
             out_tfail, out_nfev, out_nsteps):
-    """All members in turn: Y0 (n, 4), W (n, 3) = (w_k, w_g, w_F), rtol and atol (n,),
+    """All members in turn: Y0 (n, 4), W (n, 5) = (w_k, w_g, w_F, w_c1, w_c2), rtol and atol (n,),
     out_y (n, m, 4)."""
     K = np.empty((_NSE, 4))
     F = np.empty((_IP, 4))
     work = np.empty((7, 4))
     for i in range(Y0.shape[0]):
         n_out, code, t_fail, nfev, n_steps = _integrate_one(
-            cpl, gyr, grv, fol, Y0[i], W[i, 0], W[i, 1], W[i, 2], t_eval, rtol[i], atol[i],
+            cpl, gyr, grv, fol, Y0[i], W[i], t_eval, rtol[i], atol[i],
             max_angle, out_y[i], K, F, work)
         out_n[i] = n_out
         out_code[i] = code
@@ -303,7 +307,7 @@ def _kernel(cpl, gyr, grv, fol, Y0, W, t_eval, rtol, atol, max_angle, out_y, out
 
 def run(model_cls, Y0: np.ndarray, W: np.ndarray, t_eval: np.ndarray, rtol: np.ndarray,
         atol: np.ndarray, max_angle: float):
-    """Integrate members Y0 (n, 4) with coefficients W (n, 3) and tolerances rtol, atol (n,).
+    """Integrate members Y0 (n, 4) with coefficients W (n, 5) and tolerances rtol, atol (n,).
 
     Returns (y (n, m, 4) NaN after a member stopped, n_samples, status code, t_fail,
     nfev, n_steps).

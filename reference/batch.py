@@ -17,7 +17,8 @@ Two interchangeable backends compute it:
   own four term functions;
 - ``"numpy"``: the members advance in lock step, one step attempt per member per
   pass with its own step size (stages vectorized over the batch through the
-  model's ``rhs`` on y of shape (4, n) with coefficients w_k, w_g, w_F of shape (n,));
+  model's ``rhs`` on y of shape (4, n) with coefficients w_k, w_g, w_F, w_c1, w_c2 of
+  shape (n,));
   finished, diverged and failed members leave the active set.
 
 ``"auto"`` takes numba when it is importable (and the model's terms compile), else numpy.
@@ -43,6 +44,7 @@ from reference.dop853 import E3 as _E3
 from reference.dop853 import E5 as _E5
 from reference.integrate import DEFAULT_ATOL, DEFAULT_RTOL, ORDER
 from reference.models import MODELS, TwoBarColumnModel, get_model
+from reference.models.base import COEFFICIENTS
 
 BACKENDS = ("auto", "numba", "numpy")
 _STATUS = {CODE_OK: OK, CODE_DIVERGED: DIVERGED, CODE_FAILED: FAILED}
@@ -194,7 +196,7 @@ class _SubsetRHS:
         self.model = model_cls(params_list[0])
         self.model.params = tuple(params_list)  # array coefficients: many parameter sets
         self.w = {name: np.array([getattr(s, name) for s in singles])
-                  for name in ("w_k", "w_g", "w_F")}
+                  for name in COEFFICIENTS}
 
     def __call__(self, members: np.ndarray, y: np.ndarray) -> np.ndarray:
         for name, values in self.w.items():
@@ -375,7 +377,7 @@ def _run_group(backend, strict, model_cls, params_list, Y0, t_eval, rtol, atol, 
         from numba.core.errors import NumbaError
 
         from reference import _batch_numba
-        W = np.array([[mdl.w_k, mdl.w_g, mdl.w_F] for mdl in (model_cls(p) for p in params_list)])
+        W = np.array([[getattr(mdl, w) for w in COEFFICIENTS] for mdl in (model_cls(p) for p in params_list)])
         try:
             return _batch_numba.run(model_cls, Y0, W, t_eval, rtol, atol, max_angle), "numba"
         except NumbaError as exc:  # a term numba cannot compile: numpy computes the same

@@ -56,7 +56,7 @@ def test_params_store_floats_and_with_revalidates():
     with pytest.raises(ParameterError, match="^k = -1"):
         p.with_(k=-1)
     assert ColumnParams(**p.as_dict()) == p
-    assert ColumnParams.field_names() == ("m", "L", "k", "g", "F")
+    assert ColumnParams.field_names() == ("m", "L", "k", "g", "F", "c1", "c2")
 
 
 def test_default_column_is_the_documented_one():

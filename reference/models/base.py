@@ -4,10 +4,16 @@ Every model has the same structure, Eq. (31) divided by m L^2:
 
     [[3, c(q)], [c(q), 1]] q'' = R(q, q')
 
-    R1 = -s(q) q2'^2 - w_k (2 q1 - q2) + w_g G1(q) + w_F P(q)
-    R2 = +s(q) q1'^2 - w_k (q2 - q1)   + w_g G2(q)
+    R1 = -s(q) q2'^2 - w_k (2 q1 - q2) + w_g G1(q) + w_F P(q) - w_c1 q1' + w_c2 (q2' - q1')
+    R2 = +s(q) q1'^2 - w_k (q2 - q1)   + w_g G2(q)            - w_c2 (q2' - q1')
 
-with w_k = k/(m L^2), w_g = g/L, w_F = F/(m L). The models differ only in four
+with w_k = k/(m L^2), w_g = g/L, w_F = F/(m L), w_c1 = c1/(m L^2), w_c2 = c2/(m L^2).
+The damper terms are -dD/dq' of the Rayleigh dissipation function
+D = c1/2 q1'^2 + c2/2 (q2' - q1')^2 (Eq. R2 of ``reference/derivation_damping.py``):
+linear in the rates and exact, so no truncation touches them and every model carries
+the same ones (for ``paper`` an added term: the printed Eq. (41) has no dissipation,
+its [C] is the gyroscopic matrix). At c1 = c2 = 0 they add exact zeros, so an undamped
+run is bit for bit what it was before the dampers existed. The models differ only in four
 terms: the inertia coupling c (exact: cos(q1 - q2)), the gyroscopic factor s
 (exact: sin(q1 - q2)), the self-weight torques G (exact: 3 sin q1, sin q2) and
 the follower-force torque P (exact: sin(q1 - q2)). A subclass declares those
@@ -26,6 +32,9 @@ import numpy as np
 
 from models.column import ColumnParams
 
+#: the model's coefficients, in the order the batch kernels take them (reference/batch.py)
+COEFFICIENTS = ("w_k", "w_g", "w_F", "w_c1", "w_c2")
+
 
 class AnalyticModel(abc.ABC):
     """An analytic model of the column: metadata plus the first-order RHS y' = f(t, y)."""
@@ -38,12 +47,17 @@ class AnalyticModel(abc.ABC):
     equation: ClassVar[str]
     #: highest order in the angles kept in the equations of motion (None: untruncated)
     truncation_order: ClassVar[int | None]
+    #: where the joint-damper forces of the model come from (one line for humans)
+    damping_source: ClassVar[str] = ("Rayleigh dissipation D = c1/2 q1'^2 + c2/2 (q2' - q1')^2 "
+                                     "(reference/derivation_damping.py, Eq. R2), exact")
 
     def __init__(self, params: ColumnParams):
         self.params = params
         self.w_k = params.k / (params.m * params.L**2)
         self.w_g = params.g / params.L
         self.w_F = params.F / (params.m * params.L)
+        self.w_c1 = params.c1 / (params.m * params.L**2)
+        self.w_c2 = params.c2 / (params.m * params.L**2)
 
     @abc.abstractmethod
     def rhs(self, t, y):
@@ -90,12 +104,15 @@ class TwoBarColumnModel(AnalyticModel):
         return None
 
     def residual(self, y):
-        """R(q, q') of the module docstring (shape (2,) or (2, n)); mass matrix excluded."""
+        """R(q, q') of the module docstring (shape (2,) or (2, n)); mass matrix excluded.
+        The damper terms are added last, so at c1 = c2 = 0 they add exact zeros."""
         q1, q2, w1, w2 = y[0], y[1], y[2], y[3]
         s = self.gyroscopic(q1, q2)
         g1, g2 = self.gravity(q1, q2)
-        r1 = -s * w2 * w2 - self.w_k * (2.0 * q1 - q2) + self.w_g * g1 + self.w_F * self.follower(q1, q2)
-        r2 = s * w1 * w1 - self.w_k * (q2 - q1) + self.w_g * g2
+        d2 = self.w_c2 * (w2 - w1)
+        r1 = (-s * w2 * w2 - self.w_k * (2.0 * q1 - q2) + self.w_g * g1
+              + self.w_F * self.follower(q1, q2) - self.w_c1 * w1 + d2)
+        r2 = s * w1 * w1 - self.w_k * (q2 - q1) + self.w_g * g2 - d2
         return r1, r2
 
     def mass_matrix(self, y) -> np.ndarray:

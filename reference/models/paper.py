@@ -8,6 +8,10 @@
 Kept as printed even where the derivation disagrees (see reference/ERRATA.md):
 the self-weight enters only linearly (Eq. 40), although a consistent third-order
 truncation keeps -m g L (3 q1^3/6, q2^3/6) terms.
+
+Joint damping (issue 11) is an ADDED term: the printed Eq. (41) has no dissipation (its
+[C] of Eq. 36 is the gyroscopic matrix, ERRATA E4). With c1, c2 > 0 this model is
+Eq. (41) + [[c1 + c2, -c2], [-c2, c2]] q', the Rayleigh damping of every other model.
 """
 
 from reference.models.base import TwoBarColumnModel
@@ -24,6 +28,8 @@ class PaperModel(TwoBarColumnModel):
     description = "the paper's cubic model, Eq. (41) as printed"
     equation = "Eq. (41) (M: Eq. 32, C: Eq. 36, K: Eq. 37, F^nc: Eq. 29)"
     truncation_order = 3
+    damping_source = ("ADDED to the printed Eq. (41), which has none: Rayleigh dissipation "
+                      "D = c1/2 q1'^2 + c2/2 (q2' - q1')^2 (derivation_damping.py, Eq. R2)")
 
     def error_order(self):
         """3 with self-weight (the cubic gravity terms are missing), else 5 (as consistent)."""

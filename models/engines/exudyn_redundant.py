@@ -9,8 +9,12 @@ Model (all Exudyn items; no equation of motion is typed in):
   AB and BC at B (local (0, 0) of AB, (0, -L) of BC);
 * torsional springs k as ``ObjectConnectorCoordinateSpringDamper`` on the rotation
   coordinates: ground - theta_AB (spring at A, absolute rotation of AB) and
-  theta_AB - theta_BC (spring at B, relative rotation), no damping, zero offset:
-  exactly linear springs, U = k/2 [q1^2 + (q2 - q1)^2] (Eq. 10 without truncation);
+  theta_AB - theta_BC (spring at B, relative rotation), zero offset: exactly linear
+  springs, U = k/2 [q1^2 + (q2 - q1)^2] (Eq. 10 without truncation);
+* joint dampers (issue 11): the same connectors' ``damping`` = c1 (at A) and c2 (at B):
+  Exudyn's force k (u1 - u0) + d (u1' - u0') is linear in the rate of the same coordinate
+  difference, so the dissipation is c1/2 q1'^2 + c2/2 (q2' - q1')^2, the Rayleigh function
+  of the models; it enters the implicit Newmark step (and its Jacobian) like the spring;
 * self-weight: ``LoadMassProportional`` (0, -g) on each body;
 * follower force: ``LoadForceVector`` at C with ``bodyFixed=True`` and local vector
   (0, -F), i.e. magnitude F along BC's own axis from C towards B (Eq. 28). With
@@ -127,10 +131,13 @@ class RedundantModel:
         c_ground = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=ground_node, coordinate=0))
         c_AB = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=self.node_AB, coordinate=2))
         c_BC = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=self.node_BC, coordinate=2))
+        # the joint dampers c1, c2 are the same connectors' own linear damping on the same
+        # coordinate differences (dissipation c1/2 theta_AB'^2 + c2/2 (theta_BC' - theta_AB')^2,
+        # theta = -q: the Rayleigh D of the models); implicit, inside the Newmark step
         mbs.AddObject(ObjectConnectorCoordinateSpringDamper(markerNumbers=[c_ground, c_AB],
-                                                            stiffness=p.k, damping=0.0, offset=0.0))
+                                                            stiffness=p.k, damping=p.c1, offset=0.0))
         mbs.AddObject(ObjectConnectorCoordinateSpringDamper(markerNumbers=[c_AB, c_BC],
-                                                            stiffness=p.k, damping=0.0, offset=0.0))
+                                                            stiffness=p.k, damping=p.c2, offset=0.0))
 
         # self-weight, y up
         for body in (body_AB, body_BC):

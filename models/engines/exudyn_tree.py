@@ -13,6 +13,10 @@ Model (all Exudyn items; no equation of motion is typed in):
   tau = P (u_o - theta) = -k theta, i.e. exactly linear springs on the joint angles.
   The tree's joint angles are relative angles, so theta1 is the absolute angle of AB
   (spring at A) and theta2 the angle of BC relative to AB (spring at B);
+* joint dampers (issue 11): the tree's joint D control, D = (c1, c2) with zero velocity
+  offsets, tau = D (v_o - theta') = -c theta': linear in the joint rates, theta1' = -q1',
+  theta2' = -(q2' - q1'), i.e. the Rayleigh D of the models; explicit (a term of the
+  right-hand side DOPRI5 integrates);
 * self-weight: the tree's ``gravity`` (0, -g, 0);
 * follower force: ``LoadForceVector`` with ``bodyFixed=True``, local vector (0, -F), on a
   ``MarkerKinematicTreeRigid`` at C (link 1, local (0, L)): magnitude F along BC from C
@@ -125,7 +129,7 @@ class TreeModel:
             jointPositionOffsetVector=[0.0, 0.0],
             jointVelocityOffsetVector=[0.0, 0.0],
             jointPControlVector=[p.k, p.k],                                      # springs k
-            jointDControlVector=[0.0, 0.0]))
+            jointDControlVector=[p.c1, p.c2]))                                   # dampers
         self.marker_B = mbs.AddMarker(MarkerKinematicTreeRigid(
             objectNumber=self.tree, linkNumber=0, localPosition=[0.0, p.L, 0.0]))
         self.marker_C = mbs.AddMarker(MarkerKinematicTreeRigid(

@@ -35,7 +35,12 @@ read-back and by behaviour, in ``tests/test_engine_pybullet.py``)
 * default joint velocity motors (they hold the joint at zero velocity): VELOCITY_CONTROL
   with force 0 -- this also removes PyBullet's joint friction, which is that motor;
 * linear and angular damping of the multibody (default 0.04 each): 0;
-* joint damping: 0 (read back by ``getJointInfo``);
+* joint damping: 0 unless the column has dampers (read back by ``getJointInfo``). With
+  c1, c2 > 0 (issue 11) it is PyBullet's own ``jointDamping`` = (c1, c2) of the two joints:
+  Bullet subtracts c theta' from the joint torque with the rate at the start of the step
+  (explicit, linear in the JOINT rate, theta2' = q2' - q1' at B): checked in the tests to be
+  the torque -c theta' applied through TORQUE_CONTROL to the last digit, and linear in c and
+  in theta' -- the Rayleigh D = c1/2 q1'^2 + c2/2 (q2' - q1')^2 of the models;
 * the joint-velocity clamp ``btMultiBody::m_maxCoordinateVelocity`` (default 100 rad/s):
   ``MAX_JOINT_VELOCITY``; ``getJointInfo``'s maxVelocity field does not report it, hence
   a behavioural test;
@@ -228,8 +233,8 @@ class PyBulletColumnBuild:
                          maxJointVelocity=MAX_JOINT_VELOCITY,
                          activationState=p.ACTIVATION_STATE_DISABLE_SLEEPING,
                          physicsClientId=cid)
-        for j in JOINTS:
-            p.changeDynamics(body, j, jointDamping=0.0, physicsClientId=cid)
+        for j, c in zip(JOINTS, (P.c1, P.c2)):   # joint dampers (0 unless the column has them)
+            p.changeDynamics(body, j, jointDamping=c, physicsClientId=cid)
         p.setJointMotorControlArray(body, list(JOINTS), p.VELOCITY_CONTROL,
                                     targetVelocities=[0.0, 0.0], forces=[0.0, 0.0],
                                     physicsClientId=cid)

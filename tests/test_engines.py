@@ -8,6 +8,7 @@ load that makes the problem non-conservative: the follower force.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -16,11 +17,13 @@ import scipy.linalg
 
 from crossval.cli import main as cli_main
 from models.column import DEFAULT_COLUMN, ColumnState, follower_direction, mechanical_energy, node_positions
-from models.engines import ENGINES, get_engine
+from models.engines import engine_classes, get_engine
 from models.settings import RunSettings
 from reference.stability import flutter_load, linear_matrices, natural_frequencies
 
-ENGINE_NAMES = list(ENGINES)
+#: every registered engine that imports here (an optional one that is not installed, e.g.
+#: drake, is left out)
+ENGINE_NAMES = list(engine_classes())
 
 #: the canonical case of issue 3: 10 s, q0 = (0.1, 0.1) rad, F at half the flutter load, g on
 T_END = 10.0
@@ -28,9 +31,11 @@ Q0 = (0.1, 0.1)
 PARAMS = DEFAULT_COLUMN.with_(F=0.5 * flutter_load(DEFAULT_COLUMN))
 OUT_DT = 1e-3  # s, output grid of adaptive engines (fixed-step engines output every step)
 
-#: accuracy floors of issue 3 (max |q - q_exact| over the canonical run, rad) at the stated setting
-FLOORS = {"exudyn": ("dt", 1e-4, 1e-5), "exudyn-tree": ("rtol", 1e-12, 1e-8),
-          "pybullet": ("dt", 1e-4, 2e-4)}
+
+
+def floor_of(name):
+    """The engine's declared accuracy floor (class data: setting, value, bound, reason)."""
+    return get_engine(name).floor
 
 
 def assert_close(name: str, field: str, case: str, got, want, atol: float, t=None):
@@ -70,12 +75,7 @@ def test_observed_order_matches_declared(name, exact_dense):
     order the engine declares; the errors must also stay below an absolute cap."""
     engine = get_engine(name)()
     ref = exact_dense(PARAMS, Q0, t_end=T_END)
-    if engine.step_kind == "fixed":
-        ladder = [4e-4, 2e-4, 1e-4]  # s
-        setting = "dt"
-    else:
-        ladder = [1e-6, 1e-7, 1e-8, 1e-9]
-        setting = "rtol"
+    ladder, setting = list(engine.ladder_for()), engine.setting  # the engine's own class data
     errs = []
     for h in ladder:
         _, tr = run(name, setting, h)
@@ -89,7 +89,9 @@ def test_observed_order_matches_declared(name, exact_dense):
     # of the issue's floors; for the adaptive engine the global error of a tolerance-
     # proportional controller is C rtol with C ~ 1e2 here (atol = 100 rtol, ~6 periods), so
     # 1e3 x rtol bounds it with margin
-    cap = FLOORS[name][2] if engine.step_kind == "fixed" else 1e3 * ladder[-1]
+    fl = engine.floor  # fixed step: the floor's bound scaled from its step by the order
+    cap = (fl.bound * max(1.0, ladder[-1] / fl.value) ** engine.order
+           if engine.step_kind == "fixed" else 1e3 * ladder[-1])
     assert errs[-1] <= cap, (f"{name}: error {errs[-1]:.3e} rad at {setting}={ladder[-1]:g} "
                              f"exceeds the cap {cap:.1e} rad")
 
@@ -98,7 +100,7 @@ def test_observed_order_matches_declared(name, exact_dense):
 def test_accuracy_floor(name, exact_dense):
     """Issue 3 floors on the canonical run: exudyn-tree at rtol 1e-12 within 1e-8 rad,
     exudyn at dt = 1e-4 s within 1e-5 rad, pybullet at dt = 1e-4 s within 2e-4 rad."""
-    setting, value, floor = FLOORS[name]
+    setting, value, floor, _reason = dataclasses.astuple(floor_of(name))
     _, tr = run(name, setting, value)
     assert tr.ok, f"{name}: {tr.status} {tr.message}"
     err = error_vs_exact(tr, exact_dense(PARAMS, Q0, t_end=T_END))
@@ -152,8 +154,10 @@ def test_energy_conserved_without_follower_force(name):
     (tolerance) is refined, and be below 1e-3 of the oscillation energy at the finer setting."""
     engine = get_engine(name)()
     params = DEFAULT_COLUMN.with_(F=0.0)
-    ladder = [2e-4, 1e-4] if engine.step_kind == "fixed" else [1e-7, 1e-9]
-    setting = "dt" if engine.step_kind == "fixed" else "rtol"
+    # the two finest steps of the engine's ladder (adaptive: a decade and two apart)
+    full = engine.ladder_for()
+    ladder = list(full[-2:]) if engine.step_kind == "fixed" else [full[-3], full[-1]]
+    setting = engine.setting
     drifts = []
     for h in ladder:
         _, tr = run(name, setting, h, params=params, t_end=5.0)
@@ -197,7 +201,7 @@ def test_dead_load_changes_the_trajectory(name, exact_dense):
     _, dead = run(name, tip_load="dead")
     err_follower = error_vs_exact(follower, ref)
     err_dead = error_vs_exact(dead, ref) if len(dead.t) else math.inf
-    assert follower.ok and err_follower <= FLOORS[name][2] * 10, (
+    assert follower.ok and err_follower <= floor_of(name).bound * 10, (
         f"{name}: follower run error {err_follower:.3e} rad")
     assert err_dead >= 100 * err_follower and err_dead > 1e-2, (
         f"{name}: dead load error {err_dead:.3e} rad is not distinguishable from the "
@@ -210,6 +214,8 @@ def test_dead_load_changes_the_trajectory(name, exact_dense):
     (["--engine", "exudyn", "--dt", "-1e-3"], "dt"),
     (["--engine", "exudyn", "--dt", "5"], "dt"),
     (["--engine", "exudyn-tree", "--rtol", "0"], "rtol"),
+    (["--engine", "mujoco", "--dt", "0.2"], "dt"),
+    (["--engine", "pinocchio", "--rtol", "0.5"], "rtol"),
     (["--engine", "bullet3"], "engine"),
 ])
 def test_bad_engine_settings_exit_2(argv, field, tmp_path, capsys):

@@ -85,7 +85,7 @@ from models.column import ColumnParams, ColumnState, follower_direction, node_po
     node_velocities
 from models.engines._exudyn_common import (StepRecorder, check_max_steps, finish_trajectory,
                                            quiet_exudyn, quiet_simulation_settings, run_exudyn)
-from models.engines.base import Engine
+from models.engines.base import Engine, Floor
 from models.settings import RunSettings
 from models.trajectory import Trajectory
 
@@ -180,9 +180,17 @@ class ExudynRedundantColumn(Engine):
     description = ("Exudyn, redundant coordinates: 2 rigid bodies (point masses, zero inertia), "
                    "revolute joints, coordinate springs, body-fixed follower load; "
                    "implicit trapezoidal Newmark (no numerical damping), fixed step")
+    label = "Exudyn (redundant)"
+    style = dict(color="#1f77b4", ls=(0, (6, 2)), marker="^", lw=1.5)
+    distribution = "exudyn"
     step_kind = "fixed"
     order = 2.0
     default_dt = 1e-4
+    floor = Floor("dt", 1e-4, 1e-5,
+                  "trapezoidal rule, order 2: measured 9.2e-7 rad at dt = 1e-4 s (table above); "
+                  "the issue-3 floor 1e-5 rad leaves a factor 10")
+    ladder = (4e-4, 2e-4, 1e-4)
+    study_ladder = (4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4, 1e-4)
     #: Newmark parameters of the trapezoidal rule (average acceleration): spectral radius 1,
     #: no numerical damping (generalized-alpha with rho_inf = 1 gives the same pair)
     NEWMARK_BETA, NEWMARK_GAMMA = 0.25, 0.5

@@ -92,7 +92,7 @@ from exudyn.itemInterface import (LoadForceVector, MarkerKinematicTreeRigid, Nod
 from models.column import ColumnParams, ColumnState, ParameterError, follower_direction
 from models.engines._exudyn_common import (StepRecorder, check_max_steps, finish_trajectory,
                                            quiet_exudyn, quiet_simulation_settings, run_exudyn)
-from models.engines.base import Engine
+from models.engines.base import Engine, Floor
 from models.settings import RunSettings
 from models.trajectory import Trajectory
 
@@ -166,9 +166,17 @@ class ExudynTreeColumn(Engine):
     description = ("Exudyn, minimal coordinates: ObjectKinematicTree (2 revolute joints, "
                    "P-control springs, tree gravity), body-fixed follower load at C; "
                    "explicit DOPRI5 with automatic step size")
+    label = "Exudyn (kinematic tree)"
+    style = dict(color="#17becf", ls=(0, (2, 1)), marker="<", lw=1.5)
+    distribution = "exudyn"
     step_kind = "adaptive"
     order = 1.0
     default_rtol = 1e-10
+    floor = Floor("rtol", 1e-12, 1e-8,
+                  "DOPRI5, tolerance-proportional (error ~6 atol with atol = 100 rtol): "
+                  "measured 7.3e-10 rad at rtol 1e-12; the issue-3 floor is 1e-8 rad")
+    ladder = (1e-6, 1e-7, 1e-8, 1e-9)
+    study_ladder = (1e-4, 1e-6, 1e-8, 1e-10, 1e-12)
     #: default atol = ATOL_PER_RTOL * rtol (Exudyn's signed error weight, see the docstring)
     ATOL_PER_RTOL = 100.0
     #: below this, DOPRI5 steps hit round-off before the tolerance

@@ -93,7 +93,7 @@ import time
 import numpy as np
 
 from models.column import ColumnParams, ColumnState, ParameterError
-from models.engines.base import Engine
+from models.engines.base import Engine, Floor
 from models.settings import RunSettings
 from models.trajectory import DIVERGED, FAILED, OK, Trajectory, bad_state_reason
 
@@ -332,9 +332,17 @@ class PyBulletColumn(Engine):
     name = "pybullet"
     description = ("PyBullet Featherstone multibody: two revolute links with point masses "
                    "2m at B and m at C, spring joint torques, follower force at C")
+    label = "PyBullet"
+    style = dict(color="#2ca02c", ls=(0, (8, 2, 2, 2)), marker=">", lw=1.5)
+    distribution = "pybullet"
     step_kind = "fixed"
     order = 1  # semi-implicit Euler
     default_dt = 1.0e-4
+    floor = Floor("dt", 1e-4, 2e-4,
+                  "semi-implicit Euler, order 1: measured 5.2e-5 rad at dt = 1e-4 s (table "
+                  "above); the issue-3 floor 2e-4 rad leaves a factor 4")
+    ladder = (4e-4, 2e-4, 1e-4)
+    study_ladder = (2e-3, 1e-3, 5e-4, 2.5e-4, 1e-4)
 
     def simulate(self, params: ColumnParams, state0: ColumnState,
                  settings: RunSettings) -> Trajectory:

@@ -1,0 +1,93 @@
+"""Convergence ladder of any registered engine on the canonical run (``python -m
+models.engines.ladder ENGINE [INTEGRATOR]``).
+
+Canonical run: default column, F = half the flutter load, q0 = (0.1, 0.1) rad, 10 s. Error =
+max over the run's samples and both angles of |q - q_exact|, ``exact`` by DOP853 at rtol
+1e-13 with dense output (its own error ~1e-12 rad). The fitted order is the least-squares
+slope of log error against log setting (dt or rtol).
+"""
+
+from __future__ import annotations
+
+import functools
+import sys
+import time
+
+import numpy as np
+
+from models.column import DEFAULT_COLUMN, ColumnParams, ColumnState
+from models.settings import RunSettings
+
+T_END = 10.0
+Q0 = (0.1, 0.1)
+LOAD_FRACTION = 0.5
+OUT_DT = 1e-3  # s, output grid of adaptive engines
+
+
+def canonical_params() -> ColumnParams:
+    from reference.stability import flutter_load
+    return DEFAULT_COLUMN.with_(F=LOAD_FRACTION * flutter_load(DEFAULT_COLUMN))
+
+
+@functools.lru_cache(maxsize=8)
+def exact_dense(params: ColumnParams | None = None, q0=Q0, t_end=T_END, qdot0=(0.0, 0.0)):
+    """``exact`` at rtol 1e-13 as a dense-output callable t -> y (4, n)."""
+    from scipy.integrate import solve_ivp
+    from reference.models import ExactModel
+    params = params or canonical_params()
+    sol = solve_ivp(ExactModel(params).rhs, (0.0, t_end), ColumnState(q=q0, qdot=qdot0).y,
+                    method="DOP853", rtol=1e-13, atol=1e-15, dense_output=True)
+    if not sol.success:
+        raise RuntimeError(sol.message)
+    return sol.sol
+
+
+def settings_for(engine, value=None, *, t_end=T_END, dt_out=OUT_DT) -> RunSettings:
+    """RunSettings of ``engine`` at setting ``value`` (None: its default)."""
+    if engine.step_kind == "fixed":
+        return RunSettings(t_end=t_end, dt=value if value is not None else engine.default_dt)
+    return RunSettings(t_end=t_end, dt=dt_out,
+                       rtol=value if value is not None else engine.default_rtol)
+
+
+def error_vs_exact(traj, ref=None) -> float:
+    ref = ref or exact_dense()
+    return float(np.max(np.abs(traj.q - ref(traj.t)[:2].T)))
+
+
+def convergence_ladder(engine, values=None):
+    """Run ``engine`` on the canonical case at each setting of ``values`` (default: its
+    ``ladder_for(engine.integrator)``). Returns (rows, fitted order); a row is a dict of
+    value, error (rad), wall_per_s (wall time per simulated second, s) and status."""
+    values = tuple(values or engine.ladder_for(engine.integrator))
+    params, ref, rows = canonical_params(), exact_dense(), []
+    for v in values:
+        tr = engine.simulate(params, ColumnState(q=Q0), settings_for(engine, v))
+        err = error_vs_exact(tr, ref) if tr.ok else float("nan")
+        rows.append({"value": v, "error": err, "wall_per_s": tr.wall_time / T_END,
+                     "status": tr.status})
+    good = [(r["value"], r["error"]) for r in rows if r["status"] == "ok"]
+    order = (float(np.polyfit(*np.log(np.array(good)).T, 1)[0]) if len(good) >= 2
+             else float("nan"))
+    return rows, order
+
+
+def print_ladder(engine, values=None) -> None:
+    start = time.process_time()
+    rows, order = convergence_ladder(engine, values)
+    print(f"{engine.name} ({engine.integrator or '-'}), {engine.setting} ladder on the canonical run:")
+    print(f"  {engine.setting:>9}  max|q-q_exact| (rad)  wall/sim-s (s)  status")
+    for r in rows:
+        print(f"  {r['value']:9.3g}  {r['error']:20.3e}  {r['wall_per_s']:14.4f}  {r['status']}")
+    print(f"  fitted order {order:.3f} (declared {engine.order}); CPU {time.process_time() - start:.1f} s")
+
+
+def main(argv=None) -> None:
+    from models.engines import get_engine
+    argv = sys.argv[1:] if argv is None else argv
+    cls = get_engine(argv[0])
+    print_ladder(cls(integrator=argv[1]) if len(argv) > 1 else cls())
+
+
+if __name__ == "__main__":
+    main()

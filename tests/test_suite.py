@@ -156,7 +156,8 @@ def test_metric_pairs_cover_every_pair_that_matters():
             assert ((e2, e1) in pairs) != ((e1, e2) in pairs)
     for m in ("paper", "consistent", "linear"):  # truncation errors vs exact and every engine
         assert (m, "exact") in pairs and all((m, e) in pairs for e in engines)
-    assert len(pairs) == len(set(pairs)) == 3 + 3 + 3 * 4
+    n = len(engines)  # error bars + engine pairs + three models vs exact and every engine
+    assert len(pairs) == len(set(pairs)) == n + n * (n - 1) // 2 + 3 * (n + 1)
 
 
 def test_shipped_default_suite_spans_the_issue():

@@ -85,11 +85,11 @@ def test_observed_order_matches_declared(name, exact_dense):
     assert abs(slope - engine.order) <= 0.3, (
         f"{name}: observed order {slope:.3f} vs declared {engine.order} "
         f"({setting} ladder {ladder}, errors {['%.3e' % e for e in errs]})")
-    # absolute cap at the finest setting: for the fixed-step engines dt = 1e-4 s is the setting
-    # of the issue's floors; for the adaptive engine the global error of a tolerance-
-    # proportional controller is C rtol with C ~ 1e2 here (atol = 100 rtol, ~6 periods), so
-    # 1e3 x rtol bounds it with margin
-    fl = engine.floor  # fixed step: the floor's bound scaled from its step by the order
+    # absolute cap at the finest setting: for the fixed-step engines the floor's bound, scaled
+    # from the floor's step by the declared order when the ladder ends above it; for the
+    # adaptive engines the global error of a tolerance-proportional controller is C rtol with
+    # C <= 1e2 here (exudyn-tree: atol = 100 rtol, ~6 periods), so 1e3 x rtol bounds it
+    fl = engine.floor
     cap = (fl.bound * max(1.0, ladder[-1] / fl.value) ** engine.order
            if engine.step_kind == "fixed" else 1e3 * ladder[-1])
     assert errs[-1] <= cap, (f"{name}: error {errs[-1]:.3e} rad at {setting}={ladder[-1]:g} "
@@ -98,8 +98,9 @@ def test_observed_order_matches_declared(name, exact_dense):
 
 @pytest.mark.parametrize("name", ENGINE_NAMES)
 def test_accuracy_floor(name, exact_dense):
-    """Issue 3 floors on the canonical run: exudyn-tree at rtol 1e-12 within 1e-8 rad,
-    exudyn at dt = 1e-4 s within 1e-5 rad, pybullet at dt = 1e-4 s within 2e-4 rad."""
+    """Each engine's declared floor on the canonical run (``Engine.floor``, its reason beside
+    it there): e.g. exudyn-tree at rtol 1e-12 within 1e-8 rad, pybullet at dt = 1e-4 s within
+    2e-4 rad, mujoco at dt = 1e-3 s within 1e-8 rad, pinocchio at rtol 1e-12 within 1e-10."""
     setting, value, floor, _reason = dataclasses.astuple(floor_of(name))
     _, tr = run(name, setting, value)
     assert tr.ok, f"{name}: {tr.status} {tr.message}"

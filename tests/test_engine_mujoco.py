@@ -18,7 +18,7 @@ from scipy.integrate import solve_ivp
 
 from models.column import DEFAULT_COLUMN, ColumnState, ParameterError
 from models.engines import get_engine
-from models.engines.ladder import Q0, canonical_params, convergence_ladder, error_vs_exact, exact_dense
+from models.engines.ladder import Q0, canonical_params, convergence_ladder, error_vs_exact
 from models.engines.mujoco_column import (I_MIN, MujocoColumn, MujocoColumnBuild, absolute_to_joint,
                                           joint_to_absolute, mjcf)
 from models.settings import RunSettings
@@ -94,19 +94,19 @@ def _short_run(overrides=None):
     return tr
 
 
-def test_default_build_matches_exact_over_one_second():
+def test_default_build_matches_exact_over_one_second(exact_dense):
     """Baseline of the controls: RK4 at dt = 1e-3 over 1 s is ~2e-10 rad from exact (order 4,
     ~1.7e-9 over 10 s); 1e-8 bounds it with margin."""
-    err = error_vs_exact(_short_run(), exact_dense(PARAMS, Q0, T_SHORT))
+    err = error_vs_exact(_short_run(), exact_dense(PARAMS, Q0, t_end=T_SHORT))
     assert err <= 1e-8, f"mujoco: {err:.3e} rad from exact over 1 s"
 
 
 @pytest.mark.parametrize("control", list(CONTROLS))
-def test_each_biasing_default_is_off(control):
+def test_each_biasing_default_is_off(control, exact_dense):
     """Re-enabling each default moves the trajectory by more than 100x the 1e-8 rad bound of
     the baseline (so the baseline test would catch it). The weakest is air drag on a 2 cm
     sphere at the tip (~7e-6 rad over 1 s); the others move it by 1e-4 rad or more."""
-    ref = exact_dense(PARAMS, Q0, T_SHORT)
+    ref = exact_dense(PARAMS, Q0, t_end=T_SHORT)
     change = error_vs_exact(_short_run(CONTROLS[control]), ref)
     assert change > 1e2 * 1e-8, f"{control}: re-enabled default not detected ({change:.3e} rad)"
 
@@ -148,7 +148,7 @@ def frozen_force_rk4(params, q0, dt, n_steps):
     return np.array(out)
 
 
-def test_world_frame_xfrc_path_is_rk4_with_the_force_frozen_over_each_step():
+def test_world_frame_xfrc_path_is_rk4_with_the_force_frozen_over_each_step(exact_dense):
     """Why the follower goes through the site motor. Prediction: xfrc_applied is written once
     before mj_step and held over MuJoCo's four RK4 stages, so MuJoCo computes exactly
     ``frozen_force_rk4``; freezing the direction perturbs the force by O(h) within a step,
@@ -161,7 +161,7 @@ def test_world_frame_xfrc_path_is_rk4_with_the_force_frozen_over_each_step():
                                                        RunSettings(t_end=t_end, dt=dt))
     motor = MujocoColumn().simulate(PARAMS, ColumnState(q=Q0), RunSettings(t_end=t_end, dt=dt))
     theory = frozen_force_rk4(PARAMS, Q0, dt, len(xfrc.t) - 1)
-    ref = exact_dense(PARAMS, Q0, t_end)
+    ref = exact_dense(PARAMS, Q0, t_end=t_end)
     err_xfrc, err_motor = error_vs_exact(xfrc, ref), error_vs_exact(motor, ref)
     assert np.max(np.abs(xfrc.q - theory[:, :2])) <= 1e-12
     assert err_motor <= 1e-5 * err_xfrc, (err_motor, err_xfrc)
@@ -245,7 +245,21 @@ def test_flutter_run_stops_as_diverged():
     assert tr.status == "diverged" and 0 < tr.t_fail < 30.0 and np.all(np.abs(tr.q) <= 1.0)
 
 
-def test_partial_last_step_lands_on_t_end():
+def test_partial_last_step_lands_on_t_end(exact_dense):
     tr = MujocoColumn().simulate(PARAMS, ColumnState(q=Q0), RunSettings(t_end=0.0105, dt=1e-3))
     assert tr.t[-1] == pytest.approx(0.0105, abs=1e-15)
-    assert error_vs_exact(tr, exact_dense(PARAMS, Q0, 0.0105)) <= 1e-12
+    assert error_vs_exact(tr, exact_dense(PARAMS, Q0, t_end=0.0105)) <= 1e-12
+
+
+@pytest.mark.parametrize("c1,c2", [(0.5, 0.0), (0.0, 0.5)])
+def test_joint_dampers_are_the_columns_c1_c2(c1, c2, exact_dense):
+    """The dampers go through MuJoCo's joint ``damping`` (c1 on qpos[0] = q1, c2 on qpos[1] =
+    q2 - q1): read back, and over 1 s at dt = 1e-3 the run equals the damped ``exact`` to
+    RK4's error (~2e-10 rad; 1e-8 as in the undamped baseline), while the same run against
+    the UNDAMPED exact differs by > 1e-4 rad (the damper is really there)."""
+    P = PARAMS.with_(c1=c1, c2=c2)
+    m = mujoco.MjModel.from_xml_string(mjcf(P, 1e-3))
+    np.testing.assert_array_equal(m.dof_damping, [c1, c2])
+    tr = MujocoColumn().simulate(P, ColumnState(q=Q0), RunSettings(t_end=T_SHORT, dt=1e-3))
+    assert error_vs_exact(tr, exact_dense(P, Q0, t_end=T_SHORT)) <= 1e-8
+    assert error_vs_exact(tr, exact_dense(PARAMS, Q0, t_end=T_SHORT)) > 1e-4

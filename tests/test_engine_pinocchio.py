@@ -46,12 +46,25 @@ def test_forward_dynamics_equals_the_exact_equations():
         assert np.max(np.abs(got - want)) <= 1e-11 * max(1.0, np.max(np.abs(want))), (y, got, want)
 
 
-def test_spring_torques_in_one_place():
-    """tau_i = -k_i theta_i - c_i theta_i' on the RELATIVE joint angles (Eq. 10: -k q1 at A,
-    -k (q2 - q1) at B); c = 0 for this column."""
-    links = PinocchioColumnBuild(PARAMS).links
-    np.testing.assert_array_equal(joint_torques(links, np.array([0.1, -0.3]), np.array([5.0, 7.0])),
-                                  [-PARAMS.k * 0.1, PARAMS.k * 0.3])
+def test_spring_and_damper_torques_in_one_place():
+    """tau_i = -k_i theta_i - c_i theta_i' on the RELATIVE joint angles and rates (Eq. 10:
+    -k q1 at A, -k (q2 - q1) at B; dampers -c1 q1' at A, -c2 (q2' - q1') at B)."""
+    P = PARAMS.with_(c1=0.5, c2=0.25)
+    links = PinocchioColumnBuild(P).links
+    np.testing.assert_array_equal(joint_torques(links, np.array([0.1, -0.3]), np.array([4.0, 8.0])),
+                                  [-P.k * 0.1 - 0.5 * 4.0, P.k * 0.3 - 0.25 * 8.0])
+
+
+@pytest.mark.parametrize("c1,c2", [(0.5, 0.0), (0.0, 0.5), (0.3, 0.2)])
+def test_damped_dynamics_equal_the_damped_exact_equations(c1, c2):
+    """With dampers the ABA derivative equals the damped ``exact`` model's (its damper forces
+    derived from the Rayleigh function, reference/derivation_damping.py) to round-off."""
+    P = PARAMS.with_(c1=c1, c2=c2)
+    rng = np.random.default_rng(11)
+    build, exact = PinocchioColumnBuild(P), ExactModel(P)
+    for y in rng.uniform(-2, 2, size=(20, 4)):
+        got, want = build.rhs(0.0, y), exact.rhs(0.0, y)
+        assert np.max(np.abs(got - want)) <= 1e-11 * max(1.0, np.max(np.abs(want))), (y, got, want)
 
 
 def test_follower_force_is_constant_in_the_local_frame():

@@ -30,7 +30,7 @@ def canonical_params() -> ColumnParams:
 
 
 @functools.lru_cache(maxsize=8)
-def exact_dense(params: ColumnParams | None = None, q0=Q0, t_end=T_END, qdot0=(0.0, 0.0)):
+def exact_reference(params: ColumnParams | None = None, q0=Q0, qdot0=(0.0, 0.0), t_end=T_END):
     """``exact`` at rtol 1e-13 as a dense-output callable t -> y (4, n)."""
     from scipy.integrate import solve_ivp
     from reference.models import ExactModel
@@ -51,7 +51,7 @@ def settings_for(engine, value=None, *, t_end=T_END, dt_out=OUT_DT) -> RunSettin
 
 
 def error_vs_exact(traj, ref=None) -> float:
-    ref = ref or exact_dense()
+    ref = ref or exact_reference()
     return float(np.max(np.abs(traj.q - ref(traj.t)[:2].T)))
 
 
@@ -60,7 +60,7 @@ def convergence_ladder(engine, values=None):
     ``ladder_for(engine.integrator)``). Returns (rows, fitted order); a row is a dict of
     value, error (rad), wall_per_s (wall time per simulated second, s) and status."""
     values = tuple(values or engine.ladder_for(engine.integrator))
-    params, ref, rows = canonical_params(), exact_dense(), []
+    params, ref, rows = canonical_params(), exact_reference(), []
     for v in values:
         tr = engine.simulate(params, ColumnState(q=Q0), settings_for(engine, v))
         err = error_vs_exact(tr, ref) if tr.ok else float("nan")

@@ -12,7 +12,8 @@ Build (one ``MjModel`` compiled from an MJCF string per run; ``mjcf(params, ...)
   carries 2m at B, link 2 (bar BC) m at C; the m at A sits on the fixed world and never moves.
 * Joint coordinates are RELATIVE: qpos = (q1, q2 - q1), so the stiffness of the second hinge
   is the spring at B (Eq. 10): tau_B = -k (q2 - q1). ``joint_to_absolute`` is the cumulative
-  sum. Springs are MuJoCo's own joint ``stiffness`` (passive force -k (qpos - springref)).
+  sum. Springs are MuJoCo's own joint ``stiffness`` (passive force -k (qpos - springref)),
+  dampers (c1 at A, c2 at B; 0 by default) its joint ``damping`` (passive force -c qvel).
 * Follower force: a ``<motor>`` actuator on a site at the tip with ``gear="0 0 -1 0 0 0"`` and
   ``ctrl = F``. A site transmission's gear is expressed in the SITE frame, so the force is
   F times the site's -z axis = F along C->B of the current pose, recomputed by MuJoCo from
@@ -32,8 +33,9 @@ MuJoCo defaults that are not part of this physics (each checked by read-back and
 control run that re-enables it, in ``tests/test_engine_mujoco.py``)
 -----------------------------------------------------------------------------------------
 * contacts: ``<flag contact="disable"/>`` (there are no geoms either);
-* joint damping, armature, frictionloss, springref: written as 0 (MuJoCo's defaults are 0,
-  written anyway so a changed default cannot creep in); joints unlimited (``limited="false"``);
+* joint damping (other than the column's own c1, c2), armature, frictionloss, springref:
+  written as 0 (MuJoCo's defaults are 0, written anyway so a changed default cannot creep
+  in); joints unlimited (``limited="false"``);
 * mass from geoms at the default density 1000: no geoms; every ``<inertial>`` explicit, so
   ``inertiafromgeom`` has nothing to infer (a capsule bar would add ~1.3 kg);
 * medium (``density``, ``viscosity``, ``wind``): 0, MuJoCo's defaults, read back;
@@ -88,7 +90,7 @@ class Link:
     """One rigid massless bar with a point mass at its tip and a hinge at its root.
 
     length: m; tip_mass: kg; stiffness: N m/rad of the hinge spring at its root (relative
-    angle to the parent); damping: N m s/rad of a damper in parallel (0 here).
+    angle to the parent); damping: N m s/rad of a damper in parallel (c1 at A, c2 at B).
     """
 
     length: float
@@ -98,9 +100,11 @@ class Link:
 
 
 def link_table(params: ColumnParams) -> list[Link]:
-    """The links of the column from A upwards: AB (2m at B, spring k at A), BC (m at C,
-    spring k at B). The one place the build reads the column's per-link data."""
-    return [Link(params.L, 2.0 * params.m, params.k), Link(params.L, params.m, params.k)]
+    """The links of the column from A upwards: AB (2m at B, spring k and damper c1 at A), BC
+    (m at C, spring k and damper c2 at B, both on the relative angle q2 - q1). The one place
+    the MuJoCo and Pinocchio builds read the column's per-link data."""
+    return [Link(params.L, 2.0 * params.m, params.k, params.c1),
+            Link(params.L, params.m, params.k, params.c2)]
 
 
 def joint_to_absolute(theta, theta_dot):

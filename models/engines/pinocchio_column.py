@@ -13,9 +13,9 @@ Build (``PinocchioColumnBuild``; one ``pin.Model`` per run)
   exact point mass, so nothing is added to the paper's model.
 * Joint coordinates are RELATIVE (theta_i = q_i - q_{i-1}); absolute angles are their
   cumulative sums (``joint_to_absolute``).
-* Springs (and dampers, once the column has them) are joint torques computed from the joint
-  state in ONE place, ``joint_torques``: tau_i = -k_i theta_i - c_i theta_i' (Eq. 10 for the
-  springs: tau_A = -k q1, tau_B = -k (q2 - q1)).
+* Springs and dampers are joint torques computed from the joint state in ONE place,
+  ``joint_torques``: tau_i = -k_i theta_i - c_i theta_i' (Eq. 10 for the springs: tau_A =
+  -k q1, tau_B = -k (q2 - q1); the dampers c1 at A on q1', c2 at B on q2' - q1').
 * Follower force: an external spatial force on the tip joint expressed in that joint's LOCAL
   frame, ``fext[n] = pin.Force(f, p x f)`` with f = (0, 0, -F) (along the bar, from C to B)
   and p = (0, 0, L) the tip point: constant in the body frame, so it turns with the bar --

@@ -6,27 +6,50 @@ and where the default suite's wall time goes -- measured in one run, never typed
    amplitudes log-uniform in [0.01, 0.5] rad, loads uniform in [0, 0.9] of the flutter
    load, self-weight on for even and off for odd members (seeded, reproducible).
 
+   Two baselines, on the first ``n_subset`` members (they are slow):
+
    - *baseline*: ``solve_ivp`` DOP853 with the RHS that calls ``numpy.linalg.solve``
-     (``TwoBarColumnModel.rhs_solve``), on the first ``n_subset`` members (it is slow);
-   - *single*: ``reference.integrate.integrate`` (closed-form RHS), same subset;
-   - *batch*: ``reference.batch.integrate_batch`` on all n members, with the numba backend
-     (when installed) and with the numpy backend. Its first call (numba compiling the
-     model's terms, loading the cached kernel) is timed apart as ``warmup_s``.
+     (``TwoBarColumnModel.rhs_solve``);
+   - *scalar*: ``solve_ivp`` DOP853 with the closed-form RHS written out in plain Python on
+     scalars (``scalar_rhs``: what a careful user writes in a few lines) -- the honest one;
+
+   and the project's paths: *single* (``reference.integrate.integrate``, same subset) and
+   the batch path ``reference.batch.integrate_batch`` on all n members: numpy backend;
+   numba on 1 thread and on all threads (``workers``), through the cached generic kernel
+   and specialized on the model's terms (``specialize=True``); and a process pool over
+   chunks (joblib/loky, one single-thread numba process per core) to compare with the
+   threads. First calls (compiling, starting processes) are timed apart as ``warmup_s``.
 
    Accuracy: the max angle error of each path against a tight reference -- ``solve_ivp``
    DOP853 at rtol ``REF_RTOL`` = 1e-13 (an implementation independent of the batch path)
-   on the subset; for the batch path also over all n members against the batch path at
-   REF_RTOL.
-   Throughput: trajectories per second of wall-clock time (the machine is shared: the
-   1-minute load average is recorded) and per second of this process's CPU time.
-2. **Engines** (exudyn, exudyn-tree, pybullet): wall-clock cost per simulated second at
+   on the subset; for the batch paths also over all n members against the batch path at
+   REF_RTOL. Throughput: trajectories per second of wall-clock time (the machine may be
+   shared: the 1-minute load average is recorded at the start and the end) and per second
+   of this process's CPU time (all its threads).
+2. **Where a member's time goes** (specialized kernel, 1 thread): the kernel alone on the
+   same members with output grids of 2, 1001 and 10001 points: steps = the 2-point run;
+   sampling = (10001-point - 1001-point) / 9000 per sample; dense-output stages = the
+   1001-point run minus steps minus its samples; the Python around the kernel
+   (validation, results) = ``integrate_batch`` minus the kernel.
+3. **Scaling and memory**: ``integrate_batch_summary`` (summaries, no trajectories) on
+   10^3, 10^4, 10^5 members (--quick: 10^3, 10^4), all threads: time per member should stay
+   flat. Peak RSS of 10^4 members, with trajectories and with summaries, each measured in a
+   fresh process (``ru_maxrss`` after the run minus before it).
+4. **Dask**: a ``distributed.LocalCluster`` of 2 single-thread worker processes on
+   127.0.0.1 runs the 10^4-member summary sweep through ``crossval.distributed`` (chunks of
+   members as tasks); compared with the local all-thread run of the same sweep, and its
+   result checked bit for bit against it.
+5. **Engines** (exudyn, exudyn-tree, pybullet, ...): wall-clock cost per simulated second at
    each engine's default settings on one subcritical case, and its max angle error
    against ``exact``; "unavailable: <reason>" when an engine cannot run.
-3. **Suite split** from ``reports/default/run.json`` (``crossval run``): worker-seconds in
+6. **Suite split** from ``reports/default/run.json`` (``crossval run``): worker-seconds in
    the simulators (per simulator), in the studies, and the rest -- the harness.
 
-Targets (reported as met / not met, never asserted by tests): batch >= 100 x baseline on
-1,000 members of 10 s at rtol 1e-9; harness < 10 % of the suite's wall time.
+Targets (reported as MET / NOT MET with the measured figure, never asserted by tests):
+all-core batch >= 5,000 trajectories/s (10 s at rtol 1e-9, output every 0.01 s, n >= 1000);
+all-core batch >= 200 x the scalar-RHS solve_ivp loop and >= 100 x the linalg.solve
+baseline (wall clock); the Dask LocalCluster of 2 workers within 20 % of the local all-core
+throughput on 10^4 members; harness < 10 % of the suite's wall time.
 """
 
 from __future__ import annotations
@@ -34,6 +57,8 @@ from __future__ import annotations
 import json
 import math
 import os
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -51,9 +76,17 @@ LOAD_RATIOS = (0.0, 0.9)    # of the flutter load of the member's column (g on o
 SEED = 20240607
 N_DEFAULT, N_QUICK = 1000, 100
 SUBSET_DEFAULT, SUBSET_QUICK = 20, 5
+N_PROFILE, N_PROFILE_QUICK = 200, 50
+REPEAT = 3              # the profile takes the best of REPEAT runs of each measurement
+SCALING, SCALING_QUICK = (1_000, 10_000, 100_000), (1_000, 10_000)
+N_MEMORY = 10_000
+N_DASK = 10_000
 ENGINE_T_END, ENGINE_T_END_QUICK = 2.0, 0.5   # s simulated per engine
 ENGINE_CASE = {"load_ratio": 0.5, "q0": (0.1, 0.1)}
-TARGET_SPEEDUP = 100.0
+TARGET_SPEEDUP = 100.0          # x the linalg.solve baseline
+TARGET_SPEEDUP_SCALAR = 200.0   # x the scalar-RHS solve_ivp loop
+TARGET_TRAJ_PER_S = 5000.0      # all cores
+TARGET_DASK_SHARE = 0.20        # Dask LocalCluster throughput within 20 % of local all-core
 TARGET_HARNESS_SHARE = 0.10
 DEFAULT_RUN_JSON = Path("reports/default/run.json")
 
@@ -76,6 +109,23 @@ def workload(n: int, seed: int = SEED):
     return params, states
 
 
+def scalar_rhs(t, y, wk, wg, wf):
+    """The exact model's RHS as a user writes it: plain Python on scalars, 2x2 inverse by hand.
+
+    Written out here on purpose (not ``ExactModel.rhs``): it is the second baseline, what a
+    careful user of scipy writes in a few lines for Eq. (31) / m L^2 with
+    c = cos(q1 - q2), s = sin(q1 - q2), G = (3 sin q1, sin q2), P = sin(q1 - q2);
+    its max error against the reference in the output shows it is the same model.
+    """
+    q1, q2, w1, w2 = y
+    d = q1 - q2
+    c, s = math.cos(d), math.sin(d)
+    r1 = -s * w2 * w2 - wk * (2.0 * q1 - q2) + wg * 3.0 * math.sin(q1) + wf * s
+    r2 = s * w1 * w1 - wk * (q2 - q1) + wg * math.sin(q2)
+    det = 3.0 - c * c
+    return [w1, w2, (r1 - c * r2) / det, (3.0 * r2 - c * r1) / det]
+
+
 def _timed(fn):
     w0, c0 = time.perf_counter(), time.process_time()
     out = fn()
@@ -87,21 +137,55 @@ def _max_q_err(y, y_ref) -> float:
     return float(np.max(np.abs(np.asarray(y)[..., :2] - np.asarray(y_ref)[..., :2])))
 
 
+def _grid(t_end=T_END, dt=DT_OUT) -> np.ndarray:
+    return np.arange(int(round(t_end / dt)) + 1) * dt
+
+
+def _pool_chunk(params, states, t_eval, specialize):
+    """One process-pool task: a chunk of members on one numba thread (its arrays back)."""
+    from reference.batch import integrate_batch
+    res = integrate_batch("exact", params, states, t_eval, rtol=RTOL, atol=ATOL,
+                          backend="numba", workers=1, specialize=specialize)
+    return np.ma.getdata(res.y), res.n_samples, res.status, res.n_steps
+
+
+def _pool_run(params, states, t_eval, processes: int, specialize: bool):
+    """The batch over a joblib/loky process pool: one chunk per process."""
+    from joblib import Parallel, delayed
+    bounds = np.linspace(0, len(params), processes + 1).astype(int)
+    parts = Parallel(n_jobs=processes, backend="loky")(
+        delayed(_pool_chunk)(params[a:b], states[a:b], t_eval, specialize)
+        for a, b in zip(bounds[:-1], bounds[1:]) if b > a)
+    return (np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts]),
+            tuple(s for p in parts for s in p[2]), np.concatenate([p[3] for p in parts]))
+
+
+def _rate_row(row: dict, base: dict, scalar: dict) -> dict:
+    row["traj_per_s"] = row["members"] / row["wall_s"]
+    row["traj_per_cpu_s"] = row["members"] / row["cpu_s"] if row["cpu_s"] > 0 else math.inf
+    row["speedup"] = row["traj_per_s"] / base["traj_per_s"]
+    row["speedup_cpu"] = row["traj_per_cpu_s"] / base["traj_per_cpu_s"]
+    row["speedup_scalar"] = row["traj_per_s"] / scalar["traj_per_s"]
+    row["speedup_scalar_cpu"] = row["traj_per_cpu_s"] / scalar["traj_per_cpu_s"]
+    row["cost_per_sim_s"] = row["wall_s"] / (row["members"] * T_END)
+    return row
+
+
 def _analytic(n: int, n_subset: int) -> dict:
     from scipy.integrate import solve_ivp
 
-    from reference.batch import integrate_batch, numba_available
+    from reference.batch import available_workers, integrate_batch, numba_available
     from reference.integrate import integrate
     from reference.models import ExactModel
 
     params, states = workload(n)
-    t_eval = np.arange(int(round(T_END / DT_OUT)) + 1) * DT_OUT
+    t_eval = _grid()
     k = min(n_subset, n)
     models = [ExactModel(p) for p in params[:k]]
 
-    def ivp(fun, y0, rtol, atol):
+    def ivp(fun, y0, rtol, atol, args=None):
         sol = solve_ivp(fun, (0.0, T_END), y0, method="DOP853", rtol=rtol, atol=atol,
-                        t_eval=t_eval)
+                        t_eval=t_eval, args=args)
         if sol.status != 0:
             raise RuntimeError(f"reference run failed: {sol.message}")
         return sol.y.T
@@ -111,52 +195,182 @@ def _analytic(n: int, n_subset: int) -> dict:
     base, wall, cpu = _timed(lambda: np.array(
         [ivp(m.rhs_solve, states[i], RTOL, ATOL) for i, m in enumerate(models)]))
     rows["baseline"] = dict(label="solve_ivp DOP853 + numpy.linalg.solve RHS", members=k,
-                            wall_s=wall, cpu_s=cpu, max_err=_max_q_err(base, ref),
-                            err_members=k)
+                            wall_s=wall, cpu_s=cpu, max_err=_max_q_err(base, ref), threads=1)
+    scal, wall, cpu = _timed(lambda: np.array(
+        [ivp(scalar_rhs, states[i], RTOL, ATOL, (m.w_k, m.w_g, m.w_F))
+         for i, m in enumerate(models)]))
+    rows["scalar"] = dict(label="solve_ivp DOP853 + scalar closed-form RHS (plain Python)",
+                          members=k, wall_s=wall, cpu_s=cpu, max_err=_max_q_err(scal, ref),
+                          threads=1)
     settings = RunSettings(t_end=T_END, dt=DT_OUT, rtol=RTOL, atol=ATOL)
     single, wall, cpu = _timed(lambda: [integrate(m, ColumnState.from_y(states[i]), settings)
                                         for i, m in enumerate(models)])
     rows["single"] = dict(label="reference.integrate.integrate (closed-form RHS)", members=k,
-                          wall_s=wall, cpu_s=cpu,
-                          max_err=_max_q_err(np.array([tr.y for tr in single]), ref),
-                          err_members=k)
-    backends = (["numba"] if numba_available() else []) + ["numpy"]
+                          wall_s=wall, cpu_s=cpu, threads=1,
+                          max_err=_max_q_err(np.array([tr.y for tr in single]), ref))
     notes = [] if numba_available() else ["numba not installed: batch runs on numpy only"]
+    all_threads = available_workers()
+    variants = [("batch[numpy]", dict(backend="numpy"))]
+    if numba_available():
+        variants += [("numba 1 thr", dict(backend="numba", workers=1, specialize=False)),
+                     (f"numba {all_threads} thr", dict(backend="numba", workers=all_threads,
+                                                       specialize=False)),
+                     ("numba spec 1", dict(backend="numba", workers=1, specialize=True)),
+                     (f"numba spec {all_threads}", dict(backend="numba", workers=all_threads,
+                                                        specialize=True))]
     results = {}
-    for be in backends:
+    for name, kw in variants:
         _, warm, _ = _timed(lambda: integrate_batch("exact", params[:2], states[:2], t_eval,
-                                                    rtol=RTOL, atol=ATOL, backend=be))
+                                                    rtol=RTOL, atol=ATOL, **kw))
         res, wall, cpu = _timed(lambda: integrate_batch("exact", params, states, t_eval,
-                                                        rtol=RTOL, atol=ATOL, backend=be))
+                                                        rtol=RTOL, atol=ATOL, **kw))
         if not all(s == "ok" for s in res.status):
-            notes.append(f"batch[{be}]: {sum(s != 'ok' for s in res.status)} members not ok")
-        results[be] = res
-        rows[f"batch[{be}]"] = dict(
-            label=f"reference.batch.integrate_batch, backend {be}", members=n, wall_s=wall,
-            cpu_s=cpu, warmup_s=warm, max_err=_max_q_err(res.y[:k], ref), err_members=k,
-            mean_steps=float(np.mean(res.n_steps)))
+            notes.append(f"{name}: {sum(s != 'ok' for s in res.status)} members not ok")
+        results[name] = res
+        rows[name] = dict(label=f"integrate_batch {kw}", members=n, wall_s=wall, cpu_s=cpu,
+                          warmup_s=warm, max_err=_max_q_err(res.y[:k], ref),
+                          threads=res.settings["threads"], mean_steps=float(np.mean(res.n_steps)))
+    if numba_available() and (os.cpu_count() or 1) > 1:
+        procs = os.cpu_count() or 1
+        name = f"pool {procs} proc"
+        _, warm, _ = _timed(lambda: _pool_run(params[:2 * procs], states[:2 * procs], t_eval,
+                                              procs, True))
+        (y, n_samp, status, n_steps), wall, cpu = _timed(
+            lambda: _pool_run(params, states, t_eval, procs, True))
+        ref_res = results[f"numba spec {all_threads}"]
+        same = bool(np.array_equal(y, np.ma.getdata(ref_res.y))
+                    and np.array_equal(n_samp, ref_res.n_samples) and status == ref_res.status)
+        rows[name] = dict(label=f"joblib/loky pool of {procs} single-thread numba processes "
+                          "(specialized), one chunk each", members=n, wall_s=wall,
+                          cpu_s=cpu, warmup_s=warm, threads=1, processes=procs,
+                          max_err=_max_q_err(y[:k], ref), mean_steps=float(np.mean(n_steps)),
+                          note="CPU columns: the parent's CPU time only (the work is in the pool)",
+                          same_bits_as_threads=same)
     tight = integrate_batch("exact", params, states, t_eval, rtol=REF_RTOL, atol=REF_ATOL)
-    for be, res in results.items():
-        rows[f"batch[{be}]"]["max_err_all_vs_batch_tight"] = _max_q_err(res.y, tight.y)
-    b = rows["baseline"]
-    for row in rows.values():
-        row["traj_per_s"] = row["members"] / row["wall_s"]
-        row["traj_per_cpu_s"] = row["members"] / row["cpu_s"] if row["cpu_s"] > 0 else math.inf
-        row["speedup"] = row["traj_per_s"] / b["traj_per_s"]
-        row["speedup_cpu"] = row["traj_per_cpu_s"] / b["traj_per_cpu_s"]
-        row["cost_per_sim_s"] = row["wall_s"] / (row["members"] * T_END)
-    best = max((r for name, r in rows.items() if name.startswith("batch")),
-               key=lambda r: min(r["speedup"], r["speedup_cpu"]))
-    # met only if both the wall-clock and the CPU-time ratio reach the target (the wall
-    # clock of a shared machine also counts the time other processes held the cores)
-    target = {"speedup_target": TARGET_SPEEDUP, "speedup": best["speedup"],
-              "speedup_cpu": best["speedup_cpu"],
-              "met": bool(n >= 1000
-                          and min(best["speedup"], best["speedup_cpu"]) >= TARGET_SPEEDUP),
-              "applies": n >= 1000}
+    for name, res in results.items():
+        rows[name]["max_err_all_vs_batch_tight"] = _max_q_err(res.y, tight.y)
+    b, sc = rows["baseline"], rows["scalar"]
+    _rate_row(b, b, b)
+    _rate_row(sc, b, sc)
+    for name, row in rows.items():
+        _rate_row(row, b, sc)
+    # the all-core targets are wall-clock figures (the cores are what is measured); the
+    # CPU-time ratios are printed beside them
+    batch_rows = {nm: r for nm, r in rows.items() if nm not in ("baseline", "scalar", "single")
+                  and not nm.startswith("pool")}
+    best_name = max(batch_rows, key=lambda nm: batch_rows[nm]["traj_per_s"])
+    best = rows[best_name]
+    applies = n >= 1000
+    target = {"best": best_name, "applies": applies,
+              "traj_per_s": best["traj_per_s"], "traj_target": TARGET_TRAJ_PER_S,
+              "traj_met": applies and best["traj_per_s"] >= TARGET_TRAJ_PER_S,
+              "speedup": best["speedup"], "speedup_target": TARGET_SPEEDUP,
+              "speedup_met": applies and best["speedup"] >= TARGET_SPEEDUP,
+              "speedup_scalar": best["speedup_scalar"],
+              "speedup_scalar_target": TARGET_SPEEDUP_SCALAR,
+              "speedup_scalar_met": applies and best["speedup_scalar"] >= TARGET_SPEEDUP_SCALAR}
     return {"n": n, "n_subset": k, "t_end": T_END, "dt_out": DT_OUT, "rtol": RTOL, "atol": ATOL,
             "ref_rtol": REF_RTOL, "ref_atol": REF_ATOL, "paths": rows, "notes": notes,
-            "target": target}
+            "threads_available": all_threads, "target": target}
+
+
+def _profile(n: int) -> dict:
+    """Where a member's time goes (module docstring, item 2): specialized kernel, 1 thread."""
+    from reference.batch import integrate_batch, numba_available, numba_kernel
+    from reference.models import ExactModel
+
+    if not numba_available():
+        return {"available": False, "reason": "numba not installed"}
+    params, states = workload(n)
+    RT, AT = np.full(n, RTOL), np.full(n, ATOL)
+    grids = {"steps": np.array([0.0, T_END]), "out": _grid(), "fine": _grid(dt=DT_OUT / 10)}
+    kernel = {}
+    for name, grid in grids.items():   # best of REPEAT: the least disturbed by other processes
+        def kernel_run(k=n):
+            return numba_kernel(ExactModel, params[:k], states[:k], grid, RT[:k], AT[:k],
+                                threads=1, specialize=True)
+        kernel_run(1)
+        kernel[name] = min(_timed(kernel_run)[1] for _ in range(REPEAT)) / n
+        out = kernel_run()
+    steps = float(np.mean(out[5]))
+    nfev = float(np.mean(out[4]))
+    m_out, m_fine = grids["out"].size, grids["fine"].size
+    per_sample = (kernel["fine"] - kernel["out"]) / (m_fine - m_out)
+    dense = kernel["out"] - kernel["steps"] - per_sample * m_out
+    total = min(_timed(lambda: integrate_batch("exact", params, states, grids["out"], rtol=RTOL,
+                                               atol=ATOL, backend="numba", workers=1,
+                                               specialize=True))[1] for _ in range(REPEAT)) / n
+    return {"available": True, "n": n, "mean_steps": steps, "mean_nfev_fine": nfev,
+            "samples": m_out, "per_member_s": total, "steps_s": kernel["steps"],
+            "dense_s": dense, "sampling_s": per_sample * m_out, "per_sample_s": per_sample,
+            "per_step_s": kernel["steps"] / steps, "python_s": total - kernel["out"]}
+
+
+def _scaling(sizes) -> dict:
+    from reference.batch import available_workers, integrate_batch_summary
+
+    rows = []
+    t_eval = _grid()
+    params, states = workload(max(sizes))
+    integrate_batch_summary("exact", params[:2], states[:2], t_eval, rtol=RTOL, atol=ATOL,
+                            specialize=True)
+    for n in sizes:
+        res, wall, cpu = _timed(lambda: integrate_batch_summary(
+            "exact", params[:n], states[:n], t_eval, rtol=RTOL, atol=ATOL, specialize=True))
+        rows.append({"members": n, "wall_s": wall, "cpu_s": cpu, "per_member_s": wall / n,
+                     "traj_per_s": n / wall, "ok": int(np.sum(res.ok)),
+                     "load_average_1min": os.getloadavg()[0]})
+    return {"threads": available_workers(), "rows": rows,
+            "flatness": max(r["per_member_s"] for r in rows) / min(r["per_member_s"] for r in rows)}
+
+
+_MEMORY_CODE = r"""
+import json, resource, sys, numpy as np
+from crossval.bench import workload, _grid, RTOL, ATOL
+from reference.batch import integrate_batch, integrate_batch_summary
+mode, n = sys.argv[1], int(sys.argv[2])
+params, states = workload(n)
+fn = integrate_batch if mode == "trajectories" else integrate_batch_summary
+fn("exact", params[:2], states[:2], _grid(), rtol=RTOL, atol=ATOL, specialize=False)
+import os
+before = os.sysconf("SC_PAGE_SIZE") * int(open("/proc/self/statm").read().split()[1]) // 1024
+res = fn("exact", params, states, _grid(), rtol=RTOL, atol=ATOL, specialize=False)
+after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+print(json.dumps({"before_kb": before, "after_kb": after, "members": len(res)}))
+"""
+
+
+def _memory(n: int) -> dict:
+    """Peak RSS of n members with trajectories and with summaries, each in a fresh process:
+    the process's peak RSS after the run (``ru_maxrss``) minus its RSS just before it (an
+    upper bound on what the run added, if an earlier peak was higher)."""
+    out = {"members": n}
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(
+        [str(Path(__file__).resolve().parents[1])] + [p for p in
+                                                     [os.environ.get("PYTHONPATH")] if p])}
+    for mode in ("trajectories", "summaries"):
+        proc = subprocess.run([sys.executable, "-c", _MEMORY_CODE, mode, str(n)],
+                              capture_output=True, text=True, env=env, timeout=600)
+        if proc.returncode != 0:
+            out[mode] = {"available": False, "reason": proc.stderr.strip().splitlines()[-1:]}
+            continue
+        r = json.loads(proc.stdout.strip().splitlines()[-1])
+        out[mode] = {"available": True, "peak_mb": (r["after_kb"] - r["before_kb"]) / 1024.0,
+                     "process_peak_mb": r["after_kb"] / 1024.0}
+    out["trajectory_bytes_mb"] = n * _grid().size * 4 * 8 / 2**20   # the float64 samples alone
+    return out
+
+
+def _dask(n: int) -> dict:
+    """LocalCluster of 2 single-thread workers on the n-member summary sweep vs local."""
+    try:
+        from crossval import distributed as cd
+    except ImportError as exc:
+        return {"available": False, "reason": f"crossval.distributed: {exc}"}
+    try:
+        return cd.benchmark_sweep(n, workload, _grid(), RTOL, ATOL)
+    except Exception as exc:  # a cluster that cannot start is reported, not fatal
+        return {"available": False, "reason": f"{type(exc).__name__}: {exc}"}
 
 
 def _engines(t_end: float) -> dict:
@@ -237,17 +451,31 @@ def suite_timing(run_json: Path) -> dict:
 
 
 def run_benchmark(n: int | None = None, quick: bool = False,
-                  run_json: str | os.PathLike = DEFAULT_RUN_JSON) -> dict:
+                  run_json: str | os.PathLike = DEFAULT_RUN_JSON, dask: bool = True) -> dict:
     """Measure everything of the module docstring; returns a JSON-able dict."""
     n = (N_QUICK if quick else N_DEFAULT) if n is None else n
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise ParameterError("n", n, "must be an integer >= 1 (members of the batch)")
     start = time.perf_counter()
-    out = {"load_average_1min": os.getloadavg()[0], "cpu_count": os.cpu_count(),
-           "quick": quick,
-           "analytic": _analytic(int(n), SUBSET_QUICK if quick else SUBSET_DEFAULT),
-           "engines": _engines(ENGINE_T_END_QUICK if quick else ENGINE_T_END),
-           "suite": suite_timing(Path(run_json))}
+    out = {"load_average_1min": os.getloadavg()[0], "load_average": list(os.getloadavg()),
+           "cpu_count": os.cpu_count(), "quick": quick}
+    sections = (("analytic", lambda: _analytic(int(n), SUBSET_QUICK if quick else SUBSET_DEFAULT)),
+                ("profile", lambda: _profile(N_PROFILE_QUICK if quick else N_PROFILE)),
+                ("scaling", lambda: _scaling(SCALING_QUICK if quick else SCALING)),
+                ("memory", lambda: _memory(N_MEMORY)),
+                ("dask", (lambda: _dask(N_DASK)) if dask else
+                 (lambda: {"available": False, "reason": "skipped (--no-dask)"})),
+                ("engines", lambda: _engines(ENGINE_T_END_QUICK if quick else ENGINE_T_END)),
+                ("suite", lambda: suite_timing(Path(run_json))))
+    for name, fn in sections:
+        t0 = time.perf_counter()
+        out[name] = fn()
+        out.setdefault("section_wall_s", {})[name] = time.perf_counter() - t0
+    out["load_average_end"] = list(os.getloadavg())
+    d = out["dask"]
+    if d.get("available"):
+        d["met"] = d["ratio"] >= 1.0 - TARGET_DASK_SHARE
+        d["target_share"] = TARGET_DASK_SHARE
     out["wall_time"] = time.perf_counter() - start
     return out
 
@@ -256,35 +484,103 @@ def _fmt(x, spec=".3g"):
     return "-" if x is None else format(x, spec)
 
 
+def _verdict(met: bool, applies: bool = True) -> str:
+    return ("MET" if met else "NOT MET") if applies else "n/a (needs n >= 1000)"
+
+
 def format_benchmark(res: dict) -> str:
     """The benchmark's result as the text ``crossval bench`` prints."""
     a = res["analytic"]
-    lines = [f"crossval bench: {res['cpu_count']} cores, load average {res['load_average_1min']:.2f}"
-             f"{' (quick)' if res['quick'] else ''}",
+    la, le = res["load_average"], res["load_average_end"]
+    lines = [f"crossval bench: {res['cpu_count']} cores, load average (1/5/15 min) "
+             f"{la[0]:.2f} {la[1]:.2f} {la[2]:.2f} at the start, {le[0]:.2f} {le[1]:.2f} "
+             f"{le[2]:.2f} at the end{' (quick)' if res['quick'] else ''}",
+             "  (a load above the core count means other processes shared the cores: wall-clock "
+             "figures are then pessimistic)",
              "",
              f"Analytic paths: exact model, {a['n']} members x {a['t_end']:g} s, rtol {a['rtol']:g}"
              f" atol {a['atol']:g}, output every {a['dt_out']:g} s",
              f"  max err = max |q - q_ref| (rad) on the first {a['n_subset']} members against "
              f"solve_ivp DOP853 at rtol {a['ref_rtol']:g}",
-             f"  {'path':<14}{'members':>8}{'wall s':>9}{'traj/s':>10}{'x base':>8}"
-             f"{'traj/CPU s':>12}{'x base':>8}{'s/sim s':>10}{'max err':>10}"]
+             "  x base = x the linalg.solve baseline, x scal = x the scalar-RHS solve_ivp loop",
+             f"  {'path':<15}{'members':>8}{'thr':>4}{'wall s':>9}{'traj/s':>10}{'x base':>8}"
+             f"{'x scal':>8}{'traj/CPU s':>11}{'x scal':>8}{'s/sim s':>10}{'max err':>10}"]
     for name, r in a["paths"].items():
-        lines.append(f"  {name:<14}{r['members']:>8}{r['wall_s']:>9.3f}{r['traj_per_s']:>10.1f}"
-                     f"{r['speedup']:>8.1f}{r['traj_per_cpu_s']:>12.1f}{r['speedup_cpu']:>8.1f}"
-                     f"{r['cost_per_sim_s']:>10.2e}{r['max_err']:>10.2e}")
-    lines.append(f"  baseline and single measured on a subset of {a['n_subset']} members (slow); "
-                 "batch on all members")
+        cpu = (f"{'-':>11}{'-':>8}" if "processes" in r else
+               f"{r['traj_per_cpu_s']:>11.1f}{r['speedup_scalar_cpu']:>8.1f}")
+        lines.append(f"  {name:<15}{r['members']:>8}{r['threads']:>4}{r['wall_s']:>9.3f}"
+                     f"{r['traj_per_s']:>10.1f}{r['speedup']:>8.1f}{r['speedup_scalar']:>8.1f}"
+                     f"{cpu}{r['cost_per_sim_s']:>10.2e}{r['max_err']:>10.2e}")
+    lines.append(f"  baseline, scalar and single measured on a subset of {a['n_subset']} members "
+                 "(slow); the batch paths on all members; spec = model terms compiled into the kernel")
     for name, r in a["paths"].items():
         if "warmup_s" in r:
-            lines.append(f"  {name}: first-call warm-up {r['warmup_s']:.2f} s (excluded); "
-                         f"max err of all {a['n']} members vs the batch path at rtol "
-                         f"{a['ref_rtol']:g}: {r['max_err_all_vs_batch_tight']:.2e}; mean steps "
-                         f"{r['mean_steps']:.0f}")
+            extra = (f"; max err of all {a['n']} members vs the batch path at rtol "
+                     f"{a['ref_rtol']:g}: {r['max_err_all_vs_batch_tight']:.2e}"
+                     if "max_err_all_vs_batch_tight" in r else "")
+            lines.append(f"  {name}: first-call warm-up {r['warmup_s']:.2f} s (excluded){extra}")
+        if "same_bits_as_threads" in r:
+            lines.append(f"  {name}: {r['label']}; result bit-identical to the threads: "
+                         f"{r['same_bits_as_threads']}; {r['note']}")
     lines += [f"  note: {note}" for note in a["notes"]]
     t = a["target"]
-    verdict = ("MET" if t["met"] else "NOT MET") if t["applies"] else "n/a (needs n >= 1000)"
-    lines.append(f"  target batch >= {t['speedup_target']:g}x baseline (wall and CPU): {verdict} "
-                 f"(best batch {t['speedup']:.0f}x wall, {t['speedup_cpu']:.0f}x CPU)")
+    lines += [f"  target all-core batch >= {t['traj_target']:,.0f} traj/s: "
+              f"{_verdict(t['traj_met'], t['applies'])} ({t['best']}: {t['traj_per_s']:,.0f} traj/s)",
+              f"  target >= {t['speedup_scalar_target']:g}x the scalar-RHS solve_ivp loop (wall): "
+              f"{_verdict(t['speedup_scalar_met'], t['applies'])} ({t['best']}: "
+              f"{t['speedup_scalar']:.0f}x)",
+              f"  target >= {t['speedup_target']:g}x the linalg.solve baseline (wall): "
+              f"{_verdict(t['speedup_met'], t['applies'])} ({t['best']}: {t['speedup']:.0f}x)"]
+
+    p = res["profile"]
+    lines += ["", "Where a member's time goes (specialized kernel, 1 thread, "
+              f"{p.get('n', 0)} members):"]
+    if not p["available"]:
+        lines.append(f"  {p['reason']}")
+    else:
+        us = 1e6
+        tot = p["per_member_s"]
+        lines += [f"  {'steps':<34}{p['steps_s'] * us:>9.1f} us {p['steps_s'] / tot:>6.1%}   "
+                  f"({p['mean_steps']:.0f} steps, {p['per_step_s'] * 1e9:.0f} ns per step)",
+                  f"  {'dense-output stages':<34}{p['dense_s'] * us:>9.1f} us "
+                  f"{p['dense_s'] / tot:>6.1%}",
+                  f"  {'sampling (' + str(p['samples']) + ' points)':<34}{p['sampling_s'] * us:>9.1f} us "
+                  f"{p['sampling_s'] / tot:>6.1%}   ({p['per_sample_s'] * 1e9:.0f} ns per sample)",
+                  f"  {'Python around the kernel':<34}{p['python_s'] * us:>9.1f} us "
+                  f"{p['python_s'] / tot:>6.1%}",
+                  f"  {'total per member':<34}{tot * us:>9.1f} us"]
+
+    sc = res["scaling"]
+    lines += ["", f"Scaling: integrate_batch_summary (summaries, no trajectories), "
+              f"{sc['threads']} threads, specialized"]
+    lines.append(f"  {'members':>9}{'wall s':>9}{'traj/s':>10}{'us/member':>11}{'load':>7}")
+    for r in sc["rows"]:
+        lines.append(f"  {r['members']:>9}{r['wall_s']:>9.2f}{r['traj_per_s']:>10.0f}"
+                     f"{r['per_member_s'] * 1e6:>11.1f}{r['load_average_1min']:>7.2f}")
+    lines.append(f"  time per member, largest / smallest: {sc['flatness']:.2f}")
+
+    m = res["memory"]
+    lines += ["", f"Memory: peak RSS of {m['members']} members (fresh process each; the float64 "
+              f"samples alone are {m['trajectory_bytes_mb']:.0f} MB)"]
+    for mode in ("trajectories", "summaries"):
+        r = m[mode]
+        lines.append(f"  {mode:<14}" + (f"{r['peak_mb']:>8.0f} MB (process peak "
+                                         f"{r['process_peak_mb']:.0f} MB)" if r["available"]
+                                         else f"unavailable: {r['reason']}"))
+
+    d = res["dask"]
+    lines += ["", "Dask LocalCluster (2 single-thread workers, 127.0.0.1):"]
+    if not d["available"]:
+        lines.append(f"  {d['reason']}")
+    else:
+        lines += [f"  {d['members']} members, summaries, chunks of {d['chunk']} members as tasks",
+                  f"  local all-core  {d['local_wall_s']:>8.2f} s {d['local_traj_per_s']:>9.0f} traj/s",
+                  f"  dask            {d['dask_wall_s']:>8.2f} s {d['dask_traj_per_s']:>9.0f} traj/s"
+                  f"   (cluster start {d['startup_s']:.1f} s and worker warm-up {d['warmup_s']:.1f} s"
+                  " excluded)",
+                  f"  same bits as the local run: {d['identical']}",
+                  f"  target dask within {d['target_share']:.0%} of local all-core: "
+                  f"{_verdict(d['met'])} (dask / local = {d['ratio']:.2f})"]
 
     e = res["engines"]
     lines += ["", f"Engines at default settings: F = {e['case']['load_ratio']:g} F_flutter, "
@@ -315,5 +611,6 @@ def format_benchmark(res: dict) -> str:
                      f"   (of which inside cases: {s['in_case_harness']:.1f} s)")
         lines.append(f"  target harness < {s['target_share']:.0%}: "
                      f"{'MET' if s['met'] else 'NOT MET'}")
-    lines += ["", f"benchmark wall time {res['wall_time']:.1f} s"]
+    lines += ["", f"benchmark wall time {res['wall_time']:.1f} s ("
+              + ", ".join(f"{k} {v:.0f} s" for k, v in res["section_wall_s"].items()) + ")"]
     return "\n".join(lines)

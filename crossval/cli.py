@@ -164,7 +164,8 @@ def cmd_bench(args) -> int:
 
     if args.n is not None and args.n < 1:
         raise UsageError(f"--n {args.n}: must be an integer >= 1")
-    result = run_benchmark(n=args.n, quick=args.quick, run_json=args.run_json)
+    result = run_benchmark(n=args.n, quick=args.quick, run_json=args.run_json,
+                           dask=not args.no_dask)
     print(json.dumps(result, indent=2) if args.json else format_benchmark(result))
     return EXIT_OK
 
@@ -213,10 +214,11 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("bench", help="benchmark: analytic paths (traj/s, x baseline), engine "
                        "cost per simulated second, suite wall-time split")
     s.add_argument("--n", type=int, metavar="N", help="batch members (default 1000; --quick 100)")
-    s.add_argument("--quick", action="store_true", help="small sizes (about half a minute)")
+    s.add_argument("--quick", action="store_true", help="small sizes (about a minute)")
     s.add_argument("--run-json", default="reports/default/run.json", metavar="FILE",
                    help="run.json of the suite to split (default: reports/default/run.json)")
     s.add_argument("--json", action="store_true", help="print the measurements as JSON")
+    s.add_argument("--no-dask", action="store_true", help="skip the Dask LocalCluster row")
     s.set_defaults(func=cmd_bench)
 
     s = sub.add_parser("run", help="run a cross-validation suite (TOML) -> results directory")

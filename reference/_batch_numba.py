@@ -50,6 +50,9 @@ _SIG_PAIR = numba.types.UniTuple(numba.types.float64, 2)(numba.types.float64, nu
 _TERM_SIGNATURES = {"coupling": _SIG_SCALAR, "gyroscopic": _SIG_SCALAR,
                     "gravity": _SIG_PAIR, "follower": _SIG_SCALAR}
 _TERMS: dict = {}
+_JIT_TERMS: dict = {}
+#: members handed to a thread at a time (dynamic scheduling of the parallel loop)
+CHUNK_MEMBERS = 4
 
 
 def term_key(model_cls) -> tuple:
@@ -74,6 +77,22 @@ def get_terms(model_cls) -> tuple:
     return terms
 
 
+def is_specialized(model_cls) -> bool:
+    """Whether this process already holds the kernel specialized on the model's terms."""
+    return term_key(model_cls) in _JIT_TERMS and bool(_SPECIALIZED)
+
+
+def get_jit_terms(model_cls) -> tuple:
+    """The model's four term functions as numba dispatchers (compiled once per key): the
+    kernel called with them is compiled for this model with the terms inlined -- about 1.5x
+    faster per member than through the cfuncs of ``get_terms``, but compiled in every
+    process (a few seconds; numba cannot cache a kernel specialized on a function)."""
+    key = term_key(model_cls)
+    terms = _JIT_TERMS.get(key)
+    if terms is None:
+        terms = tuple(numba.njit(getattr(model_cls, name)) for name in TERM_NAMES)
+        _JIT_TERMS[key] = terms
+    return terms
 
 
 @numba.njit(cache=True)
@@ -286,15 +305,17 @@ def _integrate_one(cpl, gyr, grv, fol, y0, w, t_eval, rtol, atol, max_angle,
             return i_out, CODE_OK, np.nan, nfev, n_steps
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, parallel=True)
 def _kernel(cpl, gyr, grv, fol, Y0, W, t_eval, rtol, atol, max_angle, out_y, out_n, out_code,
             out_tfail, out_nfev, out_nsteps):
-    """All members in turn: Y0 (n, 4), W (n, 5) = (w_k, w_g, w_F, w_c1, w_c2), rtol and atol (n,),
-    out_y (n, m, 4)."""
-    K = np.empty((_NSE, 4))
-    F = np.empty((_IP, 4))
-    work = np.empty((7, 4))
-    for i in range(Y0.shape[0]):
+    """All members, in parallel over members (numba ``prange``, one member per iteration:
+    each member's arithmetic is the same whichever thread runs it, so the result does not
+    depend on the thread count): Y0 (n, 4), W (n, 5) = (w_k, w_g, w_F, w_c1, w_c2), rtol
+    and atol (n,), out_y (n, m, 4)."""
+    for i in numba.prange(Y0.shape[0]):
+        K = np.empty((_NSE, 4))
+        F = np.empty((_IP, 4))
+        work = np.empty((7, 4))
         n_out, code, t_fail, nfev, n_steps = _integrate_one(
             cpl, gyr, grv, fol, Y0[i], W[i], t_eval, rtol[i], atol[i],
             max_angle, out_y[i], K, F, work)
@@ -305,14 +326,47 @@ def _kernel(cpl, gyr, grv, fol, Y0, W, t_eval, rtol, atol, max_angle, out_y, out
         out_nsteps[i] = n_steps
 
 
+_CHAIN = ("_rhs", "_rms", "_dense_eval", "_stages", "_integrate_one", "_kernel")
+_SPECIALIZED: list = []
+
+
+def _specialized_kernel():
+    """``_kernel`` and the functions it calls, compiled from the same source without the
+    disk cache: a kernel specialized on a model's term functions is never found in the
+    cache again (its key holds the functions' identity), so writing it there would only
+    grow the cache by one entry per process and model."""
+    if not _SPECIALIZED:
+        import types
+        namespace = dict(globals())
+        for name in _CHAIN:
+            fn = globals()[name].py_func
+            namespace[name] = numba.njit(parallel=name == "_kernel")(
+                types.FunctionType(fn.__code__, namespace, name, fn.__defaults__, fn.__closure__))
+        _SPECIALIZED.append(namespace["_kernel"])
+    return _SPECIALIZED[0]
+
+
+def max_threads() -> int:
+    """Threads the kernel may use in this process (``NUMBA_NUM_THREADS``: the cores, or what
+    the parent pool allotted, e.g. joblib/loky sets it in its workers)."""
+    return int(numba.config.NUMBA_NUM_THREADS)
+
+
 def run(model_cls, Y0: np.ndarray, W: np.ndarray, t_eval: np.ndarray, rtol: np.ndarray,
-        atol: np.ndarray, max_angle: float):
-    """Integrate members Y0 (n, 4) with coefficients W (n, 5) and tolerances rtol, atol (n,).
+        atol: np.ndarray, max_angle: float, threads: int = 1, specialize: bool = False):
+    """Integrate members Y0 (n, 4) with coefficients W (n, 5) (``reference.models.base.
+    COEFFICIENTS``) and tolerances rtol, atol (n,).
+
+    threads: kernel threads (1 .. ``max_threads()``); specialize: compile the model's terms
+    into the kernel (``get_jit_terms``) instead of calling them through function pointers
+    (``get_terms``). Neither changes a single bit of the result (same operations in the same
+    order, no fast-math); both only change the speed.
 
     Returns (y (n, m, 4) NaN after a member stopped, n_samples, status code, t_fail,
     nfev, n_steps).
     """
-    terms = get_terms(model_cls)
+    kernel = _specialized_kernel() if specialize else _kernel
+    terms = get_jit_terms(model_cls) if specialize else get_terms(model_cls)
     n, m = Y0.shape[0], t_eval.shape[0]
     out_y = np.empty((n, m, 4))
     out_n = np.zeros(n, dtype=np.int64)
@@ -320,10 +374,18 @@ def run(model_cls, Y0: np.ndarray, W: np.ndarray, t_eval: np.ndarray, rtol: np.n
     out_tfail = np.full(n, np.nan)
     out_nfev = np.zeros(n, dtype=np.int64)
     out_nsteps = np.zeros(n, dtype=np.int64)
-    _kernel(*terms, np.ascontiguousarray(Y0, dtype=float), np.ascontiguousarray(W, dtype=float),
-            np.ascontiguousarray(t_eval, dtype=float), np.ascontiguousarray(rtol, dtype=float),
-            np.ascontiguousarray(atol, dtype=float), float(max_angle), out_y, out_n, out_code,
-            out_tfail, out_nfev, out_nsteps)
+    previous = numba.get_num_threads()
+    numba.set_num_threads(max(1, min(int(threads), max_threads())))
+    try:
+        # dynamic scheduling, a few members at a time: members differ in cost (a diverged
+        # member stops early), so a static split would leave one thread idle at the end
+        with numba.parallel_chunksize(CHUNK_MEMBERS):
+            kernel(*terms, np.ascontiguousarray(Y0, dtype=float),
+                    np.ascontiguousarray(W, dtype=float), np.ascontiguousarray(t_eval, dtype=float),
+                    np.ascontiguousarray(rtol, dtype=float), np.ascontiguousarray(atol, dtype=float),
+                    float(max_angle), out_y, out_n, out_code, out_tfail, out_nfev, out_nsteps)
+    finally:
+        numba.set_num_threads(previous)
     for i in np.flatnonzero(out_n < m):
         out_y[i, out_n[i]:] = np.nan
     return out_y, out_n, out_code, out_tfail, out_nfev, out_nsteps

@@ -49,6 +49,10 @@ from reference.models.base import COEFFICIENTS
 BACKENDS = ("auto", "numba", "numpy")
 _STATUS = {CODE_OK: OK, CODE_DIVERGED: DIVERGED, CODE_FAILED: FAILED}
 _NS, _NSE, _IP = N_STAGES, N_STAGES_EXTENDED, INTERPOLATOR_POWER
+#: batch size (members x t_end) from which ``specialize=None`` compiles the model's terms
+#: into the kernel: ~1.5x less time per member against ~3 s of compiling per model and
+#: process on this machine, which 1e5 member-seconds (~2 s of one core) about pay back
+SPECIALIZE_MEMBER_SECONDS = 1e5
 
 
 def numba_available() -> bool:
@@ -367,19 +371,28 @@ def _resolve_backend(backend: str) -> str:
     return backend
 
 
-def _run_group(backend, strict, model_cls, params_list, Y0, t_eval, rtol, atol, max_angle):
+def _coefficients(model_cls, params_list) -> np.ndarray:
+    """(n, len(COEFFICIENTS)) the numba kernel's per-member coefficients."""
+    return np.array([[getattr(mdl, w) for w in COEFFICIENTS]
+                     for mdl in (model_cls(p) for p in params_list)])
+
+
+def _run_group(backend, strict, model_cls, params_list, Y0, t_eval, rtol, atol, max_angle,
+               threads=1, specialize=False):
     """Integrate one model's members with ``backend``; returns (arrays, backend used).
 
     With ``strict`` False (backend "auto") a model whose terms numba cannot compile
-    falls back to the numpy backend with a warning.
+    falls back to the numpy backend with a warning. ``threads`` and ``specialize`` are the
+    numba kernel's (``_batch_numba.run``); the numpy backend runs on one thread.
     """
     if backend == "numba":
         from numba.core.errors import NumbaError
 
         from reference import _batch_numba
-        W = np.array([[getattr(mdl, w) for w in COEFFICIENTS] for mdl in (model_cls(p) for p in params_list)])
+        W = _coefficients(model_cls, params_list)
         try:
-            return _batch_numba.run(model_cls, Y0, W, t_eval, rtol, atol, max_angle), "numba"
+            return _batch_numba.run(model_cls, Y0, W, t_eval, rtol, atol, max_angle,
+                                    threads=threads, specialize=specialize), "numba"
         except NumbaError as exc:  # a term numba cannot compile: numpy computes the same
             if strict:
                 raise
@@ -390,23 +403,48 @@ def _run_group(backend, strict, model_cls, params_list, Y0, t_eval, rtol, atol, 
                             max_angle), "numpy"
 
 
-def integrate_batch(models, params, states, t_eval, *, rtol: float = DEFAULT_RTOL,
-                    atol: float = DEFAULT_ATOL, max_angle: float = math.pi,
-                    backend: str = "auto") -> BatchResult:
-    """Integrate n members (model, parameters, initial state) over [0, t_eval[-1]].
+def numba_kernel(model, params, states, t_eval, rtol, atol, max_angle=math.pi, threads=1,
+                 specialize=False):
+    """The numba kernel alone on one model's members, without the checks and the result
+    object around it (for profiling): model class, ColumnParams list, states (n, 4), grid,
+    rtol and atol (n,). Returns its raw arrays (y, n_samples, codes, t_fail, nfev, n_steps)."""
+    from reference import _batch_numba
+    W = _coefficients(model, params)
+    return _batch_numba.run(model, np.asarray(states, dtype=float), W, t_eval, rtol, atol,
+                            max_angle, threads=threads, specialize=specialize)
 
-    models : a model name / ``TwoBarColumnModel`` subclass, or one per member
-    params : a ``ColumnParams``, or one per member
-    states : a ``ColumnState`` / [q1, q2, q1dot, q2dot], or one per member (array (n, 4))
-    t_eval : (m,) output grid, starting at 0, strictly increasing; t_end = t_eval[-1]
-    rtol, atol: as ``RunSettings`` (defaults of ``reference.integrate``), or one per member
-    max_angle: rad, the bound of every member (as ``RunSettings.max_angle``)
-    backend: "auto" | "numba" | "numpy"
 
-    Singletons are broadcast to the batch size. Each member follows
-    ``reference.integrate.integrate(model, state, RunSettings(method="DOP853", ...))``:
-    same step control, same bound event, same statuses.
-    """
+def available_workers() -> int:
+    """Threads the numba kernel may use in this process: the cores, or what a parent pool
+    allotted (joblib/loky sets ``NUMBA_NUM_THREADS`` in its workers); 1 without numba."""
+    if not numba_available():
+        return 1
+    from reference._batch_numba import max_threads
+    return max_threads()
+
+
+def _check_workers(workers) -> int:
+    limit = available_workers()
+    if workers is None:
+        return limit
+    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
+        raise ParameterError("workers", workers, f"must be an integer in 1 .. {limit} "
+                             "(threads of the numba kernel) or None (all)")
+    return min(int(workers), limit)
+
+
+def _check_specialize(specialize, n: int, t_end: float, models) -> bool:
+    if specialize is None:   # "auto": when the compile pays, or is already paid here
+        from reference import _batch_numba
+        return (n * t_end >= SPECIALIZE_MEMBER_SECONDS
+                or all(_batch_numba.is_specialized(cls) for cls in models))
+    if not isinstance(specialize, bool):
+        raise ParameterError("specialize", specialize, "must be True, False or None (auto)")
+    return specialize
+
+
+def _members(models, params, states):
+    """The batch's members, validated and broadcast: (model classes, params, Y0 (n, 4))."""
     models_l = [_model_class(mdl) for mdl in _as_list(models, "models", (str, type))]
     params_l = _as_list(params, "params", ColumnParams)
     for p in params_l:
@@ -422,12 +460,44 @@ def integrate_batch(models, params, states, t_eval, *, rtol: float = DEFAULT_RTO
     models_l = _broadcast("models", models_l, n)
     params_l = _broadcast("params", params_l, n)
     Y0 = np.array([_state_row(s) for s in _broadcast("states", states_l, n)])
+    return models_l, params_l, Y0
+
+
+def integrate_batch(models, params, states, t_eval, *, rtol: float = DEFAULT_RTOL,
+                    atol: float = DEFAULT_ATOL, max_angle: float = math.pi,
+                    backend: str = "auto", workers: int | None = None,
+                    specialize: bool | None = None) -> BatchResult:
+    """Integrate n members (model, parameters, initial state) over [0, t_eval[-1]].
+
+    models : a model name / ``TwoBarColumnModel`` subclass, or one per member
+    params : a ``ColumnParams``, or one per member
+    states : a ``ColumnState`` / [q1, q2, q1dot, q2dot], or one per member (array (n, 4))
+    t_eval : (m,) output grid, starting at 0, strictly increasing; t_end = t_eval[-1]
+    rtol, atol: as ``RunSettings`` (defaults of ``reference.integrate``), or one per member
+    max_angle: rad, the bound of every member (as ``RunSettings.max_angle``)
+    backend: "auto" | "numba" | "numpy"
+    workers: threads of the numba kernel, 1 .. ``available_workers()`` (None: all of them);
+             the numpy backend runs on one
+    specialize: compile the model's terms into the numba kernel (faster per member, a few
+             seconds of compiling per model and process); None: when the batch has at least
+             ``SPECIALIZE_MEMBER_SECONDS`` member-seconds or the kernel is already compiled
+
+    Neither ``workers`` nor ``specialize`` changes any bit of the result.
+    Singletons are broadcast to the batch size. Each member follows
+    ``reference.integrate.integrate(model, state, RunSettings(method="DOP853", ...))``:
+    same step control, same bound event, same statuses.
+    """
+    models_l, params_l, Y0 = _members(models, params, states)
+    n = len(models_l)
     t_eval = _check_t_eval(t_eval)
     RT = _tolerances("rtol", rtol, n)
     AT = _tolerances("atol", atol, n)
     max_angle = check_real("max_angle", max_angle, lower=0.0, unit="rad")
     strict = backend == "numba"
     backend = _resolve_backend(backend)
+    threads = _check_workers(workers) if backend == "numba" else 1
+    specialize = (_check_specialize(specialize, n, float(t_eval[-1]), set(models_l))
+                  if backend == "numba" else False)
 
     start = time.perf_counter()
     groups: dict[type, list[int]] = {}
@@ -437,7 +507,7 @@ def integrate_batch(models, params, states, t_eval, *, rtol: float = DEFAULT_RTO
     for cls, members in groups.items():
         sel = np.array(members)
         arrays, how = _run_group(backend, strict, cls, [params_l[i] for i in members], Y0[sel],
-                                 t_eval, RT[sel], AT[sel], max_angle)
+                                 t_eval, RT[sel], AT[sel], max_angle, threads, specialize)
         parts.append((sel, arrays))
         used.add(how)
     if len(parts) == 1:
@@ -476,7 +546,9 @@ def integrate_batch(models, params, states, t_eval, *, rtol: float = DEFAULT_RTO
             messages.append("")
     settings = {"method": "DOP853", "order": ORDER["DOP853"], "t_end": float(t_eval[-1]),
                 "rtol": _scalar_or_list(RT), "atol": _scalar_or_list(AT), "max_angle": max_angle,
-                "backend": "+".join(sorted(used)), "batch_size": n}
+                "backend": "+".join(sorted(used)), "batch_size": n,
+                "threads": threads if "numba" in used else 1,
+                "specialized": bool(specialize and "numba" in used)}
     return BatchResult(t=t_eval, y=y, n_samples=n_samples, status=tuple(status),
                        t_fail=t_fail, message=tuple(messages),
                        models=tuple(cls.name for cls in models_l), params=tuple(params_l),
@@ -526,3 +598,111 @@ def integrate_jobs(jobs) -> list[Trajectory]:
                     "n_steps": traj.settings["n_steps"], "nfev": traj.settings["nfev"]}
             out[i] = replace(traj, settings=info)
     return out
+
+
+# -- summaries instead of trajectories ------------------------------------------------
+#: samples (members x grid points) of one chunk of ``integrate_batch_summary``: ~80 MB of
+#: trajectories held at a time, whatever the batch size
+SUMMARY_CHUNK_SAMPLES = 2_500_000
+
+
+@dataclass(frozen=True)
+class BatchSummary:
+    """What a sweep keeps of n members: O(n) memory, no trajectories.
+
+    window   : (t0, t1) s, the span the maxima are taken over
+    max_abs  : (n, 4) max |y_j| (q1, q2 rad; q1dot, q2dot rad/s) over the member's valid
+               samples with t0 <= t <= t1; NaN when it has none there (stopped before t0)
+    y_last   : (n, 4) the member's last valid sample; t_last (n,) s, its time (NaN if none)
+    n_samples, status, t_fail, message, nfev, n_steps, models, settings, wall_time: as
+               ``BatchResult`` (same values: the summary is computed from it, chunk by chunk)
+    """
+
+    window: tuple[float, float]
+    max_abs: np.ndarray
+    y_last: np.ndarray
+    t_last: np.ndarray
+    n_samples: np.ndarray
+    status: tuple[str, ...]
+    t_fail: np.ndarray
+    message: tuple[str, ...]
+    nfev: np.ndarray
+    n_steps: np.ndarray
+    models: tuple[str, ...]
+    settings: dict = field(default_factory=dict)
+    wall_time: float = 0.0
+
+    def __len__(self) -> int:
+        return len(self.status)
+
+    @property
+    def ok(self) -> np.ndarray:
+        """(n,) bool: member reached t_end."""
+        return np.array([s == OK for s in self.status])
+
+
+def summarize(res: BatchResult, window: tuple[float, float]) -> dict:
+    """The per-member arrays of ``BatchSummary`` from a ``BatchResult``."""
+    in_window = (res.t >= window[0]) & (res.t <= window[1])
+    y = res.y[:, in_window]
+    max_abs = np.ma.filled(np.ma.max(np.ma.abs(y), axis=1).astype(float), np.nan)
+    last = np.asarray(res.n_samples) - 1
+    has = last >= 0
+    y_last = np.full((len(res), 4), np.nan)
+    y_last[has] = np.ma.getdata(res.y)[np.flatnonzero(has), last[has]]
+    t_last = np.where(has, res.t[np.maximum(last, 0)], np.nan)
+    return dict(max_abs=max_abs, y_last=y_last, t_last=t_last)
+
+
+def integrate_batch_summary(models, params, states, t_eval, *, window=None,
+                            rtol: float = DEFAULT_RTOL, atol: float = DEFAULT_ATOL,
+                            max_angle: float = math.pi, backend: str = "auto",
+                            workers: int | None = None, specialize: bool | None = None,
+                            chunk: int | None = None) -> BatchSummary:
+    """``integrate_batch`` for sweeps that need summaries, not trajectories.
+
+    The members run in chunks of ``chunk`` (default: ``SUMMARY_CHUNK_SAMPLES`` / grid
+    points, at least 64); each chunk's trajectories are reduced to ``BatchSummary`` rows
+    and dropped, so memory stays flat in n. window: (t0, t1) s inside [0, t_eval[-1]]
+    (default: the whole run). Other arguments as ``integrate_batch``; the statuses, step
+    counts and samples the summary is computed from are the same bits as one
+    ``integrate_batch`` call on all members.
+    """
+    models_l, params_l, Y0 = _members(models, params, states)
+    n = len(models_l)
+    t_eval = _check_t_eval(t_eval)
+    RT = _tolerances("rtol", rtol, n)
+    AT = _tolerances("atol", atol, n)
+    if window is None:
+        window = (0.0, float(t_eval[-1]))
+    try:
+        w0, w1 = (float(v) for v in window)
+    except (TypeError, ValueError):
+        raise ParameterError("window", window, "must be two times (t0, t1) in s") from None
+    if not (0.0 <= w0 < w1 <= t_eval[-1]):
+        raise ParameterError("window", window, f"must satisfy 0 <= t0 < t1 <= t_end = "
+                             f"{t_eval[-1]:g} s")
+    if chunk is None:
+        chunk = max(64, SUMMARY_CHUNK_SAMPLES // t_eval.size)
+    if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or chunk < 1:
+        raise ParameterError("chunk", chunk, "must be an integer >= 1 (members per chunk)")
+    if specialize is None and _resolve_backend(backend) == "numba":  # decided on the whole batch
+        specialize = _check_specialize(None, n, float(t_eval[-1]), set(models_l))
+    start = time.perf_counter()
+    parts, settings, used = [], {}, set()
+    for lo in range(0, n, chunk):
+        sl = slice(lo, min(n, lo + chunk))
+        res = integrate_batch(models_l[sl], params_l[sl], Y0[sl], t_eval, rtol=RT[sl],
+                              atol=AT[sl], max_angle=max_angle, backend=backend,
+                              workers=workers, specialize=specialize)
+        parts.append({**summarize(res, (w0, w1)), "n_samples": res.n_samples,
+                      "status": res.status, "t_fail": res.t_fail, "message": res.message,
+                      "nfev": res.nfev, "n_steps": res.n_steps})
+        settings = res.settings
+        used.update(res.settings["backend"].split("+"))
+    cat = {k: (tuple(x for p in parts for x in p[k]) if k in ("status", "message")
+               else np.concatenate([p[k] for p in parts])) for k in parts[0]}
+    settings = {**settings, "rtol": _scalar_or_list(RT), "atol": _scalar_or_list(AT),
+                "backend": "+".join(sorted(used)), "batch_size": n, "chunk": int(chunk)}
+    return BatchSummary(window=(w0, w1), models=tuple(cls.name for cls in models_l),
+                        settings=settings, wall_time=time.perf_counter() - start, **cat)

@@ -292,18 +292,41 @@ def _profile(n: int) -> dict:
         kernel_run(1)
         kernel[name] = min(_timed(kernel_run)[1] for _ in range(REPEAT)) / n
         out = kernel_run()
+        if name == "steps":
+            nfev_steps = out[4]
     steps = float(np.mean(out[5]))
     nfev = float(np.mean(out[4]))
     m_out, m_fine = grids["out"].size, grids["fine"].size
     per_sample = (kernel["fine"] - kernel["out"]) / (m_fine - m_out)
     dense = kernel["out"] - kernel["steps"] - per_sample * m_out
+    libm = _libm_per_eval()
     total = min(_timed(lambda: integrate_batch("exact", params, states, grids["out"], rtol=RTOL,
                                                atol=ATOL, backend="numba", workers=1,
                                                specialize=True))[1] for _ in range(REPEAT)) / n
     return {"available": True, "n": n, "mean_steps": steps, "mean_nfev_fine": nfev,
             "samples": m_out, "per_member_s": total, "steps_s": kernel["steps"],
             "dense_s": dense, "sampling_s": per_sample * m_out, "per_sample_s": per_sample,
-            "per_step_s": kernel["steps"] / steps, "python_s": total - kernel["out"]}
+            "per_step_s": kernel["steps"] / steps, "python_s": total - kernel["out"],
+            "libm_per_eval_s": libm, "nfev_steps": float(np.mean(nfev_steps))}
+
+
+def _libm_per_eval(n: int = 2_000_000) -> float:
+    """Seconds for the four libm calls of one exact-model RHS evaluation (cos and sin of
+    q1 - q2, sin q1, sin q2) in a compiled scalar loop: what vectorizing across members
+    would have to beat, and only a vector libm (e.g. SVML) could -- whose last bits differ
+    from the scalar libm's, so the bit-identity with one core would be lost."""
+    import numba
+
+    @numba.njit
+    def loop(n):
+        acc, x = 0.0, 0.1
+        for _ in range(n):
+            d = x - 0.5 * x
+            acc += math.cos(d) + math.sin(d) + math.sin(x) + math.sin(0.7 * x)
+            x += 1e-7
+        return acc
+    loop(10)
+    return min(_timed(lambda: loop(n))[1] for _ in range(REPEAT)) / n
 
 
 def _scaling(sizes) -> dict:
@@ -548,7 +571,11 @@ def format_benchmark(res: dict) -> str:
                   f"{p['sampling_s'] / tot:>6.1%}   ({p['per_sample_s'] * 1e9:.0f} ns per sample)",
                   f"  {'Python around the kernel':<34}{p['python_s'] * us:>9.1f} us "
                   f"{p['python_s'] / tot:>6.1%}",
-                  f"  {'total per member':<34}{tot * us:>9.1f} us"]
+                  f"  {'total per member':<34}{tot * us:>9.1f} us",
+                  f"  of the steps: {p['nfev_steps']:.0f} RHS evaluations x "
+                  f"{p['libm_per_eval_s'] * 1e9:.1f} ns of libm calls (4 sin/cos each) = "
+                  f"{p['nfev_steps'] * p['libm_per_eval_s'] * us:.1f} us "
+                  f"({p['nfev_steps'] * p['libm_per_eval_s'] / p['steps_s']:.0%} of the steps)"]
 
     sc = res["scaling"]
     lines += ["", f"Scaling: integrate_batch_summary (summaries, no trajectories), "

@@ -23,6 +23,27 @@ Two interchangeable backends compute it:
 
 ``"auto"`` takes numba when it is importable (and the model's terms compile), else numpy.
 The right-hand side of both is Eq. (31) / m L^2 in closed form (``TwoBarColumnModel.rhs``).
+
+Public API (for sweeps, studies and the CLI):
+
+- ``integrate_batch(models, params, states, t_eval, *, rtol, atol, max_angle, backend,
+  workers=None, specialize=None) -> BatchResult``: all members, trajectories (n, m, 4).
+  ``workers``: threads of the numba kernel (default: all this process may use,
+  ``available_workers()``); the members are spread over the threads a few at a time
+  (dynamic schedule). ``specialize``: compile the model's terms into the kernel (~1.5x
+  faster per member, ~3 s of compiling per model and process, not cached on disk); None
+  decides by batch size (``SPECIALIZE_MEMBER_SECONDS``). The result does not depend on
+  either, bit for bit (``tests/test_batch_parallel.py``); ``settings`` records
+  ``threads`` and ``specialized``.
+- ``integrate_batch_summary(..., window=(t0, t1), chunk=None) -> BatchSummary``: the same
+  members in chunks, kept as per-member summaries (max |y_j| over the window, last sample,
+  status, t_fail, step counts): memory O(n) instead of O(n m), the same bits as
+  ``summarize(integrate_batch(...), window)``.
+- ``integrate_jobs(jobs)``: the drop-in batch version of a loop over ``integrate``.
+- ``available_workers()``, ``batch_members(...)``, ``member_tolerances(...)``,
+  ``numba_kernel(...)`` (the kernel alone, for profiling).
+- On a Dask cluster: ``crossval.distributed.batch_summary_on`` / ``batch_on`` (chunks of
+  members as tasks, the same bits).
 """
 
 from __future__ import annotations
@@ -167,7 +188,7 @@ def _check_t_eval(t_eval) -> np.ndarray:
     return t
 
 
-def _tolerances(name: str, value, n: int) -> np.ndarray:
+def member_tolerances(name: str, value, n: int) -> np.ndarray:
     """rtol / atol: one value or one per member, each in (0, 0.1] as in RunSettings."""
     values = np.atleast_1d(np.asarray(value, dtype=object))
     if values.ndim != 1:
@@ -443,7 +464,7 @@ def _check_specialize(specialize, n: int, t_end: float, models) -> bool:
     return specialize
 
 
-def _members(models, params, states):
+def batch_members(models, params, states):
     """The batch's members, validated and broadcast: (model classes, params, Y0 (n, 4))."""
     models_l = [_model_class(mdl) for mdl in _as_list(models, "models", (str, type))]
     params_l = _as_list(params, "params", ColumnParams)
@@ -487,11 +508,11 @@ def integrate_batch(models, params, states, t_eval, *, rtol: float = DEFAULT_RTO
     ``reference.integrate.integrate(model, state, RunSettings(method="DOP853", ...))``:
     same step control, same bound event, same statuses.
     """
-    models_l, params_l, Y0 = _members(models, params, states)
+    models_l, params_l, Y0 = batch_members(models, params, states)
     n = len(models_l)
     t_eval = _check_t_eval(t_eval)
-    RT = _tolerances("rtol", rtol, n)
-    AT = _tolerances("atol", atol, n)
+    RT = member_tolerances("rtol", rtol, n)
+    AT = member_tolerances("atol", atol, n)
     max_angle = check_real("max_angle", max_angle, lower=0.0, unit="rad")
     strict = backend == "numba"
     backend = _resolve_backend(backend)
@@ -668,11 +689,11 @@ def integrate_batch_summary(models, params, states, t_eval, *, window=None,
     counts and samples the summary is computed from are the same bits as one
     ``integrate_batch`` call on all members.
     """
-    models_l, params_l, Y0 = _members(models, params, states)
+    models_l, params_l, Y0 = batch_members(models, params, states)
     n = len(models_l)
     t_eval = _check_t_eval(t_eval)
-    RT = _tolerances("rtol", rtol, n)
-    AT = _tolerances("atol", atol, n)
+    RT = member_tolerances("rtol", rtol, n)
+    AT = member_tolerances("atol", atol, n)
     if window is None:
         window = (0.0, float(t_eval[-1]))
     try:

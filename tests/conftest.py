@@ -77,3 +77,15 @@ def run_suite_text(directory: Path, text: str) -> Path:
 def run_suite_in():
     """``run_suite_in(directory, text)``: see ``run_suite_text``."""
     return run_suite_text
+
+
+@pytest.fixture(scope="session")
+def local_cluster():
+    """A real ``distributed.LocalCluster``: 2 single-thread worker processes (with nannies,
+    which restart a killed worker) on 127.0.0.1, no dashboard; one per session (it takes a
+    few seconds to start). Yields a connected ``Client``."""
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address=None) as cluster:
+        with distributed.Client(cluster) as client:
+            yield client

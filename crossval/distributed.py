@@ -1,0 +1,302 @@
+"""Running suites and batch sweeps on a Dask cluster (``distributed``), with the same results.
+
+Public API:
+
+- ``connect(address)`` -> ``distributed.Client``: ``address`` is ``tcp://HOST:PORT`` of a
+  running ``dask scheduler`` (or a ``Client``/``LocalCluster`` given as is);
+- ``dask_executor(address)`` -> an executor for ``crossval.runner.run_suite(...,
+  executor=...)`` (the seam of ``crossval.executor``): every suite task -- a case or a study
+  -- is one Dask task; ``crossval run SUITE --scheduler tcp://HOST:PORT`` uses it;
+- ``batch_summary_on(address, models, params, states, t_eval, ...)``: the members of
+  ``reference.batch.integrate_batch_summary`` in chunks, one Dask task per chunk, the
+  summaries put back together in member order; ``batch_on(...)`` likewise for
+  ``integrate_batch`` (full trajectories, as one ``BatchResult``).
+
+What stays the same as a local run, and why:
+
+- results: a task runs the same function on the same input as the local path (a chunk of
+  members is integrated member by member, independently of its neighbours), so the
+  numbers are the same bits; the tests prove it on the smoke suite and on a mixed batch;
+- the cache stays on the client: ``run_suite`` looks cases up and stores them in the
+  results directory of the client machine; workers only compute and send results back;
+- code: every task returns the code fingerprint and package versions of the worker that ran
+  it, and the client refuses a result computed by other code than its own (a worker with
+  another checkout would otherwise fill the cache with results under the wrong key);
+- provenance: the executor records itself (``provenance`` attribute: backend, scheduler,
+  workers, threads) beside the job count; nothing in the metrics depends on it.
+
+Lost workers: the scheduler re-runs the tasks of a worker that dies (the nanny starts a
+new one); each task's result reaches the client once, from its future, and the client
+checks that every task came back exactly once (``TaskAccountingError`` otherwise). A task
+that keeps killing workers fails after ``distributed.scheduler.allowed-failures`` attempts
+with ``KilledWorker``; the cases stored before it are kept and the next run resumes.
+"""
+
+from __future__ import annotations
+
+import functools
+import time
+from typing import Iterator
+
+import numpy as np
+
+from models.column import ParameterError
+
+#: members per Dask task of ``batch_summary_on`` / ``batch_on`` (default): large enough that
+#: scheduling (~1 ms per task) is noise next to ~0.1 s of integration, small enough that a
+#: lost worker costs little and both workers stay busy to the end
+CHUNK_MEMBERS = 500
+
+
+class TaskAccountingError(RuntimeError):
+    """A task came back twice, or not at all: the run is not trusted."""
+
+
+class CodeMismatchError(RuntimeError):
+    """A worker computed a result with other code or package versions than the client's."""
+
+
+@functools.lru_cache(maxsize=1)
+def code_identity() -> tuple[str, str]:
+    """(code fingerprint, sha256 of the package versions) of this process's checkout."""
+    import hashlib
+    import json
+
+    from crossval.runner import code_fingerprint, package_versions
+    versions = json.dumps(package_versions(), sort_keys=True)
+    return code_fingerprint(), hashlib.sha256(versions.encode()).hexdigest()
+
+
+def _check_identity(identity, where: str) -> None:
+    mine = code_identity()
+    if tuple(identity) != mine:
+        what = "code fingerprint" if identity[0] != mine[0] else "package versions"
+        raise CodeMismatchError(
+            f"{where}: the worker's {what} differs from the client's ({identity} vs {mine}); "
+            "install the same checkout and packages on every worker")
+
+
+def connect(address):
+    """A ``distributed.Client`` for ``address``: "tcp://HOST:PORT", a Client, or a cluster."""
+    from distributed import Client
+    if isinstance(address, Client):
+        return address
+    if not isinstance(address, str):
+        return Client(address)            # a LocalCluster or another cluster object
+    if not address.startswith(("tcp://", "tls://", "inproc://", "ucx://")):
+        raise ParameterError("scheduler", address, "must be an address like tcp://HOST:PORT "
+                             "(the one `dask scheduler` prints)")
+    try:
+        return Client(address, timeout="10s")
+    except OSError as exc:
+        raise ParameterError("scheduler", address, f"no Dask scheduler answers there ({exc}); "
+                             "start one with `dask scheduler`") from None
+
+
+def _workers_info(client) -> dict:
+    info = client.scheduler_info(n_workers=-1)["workers"]
+    return {"workers": len(info), "threads": int(sum(w["nthreads"] for w in info.values()))}
+
+
+def _run_remote(fn, item):
+    """What a worker runs: the task and the identity of the code that ran it."""
+    return code_identity(), fn(item)
+
+
+def _gather(client, fn, items, keys) -> Iterator[tuple[int, object]]:
+    """Submit ``fn(item)`` per item; yield (index, result) as they finish, each exactly once."""
+    from distributed import as_completed
+    futures = {client.submit(_run_remote, fn, item, key=key, pure=False): i
+               for i, (item, key) in enumerate(zip(items, keys))}
+    seen: set[int] = set()
+    try:
+        for fut in as_completed(futures):
+            i = futures[fut]
+            if i in seen:
+                raise TaskAccountingError(f"task {keys[i]!r} came back twice")
+            identity, result = fut.result()
+            _check_identity(identity, f"task {keys[i]!r}")
+            seen.add(i)
+            fut.release()
+            yield i, result
+    finally:
+        for fut in futures:
+            if not fut.done():
+                fut.cancel()
+    missing = [keys[i] for i in range(len(items)) if i not in seen]
+    if missing:
+        raise TaskAccountingError(f"{len(missing)} task(s) never came back: {missing[:5]}")
+
+
+# -- suites ---------------------------------------------------------------------------------
+def _task_key(task, run_id: str) -> str:
+    kind, spec = task
+    return f"crossval-{kind}-{getattr(spec, 'name', None) or spec.kind}-{run_id}"
+
+
+class DaskExecutor:
+    """``executor(tasks, jobs)`` of ``crossval.executor`` running each task on the cluster.
+
+    ``jobs`` is ignored (the cluster's workers decide the parallelism). ``provenance``:
+    the backend, the scheduler address and the workers and threads it had when a run began.
+    """
+
+    def __init__(self, address):
+        self.client = connect(address)
+        self.address = address if isinstance(address, str) else self.client.scheduler.address
+        self.provenance = {"backend": "dask", "scheduler": str(self.address),
+                           **_workers_info(self.client)}
+
+    def __call__(self, tasks: list, jobs: int = 0) -> Iterator[tuple]:
+        from crossval.executor import execute_task
+        tasks = list(tasks)
+        self.provenance = {"backend": "dask", "scheduler": str(self.address),
+                           **_workers_info(self.client)}
+        run_id = f"{time.time_ns():x}"
+        keys = [_task_key(t, run_id) for t in tasks]
+        return (result for _, result in _gather(self.client, execute_task, tasks, keys))
+
+
+def dask_executor(address) -> DaskExecutor:
+    """The executor for ``run_suite(..., executor=dask_executor("tcp://HOST:PORT"))``."""
+    return DaskExecutor(address)
+
+
+# -- batch sweeps ---------------------------------------------------------------------------
+def _chunks(n: int, chunk: int) -> list[slice]:
+    if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or chunk < 1:
+        raise ParameterError("chunk", chunk, "must be an integer >= 1 (members per task)")
+    return [slice(lo, min(n, lo + chunk)) for lo in range(0, n, chunk)]
+
+
+def _summary_task(args):
+    from reference.batch import integrate_batch_summary
+    models, params, states, t_eval, kw = args
+    return integrate_batch_summary(models, params, states, t_eval, **kw)
+
+
+def _batch_task(args):
+    from reference.batch import integrate_batch
+    models, params, states, t_eval, kw = args
+    return integrate_batch(models, params, states, t_eval, **kw)
+
+
+def _chunk_items(models, params, states, t_eval, chunk, kw):
+    """The tasks' inputs: (models, params, states, t_eval, keyword arguments) per chunk, with
+    per-member tolerances cut to the chunk; and the batch size."""
+    from reference.batch import DEFAULT_ATOL, DEFAULT_RTOL, batch_members, member_tolerances
+    models_l, params_l, Y0 = batch_members(models, params, states)
+    n = len(models_l)
+    tol = {k: member_tolerances(k, kw.get(k, d), n) for k, d in (("rtol", DEFAULT_RTOL),
+                                                                    ("atol", DEFAULT_ATOL))}
+    return [(models_l[sl], params_l[sl], Y0[sl], t_eval,
+             {**kw, "rtol": tol["rtol"][sl], "atol": tol["atol"][sl]})
+            for sl in _chunks(n, chunk)], n, tol
+
+
+def _tol_setting(values: np.ndarray):
+    return float(values[0]) if np.all(values == values[0]) else values.tolist()
+
+
+def batch_summary_on(address, models, params, states, t_eval, *, chunk: int = CHUNK_MEMBERS,
+                     **kw):
+    """``integrate_batch_summary`` on a Dask cluster: chunks of ``chunk`` members as tasks.
+
+    ``kw``: the keyword arguments of ``integrate_batch_summary`` (window, rtol, atol,
+    max_angle, backend, workers -- threads per task, default all the worker process may
+    use --, specialize). Returns one ``BatchSummary`` in member order whose arrays are the
+    same bits as the local call's.
+    """
+    from reference.batch import BatchSummary
+    client = connect(address)
+    start = time.perf_counter()
+    items, n, tol = _chunk_items(models, params, states, t_eval, chunk, kw)
+    run_id = f"{time.time_ns():x}"
+    parts = dict(_gather(client, _summary_task, items,
+                         [f"crossval-summary-{i}-{run_id}" for i in range(len(items))]))
+    ordered = [parts[i] for i in range(len(items))]
+    fields = ("max_abs", "y_last", "t_last", "n_samples", "t_fail", "nfev", "n_steps")
+    first = ordered[0]
+    settings = {**first.settings, "batch_size": n, "dask_chunk": int(chunk),
+                "rtol": _tol_setting(tol["rtol"]), "atol": _tol_setting(tol["atol"]),
+                "backend": "+".join(sorted({b for p in ordered
+                                            for b in p.settings["backend"].split("+")}))}
+    return BatchSummary(window=first.window,
+                        status=tuple(s for p in ordered for s in p.status),
+                        message=tuple(s for p in ordered for s in p.message),
+                        models=tuple(s for p in ordered for s in p.models),
+                        settings=settings, wall_time=time.perf_counter() - start,
+                        **{f: np.concatenate([getattr(p, f) for p in ordered]) for f in fields})
+
+
+def batch_on(address, models, params, states, t_eval, *, chunk: int = CHUNK_MEMBERS, **kw):
+    """``integrate_batch`` on a Dask cluster (full trajectories): one ``BatchResult``."""
+    from reference.batch import BatchResult
+    client = connect(address)
+    start = time.perf_counter()
+    items, n, tol = _chunk_items(models, params, states, t_eval, chunk, kw)
+    run_id = f"{time.time_ns():x}"
+    parts = dict(_gather(client, _batch_task, items,
+                         [f"crossval-batch-{i}-{run_id}" for i in range(len(items))]))
+    ordered = [parts[i] for i in range(len(items))]
+    settings = {**ordered[0].settings, "batch_size": n, "dask_chunk": int(chunk),
+                "rtol": _tol_setting(tol["rtol"]), "atol": _tol_setting(tol["atol"]),
+                "backend": "+".join(sorted({b for p in ordered
+                                            for b in p.settings["backend"].split("+")}))}
+    cat = {f: np.concatenate([np.asarray(getattr(p, f)) for p in ordered])
+           for f in ("n_samples", "t_fail", "nfev", "n_steps", "states0")}
+    return BatchResult(t=ordered[0].t, y=np.concatenate([np.ma.getdata(p.y) for p in ordered]),
+                       status=tuple(s for p in ordered for s in p.status),
+                       message=tuple(s for p in ordered for s in p.message),
+                       models=tuple(s for p in ordered for s in p.models),
+                       params=tuple(s for p in ordered for s in p.params),
+                       settings=settings, wall_time=time.perf_counter() - start, **cat)
+
+
+def warm_up(client, models=("exact",), specialize: bool | None = None) -> float:
+    """Compile the batch kernel in every worker process now (a few seconds each), so that a
+    timed run measures integration, not compiling; returns the wall time it took."""
+    def warm():
+        import numpy as np
+
+        from models.column import ColumnParams
+        from reference.batch import integrate_batch
+        for m in models:
+            integrate_batch(m, ColumnParams(), (0.1, 0.1, 0.0, 0.0), np.array([0.0, 0.01]),
+                            specialize=specialize)
+        return True
+    start = time.perf_counter()
+    client.run(warm)
+    return time.perf_counter() - start
+
+
+def benchmark_sweep(n: int, workload, t_eval, rtol: float, atol: float) -> dict:
+    """The benchmark's Dask row: a LocalCluster of 2 single-thread worker processes on
+    127.0.0.1 against the local all-thread run of the same n-member summary sweep."""
+    from distributed import LocalCluster
+
+    from reference.batch import available_workers, integrate_batch_summary
+    params, states = workload(n)
+    kw = dict(rtol=rtol, atol=atol, specialize=True)
+    integrate_batch_summary("exact", params[:2], states[:2], t_eval, **kw)
+    t0 = time.perf_counter()
+    local = integrate_batch_summary("exact", params, states, t_eval, **kw)
+    local_wall = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None) as cluster, connect(cluster) as client:
+        startup = time.perf_counter() - t0
+        warm = warm_up(client, specialize=True)
+        chunk = max(1, min(CHUNK_MEMBERS, n // 8))
+        t0 = time.perf_counter()
+        remote = batch_summary_on(client, "exact", params, states, t_eval, chunk=chunk,
+                                  workers=1, **kw)
+        dask_wall = time.perf_counter() - t0
+    identical = all(np.array_equal(getattr(local, f), getattr(remote, f), equal_nan=True)
+                    for f in ("max_abs", "y_last", "t_last", "n_samples", "t_fail", "nfev",
+                              "n_steps")) and local.status == remote.status
+    return {"available": True, "members": n, "chunk": chunk, "local_threads": available_workers(),
+            "local_wall_s": local_wall, "local_traj_per_s": n / local_wall,
+            "dask_wall_s": dask_wall, "dask_traj_per_s": n / dask_wall,
+            "startup_s": startup, "warmup_s": warm, "identical": bool(identical),
+            "ratio": local_wall / dask_wall}

@@ -68,11 +68,22 @@ def cmd_simulate(args) -> int:
     check_simulator(args.engine)
     params = parse_params(args.param)
     state0 = ColumnState(q=parse_vector("--q0", args.q0), qdot=parse_vector("--qdot0", args.qdot0))
+    from reference.models import MODELS
+    is_model = args.engine in MODELS
+    extra = {"method": args.integrator} if is_model and args.integrator else {}
     try:
-        settings = RunSettings(t_end=args.t_end, dt=args.dt, rtol=args.rtol)
+        settings = RunSettings(t_end=args.t_end, dt=args.dt, rtol=args.rtol, **extra)
     except ParameterError as exc:  # name the flag the user typed
-        raise UsageError(f"--{exc.field.replace('_', '-')}: {exc}") from None
-    traj = simulate(args.engine, params, state0, settings)
+        flag = "integrator" if exc.field == "method" else exc.field.replace("_", "-")
+        raise UsageError(f"--{flag}: {exc}") from None
+    options = {"integrator": args.integrator} if args.integrator and not is_model else {}
+    if options:  # a bad integrator is refused before anything runs
+        from models.engines import get_engine
+        try:
+            get_engine(args.engine)(**options)
+        except ParameterError as exc:
+            raise UsageError(f"--integrator: {exc}") from None
+    traj = simulate(args.engine, params, state0, settings, **options)
     if args.out:
         traj.to_csv(args.out)
     else:
@@ -188,8 +199,11 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     s = sub.add_parser("simulate", help="simulate one column with one model or engine -> CSV")
-    s.add_argument("--engine", required=True, help="paper, exact, consistent, linear, "
-                   "exudyn, exudyn-tree, pybullet")
+    from crossval.simulators import SIMULATORS
+    s.add_argument("--engine", required=True, help=", ".join(SIMULATORS))
+    s.add_argument("--integrator", help="an engine's integrator, where it offers several "
+                   "(e.g. mujoco: RK4, Euler, implicit, implicitfast; pinocchio: DOP853, RK45, "
+                   "RK4); default: the engine's own")
     s.add_argument("--param", action="append", metavar="KEY=VALUE",
                    help="column parameter, KEY in m, L, k, g, F, c1, c2 (SI); repeatable")
     s.add_argument("--q0", required=True, metavar="Q1,Q2", help="initial angles (rad)")

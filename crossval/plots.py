@@ -1,8 +1,9 @@
 """Figures of the report (matplotlib, Agg backend). Plotting only: every function takes
 data that has already been computed and returns a ``Figure``; no simulation happens here.
 
-One style per model, engine and integrator (``STYLES``), used by every figure, so that a
-colour and a line style always mean the same simulator.
+One style per model and integrator (``STYLES``) and per engine (its class data,
+``Engine.style`` and ``Engine.label``), used by every figure, so that a colour and a line
+style always mean the same simulator.
 """
 
 from __future__ import annotations
@@ -20,18 +21,14 @@ from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Circle, Patch, Polygon  # noqa: E402
 
-#: the single style table: name -> colour, line style, marker, label
+#: the style table of models and integrators: name -> colour, line style, marker, label
+#: (engines carry theirs on their class)
 STYLES: dict[str, dict] = {
     # analytic models
     "exact": dict(color="#000000", ls="-", marker="o", lw=2.2, label="exact ODE"),
     "paper": dict(color="#d62728", ls="--", marker="s", lw=1.5, label="paper, Eq. (41)"),
     "consistent": dict(color="#ff7f0e", ls="-.", marker="D", lw=1.5, label="consistent cubic"),
     "linear": dict(color="#8c8c8c", ls=":", marker="v", lw=1.8, label="linear"),
-    # engines
-    "exudyn": dict(color="#1f77b4", ls=(0, (6, 2)), marker="^", lw=1.5, label="Exudyn (redundant)"),
-    "exudyn-tree": dict(color="#17becf", ls=(0, (2, 1)), marker="<", lw=1.5,
-                        label="Exudyn (kinematic tree)"),
-    "pybullet": dict(color="#2ca02c", ls=(0, (8, 2, 2, 2)), marker=">", lw=1.5, label="PyBullet"),
     # analytic integrators (work-precision study)
     "DOP853": dict(color="#9467bd", ls="-", marker="P", lw=1.3, label="exact + DOP853"),
     "Radau": dict(color="#8c564b", ls="-", marker="X", lw=1.3, label="exact + Radau"),
@@ -47,11 +44,26 @@ PANEL = (6.4, 3.6)
 
 
 def style(name: str) -> dict:
-    """The style of ``name``; an unknown name gets a fixed colour derived from the name."""
+    """The style of ``name``: the table above for models and integrators, the engine's own
+    class data (``Engine.style``, ``Engine.label``) for engines; an unknown name (or an engine
+    that cannot be imported here) gets a fixed colour derived from the name."""
     if name in STYLES:
         return STYLES[name]
+    engine = _engine_class(name)
+    if engine is not None and engine.style:
+        return {"ls": "-", "marker": "o", "lw": 1.5, **engine.style, "label": engine.label}
     color = _FALLBACK_COLORS[zlib.crc32(name.encode()) % len(_FALLBACK_COLORS)]
     return dict(color=color, ls="-", marker="o", lw=1.3, label=name)
+
+
+def _engine_class(name: str):
+    from models.engines import ENGINES, get_engine
+    if name not in ENGINES:
+        return None
+    try:
+        return get_engine(name)
+    except ImportError:
+        return None
 
 
 def label(name: str) -> str:

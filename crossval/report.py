@@ -27,6 +27,8 @@ from pathlib import Path
 import numpy as np
 
 from models.column import ParameterError
+from models.engines import ENGINES
+from reference.models import MODELS
 from models.trajectory import STATUSES, Trajectory, atomic_write
 
 REPORT_NAME = "report.html"
@@ -36,8 +38,9 @@ SUMMARY_NAME = "summary.md"
 #: the errata of the paper's printed equations (written by the reference work)
 ERRATA_PATH = Path(__file__).resolve().parent.parent / "reference" / "ERRATA.md"
 
-ENGINE_ORDER = ("exudyn", "exudyn-tree", "pybullet")
-MODEL_ORDER = ("exact", "paper", "consistent", "linear")
+#: simulators in the order of their registries (models, then engines: built-ins, plug-ins)
+ENGINE_ORDER = tuple(ENGINES)
+MODEL_ORDER = tuple(MODELS)
 #: metric columns of the per-case tables, in this order (others follow)
 METRIC_ORDER = ("max_err", "rms_err", "rel_max_err", "err_growth", "freq_a", "freq_b",
                 "freq_shift_rel", "amp_a", "amp_b", "amp_diff_rel", "t_compared")

@@ -71,9 +71,16 @@ GROWTH_LO_FACTOR = 10.0
 GROWTH_HI = 0.1  # rad
 
 
-#: packages whose versions go into run.json and the cache keys
-VERSION_PACKAGES = ("numpy", "scipy", "sympy", "exudyn", "pybullet", "joblib",
-                    "becks-column-crossval")
+#: packages whose versions go into run.json and the cache keys, besides each engine's own
+#: distribution (``Engine.distribution``, added by ``version_packages``)
+VERSION_PACKAGES = ("numpy", "scipy", "sympy", "joblib", "becks-column-crossval")
+
+
+def version_packages() -> tuple[str, ...]:
+    """VERSION_PACKAGES plus the distribution of every registered engine that imports."""
+    from models.engines import engine_classes
+    dists = [c.distribution for c in engine_classes().values() if c.distribution]
+    return tuple(dict.fromkeys([*VERSION_PACKAGES[:-1], *dists, VERSION_PACKAGES[-1]]))
 
 CASES_CSV_COLUMNS = ("case", "status", "description", "m", "L", "k", "g", "F", "f", "gamma",
                      "load_ratio", "q1_0", "q2_0", "q1dot_0", "q2dot_0", "t_end", "dt_out",
@@ -86,7 +93,7 @@ METRICS_CSV_COLUMNS = ("case", "a", "b", "metric", "value", "unit")
 def package_versions() -> dict[str, str | None]:
     from importlib.metadata import PackageNotFoundError, version
     out: dict[str, str | None] = {"python": platform.python_version()}
-    for name in VERSION_PACKAGES:
+    for name in version_packages():
         try:
             out[name] = version(name)
         except PackageNotFoundError:
@@ -725,8 +732,9 @@ def format_summary(outcome: RunOutcome) -> str:
     """The table printed at the end of ``crossval run``, then flutter, divergence, error and
     check-failure lines."""
     suite = outcome.suite
-    sims = [s for s in ("exudyn", "exudyn-tree", "pybullet") if any(s in c.simulators for c in suite.cases)]
-    models = [s for s in ("paper", "consistent", "linear") if any(s in c.simulators for c in suite.cases)]
+    from reference.models import MODELS
+    sims = [s for s in ENGINES if any(s in c.simulators for c in suite.cases)]
+    models = [s for s in MODELS if s != "exact" and any(s in c.simulators for c in suite.cases)]
     name_w = max(12, max(len(c.name) for c in suite.cases))
     lines = [f"suite {suite.name}: {len(suite.cases)} cases "
              f"({len(suite.cases) - len([c for c in suite.cases if c.name in outcome.cached])} run, "

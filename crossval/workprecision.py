@@ -4,8 +4,9 @@ One canonical case (default: 10 s, q0 = (0.1, 0.1) rad, F at half the flutter lo
 self-weight on) is run by every engine and every analytic integrator at a ladder of
 settings:
 
-* fixed-step engines (``exudyn``, ``pybullet``) and RK4: a ladder of steps dt;
-* adaptive engines (``exudyn-tree``): a ladder of tolerances rtol;
+* fixed-step engines (e.g. ``exudyn``, ``pybullet``, ``mujoco``) and RK4: a ladder of steps dt;
+* adaptive engines (e.g. ``exudyn-tree``, ``pinocchio``): a ladder of tolerances rtol;
+  each engine's default ladder is its class data (``Engine.study_ladder``);
 * adaptive analytic integrators (DOP853, Radau): a ladder of tolerances rtol, each run on
   the integrator's own steps so that the mean step h = t_end / n_steps is known.
 
@@ -37,11 +38,12 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from models.column import DEFAULT_COLUMN, ColumnParams, ColumnState, ParameterError, check_real
+from models.engines import ENGINES, engine_classes
 from models.settings import RunSettings
 from models.trajectory import Trajectory
 
-#: engines studied, in the order reports list them
-ENGINE_NAMES = ("exudyn", "exudyn-tree", "pybullet")
+#: engines studied, in the order reports list them: the registry (built-ins, then plug-ins)
+ENGINE_NAMES = tuple(ENGINES)
 #: analytic integrators studied
 INTEGRATOR_NAMES = ("DOP853", "Radau", "RK4")
 
@@ -52,15 +54,17 @@ REFERENCE_ATOL = 1e-15
 FLOOR_FACTOR = 10.0
 
 
-#: default ladders: steps (s) of the fixed-step engines, tolerances of the adaptive one; each
-#: spans the engine's default setting and costs ~25 s in all over 10 s (2-core machine)
-DEFAULT_ENGINE_DTS = {
-    "exudyn": (4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4, 1e-4),
-    "pybullet": (2e-3, 1e-3, 5e-4, 2.5e-4, 1e-4),
-}
-DEFAULT_ENGINE_RTOLS = {
-    "exudyn-tree": (1e-4, 1e-6, 1e-8, 1e-10, 1e-12),
-}
+
+def default_engine_ladders(names=None) -> tuple[dict, dict]:
+    """(steps, tolerances): each importable engine's study ladder (``Engine.study_ladder``,
+    else its test ``ladder``), in ``steps`` for fixed-step engines (s), in ``tolerances``
+    for adaptive ones. Each spans the engine's default setting."""
+    dts, rtols = {}, {}
+    for name, cls in engine_classes(names).items():
+        ladder = tuple(cls.study_ladder or cls.ladder_for())
+        if ladder:  # an engine without one must be given a ladder in the config
+            (dts if cls.step_kind == "fixed" else rtols)[name] = ladder
+    return dts, rtols
 
 
 def _ladder(field_name: str, values, *, upper: float | None = None) -> tuple[float, ...]:
@@ -83,8 +87,9 @@ class WorkPrecisionConfig:
                    the F of ``params``
     params       : the column (its F is replaced by load_ratio x flutter load)
     engines      : engine names to study (a subset of ENGINE_NAMES)
-    engine_dts   : s, step ladder of each fixed-step engine (merged over DEFAULT_ENGINE_DTS)
-    engine_rtols : rtol ladder of each adaptive engine (merged over DEFAULT_ENGINE_RTOLS)
+    engine_dts   : s, step ladder of each fixed-step engine (merged over its class data,
+                   ``default_engine_ladders``)
+    engine_rtols : rtol ladder of each adaptive engine (likewise)
     dop853_rtols, radau_rtols : rtol ladders of the adaptive analytic integrators
     rk4_dts      : s, step ladder of the fixed-step RK4 integrator
     dt_out       : s, output grid of the adaptive engines
@@ -121,8 +126,9 @@ class WorkPrecisionConfig:
             if name not in ENGINE_NAMES:
                 raise ParameterError("engines", name, f"must be among {', '.join(ENGINE_NAMES)}")
         set_("engines", engines)
-        for name, defaults, upper in (("engine_dts", DEFAULT_ENGINE_DTS, self.t_end),
-                                      ("engine_rtols", DEFAULT_ENGINE_RTOLS, 0.1)):
+        default_dts, default_rtols = default_engine_ladders(engines)
+        for name, defaults, upper in (("engine_dts", default_dts, self.t_end),
+                                      ("engine_rtols", default_rtols, 0.1)):
             given = getattr(self, name)
             if not isinstance(given, dict):
                 raise ParameterError(name, given, "must be a table engine -> list of numbers")

@@ -83,7 +83,7 @@ class Engine(abc.ABC):
     default_dt: ClassVar[float | None] = None
     default_rtol: ClassVar[float | None] = None
     floor: ClassVar[Floor]
-    ladder: ClassVar[tuple[float, ...]]
+    ladder: ClassVar[tuple[float, ...]] = ()
     study_ladder: ClassVar[tuple[float, ...] | None] = None
     #: load model of the tip force: "follower" (the physics) or "dead" (fixed direction,
     #: used only by tests to show that the follower version is the one that matches)

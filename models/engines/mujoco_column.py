@@ -251,7 +251,7 @@ class MujocoColumn(Engine):
 
     name = "mujoco"
     label = "MuJoCo (RK4)"
-    style = dict(color="#d62728", ls=(0, (4, 1, 1, 1)), marker="D", lw=1.5)
+    style = dict(color="#7b4173", ls=(0, (4, 1, 1, 1)), marker="D", lw=1.5)
     description = ("MuJoCo MJCF: two hinge bodies with point masses 2m at B and m at C (inertia "
                    "1e-15), joint stiffness springs, follower force by a site motor; RK4")
     distribution = "mujoco"
@@ -263,6 +263,9 @@ class MujocoColumn(Engine):
                   "RK4, order 4: measured ~2e-9 rad at dt = 1e-3 s over 10 s (6.8e-8 at "
                   "2.5e-3 s divided by 2.5^4); the bound leaves a factor ~5 for the constant")
     ladder = (4e-3, 2e-3, 1e-3)
+    #: work-precision ladder: 1e-2 s (2e-5 rad) down to 5e-4 s (1e-10 rad, still 100x above
+    #: the reference's ~1e-12 rad floor)
+    study_ladder = (1e-2, 5e-3, 2.5e-3, 1e-3, 5e-4)
     ladders = {"RK4": (4e-3, 2e-3, 1e-3, 5e-4), "Euler": (4e-4, 2e-4, 1e-4),
                "implicit": (4e-4, 2e-4, 1e-4), "implicitfast": (4e-4, 2e-4, 1e-4)}
 

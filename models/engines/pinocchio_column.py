@@ -133,7 +133,7 @@ class PinocchioColumn(Engine):
 
     name = "pinocchio"
     label = "Pinocchio (ABA + DOP853)"
-    style = dict(color="#8c564b", ls=(0, (1, 1)), marker="h", lw=1.8)
+    style = dict(color="#393b79", ls=(0, (1, 1)), marker="h", lw=1.8)
     description = ("Pinocchio: two RY joints with point masses 2m at B and m at C, springs as "
                    "joint torques, follower force as a local-frame external force at C; "
                    "pin.aba integrated by DOP853")
@@ -149,6 +149,7 @@ class PinocchioColumn(Engine):
                   "tolerance-proportional global error ~1e-12..1e-11 rad over 10 s; the "
                   "issue asks for < 1e-10 rad, which also bounds the reference's own ~1e-12")
     ladder = (1e-6, 1e-7, 1e-8, 1e-9)
+    study_ladder = (1e-4, 1e-6, 1e-8, 1e-10, 1e-12)
     ladders = {"DOP853": (1e-6, 1e-7, 1e-8, 1e-9), "RK45": (1e-6, 1e-7, 1e-8, 1e-9),
                "RK4": (1e-2, 5e-3, 2.5e-3)}
     #: atol = ATOL_PER_RTOL x rtol unless set (the angles are O(0.1) rad)

@@ -1,0 +1,353 @@
+"""Damped column (issue 11): free decay, the destabilization paradox and the post-flutter
+limit cycle, measured from any simulator (analytic model or engine).
+
+Measurements (all from a trajectory on a uniform grid):
+
+* ``fit_modes``: the linear modes of a small-amplitude run, by dynamic mode decomposition:
+  the one-step map y_{n+1} = Phi y_n of the 4-state y = [q1, q2, q1', q2'] is fitted by least
+  squares over the run, and s = log(eig Phi)/h are the eigenvalues it contains. For a linear
+  system Phi = exp(A h) exactly, so s is the linear eigenvalue up to round-off; for the
+  nonlinear column at amplitude a the bias is O(a^2) (cubic terms); for an engine it is the
+  engine's own discrete eigenvalue (its integration error). Sorted by frequency; only the
+  upper half plane is returned.
+* ``logarithmic_decrement``: delta = -2 pi Re s / Im s (per period of the mode).
+* limit cycles: the post-flutter measures of ``crossval.postflutter`` (issue 10): window
+  amplitude, amplitude band, stationarity, attracting test, amplitude exponent; the period
+  from ``crossval.metrics.frequency_estimate``.
+
+Case builders (``free_decay_case``, ``paradox_cases``, ``limit_cycle_cases``) give the
+parameters and initial states the tests, the ``damped`` suite and the report share.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from models.column import DEFAULT_COLUMN, ColumnParams, ColumnState
+from reference import damped_stability as ds
+
+#: the small damping of the paradox runs: zeta = c / sqrt(k m L^2), equal dampers (beta = 1)
+PARADOX_ZETA, PARADOX_BETA = 0.01, 1.0
+#: loads of the paradox runs: fractions of the damped flutter load, and of Ziegler's load
+PARADOX_RATIOS = (0.98, 1.02)
+PARADOX_ZIEGLER_RATIO = 0.99
+#: damping of the free-decay and limit-cycle runs
+DECAY_ZETA, CYCLE_ZETA = 0.05, 0.1
+
+
+def damped_column(zeta: float, beta: float = 1.0, base: ColumnParams = DEFAULT_COLUMN
+                  ) -> ColumnParams:
+    """``base`` with c1 = zeta sqrt(k m L^2), c2 = beta c1."""
+    c = zeta * base.damping_scale
+    return base.with_(c1=c, c2=beta * c)
+
+
+# -- measurements -------------------------------------------------------------------------
+@dataclass(frozen=True)
+class ModeFit:
+    """Eigenvalues fitted from a run: s (1/s, upper half plane, ascending frequency),
+    residual (rms of y_{n+1} - Phi y_n relative to rms y: ~0 for linear motion)."""
+
+    s: tuple[complex, ...]
+    residual: float
+
+    @property
+    def growth_rates(self) -> tuple[float, ...]:
+        return tuple(z.real for z in self.s)
+
+    @property
+    def frequencies(self) -> tuple[float, ...]:
+        return tuple(z.imag for z in self.s)
+
+
+def fit_modes(t, y) -> ModeFit:
+    """Eigenvalues of the least-squares one-step map of y (n, 4) on the uniform grid t."""
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    h = float(t[1] - t[0])
+    if not np.allclose(np.diff(t), h, rtol=1e-9, atol=0.0):
+        raise ValueError("fit_modes needs a uniform grid")
+    # scale the rates to the angles' size so the least squares is balanced
+    scale = np.array([1.0, 1.0, 1.0, 1.0])
+    rms = np.sqrt(np.mean(y * y, axis=0))
+    scale[2:] = rms[:2].mean() / max(rms[2:].mean(), 1e-300)
+    Y = y * scale
+    X0, X1 = Y[:-1], Y[1:]
+    sol, *_ = np.linalg.lstsq(X0, X1, rcond=None)          # X1 ~ X0 @ sol
+    residual = float(np.sqrt(np.mean((X1 - X0 @ sol) ** 2)) / np.sqrt(np.mean(X1 ** 2)))
+    z = np.linalg.eigvals(sol.T)
+    s = np.log(z.astype(complex)) / h
+    up = sorted((complex(v) for v in s if v.imag > 0), key=lambda v: v.imag)
+    return ModeFit(tuple(up), residual)
+
+
+def logarithmic_decrement(s: complex) -> float:
+    """delta = ln(x_n / x_{n+1}) over one period = -2 pi Re s / Im s."""
+    return -2.0 * math.pi * s.real / s.imag
+
+
+def match_modes(fitted, linear) -> list[tuple[complex, complex]]:
+    """Pair each linear eigenvalue (upper half plane) with the nearest fitted one."""
+    out = []
+    for s_lin in linear:
+        s_fit = min(fitted, key=lambda z: abs(z - s_lin))
+        out.append((s_fit, s_lin))
+    return out
+
+
+def linear_upper_eigenvalues(params: ColumnParams) -> list[complex]:
+    s = ds.eigenvalues(params)
+    return sorted((complex(z) for z in s if z.imag > 0), key=lambda z: z.imag)
+
+
+# -- the cases ------------------------------------------------------------------------------
+def free_decay_case(amplitude: float = 1e-3) -> tuple[ColumnParams, ColumnState]:
+    """F = 0, the default column with equal dampers zeta = DECAY_ZETA, q0 = (a, 0): both modes
+    excited (the second angle at rest makes the initial state a mix of the two)."""
+    return damped_column(DECAY_ZETA), ColumnState(q=(amplitude, 0.0))
+
+
+def flutter_mode_state(params: ColumnParams, amplitude: float) -> ColumnState:
+    """Initial state on the least stable linear mode, max |q_j| = amplitude: q = Re v,
+    q' = Re(s v) of its eigenvector v, so the other pair is (nearly) not excited."""
+    A = ds.state_matrix(params)
+    s, V = np.linalg.eig(A)
+    i = int(np.argmax(s.real + 1e-12 * np.abs(s.imag)))
+    v = V[:, i]
+    v = v / v[np.argmax(np.abs(v[:2]))]               # real largest angle component
+    y = (v * amplitude).real
+    return ColumnState(q=(y[0], y[1]), qdot=(y[2], y[3]))
+
+
+def paradox_cases(base: ColumnParams | None = None) -> list[dict]:
+    """The headline loads: 0.98x and 1.02x the damped flutter load of the weightless column
+    with zeta = 0.01, beta = 1, and 0.99x Ziegler's (undamped) load."""
+    col = damped_column(PARADOX_ZETA, PARADOX_BETA,
+                        DEFAULT_COLUMN.with_(g=0.0) if base is None else base)
+    Fc = ds.flutter_load(col)
+    Fz = ds.flutter_load(col.with_(c1=0.0, c2=0.0))
+    out = [{"name": f"paradox_{round(100 * r):03d}_fc", "params": col.with_(F=r * Fc),
+            "ratio_to_damped": r, "ratio_to_ziegler": r * Fc / Fz} for r in PARADOX_RATIOS]
+    F = PARADOX_ZIEGLER_RATIO * Fz
+    out.append({"name": f"paradox_{round(100 * PARADOX_ZIEGLER_RATIO):03d}_fz",
+                "params": col.with_(F=F), "ratio_to_damped": F / Fc,
+                "ratio_to_ziegler": PARADOX_ZIEGLER_RATIO})
+    return out
+
+
+# -- runs ---------------------------------------------------------------------------------
+#: output grid of every damped run (s): 0.04 rad of the lower and 0.18 rad of the upper mode
+#: per sample, fine for the one-step fit and the late-window measures
+DT_OUT = 0.01
+#: tight settings of the analytic models here (their own error ~1e-11, far below any engine)
+ANALYTIC_SETTINGS = {"rtol": 1e-12, "atol": 1e-14}
+
+
+def run_on_grid(simulator: str, params: ColumnParams, state0: ColumnState, t_end: float,
+                max_angle: float = 3.0, settings: dict | None = None):
+    """Run ``simulator`` (model or engine, its default step/tolerance unless ``settings``) and
+    return (trajectory, t, y) with t, y on the DT_OUT grid (fixed-step engines: every
+    DT_OUT / dt-th step, their own samples; others: their output grid = DT_OUT)."""
+    from crossval.simulators import simulate
+    from models.engines import ENGINES, get_engine
+    from models.settings import RunSettings
+
+    kw = dict(settings or {})
+    if simulator not in ENGINES:
+        kw = {**ANALYTIC_SETTINGS, **kw}
+        kw.setdefault("dt", DT_OUT)
+    elif get_engine(simulator).step_kind == "fixed":
+        kw.setdefault("dt", get_engine(simulator).default_dt)
+    else:
+        kw.setdefault("dt", DT_OUT)
+    if simulator not in ENGINES and set(kw) <= {"rtol", "atol", "dt"}:
+        # the analytic models through the batch path (numba DOP853, the same algorithm as
+        # solve_ivp's, compiled: the long limit-cycle runs cost ~20x less)
+        from reference.batch import integrate_batch
+        grid = np.arange(int(round(t_end / kw["dt"])) + 1) * kw["dt"]
+        res = integrate_batch(simulator, params, state0, grid, rtol=kw["rtol"], atol=kw["atol"],
+                              max_angle=max_angle)
+        traj = res.trajectory(0)
+        return traj, traj.t, traj.y
+    traj = simulate(simulator, params, state0, RunSettings(t_end=t_end, max_angle=max_angle, **kw))
+    stride = max(1, int(round(DT_OUT / kw["dt"])))
+    return traj, traj.t[::stride], traj.y[::stride]
+
+
+def free_decay(simulator: str, amplitude: float = 1e-3, t_end: float = 10.0,
+               settings: dict | None = None) -> dict:
+    """Damped free decay at F = 0 (``free_decay_case``): the fitted eigenvalues of both modes
+    against the linear ones, with logarithmic decrements and frequencies."""
+    params, state0 = free_decay_case(amplitude)
+    traj, t, y = run_on_grid(simulator, params, state0, t_end, settings=settings)
+    out = {"simulator": simulator, "status": traj.status, "message": traj.message,
+           "zeta": DECAY_ZETA, "amplitude": amplitude, "t_end": t_end,
+           "settings": {k: v for k, v in traj.settings.items() if isinstance(v, (int, float, str))},
+           "modes": []}
+    if not traj.ok:
+        return out
+    fit = fit_modes(t, y)
+    out["fit_residual"] = fit.residual
+    for s_fit, s_lin in match_modes(fit.s, linear_upper_eigenvalues(params)):
+        out["modes"].append({
+            "s": [s_fit.real, s_fit.imag], "s_linear": [s_lin.real, s_lin.imag],
+            "error": abs(s_fit - s_lin),
+            "decrement": logarithmic_decrement(s_fit),
+            "decrement_linear": logarithmic_decrement(s_lin),
+            "frequency": s_fit.imag, "frequency_linear": s_lin.imag})
+    return out
+
+
+def paradox_run(simulator: str, case: dict, amplitude: float = 1e-3, t_end: float = 30.0,
+                settings: dict | None = None) -> dict:
+    """Growth rate of the least stable mode at one paradox load: started on that linear mode
+    (``flutter_mode_state``), measured by the one-step fit (``fit_modes``) and, independently,
+    by the runner's peak fit (``crossval.runner.measure_growth`` over the whole run)."""
+    from crossval.runner import measure_growth
+
+    params = case["params"]
+    state0 = flutter_mode_state(params, amplitude)
+    traj, t, y = run_on_grid(simulator, params, state0, t_end, settings=settings)
+    lin = linear_upper_eigenvalues(params)
+    s_lin = max(lin, key=lambda z: z.real)
+    out = {"simulator": simulator, "case": case["name"], "F": params.F,
+           "ratio_to_damped": case["ratio_to_damped"], "ratio_to_ziegler": case["ratio_to_ziegler"],
+           "status": traj.status, "message": traj.message, "t_end": t_end,
+           "sigma_linear": s_lin.real, "omega_linear": s_lin.imag,
+           "sigma": None, "sigma_peaks": None}
+    if not traj.ok:
+        return out
+    fit = fit_modes(t, y)
+    s_fit = min(fit.s, key=lambda z: abs(z - s_lin))
+    growth = measure_growth(t, y[:, :2], amplitude, (0.0, 10.0))
+    out.update(sigma=s_fit.real, omega=s_fit.imag, fit_residual=fit.residual,
+               sigma_peaks=growth["measured"])
+    return out
+
+
+# -- the post-flutter limit cycle -------------------------------------------------------------
+#: loads of the limit-cycle runs, dF = F / F_c - 1 above the damped flutter load F_c of the
+#: default column (g on) with equal dampers zeta = CYCLE_ZETA: the engines run the three
+#: largest (their runs must settle: the approach to the cycle goes as exp(-2 sigma t));
+#: the analytic models also the smaller ones, which show the Hopf law A ~ dF^(1/2)
+CYCLE_DF_ENGINES = (0.05, 0.1, 0.2)
+CYCLE_DF_MODELS = (0.01, 0.02, 0.05, 0.1, 0.2)
+#: initial amplitudes relative to the exact cycle's (q1, q2) amplitudes: inside and outside
+CYCLE_STARTS = {"inside": 0.5, "outside": 1.5}
+#: settling: the last CYCLE_LATE_FRACTION of the run is the late window
+CYCLE_LATE_FRACTION = 0.2
+CYCLE_MIN_T_END = 100.0
+
+
+def cycle_column() -> ColumnParams:
+    return damped_column(CYCLE_ZETA)
+
+
+def cycle_t_end(params: ColumnParams) -> float:
+    """Run length (s) for a run started at half or 1.5 x the cycle amplitude to settle within
+    ~1e-4: the distance to a stable cycle born in a supercritical Hopf bifurcation shrinks as
+    exp(-2 sigma t) near onset (sigma the linear growth rate at that load), so
+    ln(0.5 / 1e-4) / (2 sigma) ~ 4.3 / sigma, plus the late window (20 % of the run)."""
+    sigma = max(ds.modal_summary(params).growth_rates)
+    t = math.ceil(4.3 / sigma / (1.0 - CYCLE_LATE_FRACTION) / 10.0) * 10.0
+    # far from onset the approach is slower than 2 sigma (measured at dF = 0.2: not settled to
+    # 1e-3 after 40 s): at least CYCLE_MIN_T_END
+    return float(min(1500.0, max(CYCLE_MIN_T_END, t)))
+
+
+def cycle_measure(t, q, t_end: float) -> dict:
+    """Late-window measures of one run (``crossval.postflutter``): amplitude of q1 and q2,
+    amplitude band of q2, stationarity of q2, period (2 pi / the frequency of q1)."""
+    from crossval.metrics import frequency_estimate
+    from crossval.postflutter import amplitude_band, late_window, stationarity, window_amplitude
+
+    w = late_window(t_end, CYCLE_LATE_FRACTION)
+    amp = window_amplitude(t, q, w)
+    band = amplitude_band(t, q[:, 1], w)
+    m = w.mask(t)
+    omega, _ = frequency_estimate(t[m], q[m, 0])
+    return {"amplitude": [float(amp[0]), float(amp[1])], "band_q2": band.as_dict(),
+            "stationarity_q2": stationarity(t, q[:, 1], w), "window": w.as_list(),
+            "period": float(2.0 * math.pi / omega) if omega > 0 else None}
+
+
+def cycle_run(simulator: str, dF: float, q0: tuple[float, float], t_end: float | None = None,
+              settings: dict | None = None) -> dict:
+    """One limit-cycle run at F = (1 + dF) F_c from rest at angles q0."""
+    col = cycle_column()
+    Fc = ds.flutter_load(col)
+    params = col.with_(F=(1.0 + dF) * Fc)
+    t_end = cycle_t_end(params) if t_end is None else t_end
+    traj, t, y = run_on_grid(simulator, params, ColumnState(q=tuple(q0)), t_end,
+                             settings=settings)
+    out = {"simulator": simulator, "dF": dF, "F": params.F, "F_c": Fc, "q0": list(q0),
+           "t_end": t_end, "status": traj.status, "message": traj.message}
+    if traj.ok:
+        out.update(cycle_measure(t, y[:, :2], t_end))
+    return out
+
+
+def critical_envelope(simulator: str = "exact", amplitude: float = 0.1, t_end: float = 400.0,
+                      settings: dict | None = None) -> dict:
+    """Hopf classification at the critical load F = F_c itself, where the linear growth rate is
+    zero and the cubic terms alone decide: on the centre manifold the amplitude obeys
+    a' = l1 a^3, so a supercritical bifurcation (l1 < 0, a stable cycle for F > F_c) makes the
+    envelope DECAY algebraically, 1/a^2 = 1/a0^2 - 2 l1 t (linear in t), and a subcritical one
+    (l1 > 0) makes it grow. Returns the half-period peaks of q2 and the fitted l1 (1/(rad^2 s))."""
+    from crossval.metrics import half_period_peaks
+
+    col = cycle_column()
+    params = col.with_(F=ds.flutter_load(col))
+    state0 = flutter_mode_state(params, amplitude)
+    traj, t, y = run_on_grid(simulator, params, state0, t_end, settings=settings)
+    out = {"simulator": simulator, "F": params.F, "amplitude0": amplitude, "t_end": t_end,
+           "status": traj.status, "l1": None}
+    if not traj.ok:
+        return out
+    tp, peaks = half_period_peaks(t, y[:, 1])
+    slope, intercept = np.polyfit(tp, 1.0 / peaks**2, 1)
+    resid = np.max(np.abs(1.0 / peaks**2 - (slope * tp + intercept))) / np.max(1.0 / peaks**2)
+    out.update(l1=float(-slope / 2.0), fit_residual=float(resid),
+               peak_first=float(peaks[0]), peak_last=float(peaks[-1]),
+               hopf="supercritical" if slope > 0 else "subcritical")
+    return out
+
+
+def cycle_starts(dF: float) -> dict[str, tuple[float, float]]:
+    """Initial angles inside and outside the cycle at dF: CYCLE_STARTS x the exact model's
+    cycle amplitudes (q1, q2), that cycle found from a small start (0.02, 0.02) rad run until
+    it settles (growth ln(A / 0.02) / sigma plus ``cycle_t_end``)."""
+    col = cycle_column()
+    params = col.with_(F=(1.0 + dF) * ds.flutter_load(col))
+    sigma = max(ds.modal_summary(params).growth_rates)
+    t_end = cycle_t_end(params) + math.ceil(math.log(1.5 / 0.02) / sigma / 10.0) * 10.0
+    ref = cycle_run("exact", dF, (0.02, 0.02), t_end=t_end)
+    if ref["status"] != "ok":
+        raise RuntimeError(f"exact cycle at dF = {dF}: {ref['status']} {ref['message']}")
+    a1, a2 = ref["amplitude"]
+    return {name: (f * a1, f * a2) for name, f in CYCLE_STARTS.items()}
+
+
+def limit_cycle_study(simulators, dFs, settings: dict | None = None) -> list[dict]:
+    """Every simulator at every dF from inside and from outside; one row per run, plus the
+    attracting test (``crossval.postflutter.attracting_test`` on the two late-window bands of
+    q2, tolerance 1e-3: a settled cycle's band has depth < 1e-3) per simulator and dF."""
+    from crossval.postflutter import Band, attracting_test
+
+    rows = []
+    for dF in dFs:
+        starts = cycle_starts(dF)
+        for sim in simulators:
+            runs = {name: cycle_run(sim, dF, q0, settings=(settings or {}).get(sim))
+                    for name, q0 in starts.items()}
+            ok = all(r["status"] == "ok" for r in runs.values())
+            test = None
+            if ok:
+                test = attracting_test([Band(r["band_q2"]["low"], r["band_q2"]["high"],
+                                             r["band_q2"]["n_peaks"]) for r in runs.values()],
+                                       tol=1e-3).as_dict()
+            rows.append({"simulator": sim, "dF": dF, "runs": runs, "attracting": test})
+    return rows

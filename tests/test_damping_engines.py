@@ -6,9 +6,11 @@ from the linear s by (i) the amplitude effect of the cubic terms, O(a^2), measur
 exact model in the same test, and (ii) the engine's integration error: a fixed-step method of
 order p with leading error constant C maps s to s (1 + C (s h)^p + ...), so
 |s^ - s| <= 2 |C| h^p |s|^(p+1) (factor 2: margin for the modal coupling of the 2-dof system):
-semi-implicit Euler p = 1, C = 1/2; the trapezoidal rule p = 2, C = 1/12. Exudyn's adaptive
-DOPRI5 is run at rtol 1e-12 here (atol 1e-10, 1e-7 of the amplitude): its share is then
-below the amplitude effect; bound 5e-7 |s| + 2 x the amplitude effect.
+semi-implicit Euler p = 1, C = 1/2 (PyBullet); the trapezoidal rule p = 2, C = 1/12
+(Exudyn); classical RK4 p = 4, C = 1/120 (MuJoCo, R(z) = 1 + z + ... + z^4/24 = e^z (1 - z^5/120)).
+Exudyn's adaptive DOPRI5 is run at rtol 1e-12 here (atol 1e-10, 1e-7 of the amplitude) and
+Pinocchio's DOP853 at its default rtol 1e-12: their share is then below the amplitude
+effect; bound 5e-7 |s| + 2 x the amplitude effect.
 A damper at B on the ABSOLUTE rate q2' instead of the relative one moves the eigenvalues by
 0.056 and 0.43 1/s, >= 10x every bound: the test tells the two conventions apart.
 """
@@ -25,7 +27,8 @@ from reference import damped_stability as ds
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
 
 #: engine -> (order p, leading error constant C) of its fixed step, or None (adaptive)
-STEP_ERROR = {"exudyn": (2, 1.0 / 12.0), "pybullet": (1, 0.5), "exudyn-tree": None}
+STEP_ERROR = {"exudyn": (2, 1.0 / 12.0), "pybullet": (1, 0.5), "exudyn-tree": None,
+              "mujoco": (4, 1.0 / 120.0), "pinocchio": None}
 ADAPTIVE_SETTINGS = {"exudyn-tree": {"rtol": 1e-12}}
 
 
@@ -127,3 +130,39 @@ def test_paradox_short_in_exudyn_tree():
         assert np.sign(r["sigma"]) == np.sign(r["sigma_linear"]) == (1 if case["ratio_to_damped"] > 1 else -1)
         assert abs(r["sigma"] - r["sigma_linear"]) < 0.02 * abs(r["sigma_linear"]), case["name"]
         assert r["ratio_to_ziegler"] < 1.0
+
+
+def test_mujoco_joint_damping_is_the_passive_force_on_the_relative_rate():
+    """MuJoCo's own joint ``damping``: compiled into dof_damping = (c1, c2), and its passive
+    force is exactly -k theta - c theta' on each hinge's relative coordinate (linear)."""
+    import mujoco
+
+    from models.column import ColumnParams, ColumnState
+    from models.engines.mujoco_column import MujocoColumnBuild
+
+    P = ColumnParams(F=50.0, c1=0.7, c2=0.3)
+    st = ColumnState(q=(0.1, 0.05), qdot=(1.0, -2.0))
+    b = MujocoColumnBuild(P, st, 1e-3)
+    np.testing.assert_array_equal(b.model.dof_damping, [0.7, 0.3])
+    mujoco.mj_forward(b.model, b.data)
+    theta, omega = np.array([0.1, -0.05]), np.array([1.0, -3.0])
+    # qfrc_passive = -k theta - c omega: two products and a sum, round-off 1e-15
+    np.testing.assert_allclose(b.data.qfrc_passive, -P.k * theta - np.array([0.7, 0.3]) * omega,
+                               rtol=1e-13, atol=1e-13)
+
+
+def test_pinocchio_has_no_built_in_joint_damper_so_the_torque_interface_is_used():
+    """pin.Model carries a ``damping`` vector, but ``pin.aba`` does not apply it: setting it
+    changes no acceleration (bit for bit). The build therefore adds -c theta' to the joint
+    torques (``joint_torques``), which does change them by M^-1 (-c theta')."""
+    from models.column import ColumnParams, ColumnState
+    from models.engines.pinocchio_column import PinocchioColumnBuild
+
+    P = ColumnParams(F=50.0)
+    b = PinocchioColumnBuild(P, "follower", ColumnState(q=(0.1, 0.05)))
+    th, om = np.array([0.1, -0.05]), np.array([1.0, -3.0])
+    a0 = b.joint_accelerations(th, om).copy()
+    b.model.damping[:] = [5.0, 5.0]
+    np.testing.assert_array_equal(b.joint_accelerations(th, om), a0)
+    damped = PinocchioColumnBuild(P.with_(c1=5.0, c2=5.0), "follower", ColumnState(q=(0.1, 0.05)))
+    assert np.max(np.abs(damped.joint_accelerations(th, om) - a0)) > 1.0

@@ -36,11 +36,16 @@ control run that re-enables it, in ``tests/test_engine_mujoco.py``)
 * joint damping (other than the column's own c1, c2), armature, frictionloss, springref:
   written as 0 (MuJoCo's defaults are 0, written anyway so a changed default cannot creep
   in); joints unlimited (``limited="false"``);
+* joint damping = the column's c1, c2 (issue 11): MuJoCo's own joint ``damping``, the passive
+  force -damping x qvel on each hinge's RELATIVE velocity (c2 on q2' - q1'), linear: the
+  Rayleigh D of the models. In RK4 it is part of every stage's passive force (explicit);
+  "implicit"/"implicitfast" treat it implicitly, and Euler too when ``eulerdamp`` is on;
 * mass from geoms at the default density 1000: no geoms; every ``<inertial>`` explicit, so
   ``inertiafromgeom`` has nothing to infer (a capsule bar would add ~1.3 kg);
 * medium (``density``, ``viscosity``, ``wind``): 0, MuJoCo's defaults, read back;
 * actuator control clamping: ``ctrllimited="false"``, ``forcelimited="false"``;
-* the ``eulerdamp`` flag (implicit joint damping in Euler) acts on nothing with damping 0;
+* the ``eulerdamp`` flag (implicit joint damping in Euler) acts on nothing with damping 0
+  (with the column's dampers it makes Euler's damping implicit, see above);
 * sleeping (``enableflags`` sleep) is off by default, read back.
 * Rotational inertia: MuJoCo's compiler rejects a moving body whose mass or inertia is below
   mjMINVAL = 1e-15 ("mass and inertia of moving bodies must be larger than mjMINVAL"). The

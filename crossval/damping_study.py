@@ -351,3 +351,197 @@ def limit_cycle_study(simulators, dFs, settings: dict | None = None) -> list[dic
                                        tol=1e-3).as_dict()
             rows.append({"simulator": sim, "dF": dF, "runs": runs, "attracting": test})
     return rows
+
+
+# -- tables (the closing note, the slow tests, ``python -m crossval.damping_study``) ---------
+def refined_settings(simulator: str) -> tuple[dict, float]:
+    """(settings, factor) of the refined run of the error bar: a fixed-step engine at half its
+    step (error ~ h^p: bar = |x(h) - x(h/2)| / (2^p - 1)), an adaptive simulator at a tenth of
+    its tolerance (error ~ rtol: bar = |x - x(rtol/10)| / 9)."""
+    from models.engines import ENGINES, get_engine
+    if simulator in ENGINES:
+        eng = get_engine(simulator)
+        if eng.step_kind == "fixed":
+            return {"dt": eng.default_dt / 2.0}, 1.0 / (2.0 ** eng.order - 1.0)
+        return {"rtol": (eng.default_rtol if simulator != "exudyn-tree" else 1e-12) / 10.0}, 1.0 / 9.0
+    return {"rtol": ANALYTIC_SETTINGS["rtol"] / 10.0, "atol": ANALYTIC_SETTINGS["atol"] / 10.0}, 1.0 / 9.0
+
+
+#: settings of the paradox runs (None: the simulator's defaults); exudyn-tree's default
+#: atol = 100 rtol = 1e-8 is 1e-5 of the 1e-3 rad amplitude, so it runs at rtol 1e-12
+PARADOX_SETTINGS = {"exudyn-tree": {"rtol": 1e-12}}
+
+
+def paradox_table(simulators, error_bars: bool = True) -> list[dict]:
+    """Every simulator at every paradox load: measured sigma, linear sigma, and the error bar
+    (refined run, ``refined_settings``; plus the amplitude effect |sigma_exact - sigma_lin|)."""
+    rows = []
+    for case in paradox_cases():
+        t_end = 30.0 if case["ratio_to_ziegler"] < 0.95 else 8.0
+        ref = paradox_run("exact", case, t_end=t_end)
+        amp_effect = abs(ref["sigma"] - ref["sigma_linear"])
+        for sim in simulators:
+            r = paradox_run(sim, case, t_end=t_end, settings=PARADOX_SETTINGS.get(sim))
+            if error_bars and r["status"] == "ok":
+                fine, factor = refined_settings(sim)
+                r2 = paradox_run(sim, case, t_end=t_end, settings={**PARADOX_SETTINGS.get(sim, {}), **fine})
+                r["error_bar"] = (abs(r["sigma"] - r2["sigma"]) * factor + amp_effect
+                                  if r2["status"] == "ok" else None)
+                r["refined"] = fine
+            rows.append(r)
+    return rows
+
+
+def format_paradox(rows) -> str:
+    lines = ["load (F/F_c, F/F_Z)   simulator     sigma (1/s)      linear (1/s)     error bar   "
+             "sigma_peaks"]
+    for r in rows:
+        bar = r.get("error_bar")
+        lines.append(f"{r['ratio_to_damped']:.3f}, {r['ratio_to_ziegler']:.3f}   {r['simulator']:<12}  "
+                     f"{r['sigma'] if r['sigma'] is not None else float('nan'):+.6e}  "
+                     f"{r['sigma_linear']:+.6e}  {bar if bar is not None else float('nan'):9.2e}   "
+                     f"{r['sigma_peaks'] if r['sigma_peaks'] is not None else float('nan'):+.6e}")
+    return "\n".join(lines)
+
+
+def format_decay(rows) -> str:
+    lines = ["simulator     mode  omega (rad/s)   linear        decrement     linear        |ds| (1/s)"]
+    for r in rows:
+        for i, m in enumerate(r["modes"]):
+            lines.append(f"{r['simulator']:<12}  {i + 1}     {m['frequency']:.9f}   "
+                         f"{m['frequency_linear']:.9f}   {m['decrement']:.9f}   "
+                         f"{m['decrement_linear']:.9f}   {m['error']:.2e}")
+    return "\n".join(lines)
+
+
+def format_cycles(rows) -> str:
+    lines = ["dF      simulator     A(q1) in / out (rad)     A(q2) in / out (rad)     period (s)  attracting"]
+    for r in rows:
+        i, o = r["runs"]["inside"], r["runs"]["outside"]
+        if i["status"] != "ok" or o["status"] != "ok":
+            lines.append(f"{r['dF']:<6}  {r['simulator']:<12}  {i['status']} / {o['status']}")
+            continue
+        lines.append(f"{r['dF']:<6}  {r['simulator']:<12}  {i['amplitude'][0]:.6f} / {o['amplitude'][0]:.6f}"
+                     f"      {i['amplitude'][1]:.6f} / {o['amplitude'][1]:.6f}      "
+                     f"{i['period']:.6f}    {r['attracting']['attracting']}")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    import argparse
+    import json
+
+    from models.engines import ENGINES
+    from reference.models import MODELS
+
+    ap = argparse.ArgumentParser(prog="python -m crossval.damping_study",
+                                 description="damped column tables (issue 11)")
+    ap.add_argument("what", choices=["decay", "paradox", "cycles", "hopf", "all", "golden"])
+    ap.add_argument("--update", action="store_true", help="golden: rewrite the golden file")
+    ap.add_argument("--simulators", default=None, help="comma-separated (default: exact, paper "
+                    "and every engine)")
+    ap.add_argument("--json", metavar="FILE", help="also write the rows as JSON")
+    args = ap.parse_args(argv)
+    sims = (args.simulators.split(",") if args.simulators
+            else ["exact", "paper", "consistent"] + list(ENGINES))
+    sims = [s for s in sims if s in MODELS or s in ENGINES]
+    out = {}
+    if args.what == "golden":
+        if args.update:
+            write_golden()
+            print(f"wrote {GOLDEN_FILE}")
+        return 0
+    if args.what in ("decay", "all"):
+        out["decay"] = [free_decay(s, settings=PARADOX_SETTINGS.get(s)) for s in sims]
+        print(format_decay(out["decay"]))
+    if args.what in ("paradox", "all"):
+        out["paradox"] = paradox_table(sims)
+        print(format_paradox(out["paradox"]))
+    if args.what in ("hopf", "all"):
+        out["hopf"] = [critical_envelope(s, settings=PARADOX_SETTINGS.get(s)) for s in sims]
+        for h in out["hopf"]:
+            print(f"{h['simulator']:<12} l1 = {h['l1']}  {h.get('hopf')}  peaks {h.get('peak_first')} -> "
+                  f"{h.get('peak_last')}")
+    if args.what in ("cycles", "all"):
+        models = [s for s in sims if s in MODELS]
+        engines = [s for s in sims if s in ENGINES]
+        out["cycles"] = (limit_cycle_study(models, CYCLE_DF_MODELS)
+                         + limit_cycle_study(engines, CYCLE_DF_ENGINES))
+        print(format_cycles(out["cycles"]))
+    if args.json:
+        from crossval.serialize import jsonable
+        with open(args.json, "w") as fh:
+            json.dump(jsonable(out), fh, indent=1)
+    return 0
+
+
+
+# -- golden figures of the damped column --------------------------------------------------------
+GOLDEN_FILE = "tests/golden/damped_golden.json"
+
+
+def golden_figures(slow: bool = False) -> dict[str, dict]:
+    """id -> {"value", "rel", "abs", "reason", "slow"}: the damped column's regression figures.
+    ``slow`` adds the limit-cycle and Hopf figures (long runs)."""
+    g0 = DEFAULT_COLUMN.with_(g=0.0)
+    out: dict[str, dict] = {}
+
+    def put(key, value, rel, reason, slow_=False, abs_=0.0):
+        out[key] = {"value": value, "rel": rel, "abs": abs_, "reason": reason, "slow": slow_}
+
+    closed = ("closed-form rational expression in double precision: round-off ~1e-16; "
+              "rel 1e-12 leaves 1e4 of margin, while a changed coefficient moves it by percents")
+    put("stability/limit/beta1_g0", ds.vanishing_damping_limit(1.0, 0.0), 1e-12, closed)
+    put("stability/limit/beta0.3_g0", ds.vanishing_damping_limit(0.3, 0.0), 1e-12, closed)
+    put("stability/limit/beta1_default_gamma", ds.vanishing_damping_limit(1.0, DEFAULT_COLUMN.gamma),
+        1e-12, closed)
+    hurwitz = ("Hurwitz root from the matrices (polyfit of a linear H3, brentq polish to 4 eps): "
+               "round-off ~1e-15; rel 1e-12")
+    put("stability/flutter_load/z0.01_b1_g0", ds.flutter_load(damped_column(0.01, 1.0, g0)),
+        1e-12, hurwitz)
+    put("stability/flutter_load/z0.1_b1_default", ds.flutter_load(cycle_column()), 1e-12, hurwitz)
+    fit = ("one-step fit of an exact DOP853 run at rtol 1e-12 on a 0.01 s grid: the run is "
+           "reproducible to ~1e-12 rel, scipy step-selection changes move it by ~1e-10; rel 1e-8 "
+           "(a changed damper, e.g. c2 on the absolute rate, moves it by > 1 %)")
+    dec = free_decay("exact")
+    for i, m in enumerate(dec["modes"], start=1):
+        put(f"decay/exact/mode{i}/decrement", m["decrement"], 1e-8, fit)
+        put(f"decay/exact/mode{i}/frequency", m["frequency"], 1e-8, fit)
+    for case in paradox_cases():
+        t_end = 30.0 if case["ratio_to_ziegler"] < 0.95 else 8.0
+        for sim in ("exact", "paper"):
+            r = paradox_run(sim, case, t_end=t_end)
+            put(f"paradox/{case['name']}/{sim}/sigma", r["sigma"], 1e-6,
+                "growth rate fitted from a DOP853 run at rtol 1e-12 (reproducible to ~1e-10 rel "
+                "of sigma ~ 7e-4 1/s); rel 1e-6")
+    if slow:
+        cyc = ("late-window amplitude of a run settled to < 1e-4 (DOP853 rtol 1e-12, numba batch "
+               "path): reproducible to ~1e-9; rel 1e-6 covers the parabola refinement of the peak "
+               "and scipy/numba versions, while Eq. (41)'s own error is ~5 %")
+        for sim in ("exact", "paper"):
+            starts = cycle_starts(0.05)
+            r = cycle_run(sim, 0.05, starts["inside"])
+            put(f"cycle/dF0.05/{sim}/amplitude_q2", r["amplitude"][1], 1e-6, cyc, True)
+            put(f"cycle/dF0.05/{sim}/period", r["period"], 1e-6, cyc, True)
+            h = critical_envelope(sim)
+            put(f"hopf/{sim}/l1", h["l1"], 1e-5,
+                "slope of 1/peak^2 over 400 s at F = F_c (least squares over ~600 peaks, "
+                "reproducible to ~1e-9); rel 1e-5", True)
+    return out
+
+
+def write_golden(path: str = GOLDEN_FILE) -> None:
+    import json
+    from pathlib import Path
+
+    from models.trajectory import atomic_write
+    doc = {"schema": 1, "title": "Golden figures of the damped column (issue 11)",
+           "comparison_rule": "passed when |new - golden| <= abs + rel * |golden|",
+           "command": "python -m crossval.damping_study golden --update",
+           "figures": golden_figures(slow=True)}
+    text = json.dumps(doc, indent=1, sort_keys=True) + "\n"
+    atomic_write(Path(path), lambda fh: fh.write(text.encode()), mode="wb")
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -215,6 +215,18 @@ def vanishing_damping_limit_numeric(params: ColumnParams, beta: float,
 BETA_NO_PARADOX_G0 = (math.sqrt(2.0) - 1.0) / (6.0 - math.sqrt(2.0))
 
 
+def flutter_load_map(betas, zetas, gamma: float = 0.0) -> np.ndarray:
+    """Dimensionless damped flutter load f_c (D1) on a grid: (len(zetas), len(betas)), zeta1 =
+    zeta, zeta2 = beta zeta; NaN where there is none. For the report figure."""
+    base = ColumnParams(m=1.0, L=1.0, k=1.0, g=gamma)
+    out = np.full((len(zetas), len(betas)), np.nan)
+    for i, z in enumerate(zetas):
+        for j, b in enumerate(betas):
+            F = flutter_load_closed_form(base.with_(c1=z, c2=b * z))
+            out[i, j] = np.nan if F is None else F
+    return out
+
+
 def report_fields(params: ColumnParams, beta: float | None = None) -> dict:
     """The damping part of ``crossval stability``: merged over
     ``reference.stability.stability_report`` (its flutter_load, classification, eigenvalues,
@@ -250,4 +262,5 @@ __all__ = ["damping_matrix", "state_matrix", "eigenvalues", "classify", "modal_s
            "characteristic_coefficients", "hurwitz_determinant", "flutter_load",
            "flutter_load_for_damping", "flutter_load_closed_form", "vanishing_damping_limit",
            "vanishing_damping_limit_numeric", "BETA_NO_PARADOX_G0", "report_fields",
+           "flutter_load_map",
            "STABLE", "FLUTTER", "DIVERGENCE"]

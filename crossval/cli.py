@@ -22,6 +22,15 @@ class UsageError(Exception):
     """Bad command-line input (exit 2)."""
 
 
+def _writable(kind: str, flag: str, path):
+    """``crossval.paths`` check of an output path, as a UsageError (exit 2, one line)."""
+    from crossval.paths import OutputPathError, check_output_dir, check_output_file
+    try:
+        return (check_output_dir if kind == "dir" else check_output_file)(flag, path)
+    except OutputPathError as exc:
+        raise UsageError(str(exc)) from None
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message):  # one line, no usage dump
         raise UsageError(message)
@@ -72,7 +81,9 @@ def cmd_simulate(args) -> int:
     is_model = args.engine in MODELS
     extra = {"method": args.integrator} if is_model and args.integrator else {}
     try:
-        settings = RunSettings(t_end=args.t_end, dt=args.dt, rtol=args.rtol, **extra)
+        settings = RunSettings(t_end=args.t_end, dt=args.dt, rtol=args.rtol,
+                               max_steps=args.max_steps, max_wall_time=args.max_wall_time,
+                               **extra)
     except ParameterError as exc:  # name the flag the user typed
         flag = "integrator" if exc.field == "method" else exc.field.replace("_", "-")
         raise UsageError(f"--{flag}: {exc}") from None
@@ -83,6 +94,8 @@ def cmd_simulate(args) -> int:
             get_engine(args.engine)(**options)
         except ParameterError as exc:
             raise UsageError(f"--integrator: {exc}") from None
+    if args.out:
+        _writable("file", "--out", args.out)
     traj = simulate(args.engine, params, state0, settings, **options)
     if args.out:
         traj.to_csv(args.out)
@@ -141,12 +154,14 @@ def cmd_run(args) -> int:
 
     if args.jobs is not None and args.jobs < 1:
         raise UsageError(f"--jobs {args.jobs}: must be an integer >= 1")
-    if args.out is not None and Path(args.out).exists() and not Path(args.out).is_dir():
-        raise UsageError(f"--out {args.out}: exists and is not a directory")
+    if args.out is not None:
+        _writable("dir", "--out", args.out)
     try:
         suite = load_suite(args.suite)
     except SuiteError as exc:
         raise UsageError(str(exc)) from None
+    if args.out is None:
+        _writable("dir", "results folder", Path("reports") / suite.name)
     outcome = run_suite(suite, out_dir=args.out, jobs=args.jobs, force=args.force)
     print(format_summary(outcome))
     if args.report:
@@ -162,8 +177,13 @@ def cmd_run(args) -> int:
 
 def cmd_report(args) -> int:
     """``crossval report``: one self-contained HTML file (+ summary.md) from stored results."""
-    from crossval.report import build_report
+    from pathlib import Path
 
+    from crossval.report import SUMMARY_NAME, build_report
+
+    html = Path(args.out) if args.out else Path(args.results_dir) / "report.html"
+    _writable("file", "--out" if args.out else "report", html)
+    _writable("file", "summary", html.with_name(SUMMARY_NAME))
     path = build_report(args.results_dir, out=args.out)
     print(f"crossval: report written to {path} (summary: {path.with_name('summary.md')})")
     return EXIT_OK
@@ -186,6 +206,8 @@ def cmd_golden(args) -> int:
     the golden file (exit 1 if any moved); ``--update`` rewrites it deliberately."""
     from crossval.golden import GoldenFileError, format_outcome, run_golden
 
+    if args.update:
+        _writable("file", "--golden", args.golden)
     try:
         outcome = run_golden(args.golden, update=args.update)
     except GoldenFileError as exc:
@@ -211,6 +233,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--t-end", type=float, required=True, metavar="T", help="duration (s)")
     s.add_argument("--dt", type=float, help="output grid and step of fixed-step engines (s)")
     s.add_argument("--rtol", type=float, help="relative tolerance of adaptive integrators")
+    s.add_argument("--max-steps", type=int, metavar="N", help="step budget of an adaptive "
+                   "run (default 1e6 accepted steps); beyond it the run ends with status budget")
+    s.add_argument("--max-wall-time", type=float, metavar="S", help="wall-clock budget of "
+                   "the run (s); beyond it the run ends with status budget")
     s.add_argument("--out", metavar="FILE.csv", help="write the CSV here (default: stdout)")
     s.set_defaults(func=cmd_simulate)
 

@@ -20,7 +20,9 @@ Per case: every simulator runs (one that raises is recorded as "error" with its 
 others go on), then ``crossval.metrics.compare`` for every pair of ``suite.metric_pairs`` on
 the common grid of step ``dt_out`` over the span both runs cover. Case status:
 
-* "error"    a simulator raised or its integrator gave up (status "failed");
+* "error"    a simulator raised, its integrator gave up (status "failed") or it ran out of
+             its step or wall-clock budget (status "budget"); fails the suite unless the
+             case says ``expect_error = true``;
 * "flutter"  the linear classification is flutter (F above the flutter load) and the exact
              motion grows (measured growth rate > 0); not a failure;
 * "diverged" a simulator stopped beyond the angle bound or with a non-finite state;
@@ -59,7 +61,7 @@ import numpy as np
 from crossval.serialize import jsonable
 from crossval.suite import STUDIES, CaseSpec, Check, StudySpec, Suite, metric_pairs, study_config_class
 from models.engines import ENGINES
-from models.trajectory import DIVERGED, FAILED, OK, atomic_write
+from models.trajectory import BUDGET, DIVERGED, FAILED, FAILURES, OK, atomic_write
 
 #: case statuses (cases.csv)
 CASE_OK, CASE_FLUTTER, CASE_DIVERGED, CASE_ERROR = "ok", "flutter", "diverged", "error"
@@ -280,7 +282,7 @@ def run_case(case: CaseSpec) -> dict:
 
     statuses = [s["status"] for s in sims.values()]
     t_fails = [s["t_fail"] for s in sims.values() if s["status"] == DIVERGED and s["t_fail"] is not None]
-    if SIM_ERROR in statuses or FAILED in statuses or errors:
+    if SIM_ERROR in statuses or any(st in FAILURES for st in statuses) or errors:
         status = CASE_ERROR
     elif classification == FLUTTER and growth is not None and growth["grows"]:
         status = CASE_FLUTTER
@@ -523,8 +525,15 @@ class RunOutcome:
         return [k for k, s in self.studies.items() if s.get("status") != "ok"]
 
     @property
+    def failed_cases(self) -> list[str]:
+        """Cases in status "error" that the suite does not expect to be (``expect_error``)."""
+        return [c.name for c in self.suite.cases
+                if self.records.get(c.name, {}).get("status") == CASE_ERROR
+                and not c.expect_error]
+
+    @property
     def passed(self) -> bool:
-        return not self.failed_checks and not self.failed_studies
+        return not self.failed_checks and not self.failed_studies and not self.failed_cases
 
 
 class _Progress:
@@ -706,6 +715,7 @@ def _write_summary_files(outcome: RunOutcome, keys, versions, started, jobs) -> 
         "checks": outcome.checks,
         "n_checks": len(outcome.checks),
         "n_failed": len(outcome.failed_checks),
+        "failed_cases": outcome.failed_cases,
         "passed": outcome.passed,
     }
     _write_json(root / "run.json", run)
@@ -725,6 +735,8 @@ def _cell(rec: dict, a: str, b: str = "exact", width: int = 12) -> str:
         text += "d"
     elif sim["status"] == FAILED:
         text += "f"
+    elif sim["status"] == BUDGET:
+        text += "b"
     return f"{text:>{width}}"
 
 
@@ -740,7 +752,7 @@ def format_summary(outcome: RunOutcome) -> str:
              f"({len(suite.cases) - len([c for c in suite.cases if c.name in outcome.cached])} run, "
              f"{len([c for c in suite.cases if c.name in outcome.cached])} cached) -> {outcome.out_dir}",
              "max_err vs exact (rad): engines = their own error bars | models = truncation errors"
-             "  (d: diverged, f: failed)"]
+             "  (d: diverged, f: failed, b: budget)"]
     head = f"{'case':<{name_w}} {'status':<8}" + "".join(f"{s:>12}" for s in sims) + " |" + \
         "".join(f"{m:>12}" for m in models) + "   checks"
     lines += [head, "-" * len(head)]
@@ -777,7 +789,7 @@ def format_summary(outcome: RunOutcome) -> str:
         for s, info in rec["simulators"].items():
             if info["status"] == DIVERGED:
                 events.append(f"  {c.name}: {s} diverged at t = {info['t_fail']:.4g} s: {info['message']}")
-            elif info["status"] in (SIM_ERROR, FAILED):
+            elif info["status"] in (SIM_ERROR,) + FAILURES:
                 events.append(f"  {c.name}: {s} {info['status']}: {info['message']}")
         for e in rec.get("errors", []):
             events.append(f"  {c.name}: comparison {e.get('a')} vs {e.get('b')} raised: {e['message']}")
@@ -797,6 +809,9 @@ def format_summary(outcome: RunOutcome) -> str:
                      f"limit {ch['limit']}" + (f" ({ch['reason']})" if ch["reason"] else ""))
     for k in outcome.failed_studies:
         lines.append(f"FAIL study [{k}]: {outcome.studies[k].get('message')}")
+    for name in outcome.failed_cases:
+        lines.append(f"FAIL case {name}: status error (a simulator raised, gave up or ran out "
+                     "of its budget, see above); expect_error = true in the case if intended")
     n_fail = len(outcome.failed_checks)
     lines.append(f"{len(outcome.checks)} checks, {n_fail} failed; "
                  f"{'PASSED' if outcome.passed else 'FAILED'}; wall time {outcome.wall_time:.1f} s")

@@ -12,7 +12,8 @@ A suite file (``crossval/suites/*.toml``) reads::
     max_angle = 1.5                       # rad, a run beyond it is stopped as diverged
     params = { m = 1.0, L = 1.0, k = 100.0, g = 9.81 }
     qdot0 = [0.0, 0.0]
-    [defaults.settings.exact]             # per simulator: dt, rtol, atol (+ method for models)
+    [defaults.settings.exact]             # per simulator: dt, rtol, atol (+ method for models),
+                                          # max_steps (step budget), max_wall_time (s)
     rtol = 1e-12
 
     [[case]]
@@ -21,6 +22,8 @@ A suite file (``crossval/suites/*.toml``) reads::
     params = { load_ratio = 0.5 }         # F in N, or load_ratio = F / flutter load of this column
     q0 = [0.1, 0.1]                       # rad
     growth_window = [0.002, 0.1]          # optional, rad: |q| envelope range of the growth fit
+    expect_error = false                  # optional: true if the case is meant to end in
+                                          # status "error" (else such a case fails the suite)
 
     [[checks]]                            # a tolerance on a metric for a pair, all or named cases
     metric = "max_err"
@@ -64,14 +67,24 @@ SIMULATOR_NAMES: tuple[str, ...] = tuple(MODELS) + tuple(ENGINES)
 
 
 _CASE_KEYS = {"name", "description", "simulators", "t_end", "dt_out", "max_angle", "params",
-              "q0", "qdot0", "settings", "growth_window"}
+              "q0", "qdot0", "settings", "growth_window", "expect_error"}
 _DEFAULT_KEYS = _CASE_KEYS - {"name", "description"}
 _TOP_KEYS = {"name", "description", "defaults", "case", "checks", "truncation", "workprecision"}
 _PARAM_KEYS = set(ColumnParams.field_names()) | {"load_ratio"}
-_MODEL_SETTING_KEYS = {"dt", "rtol", "atol", "method"}
-_ENGINE_SETTING_KEYS = {"dt", "rtol", "atol"}
+_MODEL_SETTING_KEYS = {"dt", "rtol", "atol", "method", "max_steps", "max_wall_time"}
+_ENGINE_SETTING_KEYS = {"dt", "rtol", "atol", "max_steps", "max_wall_time"}
 _CHECK_KEYS = {"metric", "a", "b", "max", "min", "cases"}
-_NAME_RE = re.compile(r"^[A-Za-z0-9_.-]+$")
+#: a plain file name: letters, digits, '_', '.', '-', starting with a letter, digit or '_'
+#: (so never "." or "..", never a hidden file, never an option), at most NAME_MAX characters
+_NAME_RE = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$")
+NAME_MAX = 100
+NAME_RULE = (f"must be a plain file name of at most {NAME_MAX} characters: letters, digits, "
+             "'_', '.', '-', starting with a letter, digit or '_'")
+
+
+def is_plain_name(name) -> bool:
+    """True if ``name`` can name a folder or file of the results without leaving it."""
+    return isinstance(name, str) and len(name) <= NAME_MAX and bool(_NAME_RE.match(name))
 
 
 class SuiteError(ValueError):
@@ -104,6 +117,9 @@ class CaseSpec:
     #: rad, |q| envelope range of the growth-rate fit (supercritical cases); None: the
     #: runner's rule (``crossval.runner.measure_growth``)
     growth_window: tuple[float, float] | None = None
+    #: the case is meant to end in status "error" (a budget or failure demonstration): it
+    #: does not fail the suite; any other case in status "error" does
+    expect_error: bool = False
 
     def content(self) -> dict[str, Any]:
         """Plain-data description of everything that determines the case's results."""
@@ -342,14 +358,21 @@ def _resolve_settings(file, where, sims, table, t_end, dt_out, max_angle) -> dic
         allowed = _MODEL_SETTING_KEYS if sim in MODELS else _ENGINE_SETTING_KEYS
         _check_keys(file, where, st, allowed, f"settings.{sim}.")
         kw = {}
-        for key in ("dt", "rtol", "atol"):
+        for key in ("dt", "rtol", "atol", "max_wall_time"):
             if key in st:
                 kw[key] = _number(file, where, f"settings.{sim}.{key}", st[key], lower=0.0)
+        if "max_steps" in st:
+            if isinstance(st["max_steps"], bool) or not isinstance(st["max_steps"], int):
+                raise _type_error(file, where, f"settings.{sim}.max_steps", st["max_steps"],
+                                  "an integer")
+            kw["max_steps"] = st["max_steps"]
         if "method" in st:
             if st["method"] not in METHODS:
                 raise SuiteError(file, where, f"settings.{sim}.method",
                                  f"{st['method']!r}: must be one of {', '.join(METHODS)}")
             kw["method"] = st["method"]
+        if sim in ENGINES and "dt" not in kw:
+            _check_engine_default_step(file, where, sim, t_end)
         if sim in MODELS:
             # the analytic models output on the case's grid; RK4 steps on its own dt
             if kw.get("method") != "RK4":
@@ -363,14 +386,27 @@ def _resolve_settings(file, where, sims, table, t_end, dt_out, max_angle) -> dic
     return out
 
 
+def _check_engine_default_step(file, where, sim: str, t_end: float) -> None:
+    """A fixed-step engine without a ``dt`` runs on its own default step: check the output
+    size it gives here, before any engine starts (the engine module is imported)."""
+    from models.engines import get_engine
+    cls = get_engine(sim)
+    if getattr(cls, "step_kind", None) == "fixed" and getattr(cls, "default_dt", None):
+        try:
+            RunSettings(t_end=t_end, dt=min(cls.default_dt, t_end))
+        except ParameterError as exc:
+            raise SuiteError(file, where, f"settings.{sim}.dt", f"{sim}'s default step "
+                             f"{cls.default_dt:g} s: {exc}") from None
+
+
 def _build_case(file, raw: dict, defaults: dict, index: int) -> CaseSpec:
     name = raw.get("name")
     where = f"case #{index + 1}"
     if name is None:
         raise SuiteError(file, where, "name", "missing field (every [[case]] needs a name)")
-    if not isinstance(name, str) or not _NAME_RE.match(name):
-        raise SuiteError(file, where, "name", f"{name!r}: must be a string of letters, digits, "
-                         "'_', '.', '-' (it names the case's files)")
+    if not is_plain_name(name):
+        raise SuiteError(file, where, "name", f"{name!r}: {NAME_RULE} (it names the case's "
+                         "files)")
     where = f"case '{name}'"
     _check_keys(file, where, raw, _CASE_KEYS)
     spec = _merge(defaults, raw)
@@ -411,9 +447,13 @@ def _build_case(file, raw: dict, defaults: dict, index: int) -> CaseSpec:
         if not (0.0 <= gw[0] < gw[1] <= max_angle):
             raise SuiteError(file, where, "growth_window", f"{list(gw)!r}: must be [lo, hi] rad "
                              f"with 0 <= lo < hi <= max_angle = {max_angle:g}")
+    expect_error = spec.get("expect_error", False)
+    if not isinstance(expect_error, bool):
+        raise _type_error(file, where, "expect_error", expect_error, "true or false")
     return CaseSpec(name=name, description=desc, params=params, flutter_load=fl, load_ratio=ratio,
                     state0=state0, t_end=t_end, dt_out=dt_out, max_angle=max_angle,
-                    simulators=tuple(sims), settings=settings, growth_window=gw)
+                    simulators=tuple(sims), settings=settings, growth_window=gw,
+                    expect_error=expect_error)
 
 
 def _build_check(file, raw, index: int, cases: tuple[CaseSpec, ...]) -> Check:
@@ -550,8 +590,9 @@ def build_suite(raw: dict, path: Path, sha256: str = "") -> Suite:
     file = path
     _check_keys(file, "suite", raw, _TOP_KEYS)
     name = raw.get("name", Path(path).stem)
-    if not isinstance(name, str) or not _NAME_RE.match(name):
-        raise SuiteError(file, "suite", "name", f"{name!r}: must be letters, digits, '_', '.', '-'")
+    if not is_plain_name(name):
+        raise SuiteError(file, "suite", "name", f"{name!r}: {NAME_RULE} (it names the results "
+                         "folder reports/<name>)")
     desc = raw.get("description", "")
     if not isinstance(desc, str):
         raise _type_error(file, "suite", "description", desc, "a string")

@@ -55,6 +55,69 @@ def check_real(field: str, value, *, lower: float | None = None, strict: bool = 
     return x
 
 
+def _split(values) -> tuple[float, int]:
+    """(mantissa product, exponent sum) of positive finite floats: prod = mant * 2**exp."""
+    mant, exp = 1.0, 0
+    for v in values:
+        mv, ev = math.frexp(v)
+        mant, exp = mant * mv, exp + ev
+        mant, e2 = math.frexp(mant)   # renormalize: the mantissa product never underflows
+        exp += e2
+    return mant, exp
+
+
+def scaled_log2_ratio(num, den) -> float:
+    """log2(prod num / prod den) of positive finite floats, without overflow or underflow;
+    -inf if a numerator is 0."""
+    if any(v == 0.0 for v in num):
+        return -math.inf
+    mn, en = _split(num)
+    md, ed = _split(den)
+    return math.log2(mn / md) + (en - ed)
+
+
+def scaled_ratio(num, den) -> float:
+    """prod num / prod den computed on mantissas and exponents apart: the same rounding as
+    the plain product in the normal range (scaling by powers of 2 is exact), and no
+    spurious overflow of an intermediate product. Raises OverflowError if the result does."""
+    if any(v == 0.0 for v in num):
+        return 0.0
+    mn, en = _split(num)
+    md, ed = _split(den)
+    return math.ldexp(mn / md, en - ed)
+
+
+class _Magnitude(float):
+    """A number known by its log10 (it may not be a double): prints as 3.2e+18 or 1e+600."""
+
+    def __new__(cls, log10: float):
+        obj = super().__new__(cls, 10.0 ** log10 if log10 < 308 else math.inf)
+        obj.log10 = log10
+        return obj
+
+    def __repr__(self):
+        if math.isfinite(float(self)) and float(self) > 0:
+            return f"{float(self):.3g}"
+        e = math.floor(self.log10)
+        return f"{10 ** (self.log10 - e):.3g}e{e:+d}"
+
+
+def _check_group(params, name, num, den, power, lo, hi, unit, reason) -> None:
+    """Raise ParameterError (field: the group's name) if the group is outside [lo, hi]."""
+    lg = power * scaled_log2_ratio([getattr(params, f) for f in num],
+                                   [getattr(params, f) for f in den])
+    rng = f">= {lo:g} and <= {hi:g}" if lo > 0 else f"<= {hi:g}"
+    allowed = f"must be {rng}{(' ' + unit) if unit else ''} ({reason})"
+    if lg == -math.inf:
+        if lo > 0:
+            raise ParameterError(name, 0.0, allowed)
+        return
+    if lg > math.log2(hi) or (lo > 0 and lg < math.log2(lo)):
+        shown = _Magnitude(lg * math.log10(2.0))
+        values = ", ".join(f"{f} = {getattr(params, f):g}" for f in dict.fromkeys(num + den))
+        raise ParameterError(name, shown, f"{allowed}; from {values}")
+
+
 @dataclass(frozen=True, kw_only=True)
 class ColumnParams:
     """Physical parameters of the column (SI).
@@ -94,31 +157,76 @@ class ColumnParams:
         "c2": dict(lower=0.0, strict=False, unit="N m s/rad"),
     }
 
+    #: Derived groups and products, checked after the fields (same style as ``_RANGES``):
+    #: name -> (numerator fields, denominator fields, power, lower, upper, unit, reason).
+    #: Each is evaluated without overflow (``scaled_ratio``), so the check itself never
+    #: overflows; the value is ``(prod num / prod den) ** power``.
+    _GROUP_RANGES = {
+        # the dimensionless groups: the column loses stability at f, gamma ~ 1; beyond 1e6
+        # the O(1) spring terms of the characteristic equation (S1) sink towards its
+        # round-off (f^2 eps ~ 1e-4 at 1e6) and the fastest motion is sqrt(f) ~ 1e3 times
+        # faster than the time scale (an adaptive run needs ~1e3 x more steps)
+        "f": (("F", "L"), ("k",), 1.0, 0.0, 1e6, "", "f = F L / k, the dimensionless load"),
+        "gamma": (("m", "g", "L"), ("k",), 1.0, 0.0, 1e6, "",
+                  "gamma = m g L / k, the dimensionless self-weight"),
+        # T^2 and 1/T^2 (the spring coefficient of the equations of motion) stay finite
+        "time_scale": (("m", "L", "L"), ("k",), 0.5, 1e-152, 1e152, "s",
+                       "T = sqrt(m L^2 / k); T^2 and 1/T^2 must be finite doubles"),
+        # the SI products and coefficients the models, the engines and the energy compute:
+        # below the largest double (1.8e308) by 1e3, so a few of them times |q| <= pi summed
+        # stay finite; the two divisors above the smallest normal double by 1e3
+        "m*L^2": (("m", "L", "L"), (), 1.0, 1e-305, 1e305, "kg m^2", "the bar inertia unit"),
+        "m*L": (("m", "L"), (), 1.0, 1e-305, 1e305, "kg m", "divisor of the follower term"),
+        "m*g*L": (("m", "g", "L"), (), 1.0, 0.0, 1e305, "J", "the self-weight moment"),
+        "F*L": (("F", "L"), (), 1.0, 0.0, 1e305, "J", "the follower moment"),
+        "k/L": (("k",), ("L",), 1.0, 0.0, 1e299, "N", "the load scale; loads f k/L with "
+                  "f <= 1e6 stay finite"),
+        "k/(m*L^2)": (("k",), ("m", "L", "L"), 1.0, 0.0, 1e305, "1/s^2",
+                        "spring coefficient of the equations of motion"),
+        "g/L": (("g",), ("L",), 1.0, 0.0, 1e305, "1/s^2",
+                  "self-weight coefficient of the equations of motion"),
+        "F/(m*L)": (("F",), ("m", "L"), 1.0, 0.0, 1e305, "1/s^2",
+                      "follower coefficient of the equations of motion"),
+        # the joint dampers: dimensionless (same bound as f, gamma) and as coefficients
+        "zeta1": (("c1", "c1"), ("k", "m", "L", "L"), 0.5, 0.0, 1e6, "",
+                  "zeta1 = c1 / sqrt(k m L^2), the dimensionless damper at A"),
+        "zeta2": (("c2", "c2"), ("k", "m", "L", "L"), 0.5, 0.0, 1e6, "",
+                  "zeta2 = c2 / sqrt(k m L^2), the dimensionless damper at B"),
+        "c1/(m*L^2)": (("c1",), ("m", "L", "L"), 1.0, 0.0, 1e305, "1/s",
+                       "damper coefficient of the equations of motion"),
+        "c2/(m*L^2)": (("c2",), ("m", "L", "L"), 1.0, 0.0, 1e305, "1/s",
+                       "damper coefficient of the equations of motion"),
+    }
+
     def __post_init__(self):
         for f in fields(self):
             object.__setattr__(self, f.name, check_real(f.name, getattr(self, f.name),
                                                          **self._RANGES[f.name]))
+        for name, (num, den, power, lo, hi, unit, reason) in self._GROUP_RANGES.items():
+            _check_group(self, name, num, den, power, lo, hi, unit, reason)
 
     # -- dimensionless groups -------------------------------------------------
     @property
     def f(self) -> float:
         """Dimensionless load f = F L / k."""
-        return self.F * self.L / self.k
+        return scaled_ratio((self.F, self.L), (self.k,))
 
     @property
     def gamma(self) -> float:
         """Dimensionless self-weight gamma = m g L / k."""
-        return self.m * self.g * self.L / self.k
+        return scaled_ratio((self.m, self.g, self.L), (self.k,))
 
     @property
     def time_scale(self) -> float:
         """sqrt(m L^2 / k) in s; tau = t / time_scale."""
-        return math.sqrt(self.m * self.L**2 / self.k)
+        return math.sqrt(scaled_ratio((self.m, self.L, self.L), (self.k,)))
 
     @property
     def damping_scale(self) -> float:
         """sqrt(k m L^2) in N m s/rad: the unit of the dimensionless dampers."""
-        return math.sqrt(self.k * self.m * self.L**2)
+        # as a product of two square roots: k m L^2 itself may leave the double range
+        # (m = 1e-300, k = 1e-300) while its root does not
+        return math.sqrt(self.k) * math.sqrt(scaled_ratio((self.m, self.L, self.L), ()))
 
     @property
     def zeta1(self) -> float:

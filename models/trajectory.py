@@ -20,7 +20,10 @@ import numpy as np
 OK = "ok"                # reached t_end
 DIVERGED = "diverged"    # non-finite state or angle beyond the stated bound; stopped at t_fail
 FAILED = "failed"        # the integrator or engine raised / refused; stopped at t_fail
-STATUSES = (OK, DIVERGED, FAILED)
+BUDGET = "budget"        # stopped by its step or wall-clock budget (RunSettings); at t_fail
+STATUSES = (OK, DIVERGED, FAILED, BUDGET)
+#: statuses of a run that did not finish for a reason other than the column's own motion
+FAILURES = (FAILED, BUDGET)
 
 
 @dataclass(frozen=True)
@@ -32,7 +35,7 @@ class Trajectory:
     qdot  : (n, 2) rad/s
     source: model or engine name ("exact", "paper", "exudyn", ...)
     settings: the resolved settings (dt, rtol, method, ...) as a plain dict
-    status: "ok" | "diverged" | "failed"; message: why; t_fail: s, or None
+    status: "ok" | "diverged" | "failed" | "budget"; message: why; t_fail: s, or None
     wall_time: s of wall-clock spent in the integrator/engine
     """
 

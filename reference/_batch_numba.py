@@ -33,7 +33,7 @@ import numba
 import numpy as np
 
 # the tableau, controller constants and status codes: written once for both backends
-from reference.dop853 import (CODE_DIVERGED, CODE_FAILED, CODE_OK, ERROR_EXPONENT,
+from reference.dop853 import (CODE_BUDGET, CODE_DIVERGED, CODE_FAILED, CODE_OK, ERROR_EXPONENT,
                               INTERPOLATOR_POWER, MAX_FACTOR, MIN_FACTOR, N_STAGES,
                               N_STAGES_EXTENDED, ROOT_XTOL, SAFETY)
 from reference.dop853 import A as _A
@@ -151,7 +151,7 @@ def _stages(cpl, gyr, grv, fol, K, y, h, s_lo, s_hi, w, ys, tmp):
 
 @numba.njit(cache=True)
 def _integrate_one(cpl, gyr, grv, fol, y0, w, t_eval, rtol, atol, max_angle,
-                   out_y, K, F, work):
+                   out_y, K, F, work, max_steps):
     """One member. Returns (n_samples, status code, t_fail, nfev, n_steps)."""
     t_end = t_eval[-1]
     m = t_eval.shape[0]
@@ -189,6 +189,8 @@ def _integrate_one(cpl, gyr, grv, fol, y0, w, t_eval, rtol, atol, max_angle,
     g2_old = max_angle - abs(y[1])
     n_steps = 0
     while True:
+        if n_steps >= max_steps:            # the step budget: status "budget" at t
+            return i_out, CODE_BUDGET, t, nfev, n_steps
         # -- one accepted step (RungeKutta._step_impl)
         min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
         if h_abs < min_step:
@@ -307,7 +309,7 @@ def _integrate_one(cpl, gyr, grv, fol, y0, w, t_eval, rtol, atol, max_angle,
 
 @numba.njit(cache=True, parallel=True)
 def _kernel(cpl, gyr, grv, fol, Y0, W, t_eval, rtol, atol, max_angle, out_y, out_n, out_code,
-            out_tfail, out_nfev, out_nsteps):
+            out_tfail, out_nfev, out_nsteps, max_steps):
     """All members, in parallel over members (numba ``prange``, one member per iteration:
     each member's arithmetic is the same whichever thread runs it, so the result does not
     depend on the thread count): Y0 (n, 4), W (n, 5) = (w_k, w_g, w_F, w_c1, w_c2), rtol
@@ -318,7 +320,7 @@ def _kernel(cpl, gyr, grv, fol, Y0, W, t_eval, rtol, atol, max_angle, out_y, out
         work = np.empty((7, 4))
         n_out, code, t_fail, nfev, n_steps = _integrate_one(
             cpl, gyr, grv, fol, Y0[i], W[i], t_eval, rtol[i], atol[i],
-            max_angle, out_y[i], K, F, work)
+            max_angle, out_y[i], K, F, work, max_steps)
         out_n[i] = n_out
         out_code[i] = code
         out_tfail[i] = t_fail
@@ -353,14 +355,16 @@ def max_threads() -> int:
 
 
 def run(model_cls, Y0: np.ndarray, W: np.ndarray, t_eval: np.ndarray, rtol: np.ndarray,
-        atol: np.ndarray, max_angle: float, threads: int = 1, specialize: bool = False):
+        atol: np.ndarray, max_angle: float, threads: int = 1, specialize: bool = False,
+        max_steps: int = 1_000_000):
     """Integrate members Y0 (n, 4) with coefficients W (n, 5) (``reference.models.base.
     COEFFICIENTS``) and tolerances rtol, atol (n,).
 
     threads: kernel threads (1 .. ``max_threads()``); specialize: compile the model's terms
     into the kernel (``get_jit_terms``) instead of calling them through function pointers
     (``get_terms``). Neither changes a single bit of the result (same operations in the same
-    order, no fast-math); both only change the speed.
+    order, no fast-math); both only change the speed. max_steps: step budget of each
+    member (accepted steps); a member beyond it stops with CODE_BUDGET.
 
     Returns (y (n, m, 4) NaN after a member stopped, n_samples, status code, t_fail,
     nfev, n_steps).
@@ -383,7 +387,8 @@ def run(model_cls, Y0: np.ndarray, W: np.ndarray, t_eval: np.ndarray, rtol: np.n
             kernel(*terms, np.ascontiguousarray(Y0, dtype=float),
                     np.ascontiguousarray(W, dtype=float), np.ascontiguousarray(t_eval, dtype=float),
                     np.ascontiguousarray(rtol, dtype=float), np.ascontiguousarray(atol, dtype=float),
-                    float(max_angle), out_y, out_n, out_code, out_tfail, out_nfev, out_nsteps)
+                    float(max_angle), out_y, out_n, out_code, out_tfail, out_nfev, out_nsteps,
+                    int(max_steps))
     finally:
         numba.set_num_threads(previous)
     for i in np.flatnonzero(out_n < m):

@@ -54,8 +54,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from models.column import ColumnParams, ColumnState, ParameterError, check_real
-from models.trajectory import DIVERGED, FAILED, OK, Trajectory, first_bad_sample
-from reference.dop853 import (CODE_DIVERGED, CODE_FAILED, CODE_OK, ERROR_EXPONENT,
+from models.settings import DEFAULT_MAX_STEPS, check_output_size
+from models.trajectory import BUDGET, DIVERGED, FAILED, OK, Trajectory, first_bad_sample
+from reference.dop853 import (CODE_BUDGET, CODE_DIVERGED, CODE_FAILED, CODE_OK, ERROR_EXPONENT,
                               INTERPOLATOR_POWER, MAX_FACTOR, MIN_FACTOR, N_STAGES,
                               N_STAGES_EXTENDED, ROOT_XTOL, SAFETY)
 from reference.dop853 import A as _A
@@ -68,7 +69,7 @@ from reference.models import MODELS, TwoBarColumnModel, get_model
 from reference.models.base import COEFFICIENTS
 
 BACKENDS = ("auto", "numba", "numpy")
-_STATUS = {CODE_OK: OK, CODE_DIVERGED: DIVERGED, CODE_FAILED: FAILED}
+_STATUS = {CODE_OK: OK, CODE_DIVERGED: DIVERGED, CODE_FAILED: FAILED, CODE_BUDGET: BUDGET}
 _NS, _NSE, _IP = N_STAGES, N_STAGES_EXTENDED, INTERPOLATOR_POWER
 #: batch size (members x t_end) from which ``specialize=None`` compiles the model's terms
 #: into the kernel: ~1.5x less time per member against ~3 s of compiling per model and
@@ -242,7 +243,8 @@ def _dense(F, y_old, x):
     return out + y_old
 
 
-def _integrate_numpy(rhs: _SubsetRHS, Y0, t_eval, RT, AT, max_angle):
+def _integrate_numpy(rhs: _SubsetRHS, Y0, t_eval, RT, AT, max_angle,
+                     max_steps=DEFAULT_MAX_STEPS, max_wall_time=None):
     """Lock-step DOP853 over the members Y0 (n, 4) with tolerances RT, AT (n,)."""
     n, m = Y0.shape[0], t_eval.shape[0]
     t_end = t_eval[-1]
@@ -272,12 +274,22 @@ def _integrate_numpy(rhs: _SubsetRHS, Y0, t_eval, RT, AT, max_angle):
     i_out = np.zeros(n, dtype=np.int64)
     g_old = max_angle - np.abs(y[:2])
     rejected = np.zeros(n, dtype=bool)
+    wall0 = time.perf_counter()
 
     with np.errstate(all="ignore"):
         while idx.size:
             na = idx.size
             done = np.zeros(na, dtype=bool)
             # RungeKutta._step_impl, one attempt per member
+            # the budgets: a member with max_steps accepted steps, or every member once
+            # max_wall_time has passed, stops with CODE_BUDGET
+            over = n_steps[idx] >= max_steps
+            if max_wall_time is not None and time.perf_counter() - wall0 > max_wall_time:
+                over[:] = True
+            if over.any():
+                code[idx[over]] = CODE_BUDGET
+                t_fail[idx[over]] = t[over]
+                done |= over
             min_step = 10.0 * np.abs(np.nextafter(t, np.inf) - t)
             fresh = ~rejected
             h_abs[fresh] = np.maximum(h_abs[fresh], min_step[fresh])
@@ -399,7 +411,7 @@ def _coefficients(model_cls, params_list) -> np.ndarray:
 
 
 def _run_group(backend, strict, model_cls, params_list, Y0, t_eval, rtol, atol, max_angle,
-               threads=1, specialize=False):
+               threads=1, specialize=False, max_steps=DEFAULT_MAX_STEPS, max_wall_time=None):
     """Integrate one model's members with ``backend``; returns (arrays, backend used).
 
     With ``strict`` False (backend "auto") a model whose terms numba cannot compile
@@ -413,7 +425,8 @@ def _run_group(backend, strict, model_cls, params_list, Y0, t_eval, rtol, atol, 
         W = _coefficients(model_cls, params_list)
         try:
             return _batch_numba.run(model_cls, Y0, W, t_eval, rtol, atol, max_angle,
-                                    threads=threads, specialize=specialize), "numba"
+                                    threads=threads, specialize=specialize,
+                                    max_steps=max_steps), "numba"
         except NumbaError as exc:  # a term numba cannot compile: numpy computes the same
             if strict:
                 raise
@@ -421,7 +434,7 @@ def _run_group(backend, strict, model_cls, params_list, Y0, t_eval, rtol, atol, 
             warnings.warn(f"numba could not compile model {model_cls.name!r} "
                           f"({type(exc).__name__}); using the numpy backend", RuntimeWarning)
     return _integrate_numpy(_SubsetRHS(model_cls, params_list), Y0, t_eval, rtol, atol,
-                            max_angle), "numpy"
+                            max_angle, max_steps, max_wall_time), "numpy"
 
 
 def numba_kernel(model, params, states, t_eval, rtol, atol, max_angle=math.pi, threads=1,
@@ -487,7 +500,8 @@ def batch_members(models, params, states):
 def integrate_batch(models, params, states, t_eval, *, rtol: float = DEFAULT_RTOL,
                     atol: float = DEFAULT_ATOL, max_angle: float = math.pi,
                     backend: str = "auto", workers: int | None = None,
-                    specialize: bool | None = None) -> BatchResult:
+                    specialize: bool | None = None, max_steps: int = DEFAULT_MAX_STEPS,
+                    max_wall_time: float | None = None) -> BatchResult:
     """Integrate n members (model, parameters, initial state) over [0, t_eval[-1]].
 
     models : a model name / ``TwoBarColumnModel`` subclass, or one per member
@@ -503,6 +517,10 @@ def integrate_batch(models, params, states, t_eval, *, rtol: float = DEFAULT_RTO
              seconds of compiling per model and process); None: when the batch has at least
              ``SPECIALIZE_MEMBER_SECONDS`` member-seconds or the kernel is already compiled
 
+    max_steps: step budget of each member (accepted steps); a member beyond it stops with
+             status "budget"; max_wall_time: s, optional budget of the whole batch (numpy
+             backend; the compiled numba loop has the step budget only)
+
     Neither ``workers`` nor ``specialize`` changes any bit of the result.
     Singletons are broadcast to the batch size. Each member follows
     ``reference.integrate.integrate(model, state, RunSettings(method="DOP853", ...))``:
@@ -511,6 +529,9 @@ def integrate_batch(models, params, states, t_eval, *, rtol: float = DEFAULT_RTO
     models_l, params_l, Y0 = batch_members(models, params, states)
     n = len(models_l)
     t_eval = _check_t_eval(t_eval)
+    # the output (n, m, 4) is allocated by the backends: its size first
+    check_output_size("t_eval", f"{t_eval.size} samples", float(n) * t_eval.size, 4,
+                      what=f"samples ({n} members x {t_eval.size} times)")
     RT = member_tolerances("rtol", rtol, n)
     AT = member_tolerances("atol", atol, n)
     max_angle = check_real("max_angle", max_angle, lower=0.0, unit="rad")
@@ -528,7 +549,8 @@ def integrate_batch(models, params, states, t_eval, *, rtol: float = DEFAULT_RTO
     for cls, members in groups.items():
         sel = np.array(members)
         arrays, how = _run_group(backend, strict, cls, [params_l[i] for i in members], Y0[sel],
-                                 t_eval, RT[sel], AT[sel], max_angle, threads, specialize)
+                                 t_eval, RT[sel], AT[sel], max_angle, threads, specialize,
+                                 max_steps, max_wall_time)
         parts.append((sel, arrays))
         used.add(how)
     if len(parts) == 1:
@@ -559,6 +581,11 @@ def integrate_batch(models, params, states, t_eval, *, rtol: float = DEFAULT_RTO
             messages.append(f"{reasons[i]} at t = {t_fail[i]:.6g} s")
         elif st == DIVERGED:
             messages.append(f"angle beyond the bound |q| <= {max_angle:g} rad at "
+                            f"t = {t_fail[i]:.6g} s")
+        elif st == BUDGET:
+            messages.append(f"DOP853: step budget of {max_steps} steps spent at "
+                            f"t = {t_fail[i]:.6g} s" if n_steps[i] >= max_steps else
+                            f"DOP853: wall-clock budget of {max_wall_time:g} s spent at "
                             f"t = {t_fail[i]:.6g} s")
         elif st == FAILED:
             messages.append(f"DOP853 gave up at t = {t_fail[i]:.6g} s: required step size "
@@ -602,15 +629,17 @@ def integrate_jobs(jobs) -> list[Trajectory]:
                 or not isinstance(model, TwoBarColumnModel)):
             out[i] = integrate(model, state0, settings)
             continue
-        groups.setdefault((settings.t_end, settings.dt, settings.max_angle), []).append(i)
-    for (_, _, max_angle), members in groups.items():
+        groups.setdefault((settings.t_end, settings.dt, settings.max_angle, settings.step_budget,
+                           settings.max_wall_time), []).append(i)
+    for (_, _, max_angle, max_steps, max_wall_time), members in groups.items():
         first = jobs[members[0]][2]
         rtols = [DEFAULT_RTOL if jobs[i][2].rtol is None else jobs[i][2].rtol for i in members]
         atols = [DEFAULT_ATOL if jobs[i][2].atol is None else jobs[i][2].atol for i in members]
         res = integrate_batch([type(jobs[i][0]) for i in members],
                               [jobs[i][0].params for i in members],
                               [jobs[i][1] for i in members], first.output_grid(),
-                              rtol=rtols, atol=atols, max_angle=max_angle)
+                              rtol=rtols, atol=atols, max_angle=max_angle,
+                              max_steps=max_steps, max_wall_time=max_wall_time)
         for k, i in enumerate(members):
             settings = jobs[i][2]
             traj = res.trajectory(k)

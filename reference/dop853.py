@@ -36,4 +36,4 @@ ERROR_EXPONENT = -1.0 / (ERROR_ESTIMATOR_ORDER + 1)  # -1/8
 ROOT_XTOL = 4.0 * np.finfo(float).eps             # brentq xtol = rtol = 4 eps in solve_ivp
 
 #: status codes written by both backends (mapped to models.trajectory statuses by the caller)
-CODE_OK, CODE_DIVERGED, CODE_FAILED = 0, 1, 2
+CODE_OK, CODE_DIVERGED, CODE_FAILED, CODE_BUDGET = 0, 1, 2, 3

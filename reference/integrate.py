@@ -6,7 +6,10 @@ scheme the paper plans for its step-by-step integration (Sec. 4).
 
 A run whose state becomes non-finite or whose angle leaves |q| <= max_angle is
 stopped there and returned with status "diverged" and the time it happened;
-an integrator that gives up is returned with status "failed".
+an integrator that gives up is returned with status "failed"; a run beyond its step
+budget (``RunSettings.step_budget`` accepted steps) or its optional wall-clock budget
+(``max_wall_time``) is stopped and returned with status "budget"
+(``models.settings.Budget``).
 """
 
 from __future__ import annotations
@@ -17,8 +20,8 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from models.column import ColumnState
-from models.settings import RunSettings
-from models.trajectory import DIVERGED, FAILED, OK, Trajectory, truncate_at_first_bad
+from models.settings import Budget, RunSettings
+from models.trajectory import BUDGET, DIVERGED, FAILED, OK, Trajectory, truncate_at_first_bad
 from reference.models.base import AnalyticModel
 
 #: convergence order of each integrator (declared metadata, checked by tests)
@@ -37,12 +40,13 @@ def rk4_step(fun, t, y, h):
     return y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
 
-def rk4(fun, y0, t_grid, max_angle=np.inf):
+def rk4(fun, y0, t_grid, max_angle=np.inf, budget=None):
     """Integrate with RK4 on ``t_grid`` (one step per interval).
 
     Returns (t, Y) with Y of shape (len(t), 4), stopping after the first sample
     that is non-finite or beyond ``max_angle`` (that sample included, so the
-    caller can report the time of failure).
+    caller can report the time of failure). With a ``Budget``, also stops (its last
+    sample kept) when the budget is spent; ``budget.exceeded`` then says which.
     """
     t_grid = np.asarray(t_grid, dtype=float)
     ys = np.empty((len(t_grid), len(y0)))
@@ -53,6 +57,8 @@ def rk4(fun, y0, t_grid, max_angle=np.inf):
             y = rk4_step(fun, t_grid[i - 1], y, t_grid[i] - t_grid[i - 1])
             ys[i] = y
             if not np.all(np.isfinite(y)) or np.max(np.abs(y[:2])) > max_angle:
+                return t_grid[: i + 1], ys[: i + 1]
+            if budget is not None and budget.spent(t_grid[i]):
                 return t_grid[: i + 1], ys[: i + 1]
     return t_grid, ys
 
@@ -78,11 +84,19 @@ def integrate(model: AnalyticModel, state0: ColumnState, settings: RunSettings) 
     info = {"method": method, "order": ORDER[method], **settings.as_dict()}
     start = time.perf_counter()
     status, message, t_fail = OK, "", None
+    budget = Budget(settings.step_budget, settings.max_wall_time)
+    info.update(max_steps=settings.step_budget, max_wall_time=settings.max_wall_time)
     if method == "RK4":
         grid = settings.output_grid()
         if grid is None:
             raise ValueError("dt is required for the fixed-step RK4 integrator")
-        t, Y = rk4(model.rhs, y0, grid, settings.max_angle)
+        # a fixed-step run's length is known: the output-size check of RunSettings bounds
+        # it; only the optional wall-clock budget applies
+        budget.max_steps = len(grid)
+        t, Y = rk4(model.rhs, y0, grid, settings.max_angle, budget)
+        if budget.exceeded:
+            status, t_fail = BUDGET, float(t[-1])
+            message = f"RK4: {budget.exceeded} at t = {t_fail:.6g} s of {settings.t_end:g} s"
     else:
         rtol = settings.rtol if settings.rtol is not None else DEFAULT_RTOL
         atol = settings.atol if settings.atol is not None else DEFAULT_ATOL
@@ -90,17 +104,21 @@ def integrate(model: AnalyticModel, state0: ColumnState, settings: RunSettings) 
         with np.errstate(all="ignore"):
             sol = solve_ivp(model.rhs, (0.0, settings.t_end), y0, method=method, rtol=rtol,
                             atol=atol, t_eval=settings.output_grid(),
-                            events=_bound_events(settings.max_angle))
+                            events=_bound_events(settings.max_angle) + [budget])
         t, Y = sol.t, sol.y.T
-        if sol.status == 1:  # a bound event
+        info["steps"] = max(budget.steps, 0)
+        if sol.status == 1 and not len(sol.t_events[2]):  # a bound event
             t_ev = min((te[0] for te in sol.t_events if len(te)), default=sol.t[-1])
             status, t_fail = DIVERGED, float(t_ev)
             message = f"angle beyond the bound |q| <= {settings.max_angle:g} rad at t = {t_ev:.6g} s"
+        elif sol.status == 1:  # the budget
+            status, t_fail = BUDGET, float(sol.t_events[2][0])
+            message = f"{method}: {budget.exceeded} at t = {t_fail:.6g} s of {settings.t_end:g} s"
         elif sol.status == -1:
             status, t_fail = FAILED, float(sol.t[-1]) if len(sol.t) else 0.0
             message = f"{method} gave up at t = {t_fail:.6g} s: {sol.message}"
     t, Y, t_bad, reason = truncate_at_first_bad(t, Y, settings.max_angle)
-    if t_bad is not None and status == OK:
+    if t_bad is not None and status in (OK, BUDGET):
         status, t_fail = DIVERGED, t_bad
         message = f"{reason} at t = {t_bad:.6g} s"
     elif status == OK and t[-1] < settings.t_end * (1 - 1e-12):

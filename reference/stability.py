@@ -29,7 +29,10 @@ dimensionless groups f = F L/k, gamma = m g L/k and Lambda = lambda m L^2/k,
 
 The numerical functions here work from the matrices (eigenvalues of the 4x4 state
 matrix, root finding on the discriminant); the closed forms (S2) are kept apart so
-that tests can compare the two.
+that tests can compare the two. They work in the dimensionless form (M^ = M/(m L^2),
+K^ = K/k, loads f, time in units of T = sqrt(m L^2/k)) and convert to SI at the end, so
+that a column with m = 1e-300 or k = 1e300 (valid: ``ColumnParams`` checks the ranges in
+which the groups and products are finite) gets the same f and Lambda as one with m = 1.
 """
 
 from __future__ import annotations
@@ -40,52 +43,81 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-from models.column import ColumnParams
+from models.column import ColumnParams, scaled_ratio
 
 STABLE, FLUTTER, DIVERGENCE = "stable", "flutter", "divergence"
 
 
-def linear_matrices(params: ColumnParams):
-    """(M, K) of the linearization, SI units (Eqs. 34, 37 and the linear part of Eq. 29)."""
-    p = params
-    mL2, mgL, FL, k = p.m * p.L**2, p.m * p.g * p.L, p.F * p.L, p.k
-    M = mL2 * np.array([[3.0, 1.0], [1.0, 1.0]])
-    K = np.array([[2 * k - 3 * mgL - FL, -k + FL], [-k, k - mgL]])
+def dimensionless_matrices(f: float, gamma: float):
+    """(M^, K^) with M = m L^2 M^ and K = k K^: the linearization in the groups f = F L/k and
+    gamma = m g L/k (Eqs. 34, 37 and the linear part of Eq. 29 divided by m L^2 and k).
+    Time in units of T = sqrt(m L^2/k): every function below works on these, so that
+    extreme but valid parameters (m = 1e-300, k = 1e300) give the same answer as m = 1."""
+    M = np.array([[3.0, 1.0], [1.0, 1.0]])
+    K = np.array([[2.0 - 3.0 * gamma - f, -1.0 + f], [-1.0, 1.0 - gamma]])
     return M, K
 
 
-def state_matrix(params: ColumnParams) -> np.ndarray:
-    """A of y' = A y with y = [q1, q2, q1', q2']."""
-    M, K = linear_matrices(params)
+def linear_matrices(params: ColumnParams):
+    """(M, K) of the linearization, SI units (Eqs. 34, 37 and the linear part of Eq. 29)."""
+    M, K = dimensionless_matrices(params.f, params.gamma)
+    return scaled_ratio((params.m, params.L, params.L), ()) * M, params.k * K
+
+
+def _dimensionless_state_matrix(f: float, gamma: float) -> np.ndarray:
+    """A^ of dy/dtau = A^ y, tau = t / T, y = [q1, q2, dq1/dtau, dq2/dtau]."""
+    M, K = dimensionless_matrices(f, gamma)
     A = np.zeros((4, 4))
     A[:2, 2:] = np.eye(2)
     A[2:, :2] = -np.linalg.solve(M, K)
     return A
 
 
-def eigenvalues(params: ColumnParams) -> np.ndarray:
-    """Eigenvalues s of the state matrix (1/s), sorted by imaginary then real part."""
-    s = np.linalg.eigvals(state_matrix(params))
+def state_matrix(params: ColumnParams) -> np.ndarray:
+    """A of y' = A y with y = [q1, q2, q1', q2'] (SI: the lower left block is 1/T^2 times the
+    dimensionless one)."""
+    A = _dimensionless_state_matrix(params.f, params.gamma)
+    A[2:, :2] *= scaled_ratio((params.k,), (params.m, params.L, params.L))
+    return A
+
+
+def _dimensionless_eigenvalues(f: float, gamma: float) -> np.ndarray:
+    """Eigenvalues sigma = s T of A^, sorted by imaginary then real part."""
+    s = np.linalg.eigvals(_dimensionless_state_matrix(f, gamma))
     return s[np.lexsort((s.real, s.imag))]
 
 
-def characteristic_coefficients(params: ColumnParams):
-    """(a2, a1, a0) of det(K - lambda M) = a2 lambda^2 + a1 lambda + a0, lambda = omega^2."""
-    M, K = linear_matrices(params)
+def eigenvalues(params: ColumnParams) -> np.ndarray:
+    """Eigenvalues s of the state matrix (1/s), sorted by imaginary then real part."""
+    return _dimensionless_eigenvalues(params.f, params.gamma) / params.time_scale
+
+
+def dimensionless_coefficients(f: float, gamma: float):
+    """(a2, a1, a0) of det(K^ - Lambda M^) = a2 Lambda^2 + a1 Lambda + a0 (S1),
+    Lambda = omega^2 T^2, from the matrices."""
+    M, K = dimensionless_matrices(f, gamma)
     a2 = np.linalg.det(M)
     a1 = -(K[0, 0] * M[1, 1] + K[1, 1] * M[0, 0] - K[0, 1] * M[1, 0] - K[1, 0] * M[0, 1])
     a0 = np.linalg.det(K)
     return a2, a1, a0
 
 
-def _discriminant(params: ColumnParams, F: float) -> float:
-    a2, a1, a0 = characteristic_coefficients(params.with_(F=F))
+def characteristic_coefficients(params: ColumnParams):
+    """(a2, a1, a0) of det(K - lambda M) = a2 lambda^2 + a1 lambda + a0, lambda = omega^2
+    (SI: the dimensionless ones times (m L^2)^2, k m L^2 and k^2; these products may
+    overflow for extreme columns -- the analysis here uses ``dimensionless_coefficients``)."""
+    a2, a1, a0 = dimensionless_coefficients(params.f, params.gamma)
+    mL2 = scaled_ratio((params.m, params.L, params.L), ())
+    return a2 * mL2 * mL2, a1 * params.k * mL2, a0 * params.k * params.k
+
+
+def _discriminant(gamma: float, f: float) -> float:
+    a2, a1, a0 = dimensionless_coefficients(f, gamma)
     return a1 * a1 - 4.0 * a2 * a0
 
 
-def classify(params: ColumnParams) -> str:
-    """"stable", "flutter" (complex omega^2) or "divergence" (a real omega^2 <= 0)."""
-    a2, a1, a0 = characteristic_coefficients(params)
+def _classify(f: float, gamma: float) -> str:
+    a2, a1, a0 = dimensionless_coefficients(f, gamma)
     disc = a1 * a1 - 4 * a2 * a0
     if disc < 0:
         return FLUTTER
@@ -93,48 +125,69 @@ def classify(params: ColumnParams) -> str:
     return STABLE if np.all(lam > 0) else DIVERGENCE
 
 
-def _loads_where_quadratic_vanishes(params: ColumnParams, fun) -> list[float]:
-    """Roots F >= 0 of ``fun(F)``, a quadratic in F: fit it exactly from three samples,
-    then polish each real root with brentq on ``fun`` itself."""
-    scale = params.k / params.L
-    Fs = np.array([0.0, 1.0, 2.0]) * scale
-    coeffs = np.polyfit(Fs / scale, [fun(F) for F in Fs], 2)
-    # a fun that is only linear or constant in F (det K) leaves round-off in the leading
-    # coefficients, whose spurious roots (~1e16 k/L) must not be reported
+def classify(params: ColumnParams) -> str:
+    """"stable", "flutter" (complex omega^2) or "divergence" (a real omega^2 <= 0)."""
+    return _classify(params.f, params.gamma)
+
+
+def _loads_where_quadratic_vanishes(fun) -> list[float]:
+    """Roots f >= 0 of ``fun(f)``, a quadratic in the dimensionless load f: fit it exactly
+    from three samples, then polish each real root with brentq on ``fun`` itself."""
+    fs = np.array([0.0, 1.0, 2.0])
+    coeffs = np.polyfit(fs, [fun(f) for f in fs], 2)
+    # a fun that is only linear or constant in f (det K) leaves round-off in the leading
+    # coefficients, whose spurious roots (~1e16) must not be reported
     coeffs = np.trim_zeros(np.where(np.abs(coeffs) < 1e-9 * np.max(np.abs(coeffs)), 0.0, coeffs), "f")
     roots = []
     for r in np.roots(coeffs):
         if abs(r.imag) > 1e-9 * max(1.0, abs(r.real)) or r.real < -1e-12:
             continue
-        F0 = max(r.real, 0.0) * scale
-        lo, hi = F0 * (1 - 1e-6) - 1e-12 * scale, F0 * (1 + 1e-6) + 1e-12 * scale
+        f0 = max(r.real, 0.0)
+        lo, hi = f0 * (1 - 1e-6) - 1e-12, f0 * (1 + 1e-6) + 1e-12
         if fun(lo) * fun(hi) < 0:
-            F0 = brentq(fun, lo, hi, xtol=1e-15 * scale, rtol=4 * np.finfo(float).eps, maxiter=200)
-        roots.append(float(F0))
+            f0 = brentq(fun, lo, hi, xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200)
+        roots.append(float(f0))
     return sorted(roots)
+
+
+def _load_scale(params: ColumnParams) -> float:
+    """k / L (N): F = f k / L."""
+    return scaled_ratio((params.k,), (params.L,))
+
+
+def _flutter_boundaries_f(gamma: float) -> list[float]:
+    return _loads_where_quadratic_vanishes(lambda f: _discriminant(gamma, f))
+
+
+def _divergence_boundaries_f(gamma: float) -> list[float]:
+    return _loads_where_quadratic_vanishes(lambda f: dimensionless_coefficients(f, gamma)[2])
 
 
 def flutter_boundaries(params: ColumnParams) -> list[float]:
     """Loads F >= 0 (N) where the two squared frequencies coalesce (discriminant of S1 = 0)."""
-    return _loads_where_quadratic_vanishes(params, lambda F: _discriminant(params, F))
+    return [f * _load_scale(params) for f in _flutter_boundaries_f(params.gamma)]
 
 
 def divergence_boundaries(params: ColumnParams) -> list[float]:
     """Loads F >= 0 (N) where a squared frequency is zero (det K(F) = 0, constant term of S1)."""
-    return _loads_where_quadratic_vanishes(
-        params, lambda F: characteristic_coefficients(params.with_(F=F))[2])
+    return [f * _load_scale(params) for f in _divergence_boundaries_f(params.gamma)]
+
+
+def _flutter_f(gamma: float) -> float | None:
+    for f in _flutter_boundaries_f(gamma):
+        a2, a1, _ = dimensionless_coefficients(f, gamma)
+        if -a1 / (2 * a2) > 0:  # coalescence at a positive omega^2: flutter, not divergence
+            if f == 0.0 or _classify(max(f * (1 - 1e-7), 0.0), gamma) == STABLE:
+                return f
+    return None
 
 
 def flutter_load(params: ColumnParams) -> float | None:
     """Lowest F >= 0 (N) at which the straight column loses stability by flutter (frequency
-    coalescence with omega^2 > 0); None if there is none. Numerical, from the matrices."""
-    for F in flutter_boundaries(params):
-        a2, a1, _ = characteristic_coefficients(params.with_(F=F))
-        if -a1 / (2 * a2) > 0:  # coalescence at a positive omega^2: flutter, not divergence
-            below = params.with_(F=max(F * (1 - 1e-7), 0.0))
-            if F == 0.0 or classify(below) == STABLE:
-                return F
-    return None
+    coalescence with omega^2 > 0); None if there is none. Numerical, from the (dimensionless)
+    matrices: it depends on gamma only, F = f(gamma) k / L."""
+    f = _flutter_f(params.gamma)
+    return None if f is None else f * _load_scale(params)
 
 
 def static_buckling_load(params: ColumnParams) -> float | None:
@@ -142,9 +195,10 @@ def static_buckling_load(params: ColumnParams) -> float | None:
     zero (det K(F) = 0) with the column stable just below; None if there is none. For the
     follower load det K grows with F, so this is None for every g >= 0 (Ziegler's paradox:
     the static method finds no critical follower load)."""
-    for F in divergence_boundaries(params):
-        if F > 0 and classify(params.with_(F=F * (1 - 1e-7))) == STABLE:
-            return F
+    gam = params.gamma
+    for f in _divergence_boundaries_f(gam):
+        if f > 0 and _classify(f * (1 - 1e-7), gam) == STABLE:
+            return f * _load_scale(params)
     return None
 
 
@@ -154,13 +208,13 @@ def divergence_load(params: ColumnParams) -> float | None:
     (``static_buckling_load``) or, after the flutter interval, through the second coalescence
     of the squared frequencies onto the negative real axis (upper boundary of S2). 0 if the
     column already diverges at F = 0 (buckling under self-weight); None if never."""
-    if classify(params.with_(F=0.0)) == DIVERGENCE:
+    gam = params.gamma
+    if _classify(0.0, gam) == DIVERGENCE:
         return 0.0
-    candidates = sorted(set(flutter_boundaries(params)) | set(divergence_boundaries(params)))
-    for F in candidates:
-        above = params.with_(F=F * (1 + 1e-7) + 1e-12 * params.k / params.L)
-        if classify(above) == DIVERGENCE:
-            return F
+    candidates = sorted(set(_flutter_boundaries_f(gam)) | set(_divergence_boundaries_f(gam)))
+    for f in candidates:
+        if _classify(f * (1 + 1e-7) + 1e-12, gam) == DIVERGENCE:
+            return f * _load_scale(params)
     return None
 
 
@@ -203,15 +257,19 @@ class ModalSummary:
 def modal_summary(params: ColumnParams) -> ModalSummary:
     """Frequencies = Im(s) > 0 of the eigenvalue pairs, growth rates = their Re(s); for
     real eigenvalues (divergence) the frequency is 0 and the growth rate the largest s."""
-    s = eigenvalues(params)
-    osc = sorted((z for z in s if z.imag > 1e-12 * max(1.0, abs(z))), key=lambda z: z.imag)
-    real = sorted((z.real for z in s if abs(z.imag) <= 1e-12 * max(1.0, abs(z))), reverse=True)
-    freqs = [float(z.imag) for z in osc]
-    rates = [float(z.real) for z in osc]
+    # sorted and split in units of 1/T (the thresholds are relative to O(1) eigenvalues),
+    # then scaled to 1/s
+    sig = _dimensionless_eigenvalues(params.f, params.gamma)
+    T = params.time_scale
+    osc = sorted((z for z in sig if z.imag > 1e-12 * max(1.0, abs(z))), key=lambda z: z.imag)
+    real = sorted((z.real for z in sig if abs(z.imag) <= 1e-12 * max(1.0, abs(z))), reverse=True)
+    freqs = [float(z.imag / T) for z in osc]
+    rates = [float(z.real / T) for z in osc]
     if real:
         freqs.append(0.0)
-        rates.append(float(real[0]))
-    return ModalSummary(classify(params), tuple(freqs), tuple(rates), tuple(complex(z) for z in s))
+        rates.append(float(real[0] / T))
+    return ModalSummary(classify(params), tuple(freqs), tuple(rates),
+                        tuple(complex(z / T) for z in sig))
 
 
 def natural_frequencies(params: ColumnParams) -> tuple[float, ...]:

@@ -273,15 +273,17 @@ def test_tree_flags_states_beyond_the_error_weight_range():
 
 
 # -- bad settings ----------------------------------------------------------------------------
+# the last two: 1e8 and 1e9 output samples, refused by RunSettings' output-size check (#15)
+# before the engine's own step limit would see them
 @pytest.mark.parametrize("engine,settings,field", [
-    (ExudynTreeColumn(), RunSettings(t_end=1.0, rtol=1e-15), "rtol"),
-    (ExudynTreeColumn(), RunSettings(t_end=1.0, rtol=1e-8, atol=1e-16), "atol"),
-    (ExudynTreeColumn(), RunSettings(t_end=100.0, dt=1e-6), "dt"),
-    (ExudynRedundantColumn(), RunSettings(t_end=100.0, dt=1e-7), "dt"),
+    (ExudynTreeColumn(), lambda: RunSettings(t_end=1.0, rtol=1e-15), "rtol"),
+    (ExudynTreeColumn(), lambda: RunSettings(t_end=1.0, rtol=1e-8, atol=1e-16), "atol"),
+    (ExudynTreeColumn(), lambda: RunSettings(t_end=100.0, dt=1e-6), "dt"),
+    (ExudynRedundantColumn(), lambda: RunSettings(t_end=100.0, dt=1e-7), "dt"),
 ])
 def test_bad_settings_raise_parameter_error(engine, settings, field):
     with pytest.raises(ParameterError) as exc:
-        engine.simulate(HALF_FLUTTER, ColumnState(q=Q0), settings)
+        engine.simulate(HALF_FLUTTER, ColumnState(q=Q0), settings())
     assert exc.value.field == field and field in str(exc.value)
 
 

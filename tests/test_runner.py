@@ -257,7 +257,10 @@ max = 1e-3
         assert str(z["pybullet__status"]) == "error" and len(z["pybullet__t"]) == 0
         assert "exploded" in str(z["pybullet__message"])
     fail = [ln for ln in stdout.splitlines() if ln.startswith("FAIL")]
-    assert len(fail) == 1 and "case broken" in fail[0] and "exploded" in fail[0]
+    # the check that cannot be evaluated, and the case in status error itself (#15: a case
+    # in status error fails the suite unless it says expect_error = true)
+    assert len(fail) == 2 and "case broken" in fail[0] and "exploded" in fail[0]
+    assert fail[1].startswith("FAIL case broken: status error")
     assert "broken: pybullet error: RuntimeError: engine exploded on purpose" in stdout
 
 

@@ -23,7 +23,7 @@ import exudyn as exu
 
 from models.column import ParameterError
 from models.settings import RunSettings
-from models.trajectory import DIVERGED, FAILED, OK, Trajectory, bad_state_reason
+from models.trajectory import BUDGET, DIVERGED, FAILED, OK, Trajectory, bad_state_reason
 
 
 def quiet_exudyn() -> None:
@@ -57,7 +57,8 @@ class StepRecorder:
     raw values converted once at the end): it runs once per step.
     """
 
-    def __init__(self, mbs, index, T, max_angle: float, accelerations: bool = False):
+    def __init__(self, mbs, index, T, max_angle: float, accelerations: bool = False,
+                 budget=None):
         self._data = mbs.systemData
         self._i, self._j = (int(k) for k in index)
         self.T = np.asarray(T, dtype=float).reshape(2, 2)
@@ -68,6 +69,8 @@ class StepRecorder:
         self._raw: list[tuple[float, ...]] = []
         self.t_fail: float | None = None
         self.reason = ""
+        #: ``models.settings.Budget`` or None: stops the solver (status "budget") when spent
+        self.budget = budget
 
     def __call__(self, mbs, t: float) -> bool:
         if self.t and t <= self.t[-1]:      # initial call of a continued run: already stored
@@ -88,6 +91,8 @@ class StepRecorder:
         else:
             self._raw.append((y1, y2, v1, v2))
         self.t.append(float(t))
+        if self.budget is not None and self.budget.spent(t):
+            return False
         return True
 
     def arrays(self):
@@ -127,6 +132,9 @@ def finish_trajectory(source: str, rec: StepRecorder, t, q, qdot, settings: RunS
     if rec.t_fail is not None:
         status, t_fail = DIVERGED, rec.t_fail
         message = f"{rec.reason} at t = {rec.t_fail:.6g} s"
+    elif rec.budget is not None and rec.budget.exceeded:
+        status, t_fail = BUDGET, float(last)
+        message = f"{source}: {rec.budget.exceeded} at t = {last:.6g} s of {settings.t_end:g} s"
     elif not solver_ok:
         status, t_fail = FAILED, float(last)
         message = f"{solver_message} (last accepted step at t = {last:.6g} s)"

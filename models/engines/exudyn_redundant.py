@@ -86,7 +86,7 @@ from models.column import ColumnParams, ColumnState, follower_direction, node_po
 from models.engines._exudyn_common import (StepRecorder, check_max_steps, finish_trajectory,
                                            quiet_exudyn, quiet_simulation_settings, run_exudyn)
 from models.engines.base import Engine, Floor
-from models.settings import RunSettings
+from models.settings import Budget, RunSettings
 from models.trajectory import Trajectory
 
 #: index of the rotation coordinate of each body in the system's ODE2 vector (x, y, theta)
@@ -226,7 +226,10 @@ class ExudynRedundantColumn(Engine):
         dt, t_end = settings.dt, settings.t_end
         model = RedundantModel(params, state0, self.tip_load)
         mbs = model.mbs
-        rec = StepRecorder(mbs, model.ANGLE_INDEX, model.TO_PAPER, settings.max_angle)
+        # fixed step: the step count is known (check_max_steps); only the optional
+        # wall-clock budget applies
+        rec = StepRecorder(mbs, model.ANGLE_INDEX, model.TO_PAPER, settings.max_angle,
+                           budget=Budget.of(settings, max_steps=2**62))
         mbs.SetPostStepUserFunction(rec)
 
         # whole steps of dt; a last shorter step if t_end is not a multiple of dt

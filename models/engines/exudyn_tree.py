@@ -93,7 +93,7 @@ from models.column import ColumnParams, ColumnState, ParameterError, follower_di
 from models.engines._exudyn_common import (StepRecorder, check_max_steps, finish_trajectory,
                                            quiet_exudyn, quiet_simulation_settings, run_exudyn)
 from models.engines.base import Engine, Floor
-from models.settings import RunSettings
+from models.settings import Budget, RunSettings
 from models.trajectory import Trajectory
 
 #: joint angles -> paper angles: q = T theta (q1 = -theta1, q2 = -(theta1 + theta2))
@@ -223,7 +223,7 @@ class ExudynTreeColumn(Engine):
         mbs = model.mbs
         ss = self.simulation_settings(settings.t_end, rtol, atol, params.time_scale)
         rec = StepRecorder(mbs, model.ANGLE_INDEX, model.TO_PAPER, settings.max_angle,
-                           accelerations=True)
+                           accelerations=True, budget=Budget.of(settings))
         mbs.SetPostStepUserFunction(rec)
         info = {"engine": self.name, "solver": "DOPRI5", "order": self.order,
                 "tip_load": self.tip_load, **settings.as_dict(), "rtol": rtol, "atol": atol}

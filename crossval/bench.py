@@ -171,7 +171,7 @@ def _rate_row(row: dict, base: dict, scalar: dict) -> dict:
     return row
 
 
-def _analytic(n: int, n_subset: int) -> dict:
+def _analytic(n: int, n_subset: int, workers: int | None = None) -> dict:
     from scipy.integrate import solve_ivp
 
     from reference.batch import available_workers, integrate_batch, numba_available
@@ -209,7 +209,7 @@ def _analytic(n: int, n_subset: int) -> dict:
                           wall_s=wall, cpu_s=cpu, threads=1,
                           max_err=_max_q_err(np.array([tr.y for tr in single]), ref))
     notes = [] if numba_available() else ["numba not installed: batch runs on numpy only"]
-    all_threads = available_workers()
+    all_threads = available_workers() if workers is None else min(workers, available_workers())
     variants = [("batch[numpy]", dict(backend="numpy"))]
     if numba_available():
         variants += [("numba 1 thr", dict(backend="numba", workers=1, specialize=False)),
@@ -329,21 +329,21 @@ def _libm_per_eval(n: int = 2_000_000) -> float:
     return min(_timed(lambda: loop(n))[1] for _ in range(REPEAT)) / n
 
 
-def _scaling(sizes) -> dict:
-    from reference.batch import available_workers, integrate_batch_summary
+def _scaling(sizes, workers: int | None = None) -> dict:
+    from reference.batch import integrate_batch_summary
 
     rows = []
     t_eval = _grid()
     params, states = workload(max(sizes))
-    integrate_batch_summary("exact", params[:2], states[:2], t_eval, rtol=RTOL, atol=ATOL,
-                            specialize=True)
+    kw = dict(rtol=RTOL, atol=ATOL, specialize=True, workers=workers)
+    integrate_batch_summary("exact", params[:2], states[:2], t_eval, **kw)
     for n in sizes:
         res, wall, cpu = _timed(lambda: integrate_batch_summary(
-            "exact", params[:n], states[:n], t_eval, rtol=RTOL, atol=ATOL, specialize=True))
+            "exact", params[:n], states[:n], t_eval, **kw))
         rows.append({"members": n, "wall_s": wall, "cpu_s": cpu, "per_member_s": wall / n,
                      "traj_per_s": n / wall, "ok": int(np.sum(res.ok)),
                      "load_average_1min": os.getloadavg()[0]})
-    return {"threads": available_workers(), "rows": rows,
+    return {"threads": res.settings["threads"], "rows": rows,
             "flatness": max(r["per_member_s"] for r in rows) / min(r["per_member_s"] for r in rows)}
 
 
@@ -474,17 +474,24 @@ def suite_timing(run_json: Path) -> dict:
 
 
 def run_benchmark(n: int | None = None, quick: bool = False,
-                  run_json: str | os.PathLike = DEFAULT_RUN_JSON, dask: bool = True) -> dict:
-    """Measure everything of the module docstring; returns a JSON-able dict."""
+                  run_json: str | os.PathLike = DEFAULT_RUN_JSON, dask: bool = True,
+                  workers: int | None = None) -> dict:
+    """Measure everything of the module docstring; returns a JSON-able dict.
+
+    workers: threads of the all-core rows (default: all, ``available_workers()``)."""
     n = (N_QUICK if quick else N_DEFAULT) if n is None else n
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise ParameterError("n", n, "must be an integer >= 1 (members of the batch)")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, (int, np.integer))
+                                or workers < 1):
+        raise ParameterError("workers", workers, "must be an integer >= 1 (threads)")
     start = time.perf_counter()
     out = {"load_average_1min": os.getloadavg()[0], "load_average": list(os.getloadavg()),
            "cpu_count": os.cpu_count(), "quick": quick}
-    sections = (("analytic", lambda: _analytic(int(n), SUBSET_QUICK if quick else SUBSET_DEFAULT)),
+    sections = (("analytic", lambda: _analytic(int(n), SUBSET_QUICK if quick else SUBSET_DEFAULT,
+                                               workers)),
                 ("profile", lambda: _profile(N_PROFILE_QUICK if quick else N_PROFILE)),
-                ("scaling", lambda: _scaling(SCALING_QUICK if quick else SCALING)),
+                ("scaling", lambda: _scaling(SCALING_QUICK if quick else SCALING, workers)),
                 ("memory", lambda: _memory(N_MEMORY)),
                 ("dask", (lambda: _dask(N_DASK)) if dask else
                  (lambda: {"available": False, "reason": "skipped (--no-dask)"})),

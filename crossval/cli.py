@@ -195,8 +195,10 @@ def cmd_bench(args) -> int:
 
     if args.n is not None and args.n < 1:
         raise UsageError(f"--n {args.n}: must be an integer >= 1")
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers {args.workers}: must be an integer >= 1")
     result = run_benchmark(n=args.n, quick=args.quick, run_json=args.run_json,
-                           dask=not args.no_dask)
+                           dask=not args.no_dask, workers=args.workers)
     print(json.dumps(result, indent=2) if args.json else format_benchmark(result))
     return EXIT_OK
 
@@ -259,6 +261,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run.json of the suite to split (default: reports/default/run.json)")
     s.add_argument("--json", action="store_true", help="print the measurements as JSON")
     s.add_argument("--no-dask", action="store_true", help="skip the Dask LocalCluster row")
+    s.add_argument("--workers", type=int, metavar="N",
+                   help="threads of the all-core batch rows (default: all cores)")
     s.set_defaults(func=cmd_bench)
 
     s = sub.add_parser("run", help="run a cross-validation suite (TOML) -> results directory")

@@ -273,6 +273,8 @@ def warm_up(client, models=("exact",), specialize: bool | None = None) -> float:
 def benchmark_sweep(n: int, workload, t_eval, rtol: float, atol: float) -> dict:
     """The benchmark's Dask row: a LocalCluster of 2 single-thread worker processes on
     127.0.0.1 against the local all-thread run of the same n-member summary sweep."""
+    import logging
+
     from distributed import LocalCluster
 
     from reference.batch import available_workers, integrate_batch_summary
@@ -284,7 +286,8 @@ def benchmark_sweep(n: int, workload, t_eval, rtol: float, atol: float) -> dict:
     local_wall = time.perf_counter() - t0
     t0 = time.perf_counter()
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address=None) as cluster, connect(cluster) as client:
+                      dashboard_address=None, silence_logs=logging.CRITICAL) as cluster, \
+            connect(cluster) as client:
         startup = time.perf_counter() - t0
         warm = warm_up(client, specialize=True)
         chunk = max(1, min(CHUNK_MEMBERS, n // 8))

@@ -84,8 +84,11 @@ def local_cluster():
     """A real ``distributed.LocalCluster``: 2 single-thread worker processes (with nannies,
     which restart a killed worker) on 127.0.0.1, no dashboard; one per session (it takes a
     few seconds to start). Yields a connected ``Client``."""
+    import logging
     distributed = pytest.importorskip("distributed")
+    # silence_logs: the nanny's messages about the worker a test kills on purpose are noise
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  host="127.0.0.1", dashboard_address=None) as cluster:
+                                  host="127.0.0.1", dashboard_address=None,
+                                  silence_logs=logging.CRITICAL) as cluster:
         with distributed.Client(cluster) as client:
             yield client

@@ -117,3 +117,64 @@ def test_a_worker_killed_mid_run_loses_and_duplicates_nothing(local_cluster):
     while len(local_cluster.scheduler_info()["workers"]) < 2 and time.monotonic() < deadline:
         time.sleep(0.1)
     assert len(local_cluster.scheduler_info()["workers"]) == 2
+
+
+# -- suites -----------------------------------------------------------------------------------
+#: fields that are timings of this run, not results (they differ between two local runs too)
+TIMING_FIELDS = ("wall_time",)
+
+
+def _without_timings(obj):
+    if isinstance(obj, dict):
+        return {k: _without_timings(v) for k, v in obj.items() if k not in TIMING_FIELDS}
+    if isinstance(obj, list):
+        return [_without_timings(v) for v in obj]
+    return obj
+
+
+def _csv_without(path, column):
+    import csv
+    with open(path, newline="") as fh:
+        rows = list(csv.reader(fh))
+    drop = rows[0].index(column)
+    return [[v for j, v in enumerate(r) if j != drop] for r in rows]
+
+
+def test_smoke_suite_on_the_cluster_is_the_local_run(local_cluster, tmp_path):
+    """The smoke suite run on the cluster: metrics.csv byte for byte the local run's, every
+    stored trajectory array and every cache record (timings aside) equal; the cache stays
+    with the client: a second run on the cluster reuses it and sends no task."""
+    import json
+
+    from crossval.runner import run_suite
+    from crossval.suite import load_suite
+
+    suite = load_suite("smoke")
+    local = run_suite(suite, tmp_path / "local", jobs=1, progress=False).out_dir
+    executor = cd.dask_executor(local_cluster)
+    remote = run_suite(suite, tmp_path / "dask", executor=executor, progress=False).out_dir
+    assert (remote / "metrics.csv").read_bytes() == (local / "metrics.csv").read_bytes()
+    assert _csv_without(remote / "cases.csv", "wall_time") == _csv_without(local / "cases.csv",
+                                                                           "wall_time")
+    for npz in sorted((local / "trajectories").glob("*.npz")):
+        a, b = np.load(npz), np.load(remote / "trajectories" / npz.name)
+        assert sorted(a.files) == sorted(b.files), npz.name
+        for k in a.files:
+            np.testing.assert_array_equal(b[k], a[k], err_msg=f"{npz.name}: {k}")
+    records = sorted((local / "cache").rglob("*.json"))
+    assert records
+    for rec in records:
+        other = remote / rec.relative_to(local)
+        assert _without_timings(json.loads(other.read_text())) == \
+            _without_timings(json.loads(rec.read_text())), str(rec.relative_to(local))
+    run_local, run_dask = (json.loads((d / "run.json").read_text()) for d in (local, remote))
+    assert [c["key"] for c in run_dask["cases"]] == [c["key"] for c in run_local["cases"]]
+    assert run_dask["checks"] == run_local["checks"]
+    assert run_dask["executor"]["backend"] == "dask" and run_dask["executor"]["workers"] == 2
+    # the second run finds every case in the client's cache: nothing reaches the cluster
+    def transitions():
+        return local_cluster.run_on_scheduler(lambda dask_scheduler: dask_scheduler.transition_counter)
+    before = transitions()
+    again = run_suite(suite, tmp_path / "dask", executor=executor, progress=False)
+    assert again.cached == {c.name for c in suite.cases} | {f"[{k}]" for k in again.studies}
+    assert transitions() == before, "a cached run sent tasks to the cluster"

@@ -493,6 +493,15 @@ def batch_members(models, params, states):
         raise ParameterError("states", states, "the batch must have at least one member")
     models_l = _broadcast("models", models_l, n)
     params_l = _broadcast("params", params_l, n)
+    if (isinstance(states, np.ndarray) and states.ndim == 2 and states.shape == (n, 4)
+            and np.issubdtype(states.dtype, np.floating)):
+        # an (n, 4) float array, the sweeps' usual input: the ranges of ColumnState checked
+        # at once (|q| <= pi, all finite); a bad row goes through ColumnState for its message
+        Y0 = np.array(states, dtype=float)
+        good = np.isfinite(Y0).all(axis=1) & (np.abs(Y0[:, :2]) <= ColumnState.MAX_ANGLE).all(axis=1)
+        for i in np.flatnonzero(~good):
+            Y0[i] = _state_row(states[i])
+        return models_l, params_l, Y0
     Y0 = np.array([_state_row(s) for s in _broadcast("states", states_l, n)])
     return models_l, params_l, Y0
 

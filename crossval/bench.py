@@ -76,11 +76,11 @@ LOAD_RATIOS = (0.0, 0.9)    # of the flutter load of the member's column (g on o
 SEED = 20240607
 N_DEFAULT, N_QUICK = 1000, 100
 SUBSET_DEFAULT, SUBSET_QUICK = 20, 5
-N_PROFILE, N_PROFILE_QUICK = 200, 50
+N_PROFILE, N_PROFILE_QUICK = 200, 100
 REPEAT = 3              # the profile takes the best of REPEAT runs of each measurement
-SCALING, SCALING_QUICK = (1_000, 10_000, 100_000), (1_000, 10_000)
-N_MEMORY = 10_000
-N_DASK = 10_000
+SCALING, SCALING_QUICK = (1_000, 10_000, 100_000), (500, 2_000)
+N_MEMORY, N_MEMORY_QUICK = 10_000, 2_000
+N_DASK, N_DASK_QUICK = 10_000, 2_000
 ENGINE_T_END, ENGINE_T_END_QUICK = 2.0, 0.5   # s simulated per engine
 ENGINE_CASE = {"load_ratio": 0.5, "q0": (0.1, 0.1)}
 TARGET_SPEEDUP = 100.0          # x the linalg.solve baseline
@@ -234,14 +234,15 @@ def _analytic(n: int, n_subset: int, workers: int | None = None) -> dict:
         procs = os.cpu_count() or 1
         name = f"pool {procs} proc"
         _, warm, _ = _timed(lambda: _pool_run(params[:2 * procs], states[:2 * procs], t_eval,
-                                              procs, True))
+                                              procs, False))
         (y, n_samp, status, n_steps), wall, cpu = _timed(
-            lambda: _pool_run(params, states, t_eval, procs, True))
-        ref_res = results[f"numba spec {all_threads}"]
+            lambda: _pool_run(params, states, t_eval, procs, False))
+        ref_res = results[f"numba {all_threads} thr"]
         same = bool(np.array_equal(y, np.ma.getdata(ref_res.y))
                     and np.array_equal(n_samp, ref_res.n_samples) and status == ref_res.status)
         rows[name] = dict(label=f"joblib/loky pool of {procs} single-thread numba processes "
-                          "(specialized), one chunk each", members=n, wall_s=wall,
+                          f"(generic kernel: compare with 'numba {all_threads} thr'), one chunk each",
+                          members=n, wall_s=wall,
                           cpu_s=cpu, warmup_s=warm, threads=1, processes=procs,
                           max_err=_max_q_err(y[:k], ref), mean_steps=float(np.mean(n_steps)),
                           note="CPU columns: the parent's CPU time only (the work is in the pool)",
@@ -378,8 +379,9 @@ def _memory(n: int) -> dict:
             out[mode] = {"available": False, "reason": proc.stderr.strip().splitlines()[-1:]}
             continue
         r = json.loads(proc.stdout.strip().splitlines()[-1])
-        out[mode] = {"available": True, "peak_mb": (r["after_kb"] - r["before_kb"]) / 1024.0,
-                     "process_peak_mb": r["after_kb"] / 1024.0}
+        peak = (r["after_kb"] - r["before_kb"]) / 1024.0
+        out[mode] = {"available": True, "peak_mb": peak, "process_peak_mb": r["after_kb"] / 1024.0,
+                     "peak_mb_per_1e4": peak * 1e4 / n}
     out["trajectory_bytes_mb"] = n * _grid().size * 4 * 8 / 2**20   # the float64 samples alone
     return out
 
@@ -492,8 +494,8 @@ def run_benchmark(n: int | None = None, quick: bool = False,
                                                workers)),
                 ("profile", lambda: _profile(N_PROFILE_QUICK if quick else N_PROFILE)),
                 ("scaling", lambda: _scaling(SCALING_QUICK if quick else SCALING, workers)),
-                ("memory", lambda: _memory(N_MEMORY)),
-                ("dask", (lambda: _dask(N_DASK)) if dask else
+                ("memory", lambda: _memory(N_MEMORY_QUICK if quick else N_MEMORY)),
+                ("dask", (lambda: _dask(N_DASK_QUICK if quick else N_DASK)) if dask else
                  (lambda: {"available": False, "reason": "skipped (--no-dask)"})),
                 ("engines", lambda: _engines(ENGINE_T_END_QUICK if quick else ENGINE_T_END)),
                 ("suite", lambda: suite_timing(Path(run_json))))
@@ -504,7 +506,8 @@ def run_benchmark(n: int | None = None, quick: bool = False,
     out["load_average_end"] = list(os.getloadavg())
     d = out["dask"]
     if d.get("available"):
-        d["met"] = d["ratio"] >= 1.0 - TARGET_DASK_SHARE
+        d["applies"] = d["members"] >= N_DASK
+        d["met"] = d["applies"] and d["ratio"] >= 1.0 - TARGET_DASK_SHARE
         d["target_share"] = TARGET_DASK_SHARE
     out["wall_time"] = time.perf_counter() - start
     return out
@@ -514,8 +517,8 @@ def _fmt(x, spec=".3g"):
     return "-" if x is None else format(x, spec)
 
 
-def _verdict(met: bool, applies: bool = True) -> str:
-    return ("MET" if met else "NOT MET") if applies else "n/a (needs n >= 1000)"
+def _verdict(met: bool, applies: bool = True, needs: str = "n >= 1000") -> str:
+    return ("MET" if met else "NOT MET") if applies else f"n/a (needs {needs})"
 
 
 def format_benchmark(res: dict) -> str:
@@ -598,7 +601,8 @@ def format_benchmark(res: dict) -> str:
               f"samples alone are {m['trajectory_bytes_mb']:.0f} MB)"]
     for mode in ("trajectories", "summaries"):
         r = m[mode]
-        lines.append(f"  {mode:<14}" + (f"{r['peak_mb']:>8.0f} MB (process peak "
+        lines.append(f"  {mode:<14}" + (f"{r['peak_mb']:>8.0f} MB = {r['peak_mb_per_1e4']:.0f} MB "
+                                         f"per 10^4 members (process peak "
                                          f"{r['process_peak_mb']:.0f} MB)" if r["available"]
                                          else f"unavailable: {r['reason']}"))
 
@@ -614,7 +618,8 @@ def format_benchmark(res: dict) -> str:
                   " excluded)",
                   f"  same bits as the local run: {d['identical']}",
                   f"  target dask within {d['target_share']:.0%} of local all-core: "
-                  f"{_verdict(d['met'])} (dask / local = {d['ratio']:.2f})"]
+                  f"{_verdict(d['met'], d['applies'], f'{N_DASK} members')} "
+                  f"(dask / local = {d['ratio']:.2f})"]
 
     e = res["engines"]
     lines += ["", f"Engines at default settings: F = {e['case']['load_ratio']:g} F_flutter, "

@@ -184,9 +184,12 @@ def _batch_task(args):
 def _chunk_items(models, params, states, t_eval, chunk, kw):
     """The tasks' inputs: (models, params, states, t_eval, keyword arguments) per chunk, with
     per-member tolerances cut to the chunk; and the batch size."""
-    from reference.batch import DEFAULT_ATOL, DEFAULT_RTOL, batch_members, member_tolerances
+    from reference.batch import (DEFAULT_ATOL, DEFAULT_RTOL, batch_members, member_tolerances,
+                                 specialize_pays)
     models_l, params_l, Y0 = batch_members(models, params, states)
     n = len(models_l)
+    if kw.get("specialize") is None:   # decided on the whole sweep, not on one chunk
+        kw = {**kw, "specialize": specialize_pays(n, float(np.asarray(t_eval)[-1]))}
     tol = {k: member_tolerances(k, kw.get(k, d), n) for k, d in (("rtol", DEFAULT_RTOL),
                                                                     ("atol", DEFAULT_ATOL))}
     return [(models_l[sl], params_l[sl], Y0[sl], t_eval,

@@ -120,7 +120,9 @@ class BatchResult:
         y = np.asarray(self.y, dtype=float)
         valid = np.arange(y.shape[1])[None, :] < np.asarray(self.n_samples)[:, None]
         mask = np.broadcast_to(~valid[:, :, None], y.shape)
-        object.__setattr__(self, "y", np.ma.array(np.where(mask, 0.0, y), mask=mask))
+        if np.any(y[mask] != 0.0):       # integrate_batch zeroes it already: no second copy
+            y = np.where(mask, 0.0, y)
+        object.__setattr__(self, "y", np.ma.array(y, mask=mask))
 
     def __len__(self) -> int:
         return len(self.status)
@@ -467,10 +469,16 @@ def _check_workers(workers) -> int:
     return min(int(workers), limit)
 
 
+def specialize_pays(n: int, t_end: float) -> bool:
+    """Whether a batch of n members over t_end s is big enough to pay for compiling the
+    specialized kernel (``SPECIALIZE_MEMBER_SECONDS``)."""
+    return n * t_end >= SPECIALIZE_MEMBER_SECONDS
+
+
 def _check_specialize(specialize, n: int, t_end: float, models) -> bool:
     if specialize is None:   # "auto": when the compile pays, or is already paid here
         from reference import _batch_numba
-        return (n * t_end >= SPECIALIZE_MEMBER_SECONDS
+        return (specialize_pays(n, t_end)
                 or all(_batch_numba.is_specialized(cls) for cls in models))
     if not isinstance(specialize, bool):
         raise ParameterError("specialize", specialize, "must be True, False or None (auto)")
@@ -582,6 +590,8 @@ def integrate_batch(models, params, states, t_eval, *, rtol: float = DEFAULT_RTO
         if codes[i] == CODE_OK:
             codes[i], t_fail[i] = CODE_DIVERGED, t_eval[j]
             reasons[i] = reason
+    for i in np.flatnonzero(n_samples < t_eval.size):   # the masked part of BatchResult.y
+        y[i, n_samples[i]:] = 0.0
     status, messages = [], []
     for i, c in enumerate(codes):
         st = _STATUS[int(c)]
@@ -660,9 +670,9 @@ def integrate_jobs(jobs) -> list[Trajectory]:
 
 
 # -- summaries instead of trajectories ------------------------------------------------
-#: samples (members x grid points) of one chunk of ``integrate_batch_summary``: ~80 MB of
+#: samples (members x grid points) of one chunk of ``integrate_batch_summary``: ~32 MB of
 #: trajectories held at a time, whatever the batch size
-SUMMARY_CHUNK_SAMPLES = 2_500_000
+SUMMARY_CHUNK_SAMPLES = 1_000_000
 
 
 @dataclass(frozen=True)

@@ -727,13 +727,15 @@ def integrate_batch_summary(models, params, states, t_eval, *, window=None,
                             rtol: float = DEFAULT_RTOL, atol: float = DEFAULT_ATOL,
                             max_angle: float = math.pi, backend: str = "auto",
                             workers: int | None = None, specialize: bool | None = None,
-                            chunk: int | None = None) -> BatchSummary:
+                            chunk: int | None = None, max_steps: int = DEFAULT_MAX_STEPS,
+                            max_wall_time: float | None = None) -> BatchSummary:
     """``integrate_batch`` for sweeps that need summaries, not trajectories.
 
     The members run in chunks of ``chunk`` (default: ``SUMMARY_CHUNK_SAMPLES`` / grid
     points, at least 64); each chunk's trajectories are reduced to ``BatchSummary`` rows
     and dropped, so memory stays flat in n. window: (t0, t1) s inside [0, t_eval[-1]]
-    (default: the whole run). Other arguments as ``integrate_batch``; the statuses, step
+    (default: the whole run). max_wall_time is the whole call's budget (each chunk gets
+    what is left). Other arguments as ``integrate_batch``; the statuses, step
     counts and samples the summary is computed from are the same bits as one
     ``integrate_batch`` call on all members.
     """
@@ -761,9 +763,12 @@ def integrate_batch_summary(models, params, states, t_eval, *, window=None,
     parts, settings, used = [], {}, set()
     for lo in range(0, n, chunk):
         sl = slice(lo, min(n, lo + chunk))
+        left = (None if max_wall_time is None
+                else max(max_wall_time - (time.perf_counter() - start), 0.0))
         res = integrate_batch(models_l[sl], params_l[sl], Y0[sl], t_eval, rtol=RT[sl],
                               atol=AT[sl], max_angle=max_angle, backend=backend,
-                              workers=workers, specialize=specialize)
+                              workers=workers, specialize=specialize, max_steps=max_steps,
+                              max_wall_time=left)
         parts.append({**summarize(res, (w0, w1)), "n_samples": res.n_samples,
                       "status": res.status, "t_fail": res.t_fail, "message": res.message,
                       "nfev": res.nfev, "n_steps": res.n_steps})

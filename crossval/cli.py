@@ -38,7 +38,7 @@ class _Parser(argparse.ArgumentParser):
 
 # -- parsing helpers ----------------------------------------------------------
 def parse_params(items: list[str] | None) -> ColumnParams:
-    """``KEY=VALUE`` pairs -> ColumnParams (KEY in m, L, k, g, F, c1, c2)."""
+    """``KEY=VALUE`` pairs -> ColumnParams (KEY one of ``ColumnParams.field_names()``)."""
     values: dict[str, float] = {}
     for item in items or []:
         key, sep, val = item.partition("=")
@@ -55,18 +55,20 @@ def parse_params(items: list[str] | None) -> ColumnParams:
     return ColumnParams(**values)
 
 
-def parse_vector(flag: str, text: str | None, default=(0.0, 0.0)) -> tuple[float, float]:
-    """``"A,B"`` -> (A, B)."""
+def parse_vector(flag: str, text: str | None, default=(0.0, 0.0), n: int = 2) -> tuple[float, ...]:
+    """``"A,B"`` -> (A, B); ``n`` comma-separated numbers (one per link)."""
     if text is None:
         return default
     parts = text.split(",")
-    if len(parts) != 2:
-        raise UsageError(f"{flag} {text!r}: expected two comma-separated numbers, like 0.1,0.1")
+    words = "two" if n == 2 else str(n)
+    example = ",".join(["0.1"] * n)
+    if len(parts) != n:
+        raise UsageError(f"{flag} {text!r}: expected {words} comma-separated numbers, like {example}")
     try:
-        return float(parts[0]), float(parts[1])
+        return tuple(float(x) for x in parts)
     except ValueError:
-        raise UsageError(f"{flag} {text!r}: expected two comma-separated numbers, "
-                         "like 0.1,0.1") from None
+        raise UsageError(f"{flag} {text!r}: expected {words} comma-separated numbers, "
+                         f"like {example}") from None
 
 
 # -- commands -----------------------------------------------------------------
@@ -76,7 +78,9 @@ def cmd_simulate(args) -> int:
 
     check_simulator(args.engine)
     params = parse_params(args.param)
-    state0 = ColumnState(q=parse_vector("--q0", args.q0), qdot=parse_vector("--qdot0", args.qdot0))
+    n = params.N
+    state0 = ColumnState(q=parse_vector("--q0", args.q0, n=n),
+                         qdot=parse_vector("--qdot0", args.qdot0, default=(0.0,) * n, n=n))
     from reference.models import MODELS
     is_model = args.engine in MODELS
     extra = {"method": args.integrator} if is_model and args.integrator else {}
@@ -102,7 +106,7 @@ def cmd_simulate(args) -> int:
     else:
         import numpy as np
         np.savetxt(sys.stdout, np.column_stack([traj.t, traj.y]), delimiter=",",
-                   header="t,q1,q2,q1dot,q2dot", comments="", fmt="%.17g")
+                   header=traj.csv_header(), comments="", fmt="%.17g")
     if not traj.ok:
         print(f"crossval: {args.engine}: {traj.status} at t = {traj.t_fail:.6g} s: "
               f"{traj.message}", file=sys.stderr)
@@ -111,8 +115,7 @@ def cmd_simulate(args) -> int:
 
 
 def cmd_stability(args) -> int:
-    from reference.damped_stability import report_fields
-    from reference.stability import stability_report
+    from reference.continuum.chain import stability_report
 
     if args.continuum:
         from reference.continuum.beck import report as continuum_report
@@ -128,15 +131,16 @@ def cmd_stability(args) -> int:
     if beta is not None and not beta >= 0.0:
         raise UsageError(f"--damping-limit {beta!r}: must be a number >= 0 (c2/c1, or inf)")
     params = parse_params(args.param)
-    report = stability_report(params)
-    report.update(report_fields(params, beta))  # damped loads and eigenvalues if c1, c2 > 0
+    report = stability_report(params, beta)  # damped loads and eigenvalues if c1, c2 > 0
     if args.json:
         print(json.dumps(report, indent=2))
     else:
-        fl, dv = report["flutter_load"], report["divergence_load"]
+        fl, dv = report["flutter_load"], report.get("divergence_load")
         print(f"flutter load    : {fl if fl is None else f'{fl:.10g} N'}"
               + (" (damped)" if params.damped else ""))
         print(f"divergence load : {dv if dv is None else f'{dv:.10g} N'}")
+        fc = report["flutter_load_coefficient"]
+        print(f"flutter P L_total^2/EI : {fc if fc is None else f'{fc:.10g}'} (N = {report['n_links']} links)")
         print("frequencies     : " + ", ".join(f"{w:.8g}" for w in report["frequencies"]) + " rad/s")
         if "damping_limit" in report:
             lim = report["damping_limit"]
@@ -229,7 +233,7 @@ def build_parser() -> argparse.ArgumentParser:
                    "(e.g. mujoco: RK4, Euler, implicit, implicitfast; pinocchio: DOP853, RK45, "
                    "RK4); default: the engine's own")
     s.add_argument("--param", action="append", metavar="KEY=VALUE",
-                   help="column parameter, KEY in m, L, k, g, F, c1, c2 (SI); repeatable")
+                   help="column parameter, KEY in m, L, k, g, F, c1, c2 (SI) or N (links); repeatable")
     s.add_argument("--q0", required=True, metavar="Q1,Q2", help="initial angles (rad)")
     s.add_argument("--qdot0", metavar="W1,W2", help="initial rates (rad/s), default 0,0")
     s.add_argument("--t-end", type=float, required=True, metavar="T", help="duration (s)")

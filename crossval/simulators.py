@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from models.column import ColumnParams, ColumnState, ParameterError
+from models.column import ColumnParams, ColumnState, ParameterError, check_state_matches
 from models.engines import ENGINES, get_engine
 from models.settings import RunSettings
 from models.trajectory import Trajectory
@@ -23,7 +23,9 @@ def simulate(name: str, params: ColumnParams, state0: ColumnState,
              settings: RunSettings, **engine_options) -> Trajectory:
     """Simulate the column with the analytic model or engine ``name``."""
     check_simulator(name)
+    check_state_matches(params, state0)
     if name in MODELS:
         return simulate_model(name, params, state0, settings)
     engine = get_engine(name)(**engine_options)
+    engine.check_links(params)
     return engine.simulate(params, state0, engine.resolve(settings))

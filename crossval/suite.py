@@ -53,7 +53,7 @@ from pathlib import Path
 from typing import Any
 
 from models.column import ColumnParams, ColumnState, ParameterError, check_real
-from models.engines import ENGINES
+from models.engines import ENGINES, get_engine
 from models.settings import METHODS, RunSettings
 from crossval.metrics import METRIC_UNITS
 from reference.models import MODELS
@@ -275,9 +275,11 @@ def _number(file, where, fieldname, value, **bounds) -> float:
         raise SuiteError(file, where, fieldname, str(exc)) from None
 
 
-def _vector2(file, where, fieldname, value) -> tuple[float, float]:
-    if not isinstance(value, list) or len(value) != 2:
-        raise _type_error(file, where, fieldname, value, "a list of 2 numbers")
+def _vector2(file, where, fieldname, value, n: int = 2) -> tuple[float, ...]:
+    """A list of ``n`` numbers (2, or one per link of an N-link chain)."""
+    if not isinstance(value, list) or len(value) != n:
+        what = f"a list of {n} numbers" + ("" if n == 2 else f" (one per link, N = {n})")
+        raise _type_error(file, where, fieldname, value, what)
     return tuple(_number(file, where, f"{fieldname}[{i}]", v) for i, v in enumerate(value))
 
 
@@ -315,7 +317,10 @@ def _merge(defaults: dict, case: dict) -> dict:
 
 
 def _resolve_params(file, where, table) -> tuple[ColumnParams, float | None, float | None]:
-    """params table -> (ColumnParams with F in N, flutter load, load ratio)."""
+    """params table -> (ColumnParams with F in N, flutter load, load ratio). The flutter load
+    is the two-bar column's (damped if c1 or c2 > 0, ``reference.damped_stability``) for
+    N = 2, the linear chain's (``reference.continuum.chain``, dampers included) otherwise."""
+    from reference.continuum.chain import flutter_load_si
     from reference.damped_stability import flutter_load  # the damped one if c1 or c2 > 0
 
     _check_keys(file, where, table, _PARAM_KEYS, "params.")
@@ -332,7 +337,7 @@ def _resolve_params(file, where, table) -> tuple[ColumnParams, float | None, flo
         base = ColumnParams(**values)
     except ParameterError as exc:
         raise SuiteError(file, where, f"params.{exc.field}", str(exc)) from None
-    fl = flutter_load(base.with_(F=0.0))
+    fl = (flutter_load if base.N == 2 else flutter_load_si)(base.with_(F=0.0))
     if ratio is not None:
         ratio = _number(file, where, "params.load_ratio", ratio, lower=0.0, strict=False)
         if fl is None:
@@ -399,6 +404,20 @@ def _check_engine_default_step(file, where, sim: str, t_end: float) -> None:
                              f"{cls.default_dt:g} s: {exc}") from None
 
 
+def _check_chain_simulators(file, where, sims, params) -> None:
+    """Every simulator of an N != 2 case must build that chain (the paper's model and engines
+    limited to the two-bar column do not): SuiteError naming ``simulators`` otherwise."""
+    for s in sims:
+        try:
+            if s in MODELS:
+                MODELS[s](params)
+            else:
+                get_engine(s)().check_links(params)
+        except ParameterError as exc:
+            raise SuiteError(file, where, "simulators", f"{s!r} cannot run N = {params.N}: "
+                             f"{exc}") from None
+
+
 def _build_case(file, raw: dict, defaults: dict, index: int) -> CaseSpec:
     name = raw.get("name")
     where = f"case #{index + 1}"
@@ -430,13 +449,15 @@ def _build_case(file, raw: dict, defaults: dict, index: int) -> CaseSpec:
     max_angle = _number(file, where, "max_angle", spec.get("max_angle", math.pi), lower=0.0,
                         unit="rad")
     params, fl, ratio = _resolve_params(file, where, spec.get("params", {}))
-    q0 = _vector2(file, where, "q0", spec["q0"])
-    qdot0 = _vector2(file, where, "qdot0", spec.get("qdot0", [0.0, 0.0]))
+    if params.N != 2:
+        _check_chain_simulators(file, where, sims, params)
+    q0 = _vector2(file, where, "q0", spec["q0"], params.N)
+    qdot0 = _vector2(file, where, "qdot0", spec.get("qdot0", [0.0] * params.N), params.N)
     try:
         state0 = ColumnState(q=q0, qdot=qdot0)
     except ParameterError as exc:
         raise SuiteError(file, where, exc.field, str(exc)) from None
-    if max(abs(q0[0]), abs(q0[1])) >= max_angle:
+    if max(abs(v) for v in q0) >= max_angle:
         raise SuiteError(file, where, "q0", f"{list(q0)!r}: must lie inside |q| < max_angle = "
                          f"{max_angle:g} rad")
     settings = _resolve_settings(file, where, sims, spec.get("settings", {}), t_end, dt_out,

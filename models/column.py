@@ -118,6 +118,23 @@ def _check_group(params, name, num, den, power, lo, hi, unit, reason) -> None:
         raise ParameterError(name, shown, f"{allowed}; from {values}")
 
 
+def check_links(value, field: str = "N", upper: int | None = None) -> int:
+    """Return ``value`` as an int >= 1 (an integral float such as 4.0 from a command line
+    is accepted) or raise ParameterError naming ``field`` and the range."""
+    allowed = "must be an integer >= 1" + (f" and <= {upper}" if upper else "") + " (number of links)"
+    if isinstance(value, bool):
+        raise ParameterError(field, value, allowed)
+    if isinstance(value, (int, np.integer)):
+        n = int(value)
+    elif isinstance(value, (float, np.floating)) and math.isfinite(value) and float(value).is_integer():
+        n = int(value)
+    else:
+        raise ParameterError(field, value, allowed)
+    if n < 1 or (upper is not None and n > upper):
+        raise ParameterError(field, value, allowed)
+    return n
+
+
 @dataclass(frozen=True, kw_only=True)
 class ColumnParams:
     """Physical parameters of the column (SI).
@@ -130,6 +147,10 @@ class ColumnParams:
     c1: N m s/rad, viscous rotational damper at A, torque -c1 q1' on bar AB (default 0)
     c2: N m s/rad, viscous rotational damper at B, torque -c2 (q2' - q1') between the
         bars, on the relative rate like the spring at B (default 0)
+    N : number of links (default 2: the paper's column). A chain of N bars of length L
+        has springs k at A and at every interior joint (on the relative angles), 2m at
+        every interior joint, m at the tip, and the follower at the tip along the last
+        bar (``reference.models.chain``); N = 2 is the two-bar column, bit for bit.
 
     The dampers enter through the Rayleigh dissipation function
     D = c1/2 q1'^2 + c2/2 (q2' - q1')^2 (``reference/derivation_damping.py``); with
@@ -146,6 +167,10 @@ class ColumnParams:
     F: float = 0.0
     c1: float = 0.0
     c2: float = 0.0
+    N: int = 2
+
+    #: largest chain accepted: the general-N models solve an N x N system per step
+    MAX_LINKS = 1024
 
     _RANGES = {
         "m": dict(lower=0.0, unit="kg"),
@@ -200,6 +225,9 @@ class ColumnParams:
 
     def __post_init__(self):
         for f in fields(self):
+            if f.name == "N":
+                object.__setattr__(self, "N", check_links(self.N, upper=self.MAX_LINKS))
+                continue
             object.__setattr__(self, f.name, check_real(f.name, getattr(self, f.name),
                                                          **self._RANGES[f.name]))
         for name, (num, den, power, lo, hi, unit, reason) in self._GROUP_RANGES.items():
@@ -263,6 +291,22 @@ class ColumnParams:
     def dimensionless(self) -> dict[str, float]:
         return {"f": self.f, "gamma": self.gamma, "time_scale": self.time_scale}
 
+    # -- the chain as a continuum (Eq. C6 of reference/continuum/chain.py) ------
+    @property
+    def L_total(self) -> float:
+        """m, length of the whole column, N L."""
+        return self.N * self.L
+
+    @property
+    def EI(self) -> float:
+        """N m^2, bending stiffness of the continuum the chain discretizes, k L."""
+        return self.k * self.L
+
+    @property
+    def load_coefficient(self) -> float:
+        """Dimensionless P L_total^2 / EI = f N^2 (Beck's continuum: 20.05 at flutter)."""
+        return self.F * self.L_total**2 / self.EI
+
 
 #: The documented default column: m = 1 kg, L = 1 m, k = 100 N m/rad, g = 9.81 m/s^2,
 #: so gamma = 0.0981 and the time scale is 0.1 s. F = 0; cases set F as a fraction of
@@ -272,39 +316,58 @@ DEFAULT_COLUMN = ColumnParams()
 
 @dataclass(frozen=True, kw_only=True)
 class ColumnState:
-    """State in the paper's absolute angles: q = (q1, q2) rad, qdot = (q1dot, q2dot) rad/s.
-
-    Stored as tuples of length n_links (2 here) so a column of N links keeps the shape.
+    """State in the paper's absolute angles: q = (q1, ..., qN) rad, qdot = (q1dot, ..., qNdot)
+    rad/s, N = n_links (2 for the paper's column). ``qdot`` defaults to zeros of q's length.
+    Whether N matches the column's ``ColumnParams.N`` is checked where both meet
+    (``check_state_matches``), before anything runs.
     """
 
     q: tuple[float, ...]
-    qdot: tuple[float, ...] = (0.0, 0.0)
+    qdot: tuple[float, ...] | None = None
 
     MAX_ANGLE = math.pi
 
     def __post_init__(self):
+        n = None
         for name, unit, bound in (("q", "rad", self.MAX_ANGLE), ("qdot", "rad/s", None)):
             vec = getattr(self, name)
+            if vec is None:  # qdot omitted: at rest
+                vec = (0.0,) * n
+            want = "must be a vector of numbers, one per link" if n is None else \
+                f"must be a vector of {n} numbers (as many as q)"
             try:
                 vals = tuple(vec)
             except TypeError:
-                raise ParameterError(name, vec, "must be a vector of 2 numbers") from None
-            if len(vals) != 2:
-                raise ParameterError(name, vec, "must be a vector of 2 numbers")
+                raise ParameterError(name, vec, want) from None
+            if (n is None and len(vals) < 1) or (n is not None and len(vals) != n):
+                raise ParameterError(name, vec, want)
+            n = len(vals)
             checked = tuple(
                 check_real(f"{name}{i + 1}", v, lower=None if bound is None else -bound,
-                            strict=False, upper=bound, unit=unit)
+                           strict=False, upper=bound, unit=unit)
                 for i, v in enumerate(vals))
             object.__setattr__(self, name, checked)
 
     @property
+    def n_links(self) -> int:
+        return len(self.q)
+
+    @property
     def y(self) -> np.ndarray:
-        """First-order state vector y = [q1, q2, q1dot, q2dot]."""
+        """First-order state vector y = [q1, ..., qN, q1dot, ..., qNdot], shape (2N,)."""
         return np.array(self.q + self.qdot, dtype=float)
 
     @classmethod
     def from_y(cls, y: Sequence[float]) -> "ColumnState":
-        return cls(q=(y[0], y[1]), qdot=(y[2], y[3]))
+        n = len(y) // 2
+        return cls(q=tuple(y[:n]), qdot=tuple(y[n:2 * n]))
+
+
+def check_state_matches(params: ColumnParams, state: ColumnState, field: str = "q0") -> None:
+    """ParameterError naming ``field`` unless the state has one angle per link of ``params``."""
+    if state.n_links != params.N:
+        raise ParameterError(field, list(state.q), f"must be a vector of {params.N} numbers "
+                             f"(one angle per link, N = {params.N})")
 
 
 def node_positions(q1, q2, L: float):

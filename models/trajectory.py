@@ -1,6 +1,6 @@
 """The common result of every analytic model and every engine: a ``Trajectory``.
 
-Angles are always the paper's absolute angles q1, q2 (rad) from the vertical,
+Angles are always the paper's absolute angles q1, q2 (q1..qN for a chain; rad) from the vertical,
 rates in rad/s, time in s. A run that stopped early keeps the samples it had
 and says why in ``status`` / ``message`` / ``t_fail``; samples are never padded
 with NaN.
@@ -31,8 +31,8 @@ class Trajectory:
     """Samples of one run.
 
     t     : (n,) s
-    q     : (n, 2) rad, absolute angles (q1, q2)
-    qdot  : (n, 2) rad/s
+    q     : (n, N) rad, absolute angles (q1, ..., qN); N = 2 for the paper's column
+    qdot  : (n, N) rad/s
     source: model or engine name ("exact", "paper", "exudyn", ...)
     settings: the resolved settings (dt, rtol, method, ...) as a plain dict
     status: "ok" | "diverged" | "failed" | "budget"; message: why; t_fail: s, or None
@@ -51,8 +51,10 @@ class Trajectory:
 
     def __post_init__(self):
         t = np.asarray(self.t, dtype=float)
-        q = np.asarray(self.q, dtype=float).reshape(len(t), 2)
-        qd = np.asarray(self.qdot, dtype=float).reshape(len(t), 2)
+        q = _samples(self.q, len(t))
+        qd = _samples(self.qdot, len(t))
+        if q.shape != qd.shape:
+            raise ValueError(f"{self.source}: q {q.shape} and qdot {qd.shape} differ in shape")
         if self.status not in STATUSES:
             raise ValueError(f"status must be one of {STATUSES}, got {self.status!r}")
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
@@ -68,14 +70,36 @@ class Trajectory:
 
     @property
     def y(self) -> np.ndarray:
-        """(n, 4) samples of [q1, q2, q1dot, q2dot]."""
+        """(n, 2N) samples of [q1..qN, q1dot..qNdot]."""
         return np.hstack([self.q, self.qdot])
 
+    @property
+    def n_links(self) -> int:
+        return self.q.shape[1]
+
+    def csv_header(self) -> str:
+        """``t,q1,...,qN,q1dot,...,qNdot``."""
+        return csv_header(self.n_links)
+
     def to_csv(self, path: str | os.PathLike) -> None:
-        """Write ``t,q1,q2,q1dot,q2dot`` atomically (temp file + rename)."""
+        """Write ``t,q1,...,qN,q1dot,...,qNdot`` atomically (temp file + rename)."""
         data = np.column_stack([self.t, self.q, self.qdot])
         atomic_write(Path(path), lambda fh: np.savetxt(
-            fh, data, delimiter=",", header="t,q1,q2,q1dot,q2dot", comments="", fmt="%.17g"))
+            fh, data, delimiter=",", header=self.csv_header(), comments="", fmt="%.17g"))
+
+
+def csv_header(n_links: int) -> str:
+    """``t,q1,...,qN,q1dot,...,qNdot`` (N = 2: ``t,q1,q2,q1dot,q2dot``)."""
+    return ",".join(["t"] + [f"q{i}" for i in range(1, n_links + 1)]
+                    + [f"q{i}dot" for i in range(1, n_links + 1)])
+
+
+def _samples(a, n: int) -> np.ndarray:
+    """(n, N) float samples; a flat array is split into n rows (N = 2 when there are none)."""
+    a = np.asarray(a, dtype=float)
+    if a.ndim == 2 and a.shape[0] == n:
+        return a
+    return a.reshape(n, -1) if n else a.reshape(0, 2)
 
 
 def atomic_write(path: Path, writer, mode: str = "w") -> None:
@@ -100,23 +124,23 @@ def atomic_write(path: Path, writer, mode: str = "w") -> None:
 
 
 def bad_state_reason(y, max_angle: float) -> str:
-    """Why one state [q1, q2, q1dot, q2dot] may not be kept: "non-finite state", "angle
+    """Why one state [q1..qN, q1dot..qNdot] may not be kept: "non-finite state", "angle
     beyond the bound |q| <= max_angle rad", or "" when it is good. The per-step form of
     ``truncate_at_first_bad`` for engines that stop stepping at the first bad state."""
-    q1, q2, w1, w2 = y
-    if not (math.isfinite(q1) and math.isfinite(q2) and math.isfinite(w1) and math.isfinite(w2)):
+    if not all(math.isfinite(v) for v in y):
         return "non-finite state"
-    if abs(q1) > max_angle or abs(q2) > max_angle:
+    if any(abs(v) > max_angle for v in y[: len(y) // 2]):
         return f"angle beyond the bound |q| <= {max_angle:g} rad"
     return ""
 
 
 def first_bad_sample(y, max_angle: float) -> tuple[int | None, str]:
-    """(index, reason) of the first non-finite or out-of-bound sample of y (m, 4), or
+    """(index, reason) of the first non-finite or out-of-bound sample of y (m, 2N), or
     (None, "") when every sample is good."""
     y = np.asarray(y, dtype=float)
     finite = np.all(np.isfinite(y), axis=1)
-    inside = np.all(np.abs(np.where(finite[:, None], y[:, :2], 0.0)) <= max_angle, axis=1)
+    n = y.shape[1] // 2
+    inside = np.all(np.abs(np.where(finite[:, None], y[:, :n], 0.0)) <= max_angle, axis=1)
     good = finite & inside
     if good.all():
         return None, ""
@@ -126,7 +150,7 @@ def first_bad_sample(y, max_angle: float) -> tuple[int | None, str]:
 
 
 def truncate_at_first_bad(t, y, max_angle: float):
-    """Split raw samples t (m,), y (m, 4) at the first non-finite or out-of-bound sample.
+    """Split raw samples t (m,), y (m, 2N) at the first non-finite or out-of-bound sample.
 
     Returns (t_good, y_good, t_fail or None, reason).
     """

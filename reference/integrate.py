@@ -56,21 +56,21 @@ def rk4(fun, y0, t_grid, max_angle=np.inf, budget=None):
         for i in range(1, len(t_grid)):
             y = rk4_step(fun, t_grid[i - 1], y, t_grid[i] - t_grid[i - 1])
             ys[i] = y
-            if not np.all(np.isfinite(y)) or np.max(np.abs(y[:2])) > max_angle:
+            if not np.all(np.isfinite(y)) or np.max(np.abs(y[: len(y) // 2])) > max_angle:
                 return t_grid[: i + 1], ys[: i + 1]
             if budget is not None and budget.spent(t_grid[i]):
                 return t_grid[: i + 1], ys[: i + 1]
     return t_grid, ys
 
 
-def _bound_events(max_angle):
+def _bound_events(max_angle, n_links=2):
     def ev(i):
         def event(t, y):
             return max_angle - abs(y[i])
         event.terminal = True
         event.direction = -1
         return event
-    return [ev(0), ev(1)]
+    return [ev(i) for i in range(n_links)]
 
 
 def integrate(model: AnalyticModel, state0: ColumnState, settings: RunSettings) -> Trajectory:
@@ -104,7 +104,7 @@ def integrate(model: AnalyticModel, state0: ColumnState, settings: RunSettings) 
         with np.errstate(all="ignore"):
             sol = solve_ivp(model.rhs, (0.0, settings.t_end), y0, method=method, rtol=rtol,
                             atol=atol, t_eval=settings.output_grid(),
-                            events=_bound_events(settings.max_angle) + [budget])
+                            events=_bound_events(settings.max_angle, len(y0) // 2) + [budget])
         t, Y = sol.t, sol.y.T
         info["steps"] = max(budget.steps, 0)
         if sol.status == 1 and not len(sol.t_events[2]):  # a bound event
@@ -124,12 +124,15 @@ def integrate(model: AnalyticModel, state0: ColumnState, settings: RunSettings) 
     elif status == OK and t[-1] < settings.t_end * (1 - 1e-12):
         status, t_fail = FAILED, float(t[-1])
         message = f"stopped early at t = {t[-1]:.6g} s"
-    return Trajectory(t=t, q=Y[:, :2], qdot=Y[:, 2:], source=model.name, settings=info,
+    n = len(y0) // 2
+    return Trajectory(t=t, q=Y[:, :n], qdot=Y[:, n:], source=model.name, settings=info,
                       status=status, message=message, t_fail=t_fail,
                       wall_time=time.perf_counter() - start)
 
 
 def simulate_model(name: str, params, state0: ColumnState, settings: RunSettings) -> Trajectory:
     """Build the named analytic model for ``params`` and integrate it."""
+    from models.column import check_state_matches
     from reference.models import get_model
+    check_state_matches(params, state0)
     return integrate(get_model(name)(params), state0, settings)

@@ -51,12 +51,15 @@ def test_params_are_frozen_and_keyword_only():
 
 def test_params_store_floats_and_with_revalidates():
     p = ColumnParams(m=2, L=3, k=5, g=0, F=1)
-    assert all(isinstance(v, float) for v in p.as_dict().values())
+    # every physical field a float; N (number of links) an int
+    assert all(isinstance(v, float) for k, v in p.as_dict().items() if k != "N")
+    assert type(p.N) is int and p.N == 2
     assert p.with_(F=4.0).F == 4.0 and p.F == 1.0
     with pytest.raises(ParameterError, match="^k = -1"):
         p.with_(k=-1)
     assert ColumnParams(**p.as_dict()) == p
-    assert ColumnParams.field_names() == ("m", "L", "k", "g", "F", "c1", "c2")
+    assert ColumnParams.field_names()[:7] == ("m", "L", "k", "g", "F", "c1", "c2")
+    assert "N" in ColumnParams.field_names()
 
 
 def test_default_column_is_the_documented_one():
@@ -83,9 +86,8 @@ def test_default_column_groups():
 
 # -- ColumnState validation ----------------------------------------------------------------------
 BAD_STATES = [
-    (dict(q=(0.1,)), "q", "2 numbers"),
-    (dict(q=(0.1, 0.2, 0.3)), "q", "2 numbers"),
-    (dict(q=0.1), "q", "2 numbers"),
+    (dict(q=()), "q", "one per link"),
+    (dict(q=0.1), "q", "one per link"),
     (dict(q=(0.1, 0.1), qdot=(1.0,)), "qdot", "2 numbers"),
     (dict(q=(4.0, 0.0)), "q1", "<= 3.14159 rad"),
     (dict(q=(0.0, -3.2)), "q2", ">= -3.14159"),
@@ -93,6 +95,18 @@ BAD_STATES = [
     (dict(q=(0.0, float("nan"))), "q2", "finite number"),
     (dict(q=(0.0, 0.0), qdot=(float("inf"), 0.0)), "qdot1", "finite number"),
 ]
+
+
+@pytest.mark.parametrize("q", [(0.1,), (0.1, 0.2, 0.3)])
+def test_state_of_another_link_count_is_refused_where_it_meets_the_column(q):
+    """A state has one angle per link of *its* chain; against the two-bar column (N = 2) a
+    1- or 3-vector is refused, naming q0 and N, before anything runs."""
+    from models.column import check_state_matches
+    state = ColumnState(q=q)
+    assert state.qdot == (0.0,) * len(q)
+    with pytest.raises(ParameterError, match=r"^q0 = .*2 numbers .*N = 2"):
+        check_state_matches(ColumnParams(), state)
+    check_state_matches(ColumnParams(N=len(q)), state)
 
 
 @pytest.mark.parametrize("kwargs,field,allowed", BAD_STATES, ids=[f"{f}-{i}" for i, (_, f, _) in

@@ -88,6 +88,15 @@ class Engine(abc.ABC):
     #: load model of the tip force: "follower" (the physics) or "dead" (fixed direction,
     #: used only by tests to show that the follower version is the one that matches)
     tip_load: str = "follower"
+    #: the largest chain the engine builds (2: the two-bar column only)
+    max_links: ClassVar[int] = 2
+
+    def check_links(self, params: ColumnParams) -> None:
+        """ParameterError naming N before anything is built if the engine cannot build it."""
+        if params.N > self.max_links or params.N < 2:
+            allowed = ("must be 2 (this engine builds the two-bar column only)" if self.max_links == 2
+                       else f"must be an integer in 2..{self.max_links} for engine {self.name!r}")
+            raise ParameterError("N", params.N, allowed)
 
     def __init__(self, tip_load: str = "follower", integrator: str | None = None):
         if tip_load not in ("follower", "dead"):

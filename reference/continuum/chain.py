@@ -34,7 +34,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.optimize import brentq
 
+from models.column import check_links
 from reference.continuum.coalescence import Coalescence, flutter_load
 
 #: scan range of the load coefficient p = F L_total^2 / EI: the chain's flutter coefficient
@@ -107,11 +109,115 @@ def flutter_coefficient(n_links: int, gamma: float = 0.0) -> Coalescence | None:
 
 
 def _check_links(n_links) -> int:
-    if isinstance(n_links, bool) or not isinstance(n_links, (int, np.integer)) or n_links < 1:
+    if not isinstance(n_links, (int, np.integer)):  # no floats here: library callers pass ints
         from models.column import ParameterError
         raise ParameterError("N", n_links, "must be an integer >= 1 (number of links)")
-    return int(n_links)
+    return check_links(n_links)
 
 
 __all__ = ["ChainMatrices", "chain_matrices", "mass_coefficients", "load_coefficient",
            "follower_ratio", "flutter_coefficient", "P_SCAN_MAX"]
+
+
+# -- SI: the chain of a ColumnParams (any N) -------------------------------------------------
+def linear_matrices_si(params) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(M, C, K) of M q'' + C q' + K q = 0 in SI for ``params`` (N = params.N links): m L^2 M0,
+    the joint dampers D^T diag(c_j) D (c1 at A, c2 at every interior joint) and
+    k [K_s - gamma diag(mu) + f K_f] (Eq. C5)."""
+    from reference.models.chain import damping_matrix_si
+    mats = chain_matrices(params.N)
+    return (params.m * params.L**2 * mats.mass, damping_matrix_si(params),
+            params.k * mats.stiffness(params.f, params.gamma))
+
+
+def eigenvalues_si(params) -> np.ndarray:
+    """Eigenvalues s (1/s) of the 2N x 2N state matrix, sorted by imaginary then real part."""
+    M, C, K = linear_matrices_si(params)
+    n = params.N
+    A = np.zeros((2 * n, 2 * n))
+    A[:n, n:] = np.eye(n)
+    A[n:, :n] = -np.linalg.solve(M, K)
+    A[n:, n:] = -np.linalg.solve(M, C)
+    s = np.linalg.eigvals(A)
+    return s[np.lexsort((s.real, s.imag))]
+
+
+#: |Re s| below this fraction of max |s| is round-off of eig on an undamped spectrum (~1e-13)
+_RE_TOL = 1e-9
+
+
+def _max_growth(params) -> float:
+    s = eigenvalues_si(params)
+    return float(np.max(s.real) / np.max(np.abs(s)))
+
+
+def flutter_load_si(params) -> float | None:
+    """Lowest F (N) at which the linear chain of ``params`` (its N, gamma, dampers) flutters
+    from a stable state; None if it has none for F L_total^2/EI <= ``P_SCAN_MAX``.
+
+    Undamped: the coalescence of two squared frequencies (``flutter_coefficient``). Damped:
+    the lowest load where the largest growth rate max Re(s) of the state matrix crosses zero
+    with an oscillating pair, by a scan over p and brentq (Re s is smooth there: a simple
+    pair crosses the imaginary axis)."""
+    if not params.damped:
+        res = flutter_coefficient(params.N, params.gamma)
+        return None if res is None else follower_ratio(res.load, params.N) * params.k / params.L
+    to_F = params.k / params.L / params.N**2      # F = p k / (L N^2)
+    grid = np.linspace(0.0, P_SCAN_MAX, 161)
+    g = [_max_growth(params.with_(F=p * to_F)) for p in grid]
+    for i in range(1, len(grid)):
+        if g[i - 1] < 0 <= g[i]:
+            p = brentq(lambda x: _max_growth(params.with_(F=x * to_F)), grid[i - 1], grid[i],
+                       xtol=1e-13, rtol=4 * np.finfo(float).eps)
+            return p * to_F if classify(params.with_(F=grid[i] * to_F)) == "flutter" else None
+    return None
+
+
+def classify(params) -> str:
+    """"stable", "flutter" (a growing oscillation) or "divergence" (a real growing mode),
+    from all 2N eigenvalues."""
+    s = eigenvalues_si(params)
+    scale = np.max(np.abs(s))
+    unstable = s[s.real > _RE_TOL * scale]
+    if not len(unstable):
+        return "stable"
+    return "flutter" if np.any(np.abs(unstable.imag) > _RE_TOL * scale) else "divergence"
+
+
+def stability_report(params, damping_limit: float | None = None) -> dict:
+    """``crossval stability`` for any N.
+
+    N = 2: the two-bar report (``reference.stability``, with the damped fields of
+    ``reference.damped_stability`` merged over it), itself, unchanged. N != 2: the chain's
+    (eigenvalues of the 2N x 2N state matrix, ``flutter_load_si``). Both then get the
+    chain/continuum keys: n_links, load_coefficient (P L_total^2/EI at the given F) and
+    flutter_load_coefficient (at the flutter load).
+    """
+    from models.column import ParameterError
+    from reference import stability
+    from reference.damped_stability import report_fields
+    if params.N == 2:
+        out = stability.stability_report(params)
+        out.update(report_fields(params, damping_limit))
+    else:
+        if damping_limit is not None:
+            raise ParameterError("damping_limit", damping_limit, "is derived for the two-bar "
+                                 "column only (N = 2)")
+        s = eigenvalues_si(params)
+        osc = sorted((z for z in s if z.imag > 1e-12 * max(1.0, abs(z))), key=lambda z: z.imag)
+        out = {
+            "params": params.as_dict(),
+            "dimensionless": {"f": params.f, "gamma": params.gamma, "time_scale": params.time_scale},
+            "classification": classify(params),
+            "flutter_load": flutter_load_si(params),
+            "frequencies": [float(z.imag) for z in osc],
+            "growth_rates": [float(z.real) for z in osc],
+            "eigenvalues": [[float(z.real), float(z.imag)] for z in s],
+            "units": {"loads": "N", "frequencies": "rad/s", "growth_rates": "1/s"},
+        }
+    fl = out["flutter_load"]
+    out["n_links"] = params.N
+    out["load_coefficient"] = params.load_coefficient
+    out["flutter_load_coefficient"] = None if fl is None else params.with_(F=fl).load_coefficient
+    out["units"] = {**out["units"], "load_coefficient": "P L_total^2 / EI, L_total = N L, EI = k L"}
+    return out

@@ -30,7 +30,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from models.column import ColumnParams
+from models.column import ColumnParams, ParameterError
 
 #: the model's coefficients, in the order the batch kernels take them (reference/batch.py)
 COEFFICIENTS = ("w_k", "w_g", "w_F", "w_c1", "w_c2")
@@ -76,7 +76,26 @@ class AnalyticModel(abc.ABC):
 
 
 class TwoBarColumnModel(AnalyticModel):
-    """Base of the four models: the common structure of Eq. (31)/(41) with four terms."""
+    """Base of the four models: the common structure of Eq. (31)/(41) with four terms.
+
+    For a chain of ``params.N != 2`` links a model that declares ``chain_terms`` (its four
+    terms as functions of one angle or difference, ``reference.models.chain``) runs the
+    general-N equations (C7) through ``self.chain``; N = 2 keeps the closed form below,
+    untouched. A model without ``chain_terms`` (the paper's) refuses N != 2.
+    """
+
+    #: the model's terms for a chain of any N (None: the two-bar column only)
+    chain_terms: ClassVar = None
+
+    def __init__(self, params: ColumnParams):
+        super().__init__(params)
+        self.chain = None
+        if params.N != 2:
+            if self.chain_terms is None:
+                raise ParameterError("N", params.N, f"the {self.name!r} model is the two-bar "
+                                     "column as printed: N must be 2")
+            from reference.models.chain import ChainDynamics
+            self.chain = ChainDynamics(params, self.chain_terms)
 
     # -- the four terms (per unit of m L^2, F L and m g L) --------------------
     @staticmethod
@@ -106,6 +125,8 @@ class TwoBarColumnModel(AnalyticModel):
     def residual(self, y):
         """R(q, q') of the module docstring (shape (2,) or (2, n)); mass matrix excluded.
         The damper terms are added last, so at c1 = c2 = 0 they add exact zeros."""
+        if self.chain is not None:
+            return self.chain.residual(np.asarray(y, dtype=float))
         q1, q2, w1, w2 = y[0], y[1], y[2], y[3]
         s = self.gyroscopic(q1, q2)
         g1, g2 = self.gravity(q1, q2)
@@ -117,11 +138,15 @@ class TwoBarColumnModel(AnalyticModel):
 
     def mass_matrix(self, y) -> np.ndarray:
         """M(q) / (m L^2) = [[3, c], [c, 1]] for a single state (Eq. 32 form)."""
+        if self.chain is not None:
+            return self.chain.mass_matrix(np.asarray(y, dtype=float)[: self.params.N])
         c = float(self.coupling(y[0], y[1]))
         return np.array([[3.0, c], [c, 1.0]])
 
     def rhs(self, t, y):
         """Closed form: q1'' = (R1 - c R2)/(3 - c^2), q2'' = (3 R2 - c R1)/(3 - c^2)."""
+        if self.chain is not None:
+            return self.chain.rhs(t, y)
         y = np.asarray(y, dtype=float)
         c = self.coupling(y[0], y[1])
         r1, r2 = self.residual(y)
@@ -134,6 +159,8 @@ class TwoBarColumnModel(AnalyticModel):
 
     def rhs_solve(self, t, y):
         """The same RHS through ``numpy.linalg.solve`` (the naive baseline; single state)."""
+        if self.chain is not None:
+            return self.chain.rhs(t, y)
         y = np.asarray(y, dtype=float)
         r = np.array(self.residual(y), dtype=float)
         acc = np.linalg.solve(self.mass_matrix(y), r)

@@ -9,6 +9,7 @@ cubic self-weight terms.
 """
 
 from reference.models.base import TwoBarColumnModel
+from reference.models.chain import CONSISTENT_TERMS
 
 
 class ConsistentModel(TwoBarColumnModel):
@@ -16,6 +17,8 @@ class ConsistentModel(TwoBarColumnModel):
     description = "third-order truncation applied consistently to every term"
     equation = "Eq. (D9) of reference/DERIVATION.md"
     truncation_order = 3
+    #: the same terms for a chain of any N (Eq. C7 of reference/models/chain.py)
+    chain_terms = CONSISTENT_TERMS
 
     def error_order(self):
         """5: the lowest neglected terms of the equations of motion are of fifth order."""

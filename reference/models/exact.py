@@ -9,6 +9,7 @@ Derived symbolically in ``reference/derivation.py`` (DERIVATION.md, Eq. D7).
 import numpy as np
 
 from reference.models.base import TwoBarColumnModel
+from reference.models.chain import EXACT_TERMS
 
 
 class ExactModel(TwoBarColumnModel):
@@ -16,6 +17,8 @@ class ExactModel(TwoBarColumnModel):
     description = "untruncated (trigonometric) equations of motion, derived from the Lagrangian"
     equation = "Eq. (D7) of reference/DERIVATION.md (Eqs. 13-14 with exact T, V, F^nc)"
     truncation_order = None
+    #: the same terms for a chain of any N (Eq. C7 of reference/models/chain.py)
+    chain_terms = EXACT_TERMS
 
     @staticmethod
     def coupling(q1, q2):

@@ -6,6 +6,7 @@
 """
 
 from reference.models.base import TwoBarColumnModel
+from reference.models.chain import LINEAR_TERMS
 
 
 class LinearModel(TwoBarColumnModel):
@@ -13,6 +14,8 @@ class LinearModel(TwoBarColumnModel):
     description = "linearization about the straight column"
     equation = "Eqs. (34), (37) and the linear part of (29)"
     truncation_order = 1
+    #: the same terms for a chain of any N (Eq. C7 of reference/models/chain.py)
+    chain_terms = LINEAR_TERMS
 
     def error_order(self):
         """3: the lowest neglected terms are cubic."""

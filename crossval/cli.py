@@ -7,9 +7,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
 from pathlib import Path
 
+from crossval.lifecycle import EXIT_TERMINATED, Terminated, terminate_as_interrupt
 from models.column import ColumnParams, ColumnState, ParameterError
 
 EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT = 0, 1, 2
@@ -188,7 +190,11 @@ def cmd_report(args) -> int:
     html = Path(args.out) if args.out else Path(args.results_dir) / "report.html"
     _writable("file", "--out" if args.out else "report", html)
     _writable("file", "summary", html.with_name(SUMMARY_NAME))
-    path = build_report(args.results_dir, out=args.out)
+    from crossval.validate import StoredFileError
+    try:
+        path = build_report(args.results_dir, out=args.out)
+    except StoredFileError as exc:  # a corrupt stored file: its name and what is wrong
+        raise UsageError(str(exc)) from None
     print(f"crossval: report written to {path} (summary: {path.with_name('summary.md')})")
     return EXIT_OK
 
@@ -300,11 +306,16 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
-        return args.func(args)
+        with terminate_as_interrupt():  # SIGTERM/SIGHUP end the command as Ctrl-C does
+            return args.func(args)
     except UsageError as exc:
         print(f"crossval: error: {exc}", file=sys.stderr)
     except ParameterError as exc:
         print(f"crossval: error: {exc}", file=sys.stderr)
+    except Terminated as exc:
+        print(f"crossval: terminated ({signal.Signals(exc.signum).name})",
+              file=sys.stderr)
+        return EXIT_TERMINATED
     except KeyboardInterrupt:
         print("crossval: interrupted", file=sys.stderr)
         return 130

@@ -46,6 +46,7 @@ from pathlib import Path
 from typing import Iterable, Sequence
 
 from models.column import ParameterError
+from crossval.validate import StoredFileError, check_golden
 from models.trajectory import OK, atomic_write
 
 SCHEMA_VERSION = 1
@@ -559,6 +560,10 @@ def load_golden(path: str | Path) -> dict:
     if doc.get("schema") != SCHEMA_VERSION or not isinstance(doc.get("figures"), list):
         raise GoldenFileError(f"{path}: not a golden file of schema {SCHEMA_VERSION} "
                               "(regenerate it with `crossval golden --update`)")
+    try:  # every figure with its value, tolerance and reason: before anything is recomputed
+        check_golden(doc, path)
+    except StoredFileError as exc:
+        raise GoldenFileError(str(exc)) from None
     return doc
 
 

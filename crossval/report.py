@@ -29,6 +29,7 @@ import numpy as np
 from models.column import ParameterError
 from models.engines import ENGINES
 from reference.models import MODELS
+from crossval.validate import check_results_dir
 from models.trajectory import STATUSES, Trajectory, atomic_write
 
 REPORT_NAME = "report.html"
@@ -167,6 +168,7 @@ def load_results(results_dir) -> Results:
         if not (root / name).is_file():
             raise ParameterError("results_dir", str(root),
                                  f"must hold {name} (written by `crossval run`)")
+    check_results_dir(root)  # every file parses, with its keys, columns and array shapes
     metrics = _read_csv(root / "metrics.csv")
     for r in metrics:
         r["value"] = _float(r.get("value"))

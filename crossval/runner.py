@@ -633,9 +633,15 @@ def run_suite(suite: Suite, out_dir: str | Path | None = None, jobs: int | None 
         if jobs == 1 or len(tasks) <= 1:
             results = (_execute(t) for t in tasks)
         else:
-            from joblib import Parallel, delayed
-            results = Parallel(n_jobs=min(jobs, len(tasks)), backend="loky",
-                               return_as="generator_unordered")(delayed(_execute)(t) for t in tasks)
+            from joblib import Parallel, delayed, parallel_config
+
+            from crossval.lifecycle import watch_parent
+            # each worker starts a watchdog first thing: it ends when this process is gone
+            with parallel_config(backend="loky", initializer=watch_parent,
+                                 initargs=(os.getpid(),)):
+                results = Parallel(n_jobs=min(jobs, len(tasks)),
+                                   return_as="generator_unordered")(
+                    delayed(_execute)(t) for t in tasks)
         for kind, name, payload in results:
             if kind == "case":
                 case = suite.case(name)

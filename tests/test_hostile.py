@@ -21,11 +21,13 @@ slow; the default ones are tiny analytic suites (t_end <= 0.2 s of simulated tim
 
 from __future__ import annotations
 
+import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
+import numpy as np
 import pytest
 
 import crossval.simulators as simulators
@@ -67,7 +69,7 @@ class Row:
     code: int
     message: str                      # regex
     files: dict[str, str | bytes] = field(default_factory=dict)   # created before the run
-    setup: Callable | None = None     # setup(tmp_path, monkeypatch), after the files
+    setup: Callable | None = None     # setup(tmp_path, monkeypatch, template), after the files
     check: Callable | None = None     # check(tmp_path, out, err), extra assertions
     may_change: tuple[str, ...] = ()  # files (globs) the row is meant to rewrite
     no_compute: bool = False          # exit 2 must come before any simulation
@@ -307,7 +309,7 @@ def _memory_error(monkeypatch):
 # said PASSED and exited 0
 row("why-all-simulators-memoryerror", B, ["run", "s.toml", "--jobs", "1"], 1,
     r"c: exact error: MemoryError: Unable to allocate.*\n(.*\n)*FAIL case c: status error",
-    files={"s.toml": suite_text()}, setup=lambda tmp, mp: _memory_error(mp))
+    files={"s.toml": suite_text()}, setup=lambda tmp, mp, tpl: _memory_error(mp))
 
 # == class paths: every output checked before any computation ===============================
 P = "paths"
@@ -348,6 +350,231 @@ prow("golden-update-under-file", ["golden", "--update", "--golden", "cases.csv/g
      r"--golden cases.csv/g.json: cases.csv is not a directory")
 
 
+# == class store: corrupt stored files -- readers ============================================
+STO = "store"
+
+
+def corrupt(rel, how):
+    """setup: copy the results template to ./res, then apply ``how(path)`` to res/rel."""
+    def setup(tmp, mp, tpl):
+        import shutil
+        shutil.copytree(tpl, tmp / "res")
+        how(tmp / "res" / rel)
+    setup.needs_results = True
+    return setup
+
+
+def truncate(path):
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) // 2])
+
+
+def empty(path):
+    path.write_bytes(b"")
+
+
+def replace_text(old, new):
+    def how(path):
+        text = path.read_text()
+        assert old in text, (path, old)
+        path.write_text(text.replace(old, new, 1))
+    return how
+
+
+def json_edit(fn):
+    def how(path):
+        import json
+        doc = json.loads(path.read_text())
+        path.write_text(json.dumps(fn(doc)))
+    return how
+
+
+def npz_edit(fn):
+    def how(path):
+        import numpy as np
+        with np.load(path) as z:
+            arrays = {k: z[k] for k in z.files}
+        fn(arrays)
+        np.savez(path, **arrays)
+    return how
+
+
+def _set(d, k, v):
+    d[k] = v
+    return d
+
+
+def srow_report(id, rel, how, message):
+    row(id, STO, ["report", "res"], 2, message, setup=corrupt(rel, how), no_compute=True)
+
+
+srow_report("why-report-metrics-empty", "metrics.csv", empty,
+            r"res/metrics.csv: empty file, no header")
+srow_report("report-metrics-not-number", "metrics.csv", replace_text("\nc,", "\nc,x,y,max_err,abc,rad\nc,"),
+            r"res/metrics.csv: line 2: column 'value' = 'abc' is not a number")
+srow_report("report-metrics-no-value-column", "metrics.csv",
+            replace_text("case,a,b,metric,value,unit", "case,a,b,metric,val,unit"),
+            r"res/metrics.csv: header lacks column\(s\) value")
+srow_report("report-metrics-ragged", "metrics.csv", replace_text("\nc,", "\nc,paper\nc,"),
+            r"res/metrics.csv: line 2: 6 columns expected")
+srow_report("why-report-run-json-garbage", "run.json", replace_text("{", "{{", ),
+            r"res/run.json: not valid JSON")
+srow_report("report-run-json-empty", "run.json", empty, r"res/run.json: empty file")
+srow_report("report-run-json-list", "run.json", json_edit(lambda d: [d]),
+            r"res/run.json: expected a JSON object, found list")
+srow_report("report-run-json-no-cases", "run.json", json_edit(lambda d: {k: v for k, v in d.items()
+                                                                         if k != "cases"}),
+            r"res/run.json: missing key 'cases'")
+srow_report("report-run-json-cases-type", "run.json", json_edit(lambda d: _set(d, "cases", "c")),
+            r"res/run.json: key 'cases' is str, expected an array")
+srow_report("report-run-json-case-unnamed", "run.json",
+            json_edit(lambda d: _set(d, "cases", [{"status": "ok"}])),
+            r"res/run.json: cases\[0\] lacks its 'case' name")
+srow_report("report-run-json-not-utf8", "run.json", lambda p: p.write_bytes(b"\xff\xfe{}"),
+            r"res/run.json: not UTF-8 text")
+srow_report("report-cases-no-status", "cases.csv", replace_text("case,status", "case,state"),
+            r"res/cases.csv: header lacks column\(s\) status")
+srow_report("why-report-npz-truncated", "trajectories/c.npz", truncate,
+            r"res/trajectories/c.npz: not a readable .npz")
+srow_report("report-npz-empty", "trajectories/c.npz", empty,
+            r"res/trajectories/c.npz: not a readable .npz")
+srow_report("report-npz-text", "trajectories/c.npz", lambda p: p.write_text("hello"),
+            r"res/trajectories/c.npz: not a readable .npz")
+srow_report("report-npz-wrong-shape", "trajectories/c.npz",
+            npz_edit(lambda a: a.update(exact__y=a["exact__y"][:, :3])),
+            r"res/trajectories/c.npz: 'exact': shapes t \(\d+,\), y \(\d+, 3\); expected")
+srow_report("report-npz-nan", "trajectories/c.npz",
+            npz_edit(lambda a: a["paper__y"].__setitem__((3, 1), float("nan"))),
+            r"res/trajectories/c.npz: 'paper': non-finite samples")
+srow_report("report-npz-time-backwards", "trajectories/c.npz",
+            npz_edit(lambda a: a["exact__t"].__setitem__(2, -1.0)),
+            r"res/trajectories/c.npz: 'exact': times not increasing")
+srow_report("report-npz-status-unknown", "trajectories/c.npz",
+            npz_edit(lambda a: a.update(paper__status=np.array("splendid"))),
+            r"res/trajectories/c.npz: 'paper': unknown status 'splendid'")
+srow_report("report-npz-array-missing", "trajectories/c.npz",
+            npz_edit(lambda a: a.pop("exact__t")),
+            r"res/trajectories/c.npz: array 'exact__t' missing")
+row("report-not-a-results-dir", STO, ["report", "notes"], 2,
+    r"results_dir = 'notes' is out of range: must hold run.json", no_compute=True)
+row("report-missing-dir", STO, ["report", "nowhere"], 2,
+    r"results_dir = 'nowhere' is out of range: must be a results directory", no_compute=True)
+
+
+def golden_setup(fn):
+    """setup: ./g.json = the project's golden file edited by ``fn``; recomputing is an error."""
+    def setup(tmp, mp, tpl):
+        import json
+
+        import crossval.golden as golden
+        from crossval.cli import DEFAULT_GOLDEN_FILE
+        src = Path(__file__).resolve().parents[1] / DEFAULT_GOLDEN_FILE
+        doc = json.loads(src.read_text())
+        (tmp / "g.json").write_text(json.dumps(fn(doc)))
+
+        def boom(*a, **k):
+            raise AssertionError("figures recomputed although the golden file is bad")
+        mp.setattr(golden, "compute_figures", boom)
+    return setup
+
+
+def _fig(doc, key, value=None, drop=False):
+    f = doc["figures"][1]
+    if drop:
+        f.pop(key)
+    else:
+        f[key] = value
+    return doc
+
+
+def _drop_tol(doc, key):
+    doc["figures"][2]["tolerance"].pop(key)
+    return doc
+
+
+row("why-golden-figure-lacks-tolerance", STO, ["golden", "--golden", "g.json"], 2,
+    r"g.json: figure #2 '.*': lacks its tolerance", setup=golden_setup(
+        lambda d: _fig(d, "tolerance", drop=True)), no_compute=True)
+row("golden-tolerance-rel-missing", STO, ["golden", "--golden", "g.json"], 2,
+    r"g.json: figure #3 '.*': tolerance 'rel' = None: must be a finite number >= 0",
+    setup=golden_setup(lambda d: _drop_tol(d, "rel")), no_compute=True)
+row("golden-tolerance-negative", STO, ["golden", "--golden", "g.json"], 2,
+    r"g.json: figure #2 '.*': tolerance 'abs' = -1: must be a finite number >= 0",
+    setup=golden_setup(lambda d: _fig(d, "tolerance", {"rel": 0.0, "abs": -1})),
+    no_compute=True)
+row("golden-reason-missing", STO, ["golden", "--golden", "g.json"], 2,
+    r"g.json: figure #2 '.*': lacks the reason for its tolerance",
+    setup=golden_setup(lambda d: _fig(d, "reason", drop=True)), no_compute=True)
+row("golden-value-text", STO, ["golden", "--golden", "g.json"], 2,
+    r"g.json: figure #2 '.*': 'value' must be a number or null",
+    setup=golden_setup(lambda d: _fig(d, "value", "1e-3")), no_compute=True)
+row("golden-duplicate-id", STO, ["golden", "--golden", "g.json"], 2,
+    r"g.json: figure #2 '.*': duplicate id",
+    setup=golden_setup(lambda d: _fig(d, "id", d["figures"][0]["id"])), no_compute=True)
+row("golden-not-json", STO, ["golden", "--golden", "notes/readme.txt"], 2,
+    r"notes/readme.txt: unreadable golden file", no_compute=True)
+row("golden-missing", STO, ["golden", "--golden", "nothere.json"], 2,
+    r"nothere.json: no golden file; create it deliberately", no_compute=True)
+
+
+# == class interrupt: Ctrl-C, SIGTERM, an interrupted write ===================================
+INT = "interrupt"
+THREE = suite_text() + '[[case]]\nname = "c2"\nq0 = [0.2, 0.1]\n[[case]]\nname = "c3"\nq0 = [0.05, 0.0]\n'
+
+
+def _raise_on_case(exc, q1):
+    """setup: the simulator raises ``exc`` when it starts the case with q1 = ``q1``."""
+    def setup(tmp, mp, tpl):
+        real = simulators.simulate
+
+        def sim_(name, params, state0, settings, **kw):
+            if state0.q[0] == q1:
+                raise exc
+            return real(name, params, state0, settings, **kw)
+        mp.setattr(simulators, "simulate", sim_)
+    return setup
+
+
+def _no_temp_files(keep_done=()):
+    def check(tmp, out, err):
+        left = [p for p in tmp.rglob("*") if ".tmp" in p.name or p.name.startswith(".crossval")]
+        assert not left, f"temporary files left: {left}"
+        for rel in keep_done:
+            assert (tmp / rel).is_file(), f"{rel}: a finished case was not kept"
+    return check
+
+
+def _terminated():
+    from crossval.lifecycle import Terminated
+    return Terminated(15)
+
+
+row("interrupt-ctrl-c-during-run", INT, ["run", "s.toml", "--jobs", "1", "--out", "res"], 130,
+    r"crossval: 1 finished case\(s\) are kept in res; run the same command again to resume\n"
+    r"crossval: interrupted", files={"s.toml": THREE},
+    setup=_raise_on_case(KeyboardInterrupt(), 0.2),
+    check=_no_temp_files(("res/trajectories/c.npz",)))
+row("interrupt-sigterm-during-run", INT, ["run", "s.toml", "--jobs", "1", "--out", "res"], 143,
+    r"crossval: terminated \(SIGTERM\)", files={"s.toml": THREE},
+    setup=_raise_on_case(_terminated(), 0.2), check=_no_temp_files(("res/trajectories/c.npz",)))
+row("interrupt-ctrl-c-simulate", INT, sim("--out", "t.csv"), 130, r"crossval: interrupted",
+    setup=_raise_on_case(KeyboardInterrupt(), 0.1), check=_no_temp_files())
+
+
+def _interrupt_write(tmp, mp, tpl):
+    """np.savez_compressed writes half a file, then Ctrl-C arrives."""
+    import numpy as np_
+
+    def half(fh, **arrays):
+        fh.write(b"PK\x03\x04 half an npz")
+        raise KeyboardInterrupt
+    mp.setattr(np_, "savez_compressed", half)
+
+
+row("interrupt-during-write", INT, ["run", "s.toml", "--jobs", "1", "--out", "res"], 130,
+    r"crossval: interrupted", files={"s.toml": suite_text()}, setup=_interrupt_write,
+    check=_no_temp_files())
+
 # == the test ====================================================================================
 def _snapshot(root: Path) -> dict[str, bytes]:
     return {str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*"))
@@ -360,12 +587,24 @@ def _run(argv, capsys) -> tuple[int, str, str]:
     return code, cap.out, cap.err
 
 
+@pytest.fixture(scope="session")
+def results_template(tmp_path_factory):
+    """A results folder of the small suite (one case "c": exact, paper), written once."""
+    root = tmp_path_factory.mktemp("results_template")
+    (root / "s.toml").write_text(suite_text())
+    assert cli_main(["run", str(root / "s.toml"), "--out", str(root / "res"), "--jobs", "1"]) == 0
+    return root / "res"
+
+
 def _params(rows):
     return [pytest.param(r, id=f"{r.cls}:{r.id}", marks=r.marks) for r in rows]
 
 
 @pytest.mark.parametrize("r", _params(ROWS))
-def test_hostile(r: Row, tmp_path, monkeypatch, capsys):
+def test_hostile(r: Row, tmp_path, monkeypatch, capsys, request):
+    template = (request.getfixturevalue("results_template")   # before any monkeypatching
+                if getattr(r.setup, "needs_results", False) else None)
+    capsys.readouterr()   # what making the template printed
     monkeypatch.chdir(tmp_path)
     for rel, text in {**USER_FILES, **r.files}.items():
         p = tmp_path / rel
@@ -374,7 +613,7 @@ def test_hostile(r: Row, tmp_path, monkeypatch, capsys):
     if r.no_compute:
         _forbid_simulation(monkeypatch)
     if r.setup is not None:
-        r.setup(tmp_path, monkeypatch)
+        r.setup(tmp_path, monkeypatch, template)
     before = _snapshot(tmp_path)
 
     code, out, err = _run(r.argv, capsys)
@@ -407,3 +646,73 @@ def test_corpus_size():
     counts = Counter(r.cls for r in ROWS)
     assert len(ROWS) >= 100, (len(ROWS), counts)
     assert len({r.id for r in ROWS}) == len(ROWS), "duplicate row ids"
+
+
+# == interrupts by real signals (slow: a subprocess with a pool of two workers) ==============
+SLOW_SUITE = suite_text(defaults="", case_extra="params = { k = 1e6 }\nt_end = 1.0") + "".join(
+    f'[[case]]\nname = "c{i}"\nparams = {{ k = 1e6 }}\nt_end = 1.0\nq0 = [0.1, 0.0{i}]\n'
+    for i in range(2, 6))
+#: signal -> (exit code of the command, its last line); None: SIGKILL, no last words
+SIGNALS = {"SIGINT": (130, "crossval: interrupted"),
+           "SIGTERM": (143, "crossval: terminated (SIGTERM)"), "SIGKILL": (None, None)}
+
+
+def _children(pid: int) -> list[int]:
+    out = []
+    for p in Path("/proc").iterdir():
+        if p.name.isdigit():
+            try:
+                stat = (p / "stat").read_text()
+            except OSError:
+                continue
+            if int(stat.rsplit(")", 1)[1].split()[1]) == pid and "popen_loky" in \
+                    (p / "cmdline").read_bytes().decode(errors="replace"):
+                out.append(int(p.name))
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = (Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("signame", list(SIGNALS))
+def test_signal_ends_the_run_and_its_workers(signame, tmp_path):
+    """The parent gets the signal while two loky workers compute: the command exits with its
+    code and one last line, and no worker outlives it by more than the watchdog interval
+    (plus scheduling under load: 10 s). No temporary file is left behind by SIGINT/SIGTERM."""
+    import signal
+    import subprocess
+    import sys
+    import time
+    (tmp_path / "slow.toml").write_text(SLOW_SUITE)
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
+    proc = subprocess.Popen([sys.executable, "-m", "crossval.cli", "run", "slow.toml", "--out",
+                             "res", "--jobs", "2"], cwd=tmp_path, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    deadline = time.monotonic() + 120
+    workers = []
+    while time.monotonic() < deadline and len(workers) < 2:   # both workers computing
+        time.sleep(0.5)
+        workers = _children(proc.pid)
+        if proc.poll() is not None:
+            pytest.fail(f"the run ended before the signal: {proc.communicate()}")
+    time.sleep(3.0)   # let them import and start their first case
+    os.kill(proc.pid, getattr(signal, signame))
+    out, err = proc.communicate(timeout=60)
+    code, last = SIGNALS[signame]
+    if code is not None:
+        assert proc.returncode == code, (proc.returncode, err)
+        assert err.strip().splitlines()[-1] == last, err
+        assert "Traceback" not in err, err
+        left = [p for p in tmp_path.rglob("*") if ".tmp" in p.name]
+        assert not left, left
+    t0 = time.monotonic()
+    while any(_alive(w) for w in workers) and time.monotonic() - t0 < 10:
+        time.sleep(0.2)
+    assert not any(_alive(w) for w in workers), f"workers outlived the parent: {workers}"

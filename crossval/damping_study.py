@@ -159,7 +159,7 @@ def run_on_grid(simulator: str, params: ColumnParams, state0: ColumnState, t_end
     if simulator not in ENGINES:
         kw = {**ANALYTIC_SETTINGS, **kw}
         kw.setdefault("dt", DT_OUT)
-    elif get_engine(simulator).step_kind == "fixed":
+    elif get_engine(simulator)().step_kind == "fixed":
         kw.setdefault("dt", get_engine(simulator).default_dt)
     else:
         kw.setdefault("dt", DT_OUT)
@@ -217,7 +217,8 @@ def paradox_run(simulator: str, case: dict, amplitude: float = 1e-3, t_end: floa
            "ratio_to_damped": case["ratio_to_damped"], "ratio_to_ziegler": case["ratio_to_ziegler"],
            "status": traj.status, "message": traj.message, "t_end": t_end,
            "sigma_linear": s_lin.real, "omega_linear": s_lin.imag,
-           "sigma": None, "sigma_peaks": None}
+           "sigma": None, "sigma_peaks": None,
+           "label": f"F/F_c = {case['ratio_to_damped']:.3f}\nF/F_Z = {case['ratio_to_ziegler']:.3f}"}
     if not traj.ok:
         return out
     fit = fit_modes(t, y)
@@ -357,14 +358,16 @@ def limit_cycle_study(simulators, dFs, settings: dict | None = None) -> list[dic
 def refined_settings(simulator: str) -> tuple[dict, float]:
     """(settings, factor) of the refined run of the error bar: a fixed-step engine at half its
     step (error ~ h^p: bar = |x(h) - x(h/2)| / (2^p - 1)), an adaptive simulator at a tenth of
-    its tolerance (error ~ rtol: bar = |x - x(rtol/10)| / 9)."""
+    its tolerance, bar = |x - x(rtol/10)| itself: at rtol 1e-12 the tolerance proportionality
+    (which would give / 9) no longer holds -- measured for Exudyn's DOPRI5 in the paradox runs,
+    whose error at 1e-12 is ~ the whole difference to 1e-13 -- so no factor is claimed."""
     from models.engines import ENGINES, get_engine
     if simulator in ENGINES:
-        eng = get_engine(simulator)
+        eng = get_engine(simulator)()          # an instance: order and step kind per integrator
         if eng.step_kind == "fixed":
             return {"dt": eng.default_dt / 2.0}, 1.0 / (2.0 ** eng.order - 1.0)
-        return {"rtol": (eng.default_rtol if simulator != "exudyn-tree" else 1e-12) / 10.0}, 1.0 / 9.0
-    return {"rtol": ANALYTIC_SETTINGS["rtol"] / 10.0, "atol": ANALYTIC_SETTINGS["atol"] / 10.0}, 1.0 / 9.0
+        return {"rtol": (eng.default_rtol if simulator != "exudyn-tree" else 1e-12) / 10.0}, 1.0
+    return {"rtol": ANALYTIC_SETTINGS["rtol"] / 10.0, "atol": ANALYTIC_SETTINGS["atol"] / 10.0}, 1.0
 
 
 #: settings of the paradox runs (None: the simulator's defaults); exudyn-tree's default
@@ -441,6 +444,7 @@ def main(argv=None) -> int:
     ap.add_argument("--simulators", default=None, help="comma-separated (default: exact, paper "
                     "and every engine)")
     ap.add_argument("--json", metavar="FILE", help="also write the rows as JSON")
+    ap.add_argument("--figure", metavar="FILE.png", help="paradox: the headline figure")
     args = ap.parse_args(argv)
     sims = (args.simulators.split(",") if args.simulators
             else ["exact", "paper", "consistent"] + list(ENGINES))
@@ -457,6 +461,12 @@ def main(argv=None) -> int:
     if args.what in ("paradox", "all"):
         out["paradox"] = paradox_table(sims)
         print(format_paradox(out["paradox"]))
+        if args.figure:
+            from crossval.plots import figure_to_png
+            from crossval.plots_damped import paradox_growth
+            loads = list(dict.fromkeys(r["case"] for r in out["paradox"]))
+            with open(args.figure, "wb") as fh:
+                fh.write(figure_to_png(paradox_growth(out["paradox"], loads), dpi=100))
     if args.what in ("hopf", "all"):
         out["hopf"] = [critical_envelope(s, settings=PARADOX_SETTINGS.get(s)) for s in sims]
         for h in out["hopf"]:

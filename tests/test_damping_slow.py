@@ -87,11 +87,18 @@ def test_hopf_is_supercritical_everywhere(hopf):
         assert h["hopf"] == "supercritical" and h["l1"] < 0, f"{sim}: l1 = {h['l1']}"
         # 1/a^2 linear in t to 1e-3 of its range (the quintic terms: O(a^2) ~ 1 %  of l1 a^2)
         assert h["fit_residual"] < 1e-3, sim
-    # every engine's l1 within 1 % of exact (their integration errors are far below);
+    # every engine's l1 against exact's. An engine whose discrete growth rate at F_c is off by
+    # d_sigma (its step error) biases the fit: d(1/a^2)/dt = -2 sigma/a^2 - 2 l1, so the fitted
+    # l1 moves by ~ d_sigma / <a^2>. d_sigma is bounded by the engine's eigenvalue error in the
+    # free decay of the lower mode (measured: 5.5e-6 1/s for PyBullet, < 1e-7 for the others);
+    # <a^2> ~ 0.0088 rad^2 here. Bound: 1 % (the fit's own spread) + that bias.
     # Eq. (41) is off by more (its cubic self-weight terms are missing)
     l1 = hopf["exact"]["l1"]
+    a2 = hopf["exact"]["peak_first"] * hopf["exact"]["peak_last"]
     for sim in ENGINES:
-        assert abs(hopf[sim]["l1"] / l1 - 1) < 0.01, sim
+        d_sigma = S.free_decay(sim, settings=S.PARADOX_SETTINGS.get(sim))["modes"][0]["error"]
+        bound = 0.01 + d_sigma / (a2 * abs(l1))
+        assert abs(hopf[sim]["l1"] / l1 - 1) < bound, f"{sim}: l1 {hopf[sim]['l1']} vs {l1}, bound {bound:.3g}"
     assert abs(hopf["paper"]["l1"] / l1 - 1) > 0.05
 
 

@@ -465,11 +465,13 @@ def suite_time_split(run: dict) -> dict:
 
 
 def suite_timing(run_json: Path) -> dict:
+    """The time split of a run.json (``suite_time_split``), or why it is not available."""
+    from crossval.results import read_json
     run_json = Path(run_json)
     if not run_json.is_file():
         return {"available": False, "reason": f"{run_json} not found: run `crossval run` first"}
     try:
-        split = suite_time_split(json.loads(run_json.read_text()))
+        split = suite_time_split(read_json(run_json))
     except (KeyError, TypeError, ValueError) as exc:
         return {"available": False, "reason": f"{run_json}: unreadable ({type(exc).__name__}: {exc})"}
     return {"available": True, "path": str(run_json), **split}

@@ -185,6 +185,7 @@ def cmd_report(args) -> int:
     """``crossval report``: one self-contained HTML file (+ summary.md) from stored results."""
     from pathlib import Path
 
+    from crossval.records import RecordError
     from crossval.report import SUMMARY_NAME, build_report
 
     html = Path(args.out) if args.out else Path(args.results_dir) / "report.html"
@@ -195,6 +196,8 @@ def cmd_report(args) -> int:
         path = build_report(args.results_dir, out=args.out)
     except StoredFileError as exc:  # a corrupt stored file: its name and what is wrong
         raise UsageError(str(exc)) from None
+    except RecordError as exc:  # a stored study file without its declared shape: bad input
+        raise UsageError(f"{args.results_dir}: {exc}") from None
     print(f"crossval: report written to {path} (summary: {path.with_name('summary.md')})")
     return EXIT_OK
 

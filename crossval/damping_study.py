@@ -205,8 +205,8 @@ def paradox_run(simulator: str, case: dict, amplitude: float = 1e-3, t_end: floa
                 settings: dict | None = None) -> dict:
     """Growth rate of the least stable mode at one paradox load: started on that linear mode
     (``flutter_mode_state``), measured by the one-step fit (``fit_modes``) and, independently,
-    by the runner's peak fit (``crossval.runner.measure_growth`` over the whole run)."""
-    from crossval.runner import measure_growth
+    by the runner's peak fit (``crossval.cases.measure_growth`` over the whole run)."""
+    from crossval.cases import measure_growth
 
     params = case["params"]
     state0 = flutter_mode_state(params, amplitude)

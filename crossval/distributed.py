@@ -62,7 +62,7 @@ def code_identity() -> tuple[str, str]:
     import hashlib
     import json
 
-    from crossval.runner import code_fingerprint, package_versions
+    from crossval.provenance import code_fingerprint, package_versions
     versions = json.dumps(package_versions(), sort_keys=True)
     return code_fingerprint(), hashlib.sha256(versions.encode()).hexdigest()
 

@@ -7,7 +7,7 @@ The golden file (the path is always passed in: the CLI's default is
 
 suite      per-case metrics of the shipped default suite (``crossval/suites/default.toml``),
            computed exactly as ``crossval run`` computes them: the suite's own case resolution,
-           the settings each simulator gets there (``crossval.runner.simulator_settings``) and
+           the settings each simulator gets there (``crossval.cases.simulator_settings``) and
            ``crossval.metrics.compare`` on the common grid of step ``dt_out``. ``max_err`` of
            ``paper`` and ``consistent`` vs ``exact`` in nine cases (amplitudes 0.01-0.5 rad,
            loads 0-0.95 x flutter, g on/off, one with initial rates); in the canonical case
@@ -36,7 +36,6 @@ engine's tip load made a dead load, must move at least one figure beyond its tol
 
 from __future__ import annotations
 
-import csv
 import json
 import math
 import time
@@ -45,6 +44,8 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Iterable, Sequence
 
+from crossval.results import METRICS_CSV, read_csv, read_json, study_result
+from crossval.study_results import AmplitudeSweep, ErrorBudget, Validity
 from models.column import ParameterError
 from crossval.validate import StoredFileError, check_golden
 from models.trajectory import OK, atomic_write
@@ -228,7 +229,7 @@ def _case_hash(case, sims) -> str:
 
 def _suite_figures(specs, probe: bool, out: Fresh) -> None:
     from crossval.metrics import common_grid, compare
-    from crossval.runner import simulator_settings
+    from crossval.cases import simulator_settings
     from crossval.simulators import simulate
     from crossval.suite import load_suite
     from reference.models import MODELS
@@ -283,21 +284,37 @@ def _suite_figures(specs, probe: bool, out: Fresh) -> None:
             out.details[s.id] = info
 
 
-def sweep_figure(sweep: dict, spec: FigureSpec):
-    """The value of a sweep spec from an ``amplitude_sweep`` result (or a variant's stored one)."""
+def sweep_figure(sweep, spec: FigureSpec):
+    """The value of a sweep spec from an ``AmplitudeSweep`` (fresh or a variant's stored one)."""
     model, fld = spec.key
-    return sweep["models"][model][fld]
+    return getattr(sweep.models[model], fld)
 
 
-def budget_figure(budget: dict, spec: FigureSpec):
+def budget_figure(budget, spec: FigureSpec):
+    """The value of a budget spec from an ``ErrorBudget``."""
     if spec.key[0] == "share":
-        return budget["terms"][spec.key[1]]["share"]
-    return budget[spec.key[0]]
+        return budget.terms[spec.key[1]].share
+    return getattr(budget, spec.key[0])
 
 
-def validity_figure(validity: dict, spec: FigureSpec):
-    entry = next(r for r in validity["results"] if abs(r["threshold"] - spec.key[0]) < 1e-15)
-    return entry["amplitude"], {k: v for k, v in entry.items() if k != "amplitude"}
+def validity_figure(validity, spec: FigureSpec):
+    """(amplitude, details) of a validity spec from a ``Validity``."""
+    entry = next(r for r in validity.results if abs(r.threshold - spec.key[0]) < 1e-15)
+    return entry.amplitude, {k: v for k, v in entry.as_dict().items() if k != "amplitude"}
+
+
+def _refit(sweep, rtol: float):
+    """``sweep`` with every model's order refitted by the study's fit-range rule at ``rtol``."""
+    from dataclasses import replace
+
+    from crossval import truncation as tr
+    models = {}
+    for m, d in sweep.models.items():
+        ok = ["ok" if s1 == "ok" and s2 == "ok" else "stopped"
+              for s1, s2 in zip(d.status, sweep.exact_status)]
+        models[m] = replace(d, **tr.fit_error_order(sweep.amplitudes, d.max_err, d.rel_err,
+                                                    rtol, ok))
+    return replace(sweep, models=models)
 
 
 def _study_figures(specs, probe: bool, out: Fresh) -> None:
@@ -319,30 +336,27 @@ def _study_figures(specs, probe: bool, out: Fresh) -> None:
         models = sorted({s.key[0] for s in sweep_specs} | ({"paper"} if val_specs else set()))
         sweep = None
         if models:
-            sweep = tr.amplitude_sweep(p, cfg["sweep_amplitudes"], models=tuple(models),
-                                       rtol=rtol, **common)
+            sweep = AmplitudeSweep.from_dict(tr.amplitude_sweep(
+                p, cfg["sweep_amplitudes"], models=tuple(models), rtol=rtol, **common))
             if probe:  # refit with the study's fit-range rule (its floor is 1e3 x cfg rtol)
-                for m, d in sweep["models"].items():
-                    ok = ["ok" if s1 == "ok" and s2 == "ok" else "stopped"
-                          for s1, s2 in zip(d["status"], sweep["exact_status"])]
-                    d.update(tr.fit_error_order(sweep["amplitudes"], d["max_err"], d["rel_err"],
-                                           cfg["rtol"], ok))
+                sweep = _refit(sweep, cfg["rtol"])
         for s in sweep_specs:
             out.values[s.id] = sweep_figure(sweep, s)
-            d = sweep["models"][s.key[0]]
-            out.details[s.id] = {k: d.get(k) for k in ("predicted_order", "n_points", "a_range",
-                                                       "spread_decades", "rule")}
+            d = sweep.models[s.key[0]]
+            out.details[s.id] = {k: getattr(d, k) for k in ("predicted_order", "n_points",
+                                                            "a_range", "spread_decades", "rule")}
         if bud_specs:
-            budget = tr.error_budget(p, cfg["budget_amplitude"], rtol=rtol, **common)
+            budget = ErrorBudget.from_dict(tr.error_budget(p, cfg["budget_amplitude"], rtol=rtol,
+                                                           **common))
             for s in bud_specs:
                 out.values[s.id] = budget_figure(budget, s)
-                out.details[s.id] = {"amplitude": budget["amplitude"], "status": budget["status"]}
+                out.details[s.id] = {"amplitude": budget.amplitude, "status": budget.status}
         if val_specs:
-            rel = [np.nan if v is None else v for v in sweep["models"]["paper"]["rel_err"]]
-            validity = tr.validity_amplitudes(
+            rel = [np.nan if v is None else v for v in sweep.models["paper"].rel_err]
+            validity = Validity.from_dict(tr.validity_amplitudes(
                 p, cfg["validity_thresholds"], a_max=cfg["validity_a_max"],
-                sweep=(sweep["amplitudes"], rel),
-                rtol=PROBE_VALIDITY_RTOL if probe else tr.VALIDITY_RTOL, **common)
+                sweep=(sweep.amplitudes, rel),
+                rtol=PROBE_VALIDITY_RTOL if probe else tr.VALIDITY_RTOL, **common))
             for s in val_specs:
                 out.values[s.id], out.details[s.id] = validity_figure(validity, s)
 
@@ -508,7 +522,7 @@ def assign_tolerances(specs: Sequence[FigureSpec], fresh: Fresh, probe: Fresh) -
 # -- the golden file --------------------------------------------------------------------
 def provenance() -> dict:
     from crossval import truncation as tr
-    from crossval.runner import code_fingerprint, git_commit, package_versions
+    from crossval.provenance import code_fingerprint, git_commit, package_versions
     from importlib.metadata import PackageNotFoundError, version
     versions = package_versions()
     try:
@@ -795,8 +809,8 @@ def stored_values(results_dir: str | Path, golden: dict) -> tuple[dict, dict, li
     Returns (values, details, notes); raises FileNotFoundError without metrics.csv.
     """
     root = Path(results_dir)
-    with (root / "metrics.csv").open(newline="") as fh:
-        rows = {(r["case"], r["a"], r["b"], r["metric"]): r["value"] for r in csv.DictReader(fh)}
+    rows = {(r["case"], r["a"], r["b"], r["metric"]): r["value"]
+            for r in read_csv(root / METRICS_CSV)}
     specs = {s.id: s for s in golden_specs()}
     values, details, notes = {}, {}, []
     for f in golden["figures"]:
@@ -812,12 +826,12 @@ def stored_values(results_dir: str | Path, golden: dict) -> tuple[dict, dict, li
         details[s.id] = {"reason": "empty metrics.csv value"} if raw == "" else {}
     tj = root / "truncation.json"
     if tj.is_file():
-        study = json.loads(tj.read_text())
+        study = study_result("truncation", read_json(tj))
         from crossval.serialize import jsonable
-        if jsonable(study.get("config")) != jsonable(golden["sources"]["truncation_config"]):
+        if jsonable(study.config) != jsonable(golden["sources"]["truncation_config"]):
             notes.append("truncation.json was run with another study config: not compared")
         else:
-            variants = {v["name"]: v for v in study["variants"]}
+            variants = {v.name: v for v in study.variants}
             for f in golden["figures"]:
                 s = specs.get(f["id"])
                 if (s is None or s.group not in ("sweep", "budget", "validity")
@@ -825,11 +839,11 @@ def stored_values(results_dir: str | Path, golden: dict) -> tuple[dict, dict, li
                     continue
                 v = variants[s.case]
                 if s.group == "sweep":
-                    values[s.id] = sweep_figure(v["amplitude_sweep"], s)
+                    values[s.id] = sweep_figure(v.amplitude_sweep, s)
                 elif s.group == "budget":
-                    values[s.id] = budget_figure(v["error_budget"], s)
+                    values[s.id] = budget_figure(v.error_budget, s)
                 else:
-                    values[s.id], details[s.id] = validity_figure(v["validity"], s)
+                    values[s.id], details[s.id] = validity_figure(v.validity, s)
     else:
         notes.append(f"{tj} absent: sweep, budget and validity figures not compared")
     return values, details, notes

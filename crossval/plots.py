@@ -349,31 +349,32 @@ _AXIS_LABEL = {"dt": "step dt (s)", "mean_step": "mean step t_end / n_steps (s)"
                "rtol": "relative tolerance rtol (-)"}
 
 
-def _finished_points(series: list[dict]):
-    """(series, its finished points with an error) for every available series that has some."""
+def _finished_points(series):
+    """(series, its finished points with an error) for every available series that has some
+    (``crossval.study_results.WorkPrecisionSeries``)."""
     for s in series:
-        pts = [p for p in s["points"] if p["status"] == "ok" and p["max_err"]] if s.get("available") else []
+        pts = [p for p in s.points if p.status == "ok" and p.max_err] if s.available else []
         if pts:
             yield s, pts
 
 
-def convergence(series: list[dict], floor: float | None, title: str) -> Figure:
+def convergence(series, floor: float | None, title: str) -> Figure:
     """Error vs step size (left: dt or mean step, s) and vs tolerance (right: rtol), log-log,
-    with each series' fitted and declared order in its label."""
+    with each series' fitted and declared order in its label (``WorkPrecisionSeries``)."""
     fig, axes = _new((9.6, 4.0), 1, 2)
     left, right = axes[0, 0], axes[0, 1]
     for s, pts in _finished_points(series):
-        p_fit = s.get("fitted_order")
-        lab = label(s["name"]) + (f": order {p_fit:.2f}" if p_fit is not None else "")
-        lab += f" (declared {s['declared_order']:g} in {s['axis'].replace('_', ' ')})"
-        err = [p["max_err"] for p in pts]
-        if s["axis"] in ("dt", "mean_step"):
-            left.loglog([p[s["axis"]] for p in pts], err, **_line_kw(s["name"], marker=True,
-                                                                       label=lab))
-        if s.get("setting_name") == "rtol":
+        p_fit = s.fitted_order
+        lab = label(s.name) + (f": order {p_fit:.2f}" if p_fit is not None else "")
+        lab += f" (declared {s.declared_order:g} in {s.axis.replace('_', ' ')})"
+        err = [p.max_err for p in pts]
+        if s.axis in ("dt", "mean_step"):
+            left.loglog([getattr(p, s.axis) for p in pts], err, **_line_kw(s.name, marker=True,
+                                                                             label=lab))
+        if s.setting_name == "rtol":
             ax = right
-            kw = _line_kw(s["name"], marker=True, label=lab if s["axis"] == "rtol" else None)
-            ax.loglog([p["rtol"] if p.get("rtol") else p["setting"] for p in pts], err, **kw)
+            kw = _line_kw(s.name, marker=True, label=lab if s.axis == "rtol" else None)
+            ax.loglog([p.rtol if p.rtol else p.setting for p in pts], err, **kw)
     for ax, xl in ((left, "step dt or mean step (s)"), (right, "relative tolerance rtol (-)")):
         if floor:
             ax.axhline(floor, color="#000000", lw=0.8, ls=":", label="reference error floor")
@@ -386,17 +387,18 @@ def convergence(series: list[dict], floor: float | None, title: str) -> Figure:
     return fig
 
 
-def work_precision(series: list[dict], floor: float | None, title: str) -> Figure:
-    """Max error (rad) vs wall-clock time (s), log-log, every engine and integrator."""
+def work_precision(series, floor: float | None, title: str) -> Figure:
+    """Max error (rad) vs wall-clock time (s), log-log, every engine and integrator
+    (``WorkPrecisionSeries``)."""
     fig, axes = _new((6.8, 4.6))
     ax = axes[0, 0]
     for s, pts in _finished_points(series):
-        x = [p["wall_time"] for p in pts]
-        y = [p["max_err"] for p in pts]
-        ax.loglog(x, y, **_line_kw(s["name"], marker=True))
+        x = [p.wall_time for p in pts]
+        y = [p.max_err for p in pts]
+        ax.loglog(x, y, **_line_kw(s.name, marker=True))
         for p, xi, yi in ((pts[0], x[0], y[0]), (pts[-1], x[-1], y[-1])):
-            ax.annotate(f"{s['setting_name']}={p['setting']:.0e}", (xi, yi), xytext=(4, 2),
-                        textcoords="offset points", fontsize=6.5, color=style(s["name"])["color"])
+            ax.annotate(f"{s.setting_name}={p.setting:.0e}", (xi, yi), xytext=(4, 2),
+                        textcoords="offset points", fontsize=6.5, color=style(s.name)["color"])
     if floor:
         ax.axhline(floor, color="#000000", lw=0.8, ls=":", label="reference error floor")
     ax.set_xlabel("wall-clock time (s)")

@@ -15,22 +15,19 @@ scroll inside their own box) and has a print style sheet.
 from __future__ import annotations
 
 import base64
-import csv
 import datetime as _dt
 import html
-import json
 import math
 import re
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from crossval import plots
+from crossval.results import Results, load_results, to_float
+from crossval.simulators import ordered
 from models.column import ParameterError
-from models.engines import ENGINES
-from reference.models import MODELS
-from crossval.validate import check_results_dir
-from models.trajectory import STATUSES, Trajectory, atomic_write
+from models.trajectory import Trajectory, atomic_write
 
 REPORT_NAME = "report.html"
 #: shown where a case did not run a simulator (n/a: ran, but the metric is undefined)
@@ -39,9 +36,6 @@ SUMMARY_NAME = "summary.md"
 #: the errata of the paper's printed equations (written by the reference work)
 ERRATA_PATH = Path(__file__).resolve().parent.parent / "reference" / "ERRATA.md"
 
-#: simulators in the order of their registries (models, then engines: built-ins, plug-ins)
-ENGINE_ORDER = tuple(ENGINES)
-MODEL_ORDER = tuple(MODELS)
 #: metric columns of the per-case tables, in this order (others follow)
 METRIC_ORDER = ("max_err", "rms_err", "rel_max_err", "err_growth", "freq_a", "freq_b",
                 "freq_shift_rel", "amp_a", "amp_b", "amp_diff_rel", "t_compared")
@@ -66,121 +60,11 @@ def fmt(value) -> str:
 
 
 def _float(text) -> float:
-    try:
-        return float(text)
-    except (TypeError, ValueError):
-        return math.nan
-
-
-# -- reading the results directory --------------------------------------------------------
-@dataclass
-class Results:
-    """Everything the report reads, as stored."""
-
-    root: Path
-    run: dict
-    cases: list[dict]
-    metrics: list[dict]
-    truncation: dict | None
-    workprecision: dict | None
-    missing: list[str] = field(default_factory=list)
-
-    @property
-    def case_names(self) -> list[str]:
-        return [c["case"] for c in self.cases]
-
-    def metric(self, case: str, a: str, b: str, metric: str) -> float | None:
-        """The stored value (NaN if stored empty), or None when no such row exists."""
-        if "_index" not in self.__dict__:
-            self._index = {(r["case"], r["a"], r["b"], r["metric"]): r["value"]
-                           for r in self.metrics}
-        return self._index.get((case, a, b, metric))
-
-    def case_metrics(self, case: str) -> list[dict]:
-        return [r for r in self.metrics if r["case"] == case]
-
-    def simulators(self) -> list[str]:
-        names = {r["a"] for r in self.metrics} | {r["b"] for r in self.metrics}
-        return _ordered(names)
-
-    def _npz(self, case: str):
-        path = self.root / "trajectories" / f"{case}.npz"
-        return np.load(path, allow_pickle=False) if path.is_file() else None
-
-    def statuses(self, case: str) -> dict[str, tuple[str, str, float | None]]:
-        """name -> (status as stored: ok | diverged | failed | error, message, t_fail or None)."""
-        z = self._npz(case)
-        if z is None:
-            return {}
-        out = {}
-        with z:
-            for s in _ordered({k.split("__")[0] for k in z.files if "__" in k}):
-                status = str(z[f"{s}__status"]) if f"{s}__status" in z.files else "ok"
-                msg = str(z[f"{s}__message"]) if f"{s}__message" in z.files else ""
-                tf = _float(z[f"{s}__t_fail"]) if f"{s}__t_fail" in z.files else math.nan
-                out[s] = (status, msg, None if math.isnan(tf) else tf)
-        return out
-
-    def trajectories(self, case: str) -> dict[str, Trajectory]:
-        """name -> Trajectory from ``trajectories/<case>.npz`` for every simulator that stored
-        at least two samples (a simulator that raised stores none)."""
-        z = self._npz(case)
-        if z is None:
-            return {}
-        statuses = self.statuses(case)
-        out = {}
-        with z:
-            for s, (status, msg, tf) in statuses.items():
-                if f"{s}__t" not in z.files or f"{s}__y" not in z.files:
-                    continue
-                t = np.asarray(z[f"{s}__t"], dtype=float)
-                if len(t) < 2:
-                    continue
-                y = np.asarray(z[f"{s}__y"], dtype=float).reshape(-1, 4)
-                out[s] = Trajectory(t=t, q=y[:, :2], qdot=y[:, 2:], source=s,
-                                    status=status if status in STATUSES else "failed",
-                                    message=msg, t_fail=tf)
-        return out
+    return to_float(text)
 
 
 def _ordered(names) -> list[str]:
-    known = [n for n in MODEL_ORDER + ENGINE_ORDER if n in names]
-    return known + sorted(n for n in names if n not in known)
-
-
-def _read_csv(path: Path) -> list[dict]:
-    with path.open(newline="") as fh:
-        return list(csv.DictReader(fh))
-
-
-def _read_json(path: Path):
-    with path.open() as fh:
-        return json.load(fh)
-
-
-def load_results(results_dir) -> Results:
-    """Read a results directory; ``ParameterError`` if it is not one."""
-    root = Path(results_dir)
-    if not root.is_dir():
-        raise ParameterError("results_dir", str(root), "must be a results directory written by "
-                             "`crossval run` (with run.json, cases.csv, metrics.csv)")
-    for name in ("run.json", "cases.csv", "metrics.csv"):
-        if not (root / name).is_file():
-            raise ParameterError("results_dir", str(root),
-                                 f"must hold {name} (written by `crossval run`)")
-    check_results_dir(root)  # every file parses, with its keys, columns and array shapes
-    metrics = _read_csv(root / "metrics.csv")
-    for r in metrics:
-        r["value"] = _float(r.get("value"))
-    missing = []
-    studies = {}
-    for key, name in (("truncation", "truncation.json"), ("workprecision", "workprecision.json")):
-        p = root / name
-        studies[key] = _read_json(p) if p.is_file() else None
-        if studies[key] is None:
-            missing.append(name)
-    return Results(root=root, run=_read_json(root / "run.json"), cases=_read_csv(root / "cases.csv"),
-                   metrics=metrics, missing=missing, **studies)
+    return ordered(names)
 
 
 # -- small analyses of the stored numbers -----------------------------------------------------
@@ -236,36 +120,26 @@ def engine_agreement(res: Results) -> list[dict]:
     return out
 
 
-def _variants(trunc: dict | None) -> list[dict]:
-    """The column variants of truncation.json (self-weight on/off x load fraction)."""
-    if not trunc:
-        return []
-    v = trunc.get("variants")
-    return [x for x in v if isinstance(x, dict)] if isinstance(v, list) else []
+def _variants(trunc) -> tuple:
+    """The column variants of a ``TruncationStudy`` (self-weight on/off x load fraction)."""
+    return trunc.variants if trunc is not None else ()
 
 
-def _variant_label(v: dict) -> str:
-    g = "self-weight on" if v.get("gravity") else "no self-weight"
-    return f"{v.get('name', '?')} ({g}, F = {fmt(v.get('load_fraction'))} x flutter load)"
+def _variant_label(v) -> str:
+    g = "self-weight on" if v.gravity else "no self-weight"
+    return f"{v.name} ({g}, F = {fmt(v.load_fraction)} x flutter load)"
 
 
-def truncation_orders(trunc: dict | None) -> list[tuple[str, str, float | None, float | None]]:
+def truncation_orders(trunc) -> list[tuple[str, str, float | None, float | None]]:
     """(variant, model, fitted order, predicted order) from the amplitude sweeps."""
-    out = []
-    for v in _variants(trunc):
-        for m, d in ((v.get("amplitude_sweep") or {}).get("models") or {}).items():
-            out.append((v.get("name", "?"), m, d.get("fitted_order"), d.get("predicted_order")))
-    return out
+    return [(v.name, m, d.fitted_order, d.predicted_order)
+            for v in _variants(trunc) for m, d in v.amplitude_sweep.models.items()]
 
 
-def validity_amplitudes(trunc: dict | None) -> list[tuple[str, float, float | None, str]]:
+def validity_amplitudes(trunc) -> list[tuple[str, float, float | None, str]]:
     """(variant, threshold, amplitude or None, reason) of the paper model's validity limits."""
-    out = []
-    for v in _variants(trunc):
-        for r in (v.get("validity") or {}).get("results") or []:
-            out.append((v.get("name", "?"), r.get("threshold"), r.get("amplitude"),
-                        r.get("reason", "")))
-    return out
+    return [(v.name, r.threshold, r.amplitude, r.reason or "")
+            for v in _variants(trunc) for r in v.validity.results]
 
 
 # -- Markdown (ERRATA.md) to HTML: headings, paragraphs, lists, tables, code ----------------
@@ -610,7 +484,6 @@ def _case_params(row: dict):
 
 
 def _case_section(res: Results, c: dict) -> str:
-    from crossval import plots
     name = c["case"]
     params = _case_params(c)
     ts = params.time_scale if params else None
@@ -663,7 +536,6 @@ def _case_section(res: Results, c: dict) -> str:
 def _column_section(res: Results) -> str:
     """The model drawn undeformed and in deformed snapshots over one period of the lower
     linear mode of the largest-amplitude loaded case (F > 0) that finished."""
-    from crossval import plots
     from models.column import DEFAULT_COLUMN, follower_direction, node_positions
     from reference.stability import natural_frequencies
 
@@ -715,7 +587,6 @@ def _base_params(res: Results):
 
 
 def _stability_section(res: Results) -> str:
-    from crossval import plots
     from reference import stability as st
     p = _base_params(res)
     fl = st.flutter_load(p)
@@ -764,11 +635,11 @@ def _truncation_section(res: Results) -> str:
     return _render_truncation(trunc, res)
 
 
-def _suite_engine_errors(res: Results, variant: dict) -> dict[str, tuple]:
+def _suite_engine_errors(res: Results, variant) -> dict[str, tuple]:
     """Engine vs exact max_err of the suite's cases on the variant's column (same g and load
     ratio, from rest), by initial amplitude max |q0|: the engines' error bars."""
-    g_on = bool(variant.get("gravity"))
-    frac = _float(variant.get("load_fraction"))
+    g_on = variant.gravity
+    frac = variant.load_fraction
     amp_case = {}
     for c in res.cases:
         lr = _float(c.get("load_ratio"))
@@ -786,20 +657,89 @@ def _suite_engine_errors(res: Results, variant: dict) -> dict[str, tuple]:
     return out
 
 
-_SHARE_KEYS = ("share", "fraction_of_paper_error", "reduction_fraction_of_paper_error")
+def _nan(values) -> list[float]:
+    return [math.nan if x is None else x for x in values]
 
 
-def _first(d: dict, *keys):
-    """The value of the first of ``keys`` present (and not None) in ``d``."""
-    for k in keys:
-        if isinstance(d, dict) and d.get(k) is not None:
-            return d[k]
-    return None
+def _sweep_figure(v, res: Results, vlabel: str, title: str, notes: list[str]) -> list[str]:
+    sweep = v.amplitude_sweep
+    if not sweep.amplitudes or not sweep.models:
+        return []
+    curves = {m: {"amplitude": sweep.amplitudes, "error": _nan(d.max_err),
+                  "order": d.fitted_order, "predicted": d.predicted_order}
+              for m, d in sweep.models.items()}
+    fig = _figure(plots.truncation_vs_amplitude(
+        curves, _suite_engine_errors(res, v), "max angle error vs exact (rad)", title),
+        f"{vlabel}: truncation error of each model against the exact equations vs initial "
+        f"amplitude a (q0 = a·{tuple(sweep.shape)}, {fmt(sweep.t_end)} s), "
+        "log-log, with the slope fitted on the small-amplitude range; engines' own errors "
+        "in the suite's cases on this column drawn beside them.")
+    rule = next((d.rule for d in sweep.models.values() if d.rule), "")
+    if rule:
+        notes.append(f"Order fit range: {rule}.")
+    return [fig]
 
 
-def _render_truncation(trunc: dict, res: Results) -> str:
+def _backbone_figure(v, vlabel: str, title: str, notes: list[str]) -> list[str]:
+    bb = v.backbone
+    if not bb.simulators:
+        return []
+    curves = {n: (_nan(d.amplitude_measured), _nan(d.frequency)) for n, d in bb.simulators.items()}
+    fig = _figure(plots.backbone_curves(curves, bb.linear_frequencies[:1], title),
+                  f"{vlabel}: backbone curves, frequency of q1 vs its measured "
+                  "amplitude, every model and engine, started on the lower linear mode.")
+    errs = [f"{n} at a = {fmt(a)}: {m}" for n, d in bb.simulators.items()
+            for a, st, m in zip(d.amplitudes, d.status, d.message) if st == "error"]
+    if errs:
+        notes.append("Backbone runs that raised: " + "; ".join(errs) + ".")
+    return [fig]
+
+
+#: columns of the error-budget table: (heading, BudgetTerm field)
+_BUDGET_COLUMNS = (("share", "share"), ("max error with it restored (rad)", "max_err_restored"),
+                   ("reduction of max error (rad)", "reduction"),
+                   ("effect on the motion, max (rad)", "effect_max"))
+
+
+def _budget_parts(v, vlabel: str, title: str, notes: list[str]) -> tuple[list[str], str]:
+    """(figures, table) of the variant's error budget."""
+    budget = v.error_budget
+    terms = budget.terms
+    if not terms:
+        return [], ""
+    names = [t for t, d in terms.items() if d.share is not None]
+    shares = [terms[t].share for t in names]
+    for value, lab in ((budget.remainder_share, "interaction remainder"),
+                       (budget.all_restored_share, "all terms restored (integration error)")):
+        if value is not None:
+            names.append(lab)
+            shares.append(value)
+    figs = []
+    if names:
+        figs.append(_figure(plots.error_budget(
+            names, shares, None, "share of the paper model's error (-)",
+            f"{title}, a = {fmt(budget.amplitude)} rad"),
+            f"{vlabel}: error budget. Share of the paper model's error "
+            f"(max {fmt(budget.paper_max_err)} rad) carried by each truncated "
+            "term, found by restoring that exact term in turn. " + budget.share_definition))
+    cols = [(lab, f) for lab, f in _BUDGET_COLUMNS
+            if any(getattr(d, f) is not None for d in terms.values())]
+    rows = "".join(
+        f"<tr><td>{_esc(t)}</td><td style=\"text-align:left;white-space:normal\">"
+        f"{_esc(d.description)}</td>" + "".join(_num_td(getattr(d, f)) for _, f in cols)
+        + "</tr>" for t, d in terms.items())
+    head = "".join(f"<th>{_esc(lab)}</th>" for lab, _ in cols)
+    table = _scroll('<table class="budget"><thead><tr><th>term</th>'
+                    f"<th>what is restored</th>{head}</tr></thead><tbody>{rows}"
+                    "</tbody></table>")
+    notes.append(f"Error budget at a = {fmt(budget.amplitude)} rad: paper error "
+                 f"{fmt(budget.paper_max_err)} rad; with all four terms restored "
+                 f"{fmt(budget.all_restored_max_err)} rad.")
+    return figs, table
+
+
+def _render_truncation(trunc, res: Results) -> str:
     """Per column variant: amplitude sweep, backbone curves, error budget, validity."""
-    from crossval import plots
     parts = []
     variants = _variants(trunc)
     if not variants:
@@ -807,140 +747,69 @@ def _render_truncation(trunc: dict, res: Results) -> str:
                 "draw.</p>")
     for v in variants:
         vlabel = _variant_label(v)
-        dim = v.get("dimensionless") or {}
-        title = f"{v.get('name', '')}: f = {fmt(dim.get('f'))}, γ = {fmt(dim.get('gamma'))}"
-        figs, notes = [], []
-        sweep = v.get("amplitude_sweep") or {}
-        amps = sweep.get("amplitudes")
-        if amps and sweep.get("models"):
-            curves = {m: {"amplitude": amps,
-                          "error": [math.nan if x is None else x for x in d.get("max_err", [])],
-                          "order": d.get("fitted_order"), "predicted": d.get("predicted_order")}
-                      for m, d in sweep["models"].items()}
-            bars = _suite_engine_errors(res, v)
-            figs.append(_figure(plots.truncation_vs_amplitude(
-                curves, bars, "max angle error vs exact (rad)", title),
-                f"{vlabel}: truncation error of each model against the exact equations vs initial "
-                f"amplitude a (q0 = a·{tuple(sweep.get('shape', []))}, {fmt(sweep.get('t_end'))} s), "
-                "log-log, with the slope fitted on the small-amplitude range; engines' own errors "
-                "in the suite's cases on this column drawn beside them."))
-            rule = next((d.get("rule") for d in sweep["models"].values() if d.get("rule")), "")
-            if rule:
-                notes.append(f"Order fit range: {rule}.")
-        bb = v.get("backbone") or {}
-        sims = bb.get("simulators") or {}
-        if sims:
-            curves = {}
-            for n, d in sims.items():
-                freq = [math.nan if x is None else x for x in d.get("frequency", [])]
-                amp = d.get("amplitude_measured") or d.get("amplitudes") or []
-                amp = [math.nan if x is None else x for x in amp]
-                curves[n] = (amp, freq)
-            figs.append(_figure(plots.backbone_curves(curves, bb.get("linear_frequencies", ())[:1],
-                                                      title),
-                                f"{vlabel}: backbone curves, frequency of q1 vs its measured "
-                                "amplitude, every model and engine, started on the lower linear mode."))
-            errs = [f"{n} at a = {fmt(a)}: {m}" for n, d in sims.items()
-                    for a, st, m in zip(d.get("amplitudes", []), d.get("status", []),
-                                        d.get("message", [])) if st == "error"]
-            if errs:
-                notes.append("Backbone runs that raised: " + "; ".join(errs) + ".")
-        budget = v.get("error_budget") or {}
-        terms = budget.get("terms") or {}
-        parts_tbl = ""
-        if terms:
-            names = [t for t in terms if _first(terms[t], *_SHARE_KEYS) is not None]
-            shares = [_first(terms[t], *_SHARE_KEYS) for t in names]
-            for key, lab in (("remainder_share", "interaction remainder"),
-                             ("remainder_fraction", "interaction remainder"),
-                             ("all_restored_share", "all terms restored (integration error)")):
-                if budget.get(key) is not None and lab not in names:
-                    names.append(lab)
-                    shares.append(budget[key])
-            if names:
-                figs.append(_figure(plots.error_budget(
-                    names, shares, None, "share of the paper model's error (-)",
-                    f"{title}, a = {fmt(budget.get('amplitude'))} rad"),
-                    f"{vlabel}: error budget. Share of the paper model's error "
-                    f"(max {fmt(budget.get('paper_max_err'))} rad) carried by each truncated "
-                    "term, found by restoring that exact term in turn. "
-                    + str(budget.get("share_definition", ""))))
-            cols = [("share", _SHARE_KEYS), ("max error with it restored (rad)",
-                                             ("max_err_restored",)),
-                    ("reduction of max error (rad)", ("reduction",)),
-                    ("effect on the motion, max (rad)", ("effect_max",))]
-            cols = [(lab, keys) for lab, keys in cols
-                    if any(_first(d, *keys) is not None for d in terms.values())]
-            rows = "".join(
-                f"<tr><td>{_esc(t)}</td><td style=\"text-align:left;white-space:normal\">"
-                f"{_esc(d.get('description', ''))}</td>"
-                + "".join(_num_td(_first(d, *keys)) for _, keys in cols) + "</tr>"
-                for t, d in terms.items())
-            head = "".join(f"<th>{_esc(lab)}</th>" for lab, _ in cols)
-            parts_tbl = _scroll('<table class="budget"><thead><tr><th>term</th>'
-                                f"<th>what is restored</th>{head}</tr></thead><tbody>{rows}"
-                                "</tbody></table>")
-            notes.append(f"Error budget at a = {fmt(budget.get('amplitude'))} rad: paper error "
-                         f"{fmt(budget.get('paper_max_err'))} rad; with all four terms restored "
-                         f"{fmt(budget.get('all_restored_max_err'))} rad.")
-        val = (v.get("validity") or {}).get("results") or []
-        if val:
+        dim = v.dimensionless
+        title = f"{v.name}: f = {fmt(dim.get('f'))}, γ = {fmt(dim.get('gamma'))}"
+        notes: list[str] = []
+        figs = _sweep_figure(v, res, vlabel, title, notes)
+        figs += _backbone_figure(v, vlabel, title, notes)
+        budget_figs, table = _budget_parts(v, vlabel, title, notes)
+        figs += budget_figs
+        if v.validity.results:
             notes.append("Validity amplitudes of the paper model: " + "; ".join(
-                f"{100 * r.get('threshold', math.nan):g} %: "
-                + (f"a = {fmt(r.get('amplitude'))} rad" if r.get("amplitude") is not None
-                   else f"not found ({r.get('reason', '')})") for r in val) + ".")
+                f"{100 * r.threshold:g} %: "
+                + (f"a = {fmt(r.amplitude)} rad" if r.amplitude is not None
+                   else f"not found ({r.reason or ''})") for r in v.validity.results) + ".")
         parts.append(f"<h3>{_esc(vlabel)}</h3>")
         parts.append("".join(f'<p class="note">{_esc(n)}</p>' for n in notes))
-        parts.append('<div class="figs">' + "".join(figs) + "</div>" + parts_tbl)
+        parts.append('<div class="figs">' + "".join(figs) + "</div>" + table)
     return "".join(parts)
 
 
+def _workprecision_rows(series) -> str:
+    rows = []
+    for s in series:
+        if not s.available:
+            rows.append(f"<tr><td>{_esc(s.name)}</td><td colspan=\"7\" class=\"warn\" "
+                        f"style=\"text-align:left;white-space:normal\">unavailable: "
+                        f"{_esc(s.reason)}</td></tr>")
+            continue
+        for p in s.points:
+            rows.append(
+                f"<tr><td>{_esc(s.name)}</td><td>{_esc(s.setting_name)} = "
+                f"{fmt(p.setting)}</td>{_num_td(p.mean_step)}{_num_td(p.max_err)}"
+                f"{_num_td(p.wall_time)}<td>{_esc(p.status)}</td>"
+                f"<td>{_order(s.fitted_order)}</td><td>{_order(s.declared_order)}</td>"
+                "</tr>")
+    return "".join(rows)
+
+
 def _workprecision_section(res: Results) -> str:
-    from crossval import plots
     wp = res.workprecision
     if not wp:
         return ('<p class="warn">workprecision.json is missing from this results directory: '
                 "no engine convergence or work-precision data to show (a "
                 "<code>[workprecision]</code> section in the suite makes <code>crossval run</code> "
                 "write it).</p>")
-    series = wp.get("series", [])
-    floor = (wp.get("reference") or {}).get("error_floor")
-    case = wp.get("case", {})
-    title = (f"{case.get('description', '')}; f = {fmt(case.get('f'))}, "
-             f"γ = {fmt(case.get('gamma'))}")
-    figs = [_figure(plots.convergence(series, floor, title),
+    ref, case = wp.reference, wp.case
+    title = f"{case.description}; f = {fmt(case.f)}, γ = {fmt(case.gamma)}"
+    figs = [_figure(plots.convergence(wp.series, ref.error_floor, title),
                     "Convergence: max angle error against the exact equations vs step size (left) "
                     "and vs tolerance (right); observed and declared orders in the legend."),
-            _figure(plots.work_precision(series, floor, title),
+            _figure(plots.work_precision(wp.series, ref.error_floor, title),
                     "Work-precision: max angle error vs wall-clock time for each engine and "
                     "integrator at several settings (lower left is better).")]
-    rows = []
-    for s in series:
-        if not s.get("available"):
-            rows.append(f"<tr><td>{_esc(s['name'])}</td><td colspan=\"7\" class=\"warn\" "
-                        f"style=\"text-align:left;white-space:normal\">unavailable: "
-                        f"{_esc(s.get('reason', ''))}</td></tr>")
-            continue
-        for p in s["points"]:
-            rows.append(
-                f"<tr><td>{_esc(s['name'])}</td><td>{_esc(s.get('setting_name'))} = "
-                f"{fmt(p['setting'])}</td>{_num_td(p.get('mean_step'))}{_num_td(p.get('max_err'))}"
-                f"{_num_td(p.get('wall_time'))}<td>{_esc(p.get('status'))}</td>"
-                f"<td>{_order(s.get('fitted_order'))}</td><td>{_order(s.get('declared_order'))}</td>"
-                "</tr>")
     table = _scroll('<table class="wp"><thead><tr><th>engine / integrator</th><th>setting</th>'
                     "<th>mean step (s)</th><th>max error (rad)</th><th>wall time (s)</th>"
                     "<th>status</th><th>fitted order</th><th>declared order</th></tr></thead>"
-                    f"<tbody>{''.join(rows)}</tbody></table>")
-    ref = wp.get("reference", {})
-    note = (f"Reference: exact equations, {ref.get('method', 'DOP853')} at rtol "
-            f"{fmt(ref.get('rtol'))}; its error floor (distance to the same run at 10x the "
-            f"tolerance) {fmt(ref.get('error_floor'))} rad. Error = {wp.get('error_definition', '')}. "
-            f"Orders fitted over finished runs above {fmt(ref.get('floor_factor'))} x that floor, "
+                    f"<tbody>{_workprecision_rows(wp.series)}</tbody></table>")
+    note = (f"Reference: exact equations, {ref.method} at rtol "
+            f"{fmt(ref.rtol)}; its error floor (distance to the same run at 10x the "
+            f"tolerance) {fmt(ref.error_floor)} rad. Error = {wp.error_definition}. "
+            f"Orders fitted over finished runs above {fmt(ref.floor_factor)} x that floor, "
             f"against dt (fixed-step), the mean step (DOP853, Radau) or rtol (adaptive engines). "
-            f"Wall times are single runs (best of {(wp.get('config') or {}).get('repeats', 1)}) "
+            f"Wall times are single runs (best of {wp.config['repeats']}) "
             "on the machine that ran the suite, possibly beside other tasks: compare them "
-            f"within one report. Study wall time {fmt(wp.get('wall_time'))} s.")
+            f"within one report. Study wall time {fmt(wp.wall_time)} s.")
     return f'<p class="note">{_esc(note)}</p><div class="figs">{"".join(figs)}</div>{table}'
 
 
@@ -1026,7 +895,7 @@ def _checks_table(res: Results) -> str:
 # -- the whole page ---------------------------------------------------------------------------
 def render(res: Results) -> tuple[str, str]:
     """(HTML page, Markdown summary) of the results."""
-    from crossval import plots, report_damped
+    from crossval import report_damped
     suite = res.run.get("suite") or res.run.get("suite_name") or res.root.name
     if isinstance(suite, dict):
         suite = suite.get("name", res.root.name)

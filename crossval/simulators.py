@@ -13,6 +13,13 @@ from reference.models import MODELS
 SIMULATORS: tuple[str, ...] = tuple(MODELS) + tuple(ENGINES)
 
 
+def ordered(names) -> list[str]:
+    """``names`` in registry order (models, then engines), unknown names after, sorted."""
+    names = set(names)
+    known = [n for n in SIMULATORS if n in names]
+    return known + sorted(n for n in names if n not in known)
+
+
 def check_simulator(name: str, field: str = "engine") -> str:
     if name not in SIMULATORS:
         raise ParameterError(field, name, f"must be one of {', '.join(SIMULATORS)}")

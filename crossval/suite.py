@@ -115,7 +115,7 @@ class CaseSpec:
     simulators: tuple[str, ...]
     settings: dict[str, RunSettings] = field(hash=False)
     #: rad, |q| envelope range of the growth-rate fit (supercritical cases); None: the
-    #: runner's rule (``crossval.runner.measure_growth``)
+    #: runner's rule (``crossval.cases.measure_growth``)
     growth_window: tuple[float, float] | None = None
     #: the case is meant to end in status "error" (a budget or failure demonstration): it
     #: does not fail the suite; any other case in status "error" does
@@ -530,6 +530,12 @@ def study_config_class(kind: str):
     except ImportError:
         return None
     return getattr(mod, cls_name, None)
+
+
+def study_result_class(kind: str):
+    """The study's typed result class (the module's ``RESULT_CLASS``, a
+    ``crossval.records.Record``), or None (module not importable or no such class)."""
+    return _study_attr(kind, "RESULT_CLASS")
 
 
 def _study_attr(kind: str, attr: str):

@@ -35,6 +35,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from crossval.serialize import jsonable
+from crossval.study_results import TruncationStudy
 from crossval.metrics import (compare, fit_loglog_slope, frequency_estimate, oscillation_amplitude,
                               resample)
 from models.column import ColumnParams, ColumnState, ParameterError, check_real
@@ -42,6 +43,9 @@ from models.settings import RunSettings
 from models.trajectory import Trajectory
 from reference.models import MODELS, ExactModel, PaperModel, TwoBarColumnModel, get_model
 from reference.stability import flutter_load, linear_matrices, natural_frequencies
+
+#: the typed result of ``run_truncation_study`` (the content of truncation.json)
+RESULT_CLASS = TruncationStudy
 
 #: the paper model's four truncated terms (the term functions of ``TwoBarColumnModel``)
 TERMS: tuple[str, ...] = ("coupling", "gyroscopic", "follower", "gravity")
@@ -540,12 +544,13 @@ def resolve_config(config: dict | None) -> dict:
     return cfg
 
 
-def run_truncation_study(params: ColumnParams, config: dict | None = None) -> dict:
+def run_truncation_study(params: ColumnParams, config: dict | None = None) -> TruncationStudy:
     """Sweep, backbone, budget and validity for every column variant of ``config``.
 
     A variant is (self-weight on/off, load fraction): g = params.g or 0, and
     F = fraction * flutter_load of that g (so F is below the flutter load and the linear
-    modes are real). Returns the JSON-able content of ``truncation.json``.
+    modes are real). Returns the typed content of ``truncation.json`` (its ``as_dict()`` is
+    what is written).
     """
     cfg = resolve_config(config)
     start = time.perf_counter()
@@ -582,6 +587,6 @@ def run_truncation_study(params: ColumnParams, config: dict | None = None) -> di
                                      t_end=cfg["backbone_t_end"], rtol=cfg["rtol"],
                                      dt_out=cfg["dt_out"]),
             }))
-    return jsonable({"config": cfg, "base_params": params.as_dict(), "integrator": integrator_name(),
-                  "variants": variants,
-                  "wall_time": time.perf_counter() - start})
+    return TruncationStudy.from_dict(jsonable({
+        "config": cfg, "base_params": params.as_dict(), "integrator": integrator_name(),
+        "variants": variants, "wall_time": time.perf_counter() - start}), "truncation study")

@@ -38,9 +38,14 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from models.column import DEFAULT_COLUMN, ColumnParams, ColumnState, ParameterError, check_real
+from crossval.serialize import jsonable
+from crossval.study_results import WorkPrecisionStudy
 from models.engines import ENGINES, engine_classes
 from models.settings import RunSettings
 from models.trajectory import Trajectory
+
+#: the typed result of ``run_workprecision`` (the content of workprecision.json)
+RESULT_CLASS = WorkPrecisionStudy
 
 #: engines studied, in the order reports list them: the registry (built-ins, then plug-ins)
 ENGINE_NAMES = tuple(ENGINES)
@@ -328,8 +333,8 @@ def _engine_series(name: str, config: WorkPrecisionConfig, params, state0, refer
 
 
 def run_workprecision(params: ColumnParams | None = None,
-                      config: WorkPrecisionConfig | dict | None = None) -> dict:
-    """Run the study; returns the JSON-able content of ``workprecision.json``.
+                      config: WorkPrecisionConfig | dict | None = None) -> WorkPrecisionStudy:
+    """Run the study; returns the typed content of ``workprecision.json``.
 
     ``config``: a ``WorkPrecisionConfig`` or a plain dict (``validate_config``).
     ``params`` (if given) replaces ``config.params``: the column whose F is set to
@@ -363,7 +368,7 @@ def run_workprecision(params: ColumnParams | None = None,
             _fit(s, floor)
     from reference.stability import flutter_load
     fl = flutter_load(case.with_(F=0.0))
-    return {
+    return WorkPrecisionStudy.from_dict(jsonable({
         "case": {
             "description": (f"{config.t_end:g} s, q0 = ({config.q0[0]:g}, {config.q0[1]:g}) rad, "
                             f"F = {case.F / fl if fl else 0:.3g} x flutter load, "
@@ -381,12 +386,4 @@ def run_workprecision(params: ColumnParams | None = None,
         "series": series,
         "wall_time": time.perf_counter() - start,
         "units": {"max_err": "rad", "wall_time": "s", "dt": "s", "mean_step": "s", "rtol": "-"},
-    }
-
-
-def write_workprecision(path, result: dict) -> None:
-    """Write ``result`` as JSON to ``path`` atomically (``workprecision.json``)."""
-    import json
-    from pathlib import Path
-    from models.trajectory import atomic_write
-    atomic_write(Path(path), lambda fh: json.dump(result, fh, indent=1, allow_nan=False))
+    }), "work-precision study")

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import crossval.runner as runner
+import crossval.cases as cases
 import crossval.simulators as simulators
 from crossval.cli import main as cli_main
 from crossval.metrics import METRIC_NAMES
@@ -156,7 +156,7 @@ cases = ["c3"]
 def test_interrupted_run_keeps_finished_cases_and_resumes(tmp_path, write_suite, monkeypatch, capsys):
     path = write_suite(ANALYTIC)
     out = tmp_path / "out"
-    real_run_case = runner.run_case
+    real_run_case = cases.run_case
     calls: list[str] = []
 
     def interrupting(case):
@@ -165,7 +165,7 @@ def test_interrupted_run_keeps_finished_cases_and_resumes(tmp_path, write_suite,
             raise KeyboardInterrupt
         return real_run_case(case)
 
-    monkeypatch.setattr(runner, "run_case", interrupting)
+    monkeypatch.setattr(cases, "run_case", interrupting)
     assert cli_main(["run", str(path), "--out", str(out), "--jobs", "1"]) == 130
     assert "2 finished case(s) are kept" in capsys.readouterr().err
     assert calls == ["c1", "c2", "c3"]
@@ -175,7 +175,7 @@ def test_interrupted_run_keeps_finished_cases_and_resumes(tmp_path, write_suite,
     assert not list(out.rglob("*.tmp"))      # no half-written file left behind
 
     calls.clear()
-    monkeypatch.setattr(runner, "run_case", lambda case: (calls.append(case.name),
+    monkeypatch.setattr(cases, "run_case", lambda case: (calls.append(case.name),
                                                           real_run_case(case))[1])
     assert cli_main(["run", str(path), "--out", str(out), "--jobs", "1"]) == 0
     assert calls == ["c3", "c4"], "finished cases were recomputed"
@@ -200,9 +200,9 @@ def test_changed_case_is_recomputed(tmp_path, write_suite, monkeypatch):
     path = write_suite(ANALYTIC)
     out = tmp_path / "out"
     assert cli_main(["run", str(path), "--out", str(out), "--jobs", "1"]) == 0
-    real_run_case = runner.run_case
+    real_run_case = cases.run_case
     calls: list[str] = []
-    monkeypatch.setattr(runner, "run_case", lambda case: (calls.append(case.name),
+    monkeypatch.setattr(cases, "run_case", lambda case: (calls.append(case.name),
                                                           real_run_case(case))[1])
     path.write_text(ANALYTIC.replace("q0 = [0.2, 0.2]", "q0 = [0.2, 0.1]"))
     assert cli_main(["run", str(path), "--out", str(out), "--jobs", "1"]) == 0

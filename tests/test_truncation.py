@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from crossval import truncation as tr
+from crossval.study_results import TruncationStudy
 from crossval.metrics import fit_loglog_slope
 from models.column import DEFAULT_COLUMN, ParameterError
 from reference.models import ExactModel, PaperModel
@@ -201,13 +202,14 @@ def test_run_truncation_study_is_json_and_complete():
            "backbone_amplitudes": [0.05], "backbone_t_end": 2.0, "include_engines": False,
            "validity_thresholds": [0.5]}
     res = tr.run_truncation_study(DEFAULT_COLUMN, cfg)
-    text = json.dumps(res, allow_nan=False)          # NaN would not be valid JSON
+    assert isinstance(res, TruncationStudy)
+    text = json.dumps(res.as_dict(), allow_nan=False)  # NaN would not be valid JSON
     assert json.loads(text)["config"]["t_end"] == 1.0
-    (v,) = res["variants"]
+    assert TruncationStudy.from_dict(json.loads(text)) == res  # what is written reads back
+    (v,) = res.variants
     # the same product of the same floats: equal up to one rounding
-    assert v["params"]["F"] == pytest.approx(0.5 * flutter_load(DEFAULT_COLUMN), rel=1e-15)
-    assert set(v) >= {"amplitude_sweep", "error_budget", "validity", "backbone"}
-    assert set(v["backbone"]["simulators"]) == {"exact", "paper", "consistent", "linear"}
+    assert v.params["F"] == pytest.approx(0.5 * flutter_load(DEFAULT_COLUMN), rel=1e-15)
+    assert set(v.backbone.simulators) == {"exact", "paper", "consistent", "linear"}
 
 
 def test_study_config_is_validated():

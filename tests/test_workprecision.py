@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from crossval import workprecision as wp
+from crossval.results import write_json
 from models.column import ParameterError
 from models.engines.base import Engine
 from reference.integrate import ORDER
@@ -16,7 +17,7 @@ ORDER_BAND = 0.3
 
 
 def _series(result, name):
-    return next(s for s in result["series"] if s["name"] == name)
+    return next(s for s in result.series if s.name == name)
 
 
 @pytest.fixture(scope="module")
@@ -32,10 +33,10 @@ def test_integrator_orders_match_declared(integrators_only, method):
     """err ~ x^p with p within ORDER_BAND of reference.integrate.ORDER; x = dt for RK4, the mean
     step t_end / n_steps for the adaptive methods (the step their order refers to)."""
     s = _series(integrators_only, method)
-    assert s["available"], s["reason"]
-    assert s["declared_order"] == ORDER[method]
-    assert s["fit_points"] == 3, f"{method}: only {s['fit_points']} points above the floor"
-    p = s["fitted_order"]
+    assert s.available, s.reason
+    assert s.declared_order == ORDER[method]
+    assert s.fit_points == 3, f"{method}: only {s.fit_points} points above the floor"
+    p = s.fitted_order
     assert abs(p - ORDER[method]) <= ORDER_BAND, (
         f"{method}: observed order {p:.3f} vs declared {ORDER[method]} (band {ORDER_BAND})")
 
@@ -48,29 +49,29 @@ FINEST_CAPS = {"RK4": 2e-7, "DOP853": 2e-10, "Radau": 4e-8}
 
 @pytest.mark.parametrize("method", sorted(FINEST_CAPS))
 def test_integrator_error_caps(integrators_only, method):
-    pt = _series(integrators_only, method)["points"][-1]
-    assert pt["status"] == "ok", pt["message"]
-    assert pt["max_err"] <= FINEST_CAPS[method], (
-        f"{method} at {pt['setting']:g}: max_err {pt['max_err']:.3e} rad > cap "
+    pt = _series(integrators_only, method).points[-1]
+    assert pt.status == "ok", pt.message
+    assert pt.max_err <= FINEST_CAPS[method], (
+        f"{method} at {pt.setting:g}: max_err {pt.max_err:.3e} rad > cap "
         f"{FINEST_CAPS[method]:g}")
-    assert pt["wall_time"] > 0
+    assert pt.wall_time > 0
 
 
 def test_reference_floor_below_every_fitted_error(integrators_only):
     """The reference (exact, DOP853 at rtol 1e-13) must be far more accurate than any run fitted:
     its floor (distance to the same run at 10x the tolerance, measured 5.2e-13 rad) is
     below 1e-11, and every fitted point is FLOOR_FACTOR above it by construction."""
-    ref = integrators_only["reference"]
-    assert ref["rtol"] == wp.REFERENCE_RTOL
-    assert 0 < ref["error_floor"] < 1e-11, ref["error_floor"]
-    for s in integrators_only["series"]:
-        fitted = [p for p in s["points"] if p["max_err"] > wp.FLOOR_FACTOR * ref["error_floor"]]
-        assert len(fitted) == s["fit_points"], s["name"]
+    ref = integrators_only.reference
+    assert ref.rtol == wp.REFERENCE_RTOL
+    assert 0 < ref.error_floor < 1e-11, ref.error_floor
+    for s in integrators_only.series:
+        fitted = [p for p in s.points if p.max_err > wp.FLOOR_FACTOR * ref.error_floor]
+        assert len(fitted) == s.fit_points, s.name
 
 
 def test_result_is_json(integrators_only, tmp_path):
     path = tmp_path / "workprecision.json"
-    wp.write_workprecision(path, integrators_only)
+    write_json(path, integrators_only)
     back = json.loads(path.read_text())
     assert back["case"]["load_ratio"] == pytest.approx(0.5, rel=1e-12)  # F set from the ratio
     assert [s["name"] for s in back["series"]] == list(wp.INTEGRATOR_NAMES)
@@ -112,10 +113,10 @@ def test_engine_that_is_missing_or_raises_is_recorded_not_fatal(monkeypatch):
                                  radau_rtols=(1e-4,), rk4_dts=(1e-2,))
     result = wp.run_workprecision(config=cfg)
     ex, pb = _series(result, "exudyn"), _series(result, "pybullet")
-    assert not ex["available"] and "exudyn_for_this_test" in ex["reason"]
-    assert not pb["available"] and "solver exploded" in pb["reason"] and "dt = 0.01" in pb["reason"]
-    assert _series(result, "RK4")["available"]  # the others went on
-    json.dumps(result, allow_nan=False)
+    assert not ex.available and "exudyn_for_this_test" in ex.reason
+    assert not pb.available and "solver exploded" in pb.reason and "dt = 0.01" in pb.reason
+    assert _series(result, "RK4").available  # the others went on
+    json.dumps(result.as_dict(), allow_nan=False)
 
 
 @pytest.mark.parametrize("raw, field", [
@@ -140,8 +141,8 @@ def test_default_study_engines_converge_at_their_declared_order():
     result = wp.run_workprecision()
     for name in wp.ENGINE_NAMES:
         s = _series(result, name)
-        assert s["available"], f"{name}: {s['reason']}"
-        p = s["fitted_order"]
+        assert s.available, f"{name}: {s.reason}"
+        p = s.fitted_order
         assert p is not None and math.isfinite(p), name
-        assert abs(p - s["declared_order"]) <= ORDER_BAND, (
-            f"{name}: observed order {p:.3f} vs declared {s['declared_order']:g}")
+        assert abs(p - s.declared_order) <= ORDER_BAND, (
+            f"{name}: observed order {p:.3f} vs declared {s.declared_order:g}")

@@ -1,0 +1,58 @@
+"""Cache keys of the runner: when may a stored case or study be reused?
+
+A case is reused when its key -- sha256 of its resolved content (parameters, state, grid,
+simulators and their settings), the package versions and a fingerprint of the source that
+computes it (``crossval.provenance.code_fingerprint``) -- equals the key stored beside it
+(``crossval.results.ResultsDir.load_case``), unless the run is forced; a case with an
+"error" status is always rerun. Studies likewise, with their config and their own module
+in the fingerprint.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+
+from crossval.provenance import code_fingerprint
+from crossval.serialize import jsonable
+from crossval.suite import CaseSpec, StudySpec, Suite
+
+
+def sha256_json(obj) -> str:
+    return hashlib.sha256(json.dumps(jsonable(obj), sort_keys=True).encode()).hexdigest()
+
+
+def case_key(case: CaseSpec, versions: dict, fingerprint: str) -> str:
+    return sha256_json({"case": case.content(), "versions": versions, "code": fingerprint})
+
+
+def study_key(spec: StudySpec, versions: dict, fingerprint: str) -> str:
+    return sha256_json({"study": spec.kind, "params": spec.params.as_dict(),
+                        "config": spec.config, "versions": versions, "code": fingerprint})
+
+
+def suite_keys(suite: Suite, studies: dict[str, StudySpec], versions: dict
+               ) -> tuple[dict[str, str], dict[str, str]]:
+    """({case name: key}, {study kind: key}) of every case and study of ``suite``."""
+    fp_cases = code_fingerprint()
+    keys = {c.name: case_key(c, versions, fp_cases) for c in suite.cases}
+    skeys = {k: study_key(s, versions, code_fingerprint((k,))) for k, s in studies.items()}
+    return keys, skeys
+
+
+def reuse_cached(out, suite: Suite, keys: dict, skeys: dict
+                 ) -> tuple[dict[str, dict], dict[str, dict], set[str]]:
+    """(case records, study records, names reused) of the tasks ``out`` (a ``ResultsDir``)
+    holds with matching keys."""
+    records, study_recs, cached = {}, {}, set()
+    for c in suite.cases:
+        rec = out.load_case(c.name, keys[c.name])
+        if rec is not None:
+            records[c.name] = rec
+            cached.add(c.name)
+    for k in skeys:
+        rec = out.load_study(k, skeys[k])
+        if rec is not None:
+            study_recs[k] = {**rec, "cached": True}
+            cached.add(f"[{k}]")
+    return records, study_recs, cached

@@ -1,0 +1,93 @@
+"""Running the tasks of a suite: the seam where an execution backend plugs in.
+
+A task is ``("case", CaseSpec)`` or ``("study", StudySpec)``; ``execute_task(task)`` runs
+one and returns ``(kind, name, payload)`` -- it never raises for a failure of the task
+itself (a case payload then holds "exception" and "traceback", a study payload status
+"error" and its message). An **executor** is any function
+
+    executor(tasks: list[Task], jobs: int) -> Iterable[(kind, name, payload)]
+
+that runs ``execute_task`` on every task and yields the results as they finish, in any
+order. ``run_suite`` stores each result as soon as it arrives, so an executor that yields
+early lets an interrupted run keep what finished. ``joblib_executor`` (loky processes) is
+the default; ``serial_executor`` runs in this process (one job, or a single task). Another
+backend (e.g. a Dask cluster) is a function of the same signature passed as
+``run_suite(..., executor=...)`` or registered in ``EXECUTORS``.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import time
+import traceback
+from typing import Callable, Iterable, Iterator
+
+from crossval.serialize import jsonable
+from crossval.suite import STUDIES, StudySpec, study_config_class
+
+Task = tuple  # ("case", CaseSpec) | ("study", StudySpec)
+Executor = Callable[[list, int], Iterable[tuple]]
+
+
+def run_study(spec: StudySpec) -> dict:
+    """Run a ``[truncation]`` / ``[workprecision]`` study; its result as JSON-able data (the
+    ``as_dict()`` of a typed study result)."""
+    module, fn_name, _ = STUDIES[spec.kind]
+    mod = importlib.import_module(module)
+    cfg_cls = study_config_class(spec.kind)
+    config = cfg_cls(**spec.config) if cfg_cls is not None else dict(spec.config)
+    return jsonable(getattr(mod, fn_name)(spec.params, config))
+
+
+def _execute_case(spec) -> dict:
+    from crossval import cases  # looked up at call time: tests may replace cases.run_case
+    try:
+        return cases.run_case(spec)
+    except Exception as exc:  # a bug outside the simulators: this case only
+        return {"exception": f"{type(exc).__name__}: {exc}",
+                "traceback": traceback.format_exc(limit=6)}
+
+
+def _execute_study(spec: StudySpec) -> dict:
+    start = time.perf_counter()
+    try:
+        result = run_study(spec)
+        return {"result": result, "status": "ok", "message": "",
+                "wall_time": time.perf_counter() - start}
+    except Exception as exc:
+        return {"result": None, "status": "error", "message": f"{type(exc).__name__}: {exc}",
+                "traceback": traceback.format_exc(limit=6),
+                "wall_time": time.perf_counter() - start}
+
+
+def execute_task(task: Task) -> tuple[str, str, dict]:
+    """One task -> (kind, name, payload); see the module docstring."""
+    kind, spec = task
+    if kind == "case":
+        return kind, spec.name, _execute_case(spec)
+    return kind, spec.kind, _execute_study(spec)
+
+
+def serial_executor(tasks: list, jobs: int = 1) -> Iterator[tuple]:
+    """Every task in this process, in order."""
+    return (execute_task(t) for t in tasks)
+
+
+def joblib_executor(tasks: list, jobs: int) -> Iterable[tuple]:
+    """The tasks over ``jobs`` loky worker processes, results as they finish; serial when
+    one job or one task would not gain from a pool."""
+    if jobs == 1 or len(tasks) <= 1:
+        return serial_executor(tasks)
+    from joblib import Parallel, delayed, parallel_config
+
+    from crossval.lifecycle import watch_parent
+    # each worker starts a watchdog first thing: it ends when this process is gone
+    with parallel_config(backend="loky", initializer=watch_parent, initargs=(os.getpid(),)):
+        return Parallel(n_jobs=min(jobs, len(tasks)), return_as="generator_unordered")(
+            delayed(execute_task)(t) for t in tasks)
+
+
+#: executors by name (the default first)
+EXECUTORS: dict[str, Executor] = {"joblib": joblib_executor, "serial": serial_executor}
+DEFAULT_EXECUTOR = "joblib"

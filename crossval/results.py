@@ -1,0 +1,320 @@
+"""The results folder of ``crossval run``: the one module that writes and reads it.
+
+Layout (relative to the results directory)::
+
+    run.json                      provenance, per-case records, studies, checks (summary)
+    cases.csv                     one row per case (CASES_CSV_COLUMNS)
+    metrics.csv                   one row per (case, a, b, metric) (METRICS_CSV_COLUMNS)
+    metrics.parquet               the same rows, when pyarrow is installed
+    trajectories/<case>.npz       per simulator s: s__t (n,), s__y (n, 4) [q1, q2, q1dot,
+                                  q2dot], s__status, s__message, s__t_fail (0-d arrays)
+    <kind>.json                   a study's result (``truncation.json``, ``workprecision.json``)
+    cache/cases/<case>.json       {"key": cache key, "record": the case record}
+    cache/studies/<kind>.json     {"key": cache key, "record": status, message, wall time}
+
+Writers: every file is written atomically (temp file in the same directory, then
+``os.replace``: ``models.trajectory.atomic_write``), so a reader sees the old file or the
+new one, never half of one. ``ResultsDir`` writes (``store_case``, ``store_study``,
+``write_summary``) and reads back the cache records (``load_case``, ``load_study``);
+``load_results`` reads a finished folder for the report, the golden comparison and the
+benchmark: rows as stored, studies as typed records (``crossval.study_results``).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from crossval.serialize import jsonable
+from models.column import ParameterError
+from models.trajectory import STATUSES, Trajectory, atomic_write
+
+RUN_JSON, CASES_CSV, METRICS_CSV, METRICS_PARQUET = ("run.json", "cases.csv", "metrics.csv",
+                                                     "metrics.parquet")
+TRAJECTORIES_DIR = "trajectories"
+CACHE_CASES_DIR, CACHE_STUDIES_DIR = "cache/cases", "cache/studies"
+#: the files without which a folder is not a results folder
+REQUIRED_FILES = (RUN_JSON, CASES_CSV, METRICS_CSV)
+
+CASES_CSV_COLUMNS = ("case", "status", "description", "m", "L", "k", "g", "F", "f", "gamma",
+                     "load_ratio", "q1_0", "q2_0", "q1dot_0", "q2dot_0", "t_end", "dt_out",
+                     "growth_rate_measured", "growth_rate_linear", "t_fail",
+                     "flutter_load", "wall_time", "cached")
+METRICS_CSV_COLUMNS = ("case", "a", "b", "metric", "value", "unit")
+#: case status whose cache record is never reused (kept in step with crossval.cases)
+CASE_ERROR = "error"
+
+
+# -- atomic writers --------------------------------------------------------------------------
+def write_json(path: Path, obj) -> None:
+    text = json.dumps(jsonable(obj), indent=1, sort_keys=False)
+    atomic_write(Path(path), lambda fh: fh.write(text + "\n"))
+
+
+def write_npz(path: Path, arrays: dict) -> None:
+    atomic_write(Path(path), lambda fh: np.savez_compressed(fh, **arrays), mode="wb")
+
+
+def _csv_value(v):
+    if v is None:
+        return ""
+    if isinstance(v, float):
+        return repr(v) if math.isfinite(v) else ""
+    return v
+
+
+def write_csv(path: Path, columns, rows) -> None:
+    def writer(fh):
+        w = csv.DictWriter(fh, fieldnames=list(columns), lineterminator="\n",
+                           extrasaction="ignore")
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: _csv_value(r.get(k)) for k in columns})
+    atomic_write(Path(path), writer)
+
+
+def write_parquet_if_possible(path: Path, columns, rows) -> bool:
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+    except ImportError:
+        return False
+    table = pa.table({c: [r.get(c) for r in rows] for c in columns})
+    buf = io.BytesIO()
+    pq.write_table(table, buf)
+    atomic_write(Path(path), lambda fh: fh.write(buf.getvalue()), mode="wb")
+    return True
+
+
+# -- readers of single files ---------------------------------------------------------------
+def read_json(path: Path):
+    with Path(path).open() as fh:
+        return json.load(fh)
+
+
+def read_csv(path: Path) -> list[dict]:
+    with Path(path).open(newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def to_float(text) -> float:
+    """A stored CSV/JSON number as float; NaN when empty or not a number."""
+    try:
+        return float(text)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def read_record(path: Path, key: str) -> dict | None:
+    """The ``record`` of a cache file whose ``key`` equals ``key``; None if missing or stale."""
+    try:
+        data = json.loads(Path(path).read_text())
+    except (OSError, ValueError):
+        return None
+    if data.get("key") != key:
+        return None
+    return data.get("record") or {}
+
+
+def study_result(kind: str, data):
+    """A study's stored dict as its typed record (``crossval.suite.study_result_class``), or
+    the dict itself for a study that declares no result class."""
+    from crossval.suite import study_result_class
+    cls = study_result_class(kind)
+    return data if cls is None or data is None else cls.from_dict(data, f"{kind}.json")
+
+
+# -- the folder -----------------------------------------------------------------------------
+@dataclass
+class ResultsDir:
+    """Paths of a results folder and the writes ``crossval run`` makes into it."""
+
+    root: Path
+
+    @property
+    def trajectories(self) -> Path:
+        return self.root / TRAJECTORIES_DIR
+
+    def case_npz(self, name: str) -> Path:
+        return self.trajectories / f"{name}.npz"
+
+    def case_record(self, name: str) -> Path:
+        return self.root / CACHE_CASES_DIR / f"{name}.json"
+
+    def study_record(self, kind: str) -> Path:
+        return self.root / CACHE_STUDIES_DIR / f"{kind}.json"
+
+    def study_result(self, kind: str) -> Path:
+        return self.root / f"{kind}.json"
+
+    def load_case(self, name: str, key: str) -> dict | None:
+        """The cached record of case ``name`` if its key matches and its trajectories exist."""
+        rec = read_record(self.case_record(name), key)
+        if rec is None or rec.get("status") == CASE_ERROR or not self.case_npz(name).is_file():
+            return None
+        return rec
+
+    def store_case(self, name: str, key: str, payload: dict) -> None:
+        """Trajectories first, then the cache record: a record always has its arrays."""
+        write_npz(self.case_npz(name), payload["arrays"])
+        write_json(self.case_record(name), {"key": key, "record": payload["record"]})
+
+    def load_study(self, kind: str, key: str) -> dict | None:
+        """The cached record of study ``kind`` if its key matches, it finished and its file exists."""
+        rec = read_record(self.study_record(kind), key)
+        if rec is None or rec.get("status") != "ok" or not self.study_result(kind).is_file():
+            return None
+        return rec
+
+    def store_study(self, kind: str, key: str, payload: dict) -> None:
+        if payload["result"] is not None:
+            write_json(self.study_result(kind), payload["result"])
+        rec = {k: v for k, v in payload.items() if k != "result"}
+        write_json(self.study_record(kind), {"key": key, "record": rec})
+
+    def remove_stale(self, case_names, study_kinds, all_kinds) -> None:
+        """Drop our own per-case/per-study files of cases and studies no longer in the suite."""
+        keep = set(case_names)
+        for d, suffix in ((self.trajectories, ".npz"), (self.root / CACHE_CASES_DIR, ".json")):
+            if d.is_dir():
+                for p in d.glob(f"*{suffix}"):
+                    if p.name[: -len(suffix)] not in keep:
+                        p.unlink()
+        for kind in all_kinds:
+            if kind not in study_kinds and self.study_record(kind).exists():
+                self.study_record(kind).unlink()
+                if self.study_result(kind).exists():
+                    self.study_result(kind).unlink()
+
+    def write_summary(self, case_rows: list[dict], metric_rows: list[dict], run: dict) -> None:
+        """cases.csv, metrics.csv (and metrics.parquet), then run.json."""
+        write_csv(self.root / CASES_CSV, CASES_CSV_COLUMNS, case_rows)
+        write_csv(self.root / METRICS_CSV, METRICS_CSV_COLUMNS, metric_rows)
+        write_parquet_if_possible(self.root / METRICS_PARQUET, METRICS_CSV_COLUMNS, metric_rows)
+        write_json(self.root / RUN_JSON, run)
+
+
+# -- reading a finished folder ---------------------------------------------------------------
+def case_statuses(npz) -> dict[str, tuple[str, str, float | None]]:
+    """name -> (status, message, t_fail or None) of every simulator stored in an open npz,
+    in registry order."""
+    from crossval.simulators import ordered
+    out = {}
+    for s in ordered({k.split("__")[0] for k in npz.files if "__" in k}):
+        status = str(npz[f"{s}__status"]) if f"{s}__status" in npz.files else "ok"
+        msg = str(npz[f"{s}__message"]) if f"{s}__message" in npz.files else ""
+        tf = to_float(npz[f"{s}__t_fail"]) if f"{s}__t_fail" in npz.files else math.nan
+        out[s] = (status, msg, None if math.isnan(tf) else tf)
+    return out
+
+
+@dataclass
+class Results:
+    """A finished results folder as stored: run.json, the rows of cases.csv and metrics.csv
+    (``value`` as float, NaN where stored empty), the studies as typed records (None when
+    the file is absent: its name is then in ``missing``)."""
+
+    root: Path
+    run: dict
+    cases: list[dict]
+    metrics: list[dict]
+    studies: dict[str, object] = field(default_factory=dict)
+    missing: list[str] = field(default_factory=list)
+
+    @property
+    def truncation(self):
+        return self.studies.get("truncation")
+
+    @property
+    def workprecision(self):
+        return self.studies.get("workprecision")
+
+    @property
+    def case_names(self) -> list[str]:
+        return [c["case"] for c in self.cases]
+
+    def metric(self, case: str, a: str, b: str, metric: str) -> float | None:
+        """The stored value (NaN if stored empty), or None when no such row exists."""
+        if "_index" not in self.__dict__:
+            self._index = {(r["case"], r["a"], r["b"], r["metric"]): r["value"]
+                           for r in self.metrics}
+        return self._index.get((case, a, b, metric))
+
+    def case_metrics(self, case: str) -> list[dict]:
+        return [r for r in self.metrics if r["case"] == case]
+
+    def simulators(self) -> list[str]:
+        """Every simulator named in metrics.csv, in registry order."""
+        from crossval.simulators import ordered
+        return ordered({r["a"] for r in self.metrics} | {r["b"] for r in self.metrics})
+
+    def _npz(self, case: str):
+        path = self.root / TRAJECTORIES_DIR / f"{case}.npz"
+        return np.load(path, allow_pickle=False) if path.is_file() else None
+
+    def statuses(self, case: str) -> dict[str, tuple[str, str, float | None]]:
+        """name -> (status as stored: ok | diverged | failed | error, message, t_fail or None)."""
+        z = self._npz(case)
+        if z is None:
+            return {}
+        with z:
+            return case_statuses(z)
+
+    def trajectories(self, case: str) -> dict[str, Trajectory]:
+        """name -> Trajectory from ``trajectories/<case>.npz`` for every simulator that stored
+        at least two samples (a simulator that raised stores none)."""
+        z = self._npz(case)
+        if z is None:
+            return {}
+        out = {}
+        with z:
+            for s, (status, msg, tf) in case_statuses(z).items():
+                if f"{s}__t" not in z.files or f"{s}__y" not in z.files:
+                    continue
+                t = np.asarray(z[f"{s}__t"], dtype=float)
+                if len(t) < 2:
+                    continue
+                y = np.asarray(z[f"{s}__y"], dtype=float).reshape(-1, 4)
+                out[s] = Trajectory(t=t, q=y[:, :2], qdot=y[:, 2:], source=s,
+                                    status=status if status in STATUSES else "failed",
+                                    message=msg, t_fail=tf)
+        return out
+
+
+def read_metrics(root: Path) -> list[dict]:
+    """metrics.csv rows with ``value`` as float (NaN where stored empty)."""
+    rows = read_csv(Path(root) / METRICS_CSV)
+    for r in rows:
+        r["value"] = to_float(r.get("value"))
+    return rows
+
+
+def load_results(results_dir) -> Results:
+    """Read a results folder; ``ParameterError`` if it is not one, ``StoredFileError``
+    (``crossval.validate``) if a file does not parse or lacks its keys, columns or array
+    shapes, ``RecordError`` if a study file does not have its declared fields."""
+    from crossval.suite import STUDIES
+    root = Path(results_dir)
+    if not root.is_dir():
+        raise ParameterError("results_dir", str(root), "must be a results directory written by "
+                             "`crossval run` (with run.json, cases.csv, metrics.csv)")
+    for name in REQUIRED_FILES:
+        if not (root / name).is_file():
+            raise ParameterError("results_dir", str(root),
+                                 f"must hold {name} (written by `crossval run`)")
+    from crossval.validate import check_results_dir
+    check_results_dir(root)  # every file parses, with its keys, columns and array shapes
+    missing, studies = [], {}
+    for kind in STUDIES:
+        p = root / f"{kind}.json"
+        studies[kind] = study_result(kind, read_json(p)) if p.is_file() else None
+        if studies[kind] is None:
+            missing.append(p.name)
+    return Results(root=root, run=read_json(root / RUN_JSON), cases=read_csv(root / CASES_CSV),
+                   metrics=read_metrics(root), studies=studies, missing=missing)

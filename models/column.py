@@ -412,3 +412,16 @@ def mechanical_energy(params: ColumnParams, y) -> np.ndarray:
     U = 0.5 * p.k * (q1**2 + (q2 - q1) ** 2)
     Vg = p.m * p.g * p.L * (3 * np.cos(q1) + np.cos(q2))
     return T + U + Vg
+
+
+def chain_positions(q, L: float) -> np.ndarray:
+    """Joints 1..N of a chain of absolute angles q (N,): r_j = L sum_{i<=j} (sin q_i, cos q_i)
+    (y up; joint 0 = A at the origin), shape (N, 2). For N = 2: (B, C) of ``node_positions``."""
+    q = np.asarray(q, dtype=float)
+    return L * np.cumsum(np.stack([np.sin(q), np.cos(q)], axis=-1), axis=0)
+
+
+def chain_velocities(q, qdot, L: float) -> np.ndarray:
+    """Velocities of joints 1..N, v_j = L sum_{i<=j} q_i' (cos q_i, -sin q_i), shape (N, 2)."""
+    q, w = np.asarray(q, dtype=float), np.asarray(qdot, dtype=float)
+    return L * np.cumsum(w[:, None] * np.stack([np.cos(q), -np.sin(q)], axis=-1), axis=0)

@@ -109,6 +109,62 @@ class StepRecorder:
         self._raw[k] = self._raw[k][:4] + (float(a[self._i]), float(a[self._j]))
 
 
+class ChainStepRecorder(StepRecorder):
+    """``StepRecorder`` for a chain of N links: q = T y[index] with an N x N map T (the
+    two-bar recorder keeps its unrolled 2 x 2 arithmetic; this one works on arrays)."""
+
+    def __init__(self, mbs, index, T, max_angle: float, accelerations: bool = False,
+                 budget=None):
+        self._data = mbs.systemData
+        self.budget = budget
+        self._idx = np.asarray(index, dtype=int)
+        self.n = len(self._idx)
+        self.T = np.asarray(T, dtype=float).reshape(self.n, self.n)
+        self.max_angle = max_angle
+        self.accelerations = accelerations
+        self.t: list[float] = []
+        self._raw: list[np.ndarray] = []
+        self.t_fail: float | None = None
+        self.reason = ""
+
+    def __call__(self, mbs, t: float) -> bool:
+        if self.t and t <= self.t[-1]:
+            return True
+        d = self._data
+        y = np.asarray(d.GetODE2Coordinates())[self._idx]
+        v = np.asarray(d.GetODE2Coordinates_t())[self._idx]
+        reason = bad_state_reason(np.concatenate([self.T @ y, self.T @ v]), self.max_angle)
+        if reason:
+            self.t_fail, self.reason = float(t), reason
+            return False
+        row = [y, v]
+        if self.accelerations:
+            row.append(np.asarray(d.GetODE2Coordinates_tt())[self._idx])
+        self._raw.append(np.concatenate(row))
+        self.t.append(float(t))
+        if self.budget is not None and self.budget.spent(t):
+            return False
+        return True
+
+    def arrays(self):
+        n, k = len(self.t), self.n
+        raw = np.asarray(self._raw, dtype=float).reshape(n, (3 if self.accelerations else 2) * k)
+        q, qdot = raw[:, :k] @ self.T.T, raw[:, k:2 * k] @ self.T.T
+        qddot = raw[:, 2 * k:] @ self.T.T if self.accelerations else None
+        return np.asarray(self.t, dtype=float), q, qdot, qddot
+
+    def set_acceleration(self, k: int, accel_exudyn) -> None:
+        a = np.asarray(accel_exudyn, dtype=float)[self._idx]
+        self._raw[k] = np.concatenate([self._raw[k][:2 * self.n], a])
+
+
+def step_recorder(mbs, index, T, max_angle: float, accelerations: bool = False,
+                  budget=None) -> StepRecorder:
+    """The two-bar ``StepRecorder`` for 2 coordinates, ``ChainStepRecorder`` otherwise."""
+    cls = StepRecorder if len(index) == 2 else ChainStepRecorder
+    return cls(mbs, index, T, max_angle, accelerations, budget)
+
+
 def run_exudyn(solve: Callable[[], bool]) -> tuple[bool, str]:
     """Call ``solve()`` (an Exudyn solver run); return (success, message) instead of raising."""
     try:

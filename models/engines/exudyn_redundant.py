@@ -81,9 +81,9 @@ from exudyn.itemInterface import (LoadForceVector, LoadMassProportional, MarkerB
                                   NodePointGround, NodeRigidBody2D, ObjectConnectorCoordinateSpringDamper,
                                   ObjectGround, ObjectJointRevolute2D, ObjectRigidBody2D)
 
-from models.column import ColumnParams, ColumnState, follower_direction, node_positions, \
-    node_velocities
-from models.engines._exudyn_common import (StepRecorder, check_max_steps, finish_trajectory,
+from models.column import (ColumnParams, ColumnState, chain_positions, chain_velocities,
+                           follower_direction, node_positions, node_velocities)
+from models.engines._exudyn_common import (check_max_steps, finish_trajectory, step_recorder,
                                            quiet_exudyn, quiet_simulation_settings, run_exudyn)
 from models.engines.base import Engine, Floor
 from models.settings import Budget, RunSettings
@@ -94,70 +94,88 @@ _THETA_AB, _THETA_BC = 2, 5
 
 
 class RedundantModel:
-    """The Exudyn system of the column in ``state`` (built and assembled)."""
+    """The Exudyn system of the column in ``state`` (built and assembled).
+
+    A chain of N = params.N links is the same build repeated: one point-mass body per link at
+    its far joint (2m inside, m at the tip), a revolute joint at each joint, a coordinate
+    spring-damper on each relative rotation (k, c1 at A, c2 inside), self-weight on every
+    body and the follower on the last. For N = 2 the items are created in the same order
+    as the two-bar build always did (same item numbers, same results bit for bit).
+    """
 
     def __init__(self, params: ColumnParams, state: ColumnState, tip_load: str):
         quiet_exudyn()
         p = params
-        q1, q2 = state.q
-        w1, w2 = state.qdot
-        _, B, C = node_positions(q1, q2, p.L)
-        vB, vC = node_velocities(q1, q2, w1, w2, p.L)
+        n = p.N
+        if n == 2:
+            q1, q2 = state.q
+            w1, w2 = state.qdot
+            _, B, C = node_positions(q1, q2, p.L)
+            vB, vC = node_velocities(q1, q2, w1, w2, p.L)
+            pos, vel = (B, C), (vB, vC)
+        else:
+            pos, vel = chain_positions(state.q, p.L), chain_velocities(state.q, state.qdot, p.L)
         self.SC = exu.SystemContainer()
         mbs = self.mbs = self.SC.AddSystem()
 
         ground = mbs.AddObject(ObjectGround())
         ground_node = mbs.AddNode(NodePointGround())
         # theta = -q (Exudyn counter-clockwise, paper clockwise from the vertical)
-        self.node_AB = mbs.AddNode(NodeRigidBody2D(
-            referenceCoordinates=[0.0, 0.0, 0.0], initialCoordinates=[B[0], B[1], -q1],
-            initialVelocities=[vB[0], vB[1], -w1]))
-        self.node_BC = mbs.AddNode(NodeRigidBody2D(
-            referenceCoordinates=[0.0, 0.0, 0.0], initialCoordinates=[C[0], C[1], -q2],
-            initialVelocities=[vC[0], vC[1], -w2]))
-        body_AB = mbs.AddObject(ObjectRigidBody2D(mass=2.0 * p.m, inertia=0.0,
-                                                  nodeNumber=self.node_AB))
-        body_BC = mbs.AddObject(ObjectRigidBody2D(mass=p.m, inertia=0.0, nodeNumber=self.node_BC))
+        self.nodes = [mbs.AddNode(NodeRigidBody2D(
+            referenceCoordinates=[0.0, 0.0, 0.0], initialCoordinates=[r[0], r[1], -qa],
+            initialVelocities=[v[0], v[1], -wa]))
+            for r, v, qa, wa in zip(pos, vel, state.q, state.qdot)]
+        masses = [2.0 * p.m] * (n - 1) + [p.m]
+        bodies = [mbs.AddObject(ObjectRigidBody2D(mass=mass, inertia=0.0, nodeNumber=node))
+                  for mass, node in zip(masses, self.nodes)]
+        self.node_AB, self.node_BC = self.nodes[-2], self.nodes[-1]   # two-bar names: the last two
 
-        # revolute joints at A (ground - AB) and at B (AB - BC)
-        mA_ground = mbs.AddMarker(MarkerBodyPosition(bodyNumber=ground, localPosition=[0.0, 0.0, 0.0]))
-        mA_AB = mbs.AddMarker(MarkerBodyPosition(bodyNumber=body_AB, localPosition=[0.0, -p.L, 0.0]))
-        mB_AB = mbs.AddMarker(MarkerBodyPosition(bodyNumber=body_AB, localPosition=[0.0, 0.0, 0.0]))
-        mB_BC = mbs.AddMarker(MarkerBodyPosition(bodyNumber=body_BC, localPosition=[0.0, -p.L, 0.0]))
-        mbs.AddObject(ObjectJointRevolute2D(markerNumbers=[mA_ground, mA_AB]))
-        mbs.AddObject(ObjectJointRevolute2D(markerNumbers=[mB_AB, mB_BC]))
+        # revolute joints at A (ground - AB), at B (AB - BC), ...: markers of each joint
+        # (parent end, child root), then the joints
+        pairs = []
+        for a, body in enumerate(bodies):
+            parent = (mbs.AddMarker(MarkerBodyPosition(bodyNumber=ground, localPosition=[0.0, 0.0, 0.0]))
+                      if a == 0 else
+                      mbs.AddMarker(MarkerBodyPosition(bodyNumber=bodies[a - 1], localPosition=[0.0, 0.0, 0.0])))
+            child = mbs.AddMarker(MarkerBodyPosition(bodyNumber=body, localPosition=[0.0, -p.L, 0.0]))
+            pairs.append([parent, child])
+        for pair in pairs:
+            mbs.AddObject(ObjectJointRevolute2D(markerNumbers=pair))
 
-        # linear torsional springs on the rotation coordinates: A absolute, B relative
-        c_ground = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=ground_node, coordinate=0))
-        c_AB = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=self.node_AB, coordinate=2))
-        c_BC = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=self.node_BC, coordinate=2))
+        # linear torsional springs on the rotation coordinates: A absolute, the others relative
+        coords = [mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=ground_node, coordinate=0))]
+        coords += [mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=node, coordinate=2))
+                   for node in self.nodes]
         # the joint dampers c1, c2 are the same connectors' own linear damping on the same
         # coordinate differences (dissipation c1/2 theta_AB'^2 + c2/2 (theta_BC' - theta_AB')^2,
         # theta = -q: the Rayleigh D of the models); implicit, inside the Newmark step
-        mbs.AddObject(ObjectConnectorCoordinateSpringDamper(markerNumbers=[c_ground, c_AB],
-                                                            stiffness=p.k, damping=p.c1, offset=0.0))
-        mbs.AddObject(ObjectConnectorCoordinateSpringDamper(markerNumbers=[c_AB, c_BC],
-                                                            stiffness=p.k, damping=p.c2, offset=0.0))
+        for a in range(n):
+            mbs.AddObject(ObjectConnectorCoordinateSpringDamper(
+                markerNumbers=[coords[a], coords[a + 1]], stiffness=p.k,
+                damping=p.c1 if a == 0 else p.c2, offset=0.0))
 
         # self-weight, y up
-        for body in (body_AB, body_BC):
+        for body in bodies:
             mbs.AddLoad(LoadMassProportional(markerNumber=mbs.AddMarker(MarkerBodyMass(bodyNumber=body)),
                                              loadVector=[0.0, -p.g, 0.0]))
 
-        # tip load at C: follower = body-fixed (0, -F) in BC's frame (C -> B)
-        self.marker_C = mbs.AddMarker(MarkerBodyRigid(bodyNumber=body_BC, localPosition=[0.0, 0.0, 0.0]))
+        # tip load at C: follower = body-fixed (0, -F) in the last bar's frame (C -> B)
+        self.marker_C = mbs.AddMarker(MarkerBodyRigid(bodyNumber=bodies[-1], localPosition=[0.0, 0.0, 0.0]))
         if tip_load == "follower":
             vec, body_fixed = [0.0, -p.F, 0.0], True
         else:
-            d = follower_direction(q2)           # C->B of the initial configuration, kept fixed
+            d = follower_direction(state.q[-1])  # C->B of the initial configuration, kept fixed
             vec, body_fixed = [p.F * d[0], p.F * d[1], 0.0], False
         self.tip_load = mbs.AddLoad(LoadForceVector(markerNumber=self.marker_C, loadVector=vec,
                                                     bodyFixed=body_fixed))
         mbs.Assemble()
         self.ode2_BC = mbs.systemData.GetNodeLTGODE2(self.node_BC)
+        if n != 2:  # a chain: the class data below describe the two-bar column
+            self.ANGLE_INDEX = tuple(3 * a + 2 for a in range(n))
+            self.TO_PAPER = -np.eye(n)
 
     def positions_BC(self) -> tuple[np.ndarray, np.ndarray]:
-        """Exudyn's current positions of B and C (the two bodies' reference points)."""
+        """Exudyn's current positions of B and C (the last two bodies' reference points)."""
         return tuple(np.asarray(self.mbs.GetNodeOutput(n, exu.OutputVariableType.Position))[:2]
                      for n in (self.node_AB, self.node_BC))
 
@@ -167,7 +185,8 @@ class RedundantModel:
 
     @classmethod
     def to_paper(cls, q_exu, v_exu, a_exu):
-        """Exudyn ODE2 coordinates, velocities, accelerations -> paper angles and rates."""
+        """Exudyn ODE2 coordinates, velocities, accelerations -> paper angles and rates
+        (the two-bar column)."""
         i = list(cls.ANGLE_INDEX)
         return tuple(cls.TO_PAPER @ np.asarray(x)[i] for x in (q_exu, v_exu, a_exu))
 
@@ -198,6 +217,8 @@ class ExudynRedundantColumn(Engine):
     #: step's truncation error at every dt of the study
     NEWTON_RTOL, NEWTON_ATOL = 1e-10, 1e-10
     MAX_STEPS = 100_000_000
+    #: chains of up to this many links (one rigid body and revolute joint per link)
+    max_links = 256
 
     def simulation_settings(self, t_end: float, dt: float) -> "exu.SimulationSettings":
         """The Exudyn settings of a run (exposed so tests can read the scheme back)."""
@@ -228,7 +249,7 @@ class ExudynRedundantColumn(Engine):
         mbs = model.mbs
         # fixed step: the step count is known (check_max_steps); only the optional
         # wall-clock budget applies
-        rec = StepRecorder(mbs, model.ANGLE_INDEX, model.TO_PAPER, settings.max_angle,
+        rec = step_recorder(mbs, model.ANGLE_INDEX, model.TO_PAPER, settings.max_angle,
                            budget=Budget.of(settings, max_steps=2**62))
         mbs.SetPostStepUserFunction(rec)
 

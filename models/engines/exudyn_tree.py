@@ -90,7 +90,7 @@ from exudyn.itemInterface import (LoadForceVector, MarkerKinematicTreeRigid, Nod
                                   ObjectKinematicTree)
 
 from models.column import ColumnParams, ColumnState, ParameterError, follower_direction
-from models.engines._exudyn_common import (StepRecorder, check_max_steps, finish_trajectory,
+from models.engines._exudyn_common import (check_max_steps, finish_trajectory, step_recorder,
                                            quiet_exudyn, quiet_simulation_settings, run_exudyn)
 from models.engines.base import Engine, Floor
 from models.settings import Budget, RunSettings
@@ -101,43 +101,60 @@ T_JOINT_TO_PAPER = np.array([[-1.0, 0.0], [-1.0, -1.0]])
 T_PAPER_TO_JOINT = np.linalg.inv(T_JOINT_TO_PAPER)
 
 
+def joint_to_paper(n_links: int) -> np.ndarray:
+    """q = T theta for a chain of N links: q_a = -(theta_1 + ... + theta_a), shape (N, N)
+    (N = 2: ``T_JOINT_TO_PAPER``)."""
+    return T_JOINT_TO_PAPER.copy() if n_links == 2 else -np.tril(np.ones((n_links, n_links)))
+
+
+def paper_to_joint(n_links: int) -> np.ndarray:
+    """Inverse of ``joint_to_paper`` (N = 2: ``T_PAPER_TO_JOINT``)."""
+    return T_PAPER_TO_JOINT if n_links == 2 else np.linalg.inv(joint_to_paper(n_links))
+
+
 class TreeModel:
     """The Exudyn kinematic tree of the column in ``state`` (built and assembled)."""
 
     def __init__(self, params: ColumnParams, state: ColumnState, tip_load: str):
         quiet_exudyn()
         p = params
-        theta0 = T_PAPER_TO_JOINT @ np.asarray(state.q)
-        omega0 = T_PAPER_TO_JOINT @ np.asarray(state.qdot)
+        n = p.N
+        if n != 2:  # a chain: the class data below describe the two-bar column
+            self.TO_PAPER = joint_to_paper(n)
+            self.ANGLE_INDEX = tuple(range(n))
+        to_joint = paper_to_joint(n)
+        theta0 = to_joint @ np.asarray(state.q)
+        omega0 = to_joint @ np.asarray(state.qdot)
         self.SC = exu.SystemContainer()
         mbs = self.mbs = self.SC.AddSystem()
         self.node = mbs.AddNode(NodeGenericODE2(
-            numberOfODE2Coordinates=2, referenceCoordinates=[0.0, 0.0],
+            numberOfODE2Coordinates=n, referenceCoordinates=[0.0] * n,
             initialCoordinates=list(theta0), initialCoordinates_t=list(omega0)))
         zero_inertia = np.zeros((3, 3))
         self.tree = mbs.AddObject(ObjectKinematicTree(
             nodeNumber=self.node,
             gravity=[0.0, -p.g, 0.0],
-            jointTypes=[exu.JointType.RevoluteZ, exu.JointType.RevoluteZ],
-            linkParents=[-1, 0],
-            jointTransformations=exu.Matrix3DList([np.eye(3), np.eye(3)]),
-            jointOffsets=exu.Vector3DList([[0.0, 0.0, 0.0], [0.0, p.L, 0.0]]),   # A, then B on AB
-            linkInertiasCOM=exu.Matrix3DList([zero_inertia, zero_inertia]),
-            linkCOMs=exu.Vector3DList([[0.0, p.L, 0.0], [0.0, p.L, 0.0]]),       # masses at B, C
-            linkMasses=[2.0 * p.m, p.m],
-            jointForceVector=[0.0, 0.0],
-            jointPositionOffsetVector=[0.0, 0.0],
-            jointVelocityOffsetVector=[0.0, 0.0],
-            jointPControlVector=[p.k, p.k],                                      # springs k
-            jointDControlVector=[p.c1, p.c2]))                                   # dampers
+            jointTypes=[exu.JointType.RevoluteZ] * n,
+            linkParents=list(range(-1, n - 1)),
+            jointTransformations=exu.Matrix3DList([np.eye(3)] * n),
+            # A, then every joint at the tip of its parent link (B on AB, ...)
+            jointOffsets=exu.Vector3DList([[0.0, 0.0, 0.0]] + [[0.0, p.L, 0.0]] * (n - 1)),
+            linkInertiasCOM=exu.Matrix3DList([zero_inertia] * n),
+            linkCOMs=exu.Vector3DList([[0.0, p.L, 0.0]] * n),                   # masses at the tips
+            linkMasses=[2.0 * p.m] * (n - 1) + [p.m],                           # 2m inside, m at C
+            jointForceVector=[0.0] * n,
+            jointPositionOffsetVector=[0.0] * n,
+            jointVelocityOffsetVector=[0.0] * n,
+            jointPControlVector=[p.k] * n,                                       # springs k
+            jointDControlVector=[p.c1] + [p.c2] * (n - 1)))                      # dampers
         self.marker_B = mbs.AddMarker(MarkerKinematicTreeRigid(
-            objectNumber=self.tree, linkNumber=0, localPosition=[0.0, p.L, 0.0]))
+            objectNumber=self.tree, linkNumber=n - 2, localPosition=[0.0, p.L, 0.0]))
         self.marker_C = mbs.AddMarker(MarkerKinematicTreeRigid(
-            objectNumber=self.tree, linkNumber=1, localPosition=[0.0, p.L, 0.0]))
+            objectNumber=self.tree, linkNumber=n - 1, localPosition=[0.0, p.L, 0.0]))
         if tip_load == "follower":
             vec, body_fixed = [0.0, -p.F, 0.0], True
         else:
-            d = follower_direction(state.q[1])
+            d = follower_direction(state.q[-1])
             vec, body_fixed = [p.F * d[0], p.F * d[1], 0.0], False
         self.tip_load = mbs.AddLoad(LoadForceVector(markerNumber=self.marker_C, loadVector=vec,
                                                     bodyFixed=body_fixed))
@@ -183,6 +200,8 @@ class ExudynTreeColumn(Engine):
     MIN_RTOL = 1e-14
     MIN_STEP = 1e-12
     MAX_STEPS = 10_000_000
+    #: chains of up to this many links (one RevoluteZ joint per link of the tree)
+    max_links = 256
 
     def check_settings(self, settings: RunSettings) -> RunSettings:
         settings = self.resolve(settings)
@@ -222,7 +241,7 @@ class ExudynTreeColumn(Engine):
         model = TreeModel(params, state0, self.tip_load)
         mbs = model.mbs
         ss = self.simulation_settings(settings.t_end, rtol, atol, params.time_scale)
-        rec = StepRecorder(mbs, model.ANGLE_INDEX, model.TO_PAPER, settings.max_angle,
+        rec = step_recorder(mbs, model.ANGLE_INDEX, model.TO_PAPER, settings.max_angle,
                            accelerations=True, budget=Budget.of(settings))
         mbs.SetPostStepUserFunction(rec)
         info = {"engine": self.name, "solver": "DOPRI5", "order": self.order,
@@ -238,8 +257,9 @@ class ExudynTreeColumn(Engine):
             rec.set_acceleration(0, alpha0)
         t_steps, q, qdot, qddot = rec.arrays()
         info["accepted_steps"] = max(len(t_steps) - 1, 0)
-        theta_max = max(float(np.max(np.abs(q @ T_PAPER_TO_JOINT.T), initial=0.0)),
-                        float(np.max(np.abs(qdot @ T_PAPER_TO_JOINT.T), initial=0.0)))
+        to_joint = paper_to_joint(params.N)
+        theta_max = max(float(np.max(np.abs(q @ to_joint.T), initial=0.0)),
+                        float(np.max(np.abs(qdot @ to_joint.T), initial=0.0)))
         grid = settings.output_grid()
         if grid is not None and len(t_steps) >= 2:
             grid = grid[grid <= t_steps[-1] * (1 + 1e-14)]

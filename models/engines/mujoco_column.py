@@ -106,10 +106,13 @@ class Link:
 
 def link_table(params: ColumnParams) -> list[Link]:
     """The links of the column from A upwards: AB (2m at B, spring k and damper c1 at A), BC
-    (m at C, spring k and damper c2 at B, both on the relative angle q2 - q1). The one place
+    (m at C, spring k and damper c2 at B, both on the relative angle q2 - q1). For a chain of
+    N = params.N links: 2m at every interior joint, m at the tip, springs k on every relative
+    angle, c1 at A and c2 at every interior joint (reference/models/chain.py). The one place
     the MuJoCo and Pinocchio builds read the column's per-link data."""
-    return [Link(params.L, 2.0 * params.m, params.k, params.c1),
-            Link(params.L, params.m, params.k, params.c2)]
+    n = params.N
+    return [Link(params.L, (2.0 if i < n - 1 else 1.0) * params.m, params.k,
+                 params.c1 if i == 0 else params.c2) for i in range(n)]
 
 
 def joint_to_absolute(theta, theta_dot):
@@ -201,7 +204,7 @@ class MujocoColumnBuild:
         if use_motor:
             self.data.ctrl[0] = params.F
         self.set_state(state)
-        self.dead_force = plane_to_world(params.F * np.asarray(follower_direction(state.q[1])))
+        self.dead_force = plane_to_world(params.F * np.asarray(follower_direction(state.q[-1])))
         self.apply_world_load()
 
     def set_state(self, state: ColumnState) -> None:
@@ -211,7 +214,7 @@ class MujocoColumnBuild:
         mujoco.mj_forward(self.model, self.data)
 
     def absolute_state(self) -> np.ndarray:
-        """[q1, q2, q1dot, q2dot] from MuJoCo's qpos, qvel."""
+        """[q1..qN, q1dot..qNdot] from MuJoCo's qpos, qvel."""
         q, qd = joint_to_absolute(self.data.qpos, self.data.qvel)
         return np.concatenate([q, qd])
 
@@ -220,7 +223,7 @@ class MujocoColumnBuild:
         ``mj_step`` the stored ``xpos`` belong to the start of the step just taken)."""
         mujoco.mj_kinematics(self.model, self.data)
         C = self.data.site_xpos[self.tip_site]
-        B = self.data.xpos[self.tip_body]       # body origin of link 2 = B
+        B = self.data.xpos[self.tip_body]       # body origin of the last link = B (its root joint)
         d = B - C
         return self.params.F * d / np.linalg.norm(d)
 
@@ -273,6 +276,8 @@ class MujocoColumn(Engine):
     study_ladder = (1e-2, 5e-3, 2.5e-3, 1e-3, 5e-4)
     ladders = {"RK4": (4e-3, 2e-3, 1e-3, 5e-4), "Euler": (4e-4, 2e-4, 1e-4),
                "implicit": (4e-4, 2e-4, 1e-4), "implicitfast": (4e-4, 2e-4, 1e-4)}
+    #: chains of up to this many links (one MJCF body and hinge per link, link_table)
+    max_links = 256
 
     def __init__(self, tip_load: str = "follower", integrator: str | None = None,
                  follower_path: str = "actuator"):
@@ -305,7 +310,8 @@ class MujocoColumn(Engine):
         info = {"engine": self.name, "integrator": self.integrator, "order": self.order,
                 "tip_load": self.tip_load, "follower_path": self.follower_path,
                 "inertia": inertia, **settings.as_dict()}
-        Y = np.empty((n, 4))
+        n_links = params.N
+        Y = np.empty((n, 2 * n_links))
         status, message, t_fail, filled = OK, "", None, 0
         start = time.perf_counter()
         try:
@@ -319,7 +325,7 @@ class MujocoColumn(Engine):
                 if not np.all(np.isfinite(y)):
                     status, t_fail, message = DIVERGED, float(grid[i]), f"non-finite state at t = {grid[i]:.6g} s"
                     break
-                if abs(y[0]) > max_angle or abs(y[1]) > max_angle:
+                if np.max(np.abs(y[:n_links])) > max_angle:
                     status, t_fail = DIVERGED, float(grid[i])
                     message = f"angle beyond the bound |q| <= {max_angle:g} rad at t = {grid[i]:.6g} s"
                     break
@@ -335,7 +341,7 @@ class MujocoColumn(Engine):
             status = FAILED
             t_fail = float(grid[filled - 1]) if filled else 0.0
             message = f"MuJoCo error after t = {t_fail:.6g} s: {exc}"
-        return Trajectory(t=grid[:filled], q=Y[:filled, :2], qdot=Y[:filled, 2:],
+        return Trajectory(t=grid[:filled], q=Y[:filled, :n_links], qdot=Y[:filled, n_links:],
                           source=self.name, settings=info, status=status, message=message,
                           t_fail=t_fail, wall_time=time.perf_counter() - start)
 

@@ -83,8 +83,8 @@ class PinocchioColumnBuild:
         if tip_load == "follower":
             self.local_force = np.array([0.0, 0.0, -params.F])   # body frame: along C->B
         else:
-            q0 = (state0 or ColumnState(q=(0.0, 0.0))).q
-            d = follower_direction(q0[1])
+            q0 = (state0 or ColumnState(q=(0.0,) * params.N)).q
+            d = follower_direction(q0[-1])
             self.world_force = params.F * np.array([d[0], 0.0, d[1]])
         self.fext = [pin.Force.Zero() for _ in range(model.njoints)]
         self._set_tip_force(self.local_force if tip_load == "follower" else None)
@@ -104,7 +104,7 @@ class PinocchioColumnBuild:
         return pin.aba(self.model, self.data, theta, omega, tau, self.fext)
 
     def rhs(self, t, y):
-        """y = [q1, q2, q1', q2'] (absolute) -> y'."""
+        """y = [q1..qN, q1'..qN'] (absolute) -> y'."""
         y = np.asarray(y, dtype=float)
         n = len(self.links)
         theta, omega = np.diff(y[:n], prepend=0.0), np.diff(y[n:], prepend=0.0)
@@ -156,6 +156,8 @@ class PinocchioColumn(Engine):
     study_ladder = (1e-4, 1e-6, 1e-8, 1e-10, 1e-12)
     ladders = {"DOP853": (1e-6, 1e-7, 1e-8, 1e-9), "RK45": (1e-6, 1e-7, 1e-8, 1e-9),
                "RK4": (1e-2, 5e-3, 2.5e-3)}
+    #: chains of up to this many links (one RY joint and body per link, link_table)
+    max_links = 256
     #: atol = ATOL_PER_RTOL x rtol unless set (the angles are O(0.1) rad)
     ATOL_PER_RTOL = 1e-2
 

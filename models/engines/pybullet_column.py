@@ -150,14 +150,20 @@ def world_to_plane(v) -> np.ndarray:
 
 
 def joint_to_absolute(theta, theta_dot):
-    """PyBullet joint angles/rates -> the paper's absolute ones: q1 = th1, q2 = th1 + th2."""
+    """PyBullet joint angles/rates -> the paper's absolute ones: q1 = th1, q2 = th1 + th2
+    (a chain: the cumulative sums)."""
+    if len(theta) != 2:
+        return tuple(np.cumsum(theta)), tuple(np.cumsum(theta_dot))
     q = (theta[0], theta[0] + theta[1])
     qdot = (theta_dot[0], theta_dot[0] + theta_dot[1])
     return q, qdot
 
 
 def absolute_to_joint(q, qdot):
-    """Inverse of ``joint_to_absolute``: th1 = q1, th2 = q2 - q1 (the relative angle at B)."""
+    """Inverse of ``joint_to_absolute``: th1 = q1, th2 = q2 - q1 (the relative angle at B;
+    a chain: the differences q_i - q_{i-1})."""
+    if len(q) != 2:
+        return tuple(np.diff(q, prepend=0.0)), tuple(np.diff(qdot, prepend=0.0))
     return (q[0], q[1] - q[0]), (qdot[0], qdot[1] - qdot[0])
 
 
@@ -192,6 +198,11 @@ class PyBulletColumnBuild:
                  tip_load: str = "follower"):
         self.params = params
         self.tip_load_kind = tip_load
+        n = params.N
+        #: PyBullet link = joint indices of the chain (JOINTS for the two-bar column) and the
+        #: last two links, whose centres of mass are B and C (the follower's direction)
+        self.joints = JOINTS if n == 2 else tuple(range(n))
+        self.link_B, self.link_C = (LINK_AB, LINK_BC) if n == 2 else (n - 2, n - 1)
         self.client = p.connect(p.DIRECT)
         if self.client < 0:
             raise p.error("pybullet.connect(DIRECT) failed")
@@ -212,18 +223,19 @@ class PyBulletColumnBuild:
         p.setGravity(0.0, 0.0, -P.g, physicsClientId=cid)
         # link frames at the joints (A, then B); linkPositions are relative to the parent
         # link frame, inertial frames (centres of mass) a bar length L up each link frame
+        n = P.N   # a chain of N links: the same link repeated, 2m inside, m at the tip
         body = p.createMultiBody(
             baseMass=0.0, baseCollisionShapeIndex=-1, baseVisualShapeIndex=-1,
             basePosition=[0.0, 0.0, 0.0], baseOrientation=[0.0, 0.0, 0.0, 1.0],
-            linkMasses=[2.0 * P.m, P.m],
-            linkCollisionShapeIndices=[-1, -1], linkVisualShapeIndices=[-1, -1],
-            linkPositions=[[0.0, 0.0, 0.0], [0.0, 0.0, P.L]],
-            linkOrientations=[[0.0, 0.0, 0.0, 1.0]] * 2,
-            linkInertialFramePositions=[[0.0, 0.0, P.L], [0.0, 0.0, P.L]],
-            linkInertialFrameOrientations=[[0.0, 0.0, 0.0, 1.0]] * 2,
-            linkParentIndices=[0, 1],  # 0 = the base, 1 = link 0
-            linkJointTypes=[p.JOINT_REVOLUTE] * 2,
-            linkJointAxis=[list(JOINT_AXIS)] * 2,
+            linkMasses=[2.0 * P.m] * (n - 1) + [P.m],
+            linkCollisionShapeIndices=[-1] * n, linkVisualShapeIndices=[-1] * n,
+            linkPositions=[[0.0, 0.0, 0.0]] + [[0.0, 0.0, P.L]] * (n - 1),
+            linkOrientations=[[0.0, 0.0, 0.0, 1.0]] * n,
+            linkInertialFramePositions=[[0.0, 0.0, P.L]] * n,
+            linkInertialFrameOrientations=[[0.0, 0.0, 0.0, 1.0]] * n,
+            linkParentIndices=list(range(n)),  # 0 = the base, i = link i - 1
+            linkJointTypes=[p.JOINT_REVOLUTE] * n,
+            linkJointAxis=[list(JOINT_AXIS)] * n,
             useMaximalCoordinates=False,
             physicsClientId=cid)
         if body < 0:
@@ -233,10 +245,11 @@ class PyBulletColumnBuild:
                          maxJointVelocity=MAX_JOINT_VELOCITY,
                          activationState=p.ACTIVATION_STATE_DISABLE_SLEEPING,
                          physicsClientId=cid)
-        for j, c in zip(JOINTS, (P.c1, P.c2)):   # joint dampers (0 unless the column has them)
+        dampers = (P.c1,) + (P.c2,) * (n - 1)
+        for j, c in zip(self.joints, dampers):   # joint dampers (0 unless the column has them)
             p.changeDynamics(body, j, jointDamping=c, physicsClientId=cid)
-        p.setJointMotorControlArray(body, list(JOINTS), p.VELOCITY_CONTROL,
-                                    targetVelocities=[0.0, 0.0], forces=[0.0, 0.0],
+        p.setJointMotorControlArray(body, list(self.joints), p.VELOCITY_CONTROL,
+                                    targetVelocities=[0.0] * n, forces=[0.0] * n,
                                     physicsClientId=cid)
         return body
 
@@ -257,13 +270,15 @@ class PyBulletColumnBuild:
     # -- state ---------------------------------------------------------------------
     def set_state(self, state: ColumnState) -> None:
         theta, theta_dot = absolute_to_joint(state.q, state.qdot)
-        for j in JOINTS:
+        for j in self.joints:
             p.resetJointState(self.body, j, theta[j], theta_dot[j], physicsClientId=self.client)
 
     def joint_state(self):
-        """(theta, theta_dot) of the two joints as PyBullet reports them."""
-        js = p.getJointStates(self.body, list(JOINTS), physicsClientId=self.client)
-        return (js[0][0], js[1][0]), (js[0][1], js[1][1])
+        """(theta, theta_dot) of the joints as PyBullet reports them."""
+        js = p.getJointStates(self.body, list(self.joints), physicsClientId=self.client)
+        if len(js) == 2:
+            return (js[0][0], js[1][0]), (js[0][1], js[1][1])
+        return tuple(s[0] for s in js), tuple(s[1] for s in js)
 
     def absolute_state(self) -> tuple[float, float, float, float]:
         """[q1, q2, q1dot, q2dot] in the paper's absolute angles."""
@@ -273,7 +288,7 @@ class PyBulletColumnBuild:
     def _link_com_positions(self):
         """World positions of the links' centres of mass, B and C (3-tuples), from the
         engine's forward kinematics -- which also refreshes its cached link transforms."""
-        ls = p.getLinkStates(self.body, list(JOINTS), computeForwardKinematics=1,
+        ls = p.getLinkStates(self.body, [self.link_B, self.link_C], computeForwardKinematics=1,
                              physicsClientId=self.client)
         return ls[0][0], ls[1][0]
 
@@ -309,16 +324,17 @@ class PyBulletColumnBuild:
         return C, (F * d[0], F * d[1], F * d[2])
 
     def spring_torques(self, theta) -> list[float]:
-        """tau_A = -k theta1 (spring to ground), tau_B = -k theta2 = -k (q2 - q1) (Eq. 10)."""
-        return [-self.params.k * theta[0], -self.params.k * theta[1]]
+        """tau_A = -k theta1 (spring to ground), tau_B = -k theta2 = -k (q2 - q1) (Eq. 10);
+        every joint of a chain likewise on its relative angle."""
+        return [-self.params.k * th for th in theta]
 
     def apply_loads(self, theta) -> None:
         """Spring torques and tip load for the next step (PyBullet clears both after it)."""
         cid = self.client
-        p.setJointMotorControlArray(self.body, list(JOINTS), p.TORQUE_CONTROL,
+        p.setJointMotorControlArray(self.body, list(self.joints), p.TORQUE_CONTROL,
                                     forces=self.spring_torques(theta), physicsClientId=cid)
         C, force = self.tip_load()
-        p.applyExternalForce(self.body, LINK_BC, force, C, p.WORLD_FRAME, physicsClientId=cid)
+        p.applyExternalForce(self.body, self.link_C, force, C, p.WORLD_FRAME, physicsClientId=cid)
 
     def step(self, h: float, current_h: float | None = None) -> None:
         if current_h is not None and h != current_h:
@@ -343,6 +359,8 @@ class PyBulletColumn(Engine):
                   "above); the issue-3 floor 2e-4 rad leaves a factor 4")
     ladder = (4e-4, 2e-4, 1e-4)
     study_ladder = (2e-3, 1e-3, 5e-4, 2.5e-4, 1e-4)
+    #: chains of up to this many links (one revolute link per bar)
+    max_links = 256
 
     def simulate(self, params: ColumnParams, state0: ColumnState,
                  settings: RunSettings) -> Trajectory:
@@ -355,7 +373,8 @@ class PyBulletColumn(Engine):
         info = {"engine": self.name, "order": self.order, "tip_load": self.tip_load,
                 "integrator": "semi-implicit Euler (Bullet btMultiBody)", **settings.as_dict()}
         n = len(grid)
-        Y = np.empty((n, 4))
+        n_links = params.N
+        Y = np.empty((n, 2 * n_links))
         status, message, t_fail, filled = OK, "", None, 0
         start = time.perf_counter()
         build = None
@@ -369,7 +388,10 @@ class PyBulletColumn(Engine):
             max_angle = settings.max_angle
             for i in range(n):
                 theta, theta_dot = build.joint_state()
-                y = (theta[0], theta[0] + theta[1], theta_dot[0], theta_dot[0] + theta_dot[1])
+                if n_links == 2:
+                    y = (theta[0], theta[0] + theta[1], theta_dot[0], theta_dot[0] + theta_dot[1])
+                else:
+                    y = tuple(np.cumsum(theta)) + tuple(np.cumsum(theta_dot))
                 reason = bad_state_reason(y, max_angle)
                 if reason:
                     status, t_fail = DIVERGED, float(grid[i])
@@ -388,7 +410,7 @@ class PyBulletColumn(Engine):
         finally:
             if build is not None:
                 build.close()
-        return Trajectory(t=grid[:filled], q=Y[:filled, :2], qdot=Y[:filled, 2:],
+        return Trajectory(t=grid[:filled], q=Y[:filled, :n_links], qdot=Y[:filled, n_links:],
                           source=self.name, settings=info, status=status, message=message,
                           t_fail=t_fail, wall_time=time.perf_counter() - start)
 

@@ -144,15 +144,18 @@ def onset(engine: str, n_links: int, e_folds: float = 4.0) -> Onset:
     return Onset(engine, n_links, F, rates[0], rates[1], preds[0], preds[1])
 
 
-def engine_cost(engines, ns, t_end: float = 1.0, repeats: int = 1) -> dict:
+def engine_cost(engines, ns, t_end: float = 1.0, repeats: int = 2) -> dict:
     """CPU seconds per simulated second of each engine for each N (canonical chain, default
-    settings), with the ratio to the same engine at the smallest N measured in this run and
-    the load average beside it. A benchmark: printed and stored, never asserted on."""
+    settings; the best of ``repeats`` after one untimed warm-up run), with the ratio to the
+    same engine at the smallest N measured in this run and the load average beside it. A
+    benchmark: printed and stored, never asserted on."""
     from crossval.simulators import simulate
     out = {"t_end": t_end, "ns": list(ns), "load_average_before": list(os.getloadavg()),
            "engines": {}}
     for eng in engines:
         rows = []
+        warm_p, warm_s = chain_case(ns[0])   # untimed: imports, first-call setup, caches
+        simulate(eng, warm_p, warm_s, engine_settings(eng, min(t_end, 0.1)))
         for n in ns:
             params, state0 = chain_case(n)
             best = math.inf

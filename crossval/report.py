@@ -895,7 +895,7 @@ def _checks_table(res: Results) -> str:
 # -- the whole page ---------------------------------------------------------------------------
 def render(res: Results) -> tuple[str, str]:
     """(HTML page, Markdown summary) of the results."""
-    from crossval import report_damped
+    from crossval import report_chain, report_damped
     suite = res.run.get("suite") or res.run.get("suite_name") or res.root.name
     if isinstance(suite, dict):
         suite = suite.get("name", res.root.name)
@@ -934,6 +934,7 @@ def render(res: Results) -> tuple[str, str]:
         "</section>",
         '<section id="stability"><h2>Linear stability</h2>', _stability_section(res), "</section>",
         report_damped.section(res),  # joint damping (issue 11); empty without damped cases
+        report_chain.section(res),  # N-link chains (issue 12); empty without chain cases
         '<section id="cases"><h2>Cases</h2>',
         "".join(_case_section(res, c) for c in res.cases), "</section>",
         f'<section id="checks"><h2>Checks ({len(checks(res))})</h2>', _checks_table(res),
@@ -950,7 +951,7 @@ def render(res: Results) -> tuple[str, str]:
           f"{len(res.cases)} cases; simulators: {', '.join(sims)}. Full report: {REPORT_NAME}.", "",
           "## Headline", "", *headline_md, "",
           "## Summary of all cases (max angle error vs exact, rad)", "", *summary_md, "",
-          *report_damped.summary_md(res)]
+          *report_damped.summary_md(res), *report_chain.summary_md(res)]
     if res.missing:
         md += [f"Missing from the results: {', '.join(res.missing)}.", ""]
     return page, "\n".join(md)

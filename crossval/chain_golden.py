@@ -1,0 +1,114 @@
+"""Golden figures of the N-link chain and Beck's continuum (tests/golden/chain_golden.json,
+issue #12), each with its tolerance and the reason for it.
+
+``python -m crossval.chain_golden`` compares, ``--update`` rewrites the file deliberately
+(printing what moved). Fast figures (continuum, chain and FEM coefficients, error laws,
+Richardson limits: ~2 s) run in the default tests; the engine figures are slow.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+GOLDEN = Path(__file__).resolve().parent.parent / "tests" / "golden" / "chain_golden.json"
+
+#: (rel tolerance, reason) per kind of figure
+TOL = {
+    "beck": (1e-11, "root of (B3) by brentq (4 eps) at the maximum of p(Omega) (flat: Omega to "
+                    "1e-10 gives p to ~1e-20): reproducible to ~1e-14; 1e-11 covers libm"),
+    "chain": (1e-10, "brentq on the discriminant of mu = 1/omega^2 (K^-1 M eigenvalues, "
+                     "relative error ~eps cond, cond ~N^2 for the lowest modes): ~1e-13 at "
+                     "N = 160; 1e-10 covers LAPACK/BLAS builds"),
+    "fem": (1e-8, "as the chain, but K of 2 n_el Hermite dofs has cond ~(2 n_el)^4 ~ 3e8 at 64 "
+                  "elements: eig's backward error eps cond ~3e-9 relative (measured: QZ vs "
+                  "K^-1 M paths differ by 4e-10 at n = 64)"),
+    "law": (1e-6, "least-squares slope/intercept in log-log over the fitted points: inherits "
+                  "the coefficients' 1e-10 amplified by 1/|error| ~ 10 at N = 160"),
+    "richardson": (1e-8, "nested differences amplify the inputs' errors by ~(2^r + 1)/(2^r - 1) "
+                         "per column: < 10 x the coefficients' tolerance"),
+    "engine": (0.1, "deterministic engine integration at its floor setting on the canonical "
+                    "chain run: reproducible to all digits on one build; 10 % flags a changed "
+                    "build or step while leaving room for engine versions (the bound that "
+                    "matters, the floor, is tested in tests/test_engine_chains.py)"),
+    "onset": (1e-3, "growth rate fitted over windows of a 4-e-fold run: reproducible to ~1e-9 "
+                    "on one build; 1e-3 leaves room for engine versions"),
+}
+
+
+#: absolute floor of the engine figures: Pinocchio's error is round-off (~1e-16: it runs the
+#: exact equations with exact's integrator and tolerances, same steps), where a relative
+#: tolerance means nothing; 1e-12 is 1 % of the smallest other engine's error (~9e-11)
+ENGINE_ABS = 1e-12
+
+
+def _fig(kind, value, slow=False):
+    rel, reason = TOL[kind]
+    return {"value": float(value), "rel": rel, "abs": ENGINE_ABS if kind == "engine" else 0.0,
+            "reason": reason + ("; abs 1e-12: round-off-level errors (Pinocchio ~1e-16)"
+                                if kind == "engine" else ""), "slow": slow}
+
+
+def golden_figures(slow: bool = False) -> dict:
+    """id -> figure dict (value, rel, abs, reason, slow); the slow ones only with ``slow``."""
+    from reference.continuum.study import continuum_study
+    st = continuum_study()
+    out = {"continuum/beck": _fig("beck", st.beck)}
+    for s in (st.chain, st.fem):
+        kind = s.name
+        for n, c in zip(s.ns, s.coefficients):
+            out[f"{kind}/n{n}/coefficient"] = _fig(kind, c)
+        out[f"{kind}/law/order"] = _fig("law", s.law.order)
+        out[f"{kind}/law/constant"] = _fig("law", s.law.constant)
+        out[f"{kind}/richardson"] = _fig("richardson", s.extrapolated)
+    if slow:
+        from crossval.chain_study import onset, run_against_exact
+        from models.engines import ENGINES, get_engine
+        for eng in ENGINES:
+            fl = get_engine(eng).floor
+            for n in (4, 8):
+                run = run_against_exact(eng, n, setting={fl.setting: fl.value})
+                out[f"engines/n{n}/{eng}/max_err"] = _fig("engine", run.error, slow=True)
+            o = onset(eng, 4)
+            out[f"onset/n4/{eng}/rate_above"] = _fig("onset", o.rate_above, slow=True)
+    return out
+
+
+def compare(fresh: dict, golden: dict) -> list[str]:
+    """Lines for each figure that moved beyond |new - golden| <= abs + rel |golden|."""
+    moved = []
+    for key, g in golden.items():
+        if key in fresh:
+            new = fresh[key]["value"]
+            if abs(new - g["value"]) > g["abs"] + g["rel"] * abs(g["value"]):
+                moved.append(f"{key}: {new!r} vs golden {g['value']!r} (rel {g['rel']:g}: {g['reason']})")
+    return moved
+
+
+def main(argv=None) -> int:
+    import argparse
+    from models.trajectory import atomic_write
+    ap = argparse.ArgumentParser(prog="python -m crossval.chain_golden")
+    ap.add_argument("--update", action="store_true")
+    ap.add_argument("--fast", action="store_true", help="only the fast figures")
+    a = ap.parse_args(argv)
+    fresh = golden_figures(slow=not a.fast)
+    if a.update:
+        old = json.loads(GOLDEN.read_text())["figures"] if GOLDEN.is_file() else {}
+        for line in compare(fresh, old):
+            print("moved:", line)
+        doc = {"schema": 1, "title": "Golden figures of the N-link chain and Beck's continuum (issue 12)",
+               "comparison_rule": "passed when |new - golden| <= abs + rel * |golden|",
+               "command": "python -m crossval.chain_golden --update", "figures": fresh}
+        atomic_write(GOLDEN, lambda fh: json.dump(doc, fh, indent=1, sort_keys=True))
+        print(f"written {GOLDEN} ({len(fresh)} figures)")
+        return 0
+    golden = json.loads(GOLDEN.read_text())["figures"]
+    moved = compare(fresh, golden)
+    print("\n".join(moved) if moved else f"{len(fresh)} figures, 0 moved; PASSED")
+    return 1 if moved else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,84 @@
+"""The chain report section, the chain golden figures and the chain suite file (issue #12)."""
+
+from __future__ import annotations
+
+import json
+from types import SimpleNamespace
+
+import pytest
+
+from crossval import chain_golden, report_chain
+
+
+def _results(tmp_path, n_links, cost=False):
+    params = {"m": 1.0, "L": 1.0, "k": 100.0, "g": 0.0, "F": 43.0, "c1": 0.0, "c2": 0.0,
+              "N": n_links}
+    metrics = [{"case": "c", "a": "mujoco", "b": "exact", "metric": "max_err", "value": 1e-9}]
+    if cost:
+        (tmp_path / "engine_cost.json").write_text(json.dumps(
+            {"ns": [2, 4], "load_average_before": [1.0], "engines": {"mujoco": {
+                "exponent": 0.5, "rows": [{"N": 2, "cpu_per_s": 0.1, "ratio": 1.0},
+                                          {"N": 4, "cpu_per_s": 0.14, "ratio": 1.4}]}}}))
+    res = SimpleNamespace(root=tmp_path, run={"cases": [{"case": "c", "resolved": {"params": params}}]},
+                          metrics=metrics)
+    res.metric = lambda case, a, b, m: next((r["value"] for r in metrics if (r["case"], r["a"], r["b"],
+                                                                               r["metric"]) == (case, a, b, m)), None)
+    return res
+
+
+def test_section_is_empty_for_the_two_bar_column(tmp_path):
+    """The default (N = 2) report is unchanged: no chain section, no chain summary lines."""
+    res = _results(tmp_path, 2)
+    assert report_chain.section(res) == "" and report_chain.summary_md(res) == []
+
+
+def test_section_of_chain_results(tmp_path):
+    from reference.continuum.beck import flutter_coefficient
+    res = _results(tmp_path, 4, cost=True)
+    html = report_chain.section(res)
+    assert 'id="chain"' in html and html.count("<img") == 2          # convergence + cost figures
+    assert f"{flutter_coefficient():.12f}" in html
+    assert "1.00e-09" in html                                          # the engine error row
+    md = "\n".join(report_chain.summary_md(res))
+    assert "| 160 |" in md and "| 64 |" in md
+
+
+def test_chain_golden_figures_have_tolerance_and_reason():
+    doc = json.loads(chain_golden.GOLDEN.read_text())
+    for key, g in doc["figures"].items():
+        assert g["rel"] > 0 and g["reason"].strip(), key
+
+
+def test_fast_chain_golden_figures():
+    golden = json.loads(chain_golden.GOLDEN.read_text())["figures"]
+    fresh = chain_golden.golden_figures(slow=False)
+    assert set(fresh) == {k for k, g in golden.items() if not g["slow"]}
+    moved = chain_golden.compare(fresh, golden)
+    assert not moved, "\n".join(moved)
+
+
+def test_chain_golden_comparison_bites(monkeypatch):
+    """The tip mass lumped as 2m like the interior joints (the lumping slip) moves every chain
+    coefficient far outside its tolerance, and leaves Beck and the FEM alone."""
+    from reference.continuum import chain
+    orig = chain.mass_coefficients
+    monkeypatch.setattr(chain, "mass_coefficients", lambda n: orig(n) + 1.0)
+    golden = json.loads(chain_golden.GOLDEN.read_text())["figures"]
+    moved = chain_golden.compare(chain_golden.golden_figures(slow=False), golden)
+    assert any(m.startswith("chain/n4/coefficient") for m in moved)
+    assert not any(m.startswith(("fem/", "continuum/")) for m in moved)
+
+
+@pytest.mark.slow
+def test_slow_chain_golden_figures():
+    golden = json.loads(chain_golden.GOLDEN.read_text())["figures"]
+    moved = chain_golden.compare(chain_golden.golden_figures(slow=True), golden)
+    assert not moved, "\n".join(moved)
+
+
+def test_chain_suite_loads():
+    from crossval.suite import load_suite
+    suite = load_suite("chain")
+    assert {c.params.N for c in suite.cases} == {4, 8}
+    for c in suite.cases:
+        assert c.params.g == 0.0 and c.state0.n_links == c.params.N

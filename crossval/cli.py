@@ -151,6 +151,21 @@ def cmd_stability(args) -> int:
     return EXIT_OK
 
 
+def _scheduler_executor(address):
+    """``--scheduler tcp://HOST:PORT`` -> the Dask executor (None: the local default); a
+    scheduler that does not answer is bad input, reported before anything runs."""
+    if address is None:
+        return None
+    try:
+        from crossval.distributed import dask_executor
+    except ImportError as exc:
+        raise UsageError(f"--scheduler {address}: needs dask[distributed] ({exc})") from None
+    try:
+        return dask_executor(address)
+    except ParameterError as exc:
+        raise UsageError(f"--scheduler {address}: {exc.allowed}") from None
+
+
 def cmd_run(args) -> int:
     """``crossval run``: validate the suite (exit 2, nothing written), run it, print the summary."""
     from pathlib import Path
@@ -168,7 +183,9 @@ def cmd_run(args) -> int:
         raise UsageError(str(exc)) from None
     if args.out is None:
         _writable("dir", "results folder", Path("reports") / suite.name)
-    outcome = run_suite(suite, out_dir=args.out, jobs=args.jobs, force=args.force)
+    executor = _scheduler_executor(args.scheduler)
+    outcome = run_suite(suite, out_dir=args.out, jobs=args.jobs, force=args.force,
+                        executor=executor)
     print(format_summary(outcome))
     if args.report:
         try:
@@ -283,6 +300,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="a suite file (.toml) or a shipped suite name (default: default)")
     s.add_argument("--out", metavar="DIR", help="results directory (default: reports/<suite name>)")
     s.add_argument("--jobs", type=int, metavar="N", help="worker processes (default: the cores)")
+    s.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                   help="run the cases on this Dask scheduler's workers (results and cache stay "
+                   "here); default: local joblib processes")
     s.add_argument("--force", action="store_true", help="ignore the cache, rerun every case")
     s.add_argument("--report", action="store_true", help="build the report afterwards")
     s.set_defaults(func=cmd_run)

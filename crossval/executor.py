@@ -88,6 +88,25 @@ def joblib_executor(tasks: list, jobs: int) -> Iterable[tuple]:
             delayed(execute_task)(t) for t in tasks)
 
 
+def executor_provenance(executor, jobs: int, n_tasks: int) -> dict:
+    """What ran the tasks, for run.json (never part of a result or a cache key): the
+    executor's own ``provenance`` attribute if it has one (``crossval.distributed``), else
+    the backend, its processes and the batch kernel's threads per process (joblib/loky sets
+    ``NUMBA_NUM_THREADS`` = cores // processes in its workers unless it is set already)."""
+    info = getattr(executor, "provenance", None)
+    if info is not None:
+        return dict(info)
+    from reference.batch import available_workers
+    pool = executor is joblib_executor and jobs > 1 and n_tasks > 1
+    if not pool:
+        return {"backend": "serial" if executor is serial_executor or executor is joblib_executor
+                else getattr(executor, "__name__", type(executor).__name__),
+                "processes": 1, "batch_threads_per_process": available_workers()}
+    processes = min(jobs, n_tasks)
+    threads = int(os.environ.get("NUMBA_NUM_THREADS", max((os.cpu_count() or 1) // processes, 1)))
+    return {"backend": "joblib", "processes": processes, "batch_threads_per_process": threads}
+
+
 #: executors by name (the default first)
 EXECUTORS: dict[str, Executor] = {"joblib": joblib_executor, "serial": serial_executor}
 DEFAULT_EXECUTOR = "joblib"

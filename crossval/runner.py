@@ -31,7 +31,7 @@ from pathlib import Path
 
 from crossval.cache import reuse_cached, suite_keys
 from crossval.cases import CASE_ERROR, SIM_ERROR, case_failure_record
-from crossval.executor import EXECUTORS, DEFAULT_EXECUTOR, Executor
+from crossval.executor import DEFAULT_EXECUTOR, EXECUTORS, Executor, executor_provenance
 from crossval.provenance import package_versions
 from crossval.results import ResultsDir
 from crossval.suite import STUDIES, Check, Suite, metric_pairs
@@ -213,5 +213,6 @@ def run_suite(suite: Suite, out_dir: str | Path | None = None, jobs: int | None 
                          wall_time=time.perf_counter() - t_start)
     out.remove_stale([c.name for c in suite.cases], list(studies), STUDIES)
     out.write_summary(case_rows(outcome), metric_rows(outcome),
-                      run_document(outcome, keys, versions, started, jobs))
+                      run_document(outcome, keys, versions, started, jobs,
+                                   executor_provenance(run_tasks, jobs, len(tasks))))
     return outcome

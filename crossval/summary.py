@@ -54,8 +54,10 @@ def _run_case_entry(outcome, c, key: str) -> dict:
     }
 
 
-def run_document(outcome, keys: dict, versions: dict, started: datetime, jobs: int) -> dict:
-    """The content of run.json: suite, provenance, per-case records, studies, checks."""
+def run_document(outcome, keys: dict, versions: dict, started: datetime, jobs: int,
+                 executor: dict | None = None) -> dict:
+    """The content of run.json: suite, provenance (with ``executor``: what ran the tasks),
+    per-case records, studies, checks."""
     suite = outcome.suite
     return {
         "suite": {"name": suite.name, "description": suite.description,
@@ -67,6 +69,7 @@ def run_document(outcome, keys: dict, versions: dict, started: datetime, jobs: i
         "end_time": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "wall_time": outcome.wall_time,
         "jobs": jobs,
+        "executor": executor,
         "cases": [_run_case_entry(outcome, c, keys[c.name]) for c in suite.cases],
         "studies": {k: {**v, "file": f"{k}.json" if v.get("status") == "ok" else None}
                     for k, v in outcome.studies.items()},

@@ -152,3 +152,12 @@ def test_summary_of_a_member_that_never_leaves_the_start():
     y0 = (0.1, -0.2, 0.3, -0.4)
     s = integrate_batch_summary("exact", COLUMN, y0, GRID[:2], window=(0.0, 0.0 + DT / 2))
     assert np.array_equal(s.max_abs[0], np.abs(y0)) and not math.isnan(s.t_last[0])
+
+
+def test_run_scheduler_address_is_checked_before_anything_runs(tmp_path, capsys):
+    """A malformed --scheduler is bad input (exit 2, the flag named, nothing written)."""
+    pytest.importorskip("distributed")
+    from crossval.cli import EXIT_BAD_INPUT, main
+    out = tmp_path / "results"
+    assert main(["run", "smoke", "--out", str(out), "--scheduler", "localhost:8786"]) == EXIT_BAD_INPUT
+    assert "--scheduler" in capsys.readouterr().err and not out.exists()

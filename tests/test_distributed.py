@@ -121,7 +121,7 @@ def test_a_worker_killed_mid_run_loses_and_duplicates_nothing(local_cluster):
 
 # -- suites -----------------------------------------------------------------------------------
 #: fields that are timings of this run, not results (they differ between two local runs too)
-TIMING_FIELDS = ("wall_time",)
+TIMING_FIELDS = ("wall_time", "engine_wall_time")
 
 
 def _without_timings(obj):

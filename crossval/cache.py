@@ -3,8 +3,10 @@
 A case is reused when its key -- sha256 of its resolved content (parameters, state, grid,
 simulators and their settings), the package versions and a fingerprint of the source that
 computes it (``crossval.provenance.code_fingerprint``) -- equals the key stored beside it
-(``crossval.results.ResultsDir.load_case``), unless the run is forced; a case with an
-"error" status is always rerun. Studies likewise, with their config and their own module
+(``crossval.results.ResultsDir.load_case``) and the stored record and arrays are what was
+written (content hashes, schema, shapes: ``crossval.integrity``; otherwise one line says why
+and the case runs again), unless the run is forced; a case with an "error" status is always
+rerun. Studies likewise, with their config and their own module
 in the fingerprint.
 """
 
@@ -12,6 +14,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import sys
 
 from crossval.provenance import code_fingerprint
 from crossval.serialize import jsonable
@@ -46,12 +49,18 @@ def reuse_cached(out, suite: Suite, keys: dict, skeys: dict
     holds with matching keys."""
     records, study_recs, cached = {}, {}, set()
     for c in suite.cases:
-        rec = out.load_case(c.name, keys[c.name])
+        rec, why = out.load_case(c.name, keys[c.name])
+        if why:  # stored, but not what was written: one line, and the case runs again
+            print(f"crossval: {suite.name}: cached case '{c.name}' not reused ({why}); "
+                  "recomputing it", file=sys.stderr, flush=True)
         if rec is not None:
             records[c.name] = rec
             cached.add(c.name)
     for k in skeys:
-        rec = out.load_study(k, skeys[k])
+        rec, why = out.load_study(k, skeys[k])
+        if why:
+            print(f"crossval: {suite.name}: cached study [{k}] not reused ({why}); "
+                  "recomputing it", file=sys.stderr, flush=True)
         if rec is not None:
             study_recs[k] = {**rec, "cached": True}
             cached.add(f"[{k}]")

@@ -6,6 +6,7 @@ wrong and exits 2 before anything runs or is written.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import signal
 import sys
@@ -184,8 +185,12 @@ def cmd_run(args) -> int:
     if args.out is None:
         _writable("dir", "results folder", Path("reports") / suite.name)
     executor = _scheduler_executor(args.scheduler)
-    outcome = run_suite(suite, out_dir=args.out, jobs=args.jobs, force=args.force,
-                        executor=executor)
+    from crossval.integrity import FolderError
+    try:
+        outcome = run_suite(suite, out_dir=args.out, jobs=args.jobs, force=args.force,
+                            executor=executor, replace=args.replace)
+    except FolderError as exc:  # another suite's folder, in use, or not a results folder
+        raise UsageError(str(exc)) from None
     print(format_summary(outcome))
     if args.report:
         try:
@@ -208,10 +213,14 @@ def cmd_report(args) -> int:
     html = Path(args.out) if args.out else Path(args.results_dir) / "report.html"
     _writable("file", "--out" if args.out else "report", html)
     _writable("file", "summary", html.with_name(SUMMARY_NAME))
+    from crossval.integrity import FolderError, folder_lock
     from crossval.validate import StoredFileError
+    lock = (folder_lock(args.results_dir, "crossval report")
+            if (Path(args.results_dir) / "run.json").is_file() else contextlib.nullcontext())
     try:
-        path = build_report(args.results_dir, out=args.out)
-    except StoredFileError as exc:  # a corrupt stored file: its name and what is wrong
+        with lock:  # not while a run is writing the folder
+            path = build_report(args.results_dir, out=args.out)
+    except (StoredFileError, FolderError) as exc:  # a corrupt stored file, a folder in use
         raise UsageError(str(exc)) from None
     except RecordError as exc:  # a stored study file without its declared shape: bad input
         raise UsageError(f"{args.results_dir}: {exc}") from None
@@ -304,6 +313,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run the cases on this Dask scheduler's workers (results and cache stay "
                    "here); default: local joblib processes")
     s.add_argument("--force", action="store_true", help="ignore the cache, rerun every case")
+    s.add_argument("--replace", action="store_true", help="run into a results folder that "
+                   "belongs to another suite, removing that suite's results first")
     s.add_argument("--report", action="store_true", help="build the report afterwards")
     s.set_defaults(func=cmd_run)
 

@@ -9,8 +9,12 @@ Layout (relative to the results directory)::
     trajectories/<case>.npz       per simulator s: s__t (n,), s__y (n, 4) [q1, q2, q1dot,
                                   q2dot], s__status, s__message, s__t_fail (0-d arrays)
     <kind>.json                   a study's result (``truncation.json``, ``workprecision.json``)
-    cache/cases/<case>.json       {"key": cache key, "record": the case record}
-    cache/studies/<kind>.json     {"key": cache key, "record": status, message, wall time}
+    cache/cases/<case>.json       {"key": cache key, "record": the case record, its sha256,
+                                  the sha256 and array shapes of trajectories/<case>.npz}
+    cache/studies/<kind>.json     {"key": cache key, "record": status, message, wall time,
+                                  its sha256 and the sha256 of <kind>.json}
+    owner.json, .crossval.lock    the suite that owns the folder; the lock of the run writing
+                                  it (``crossval.integrity``)
 
 Writers: every file is written atomically (temp file in the same directory, then
 ``os.replace``: ``models.trajectory.atomic_write``), so a reader sees the old file or the
@@ -31,6 +35,8 @@ from pathlib import Path
 
 import numpy as np
 
+from crossval.integrity import (array_shapes, check_case_record, check_study_record,
+                                file_manifest, npz_bytes, read_sealed, seal, sha256_bytes)
 from crossval.serialize import jsonable
 from models.column import ParameterError
 from models.trajectory import STATUSES, Trajectory, atomic_write
@@ -111,17 +117,6 @@ def to_float(text) -> float:
         return math.nan
 
 
-def read_record(path: Path, key: str) -> dict | None:
-    """The ``record`` of a cache file whose ``key`` equals ``key``; None if missing or stale."""
-    try:
-        data = json.loads(Path(path).read_text())
-    except (OSError, ValueError):
-        return None
-    if data.get("key") != key:
-        return None
-    return data.get("record") or {}
-
-
 def study_result(kind: str, data):
     """A study's stored dict as its typed record (``crossval.suite.study_result_class``), or
     the dict itself for a study that declares no result class."""
@@ -153,30 +148,46 @@ class ResultsDir:
     def study_result(self, kind: str) -> Path:
         return self.root / f"{kind}.json"
 
-    def load_case(self, name: str, key: str) -> dict | None:
-        """The cached record of case ``name`` if its key matches and its trajectories exist."""
-        rec = read_record(self.case_record(name), key)
-        if rec is None or rec.get("status") == CASE_ERROR or not self.case_npz(name).is_file():
-            return None
-        return rec
+    def load_case(self, name: str, key: str) -> tuple[dict | None, str]:
+        """(the cached record of case ``name``, "") if its key matches and record and
+        trajectories are what was written (``crossval.integrity``: content hashes, schema,
+        array shapes); else (None, why it is not reused -- "" when there is nothing to reuse:
+        no record, another key, a case in status error)."""
+        data, why = read_sealed(self.case_record(name), key)
+        if data is None:
+            return None, why
+        if data["record"].get("status") == CASE_ERROR:
+            return None, ""
+        why = check_case_record(data, self.case_npz(name))
+        return (None, why) if why else (data["record"], "")
 
     def store_case(self, name: str, key: str, payload: dict) -> None:
-        """Trajectories first, then the cache record: a record always has its arrays."""
-        write_npz(self.case_npz(name), payload["arrays"])
-        write_json(self.case_record(name), {"key": key, "record": payload["record"]})
+        """Trajectories first, then the cache record sealed with the content hashes of both
+        (each atomic): a record always has its arrays, and says what they were."""
+        blob = npz_bytes(payload["arrays"])
+        atomic_write(self.case_npz(name), lambda fh: fh.write(blob), mode="wb")
+        write_json(self.case_record(name), seal(key, jsonable(payload["record"]),
+                                                sha256_bytes(blob),
+                                                array_shapes(payload["arrays"])))
 
-    def load_study(self, kind: str, key: str) -> dict | None:
-        """The cached record of study ``kind`` if its key matches, it finished and its file exists."""
-        rec = read_record(self.study_record(kind), key)
-        if rec is None or rec.get("status") != "ok" or not self.study_result(kind).is_file():
-            return None
-        return rec
+    def load_study(self, kind: str, key: str) -> tuple[dict | None, str]:
+        """As ``load_case``, for study ``kind`` (finished, and its result file as written)."""
+        data, why = read_sealed(self.study_record(kind), key)
+        if data is None:
+            return None, why
+        if data["record"].get("status") != "ok":
+            return None, ""
+        why = check_study_record(data, self.study_result(kind))
+        return (None, why) if why else (data["record"], "")
 
     def store_study(self, kind: str, key: str, payload: dict) -> None:
+        digest = None
         if payload["result"] is not None:
-            write_json(self.study_result(kind), payload["result"])
-        rec = {k: v for k, v in payload.items() if k != "result"}
-        write_json(self.study_record(kind), {"key": key, "record": rec})
+            text = json.dumps(jsonable(payload["result"]), indent=1, sort_keys=False) + "\n"
+            atomic_write(self.study_result(kind), lambda fh: fh.write(text))
+            digest = sha256_bytes(text.encode())
+        rec = jsonable({k: v for k, v in payload.items() if k != "result"})
+        write_json(self.study_record(kind), seal(key, rec, digest))
 
     def remove_stale(self, case_names, study_kinds, all_kinds) -> None:
         """Drop our own per-case/per-study files of cases and studies no longer in the suite."""
@@ -197,6 +208,13 @@ class ResultsDir:
         write_csv(self.root / CASES_CSV, CASES_CSV_COLUMNS, case_rows)
         write_csv(self.root / METRICS_CSV, METRICS_CSV_COLUMNS, metric_rows)
         write_parquet_if_possible(self.root / METRICS_PARQUET, METRICS_CSV_COLUMNS, metric_rows)
+        # the sha256 of every file a reader uses, written with them (crossval.validate checks)
+        names = [c["case"] for c in case_rows]
+        run = {**run, "files": file_manifest(
+            self.root, [CASES_CSV, METRICS_CSV]
+            + [f"{TRAJECTORIES_DIR}/{n}.npz" for n in names]
+            + [p.name for p in (self.study_result(k) for k in (run.get("studies") or {}))
+               if p.is_file()])}
         write_json(self.root / RUN_JSON, run)
 
 

@@ -32,6 +32,7 @@ from pathlib import Path
 from crossval.cache import reuse_cached, suite_keys
 from crossval.cases import CASE_ERROR, SIM_ERROR, case_failure_record
 from crossval.executor import DEFAULT_EXECUTOR, EXECUTORS, Executor, executor_provenance
+from crossval.integrity import check_claim, claim, clean_leftovers, folder_lock
 from crossval.provenance import package_versions
 from crossval.results import ResultsDir
 from crossval.suite import STUDIES, Check, Suite, metric_pairs
@@ -172,18 +173,41 @@ def _collect(results, suite: Suite, out: ResultsDir, keys: dict, skeys: dict, re
 
 def run_suite(suite: Suite, out_dir: str | Path | None = None, jobs: int | None = None,
               force: bool = False, progress: bool | None = None,
-              executor: Executor | str | None = None) -> RunOutcome:
+              executor: Executor | str | None = None, replace: bool = False) -> RunOutcome:
     """Run (or reuse from the cache) every case and study of ``suite``; write the results.
 
     out_dir: default ``reports/<suite name>`` (relative to the current directory);
     jobs: worker processes (default: the number of cores); force: ignore the cache;
     progress: tqdm bar (True), plain lines (False), or by whether stderr is a terminal (None);
     executor: a function ``(tasks, jobs) -> results`` or a name of ``EXECUTORS``
-    (default joblib).
+    (default joblib); replace: run into a folder owned by another suite, removing that
+    suite's results first.
+
+    The folder belongs to one suite and is written by one run at a time
+    (``crossval.integrity``): a folder of another suite, one in use, or a non-empty folder
+    crossval did not write raises ``FolderError`` before anything is written; leftovers of
+    interrupted writes are removed under the lock.
     """
+    root = Path(out_dir) if out_dir is not None else Path("reports") / suite.name
+    check_claim(root, suite.name, replace)   # refused before anything is written
+    with folder_lock(root, f"crossval run {suite.name}"):
+        left = clean_leftovers(root)
+        if left:
+            print(f"crossval: {suite.name}: removed {len(left)} temporary file(s) left by an "
+                  f"interrupted run in {root}", file=sys.stderr, flush=True)
+        action = claim(root, suite.name, {"suite_path": str(suite.path.resolve()),
+                                          "suite_sha256": suite.sha256}, replace)
+        if action.startswith("replaced"):
+            print(f"crossval: {suite.name}: --replace: {root} held suite "
+                  f"'{action.split(' ', 1)[1]}'; its results were removed",
+                  file=sys.stderr, flush=True)
+        return _run_suite(suite, root, jobs, force, progress, executor)
+
+
+def _run_suite(suite: Suite, root: Path, jobs, force, progress, executor) -> RunOutcome:
     started = datetime.now(timezone.utc)
     t_start = time.perf_counter()
-    out = ResultsDir(Path(out_dir) if out_dir is not None else Path("reports") / suite.name)
+    out = ResultsDir(root)
     jobs = jobs or default_jobs()
     run_tasks = EXECUTORS[executor or DEFAULT_EXECUTOR] if not callable(executor) else executor
     versions = package_versions()

@@ -205,3 +205,22 @@ def check_results_dir(root) -> None:
         npz = root / "trajectories" / f"{r['case']}.npz"
         if npz.exists():
             check_trajectories(npz)
+    check_manifest(root, run)
+
+
+def check_manifest(root, run: dict) -> None:
+    """Every file listed in run.json's ``files`` (written by the run) has the sha256 recorded
+    there: a file edited or replaced after the run is not trusted."""
+    from crossval.integrity import sha256_file
+    files = run.get("files")
+    if files is None:
+        return
+    if not isinstance(files, dict):
+        raise StoredFileError(root / "run.json", "key 'files' is not an object")
+    for rel, digest in files.items():
+        p = root / rel
+        if not p.is_file():
+            raise StoredFileError(p, "missing (listed in run.json)")
+        if sha256_file(p) != digest:
+            raise StoredFileError(p, "content differs from the sha256 recorded in run.json "
+                                  "(changed after the run)")

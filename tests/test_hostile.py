@@ -517,6 +517,221 @@ row("golden-missing", STO, ["golden", "--golden", "nothere.json"], 2,
     r"nothere.json: no golden file; create it deliberately", no_compute=True)
 
 
+# == class store, continued: corrupt cached files -- the cache is not trusted blindly =========
+RES = ("res/*", "res/*/*", "res/*/*/*")   # the rerun rewrites its own folder
+
+
+def sealed_edit(fn, rehash=True):
+    """Edit res/cache/cases/c.json's record with ``fn``; with ``rehash`` the record hash is
+    recomputed, so that the schema check (not the hash) must catch it."""
+    def how(path):
+        import json
+
+        from crossval.integrity import sha256_json
+        doc = json.loads(path.read_text())
+        fn(doc["record"])
+        if rehash:
+            doc["record_sha256"] = sha256_json(doc["record"])
+        path.write_text(json.dumps(doc))
+    return how
+
+
+def _template_metric(tpl):
+    import csv
+    with (tpl / "metrics.csv").open() as fh:
+        return next(r["value"] for r in csv.DictReader(fh) if r["metric"] == "max_err")
+
+
+def recomputed(tmp, out, err):
+    """The rerun recomputed the case: its metric is the template's again, and the folder
+    passes what the report checks before it reads (building the report itself takes ~8 s:
+    done once, in ``recomputed_and_reported``)."""
+    import csv
+
+    from crossval.validate import check_results_dir
+    with (tmp / "res" / "metrics.csv").open() as fh:
+        got = next(r["value"] for r in csv.DictReader(fh) if r["metric"] == "max_err")
+    assert got == _template_metric(_TEMPLATE[0]), got
+    check_results_dir(tmp / "res")
+
+
+def recomputed_and_reported(tmp, out, err):
+    """As ``recomputed``, and the report builds (the issue: the reused truncated .npz later
+    crashed it)."""
+    recomputed(tmp, out, err)
+    assert cli_main(["report", str(tmp / "res")]) == 0
+
+
+_TEMPLATE: list[Path] = []
+
+
+def rerun_row(id, rel, how, message, check=None, **kw):
+    setup = corrupt(rel, how)
+
+    def setup_and_remember(tmp, mp, tpl):
+        _TEMPLATE[:] = [tpl]
+        setup(tmp, mp, tpl)
+    setup_and_remember.needs_results = True
+    row(id, STO, ["run", "s.toml", "--jobs", "1", "--out", "res"], 0, message,
+        files={"s.toml": suite_text()}, setup=setup_and_remember, may_change=RES,
+        check=check or recomputed, **kw)
+
+
+NOT_REUSED = r"crossval: s: cached case 'c' not reused \({}.*\); recomputing it"
+rerun_row("why-run-npz-truncated", "trajectories/c.npz", truncate,
+          NOT_REUSED.format(r"c.npz: content hash differs from the one written \(truncated"),
+          check=recomputed_and_reported)
+rerun_row("why-run-npz-emptied", "trajectories/c.npz", empty,
+          NOT_REUSED.format(r"c.npz: content hash differs"))
+rerun_row("run-npz-deleted", "trajectories/c.npz", lambda p: p.unlink(),
+          NOT_REUSED.format(r"c.npz is missing"))
+rerun_row("why-run-metric-edited", "cache/cases/c.json",
+          sealed_edit(lambda r: r["metrics"][0].update(value=1e-12), rehash=False),
+          NOT_REUSED.format(r"record content hash differs from the one written"))
+rerun_row("why-run-record-missing-key", "cache/cases/c.json",
+          sealed_edit(lambda r: r.pop("status")),
+          NOT_REUSED.format(r"record: missing key 'status'"))
+rerun_row("why-run-record-wrong-type", "cache/cases/c.json",
+          sealed_edit(lambda r: r.update(metrics="none")),
+          NOT_REUSED.format(r"record: key 'metrics' is str"))
+rerun_row("run-record-metric-row-type", "cache/cases/c.json",
+          sealed_edit(lambda r: r["metrics"][0].update(value="small")),
+          NOT_REUSED.format(r"record metrics\[0\]: key 'value' is str"))
+rerun_row("run-record-simulator-type", "cache/cases/c.json",
+          sealed_edit(lambda r: r["simulators"]["exact"].update(n_samples="21")),
+          NOT_REUSED.format(r"record simulators.exact: key 'n_samples' is str"))
+rerun_row("run-record-not-json", "cache/cases/c.json", lambda p: p.write_text("{nope"),
+          NOT_REUSED.format(r"unreadable record \(JSONDecodeError\)"))
+rerun_row("run-record-list", "cache/cases/c.json", lambda p: p.write_text("[1, 2]"),
+          NOT_REUSED.format(r"record is list, not an object"))
+rerun_row("run-record-old-schema", "cache/cases/c.json",
+          json_edit(lambda d: _set(d, "schema", 1)),
+          NOT_REUSED.format(r"record of schema 1, not 2"))
+
+
+def _npz_reshaped_rehashed(path):
+    """Other arrays under a matching hash: the shapes check must catch it."""
+    import json
+
+    from crossval.integrity import npz_bytes, sha256_bytes
+    with np.load(path) as z:
+        arrays = {k: z[k] for k in z.files}
+    arrays["paper__t"], arrays["paper__y"] = arrays["paper__t"][:5], arrays["paper__y"][:5]
+    blob = npz_bytes(arrays)
+    path.write_bytes(blob)
+    rec = path.parents[1] / "cache" / "cases" / "c.json"
+    doc = json.loads(rec.read_text())
+    doc["arrays_sha256"] = sha256_bytes(blob)
+    rec.write_text(json.dumps(doc))
+
+
+rerun_row("run-npz-shapes-changed", "trajectories/c.npz", _npz_reshaped_rehashed,
+          NOT_REUSED.format(r"c.npz: array shapes differ from the ones written"))
+rerun_row("run-leftover-temp-files", "trajectories/.c.npz.k2j3.tmp",
+          lambda p: (p.write_bytes(b"half"), (p.parents[1] / ".run.json.x1.tmp").write_text("{")),
+          r"crossval: s: removed 2 temporary file\(s\) left by an interrupted run in res")
+srow_report("report-metric-edited-after-run", "metrics.csv",
+            replace_text(",max_err,", ",max_err,1", ),
+            r"res/metrics.csv: content differs from the sha256 recorded in run.json")
+srow_report("report-npz-replaced-after-run", "trajectories/c.npz",
+            npz_edit(lambda a: a["exact__y"].__setitem__((0, 0), 0.3)),
+            r"res/trajectories/c.npz: content differs from the sha256 recorded in run.json")
+
+# == class concurrency: one folder, one suite, one run at a time ==============================
+CON = "concurrency"
+OTHER = suite_text(name="other", case="o")
+
+
+def with_results(tmp, mp, tpl):
+    import shutil
+    shutil.copytree(tpl, tmp / "res")
+
+
+with_results.needs_results = True
+
+
+# the issue's data loss: a second suite into the folder deleted the first suite's cases
+row("why-second-suite-refused", CON, ["run", "other.toml", "--out", "res", "--jobs", "1"], 2,
+    r"results folder res belongs to suite 's' \(owner.json\); not running suite 'other' into "
+    r"it: give --out another folder, or --replace", files={"other.toml": OTHER},
+    setup=with_results, no_compute=True)
+
+
+def _replaced(tmp, out, err):
+    import json
+    assert json.loads((tmp / "res" / "owner.json").read_text())["suite"] == "other"
+    assert sorted(p.name for p in (tmp / "res" / "trajectories").iterdir()) == ["o.npz"]
+    from crossval.validate import check_results_dir
+    check_results_dir(tmp / "res")
+
+
+row("second-suite-replace", CON, ["run", "other.toml", "--out", "res", "--jobs", "1",
+                                  "--replace"], 0,
+    r"crossval: other: --replace: res held suite 's'; its results were removed",
+    files={"other.toml": OTHER}, setup=with_results, may_change=RES, check=_replaced)
+
+
+def _stale_same_suite(tmp, out, err):
+    names = sorted(p.name for p in (tmp / "res" / "trajectories").iterdir())
+    assert names == ["d.npz"], names          # c belonged to this suite: removed
+    assert sorted(p.name for p in (tmp / "res" / "cache" / "cases").iterdir()) == ["d.json"]
+
+
+row("stale-files-same-suite-removed", CON, ["run", "s.toml", "--out", "res", "--jobs", "1"], 0,
+    r"suite s: 1 cases", files={"s.toml": suite_text(case="d")}, setup=with_results,
+    may_change=RES, check=_stale_same_suite)
+row("run-into-user-folder", CON, ["run", "s.toml", "--out", "notes"], 2,
+    r"results folder notes is not empty and holds no results of crossval \(owner.json\)",
+    files={"s.toml": suite_text()}, no_compute=True)
+row("run-into-working-folder", CON, ["run", "s.toml", "--out", "."], 2,
+    r"results folder \. is not empty and holds no results of crossval",
+    files={"s.toml": suite_text()}, no_compute=True)
+
+
+def _unowned_crossval_files(tmp, mp, tpl):
+    (tmp / "res" / "cache" / "cases").mkdir(parents=True)
+    (tmp / "res" / "cache" / "cases" / "x.json").write_text("{}")
+
+
+row("run-into-unowned-crossval-files", CON, ["run", "s.toml", "--out", "res"], 2,
+    r"results folder res holds crossval files but no owner.json", files={"s.toml": suite_text()},
+    setup=_unowned_crossval_files, no_compute=True)
+_HELD: list[int] = []
+
+
+def hold_lock(tmp, mp, tpl):
+    """Another run holds the folder's lock (an flock on its own open file)."""
+    import fcntl
+    import json
+    import shutil
+    shutil.copytree(tpl, tmp / "res")
+    fd = os.open(tmp / "res" / ".crossval.lock", os.O_RDWR | os.O_CREAT)
+    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    os.ftruncate(fd, 0)
+    os.pwrite(fd, json.dumps({"pid": 4242, "host": "h", "what": "crossval run s",
+                              "since": "t0"}).encode(), 0)
+    _HELD.append(fd)
+
+
+hold_lock.needs_results = True
+
+
+def release(tmp, out, err):
+    while _HELD:
+        os.close(_HELD.pop())
+
+
+row("why-concurrent-run-refused", CON, ["run", "s.toml", "--out", "res", "--jobs", "1"], 2,
+    r"results folder res is in use by another crossval run \(pid 4242 on h, crossval run s "
+    r"since t0\); wait for it to finish", files={"s.toml": suite_text()}, setup=hold_lock,
+    check=release, no_compute=True)
+row("report-while-run-in-progress", CON, ["report", "res"], 2,
+    r"results folder res is in use by another crossval run \(pid 4242", setup=hold_lock,
+    check=release, no_compute=True)
+row("concurrent-other-suite-refused", CON, ["run", "other.toml", "--out", "res", "--jobs", "1"],
+    2, r"results folder res belongs to suite 's'", files={"other.toml": OTHER},
+    setup=hold_lock, check=release, no_compute=True)
+
 # == class interrupt: Ctrl-C, SIGTERM, an interrupted write ===================================
 INT = "interrupt"
 THREE = suite_text() + '[[case]]\nname = "c2"\nq0 = [0.2, 0.1]\n[[case]]\nname = "c3"\nq0 = [0.05, 0.0]\n'
@@ -537,7 +752,8 @@ def _raise_on_case(exc, q1):
 
 def _no_temp_files(keep_done=()):
     def check(tmp, out, err):
-        left = [p for p in tmp.rglob("*") if ".tmp" in p.name or p.name.startswith(".crossval")]
+        left = [p for p in tmp.rglob("*") if ".tmp" in p.name
+                or p.name.startswith(".crossval-probe")]
         assert not left, f"temporary files left: {left}"
         for rel in keep_done:
             assert (tmp / rel).is_file(), f"{rel}: a finished case was not kept"
@@ -577,8 +793,9 @@ row("interrupt-during-write", INT, ["run", "s.toml", "--jobs", "1", "--out", "re
 
 # == the test ====================================================================================
 def _snapshot(root: Path) -> dict[str, bytes]:
+    """Every stored file and its bytes (the lock file is bookkeeping: its holder changes)."""
     return {str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*"))
-            if p.is_file()}
+            if p.is_file() and p.name != ".crossval.lock"}
 
 
 def _run(argv, capsys) -> tuple[int, str, str]:

@@ -47,17 +47,29 @@ def coefficient_rows(study) -> list[tuple[str, str, str]]:
     return [(str(n), cell(study.chain, n), cell(study.fem, n)) for n in ns]
 
 
+TITLE = "N-link chains and Beck's continuous column"
+
+
+def applies(res) -> bool:
+    """Whether the results hold a chain case (the section is shown only then)."""
+    return bool(chain_cases(res))
+
+
 def section(res) -> str:
     """HTML of the chain section (empty without chain cases)."""
-    cases = chain_cases(res)
-    if not cases:
+    if not applies(res):
         return ""
+    return f'<section id="chain"><h2>{html.escape(TITLE)}</h2>\n{body(res)}\n</section>'
+
+
+def body(res) -> str:
+    """The section's body (``crossval.report.sections`` wraps it with its id and title)."""
+    cases = chain_cases(res)
     from crossval import plots_chain
     from reference.continuum.study import continuum_study
     st = continuum_study()
     ch, fe = st.chain, st.fem
-    parts = ['<section id="chain"><h2>N-link chains and Beck\'s continuous column</h2>',
-             "<p class=\"note\">Chain of N bars (l = L_total/N, EI = k l, mass per length 2m/l), "
+    parts = ["<p class=\"note\">Chain of N bars (l = L_total/N, EI = k l, mass per length 2m/l), "
              "loads as P L_total²/EI; Beck's column from its characteristic equation (B3 of "
              "reference/continuum/beck.py); Hermite-cubic beam elements with the geometric and "
              "the follower-load stiffness (reference/continuum/beam_fem.py).</p>",
@@ -92,19 +104,21 @@ def section(res) -> str:
     else:
         parts.append('<p class="note">Engine cost vs N: run <code>python -m crossval.chain_study '
                      '--out RESULTS_DIR/engine_cost.json</code> and rebuild the report.</p>')
-    parts.append("</section>")
     return "\n".join(parts)
 
 
 def summary_md(res) -> list[str]:
     """Markdown lines of the chain section (empty without chain cases)."""
-    cases = chain_cases(res)
-    if not cases:
+    if not applies(res):
         return []
+    return ["## N-link chains and Beck's column", ""] + markdown(res)
+
+
+def markdown(res) -> list[str]:
+    """The section's lines in summary.md, below its heading."""
     from reference.continuum.study import continuum_study
     st = continuum_study()
-    md = ["## N-link chains and Beck's column", "",
-          f"Beck (characteristic equation): {st.beck:.10f}; chain Richardson "
+    md = [f"Beck (characteristic equation): {st.beck:.10f}; chain Richardson "
           f"{st.chain.extrapolated:.8f}; FEM Richardson {st.fem.extrapolated:.10f}.", "",
           "| n | chain | FEM |", "|---|---|---|"]
     md += [f"| {a} | {b} | {c} |" for a, b, c in coefficient_rows(st)]

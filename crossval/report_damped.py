@@ -144,13 +144,24 @@ def stability_figure() -> str:
                 "Ziegler's undamped load and 41/28 at β = 1.")
 
 
+TITLE = "Joint damping: free decay, paradox, limit cycle"
+
+
+def applies(res) -> bool:
+    """Whether the results hold a damped case (the section is shown only then)."""
+    return bool(damped_cases(res))
+
+
 def section(res) -> str:
     """HTML of the damped section (empty if the results hold no damped case)."""
-    cases = damped_cases(res)
-    if not cases:
+    if not applies(res):
         return ""
-    parts = ['<section id="damped"><h2>Joint damping: free decay, paradox, limit cycle</h2>',
-             '<p class="note">Dampers c1 at A (on q1) and c2 at B (on q2 − q1); ζ = c/sqrt(k m L²). '
+    return f'<section id="damped"><h2>{TITLE}</h2>{body(res)}</section>'
+
+
+def body(res) -> str:
+    """The section's body (``crossval.report.sections`` wraps it with its id and title)."""
+    parts = ['<p class="note">Dampers c1 at A (on q1) and c2 at B (on q2 − q1); ζ = c/sqrt(k m L²). '
              "Growth rates and decrements are fitted from the stored trajectories (one-step map "
              "of the 4-state, crossval/damping_study.py).</p>", stability_figure()]
     dec = decay_rows(res)
@@ -194,15 +205,19 @@ def section(res) -> str:
                          + _td(r["inside"], "{:.6f}") + _td(r["outside"], "{:.6f}")
                          + _td(r["period"], "{:.5f}") + _td(r["error_vs_exact"], "{:+.2%}") + "</tr>")
         parts.append("</table>")
-    parts.append("</section>")
     return "".join(parts)
 
 
 def summary_md(res) -> list[str]:
     """Markdown lines of the damped section (empty if no damped case)."""
-    if not damped_cases(res):
+    if not applies(res):
         return []
-    md = ["## Joint damping", ""]
+    return ["## Joint damping", ""] + markdown(res)
+
+
+def markdown(res) -> list[str]:
+    """The section's lines in summary.md, below its heading."""
+    md: list[str] = []
     par = paradox_rows(res)
     if par:
         md += ["| case | F/F_c | F/F_Z | simulator | sigma (1/s) | linear (1/s) |",

@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 
 from crossval import report
+from crossval.report.sections import errata as errata_section
 from crossval.cli import main
 from models.column import ParameterError
 
@@ -290,7 +291,10 @@ def test_failed_check_is_named_in_the_headline_and_the_table(built):
 def test_summary_md_lists_every_case_with_the_stored_numbers(built):
     results, path = built
     md = (path.parent / "summary.md").read_text(encoding="utf-8")
-    lines = [ln for ln in md.splitlines() if ln.startswith("| ")]
+    # the summary table: the table of the "Summary of all cases" section (the headline's own
+    # tables of orders, validity and engine errors come before it)
+    section = md[md.index("## Summary of all cases"):].split("\n## ")[0]
+    lines = [ln for ln in section.splitlines() if ln.startswith("| ")]
     header = [c.strip() for c in lines[0].strip("|").split("|")]
     stored = {(r["case"], r["a"], r["metric"]): r["value"] for r in _metrics(results)
               if r["b"] == "exact"}
@@ -327,10 +331,10 @@ def test_errata_section_renders_reference_errata(built):
     _, path = built
     text = path.read_text(encoding="utf-8")
     section = text[text.index('id="errata"'):text.index('id="provenance"')]
-    if not report.ERRATA_PATH.is_file():
+    if not errata_section.ERRATA_PATH.is_file():
         assert "ERRATA.md is missing" in section
         return
-    for line in report.ERRATA_PATH.read_text(encoding="utf-8").splitlines():
+    for line in errata_section.ERRATA_PATH.read_text(encoding="utf-8").splitlines():
         if line.startswith("## "):
             title = report.inline_html(line[3:].strip())
             assert title in section, f"errata heading {line!r} not rendered"
@@ -383,7 +387,7 @@ def test_cli_report_of_results_without_studies_or_errata(one_case, tmp_path, mon
                                                           capsys):
     """``crossval report DIR --out FILE``: written where asked, summary.md beside it, and the
     parts the results lack (studies, checks, the errata file) are said to be missing."""
-    monkeypatch.setattr(report, "ERRATA_PATH", tmp_path / "no_such_ERRATA.md")
+    monkeypatch.setattr(errata_section, "ERRATA_PATH", tmp_path / "no_such_ERRATA.md")
     out = tmp_path / "cli" / "report.html"
     assert main(["report", str(one_case), "--out", str(out)]) == 0
     assert str(out) in capsys.readouterr().out
@@ -394,3 +398,45 @@ def test_cli_report_of_results_without_studies_or_errata(one_case, tmp_path, mon
         assert needle in text, needle
     assert main(["report", str(one_case), "--out", str(tmp_path / "r.txt")]) == 2
     assert not (tmp_path / "r.txt").exists()
+
+
+def test_contents_and_body_come_from_one_section_list(built):
+    """The contents link every section of ``SECTIONS`` and the body has exactly those
+    sections, in that order: the two cannot drift apart."""
+    from crossval.report.sections import SECTIONS
+    from crossval.results import load_results
+    results, path = built
+    shown = [s for s in SECTIONS if s.shown(load_results(results))]
+    assert [s.id for s in shown if s.id == "damped"] == []  # no damped case in this suite
+    text = path.read_text(encoding="utf-8")
+    nav = text[text.index("<nav>"):text.index("</nav>")]
+    assert re.findall(r'href="#([\w-]+)"', nav) == [s.id for s in shown]
+    assert re.findall(r'<section id="([\w-]+)"><h2>', text) == [s.id for s in shown]
+    for s in shown:
+        assert f'<section id="{s.id}"><h2>{s.title}</h2>' in text, s.id
+
+
+def test_headline_states_the_findings_with_the_stored_numbers(built):
+    """The headline says in sentences what is wrong with Eq. (41), how big, up to which
+    amplitude it holds and how trustworthy each engine is; each number in it is the stored
+    one as ``fmt`` prints it."""
+    from crossval.results import load_results
+    results, path = built
+    res = load_results(results)
+    md = (path.parent / "summary.md").read_text(encoding="utf-8")
+    head = md[md.index("## Headline"):md.index("## Summary of all cases")]
+    (v,) = [v for v in res.truncation.variants if v.gravity]
+    paper = v.amplitude_sweep.models["paper"]
+    assert "What is wrong with Eq. (41): with self-weight its error" in head
+    assert f"a^{paper.fitted_order:.2f}" in head
+    assert f"off the exact motion by up to {report.fmt(v.error_budget.paper_max_err)} rad" in head
+    found = [r for r in v.validity.results if r.amplitude is not None]
+    for r in found:
+        assert f"{100 * r.threshold:g} % at a = {report.fmt(r.amplitude)} rad" in head
+    assert "How far each engine can be trusted" in head
+    for engine in ("pybullet", "exudyn-tree"):
+        worst = max((x["value"] for x in res.metrics if x["a"] == engine and x["b"] == "exact"
+                     and x["metric"] == "max_err"
+                     and next(c["status"] for c in res.cases if c["case"] == x["case"]) == "ok"),
+                    default=None)
+        assert f"{report.fmt(worst)} rad for {engine}" in head, engine

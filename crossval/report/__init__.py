@@ -1,0 +1,93 @@
+"""``crossval report``: one self-contained HTML file (plus ``summary.md``) from stored results.
+
+Reads a results folder through ``crossval.results.load_results`` (rows as stored, studies
+as typed records), and writes ``report.html`` and ``summary.md`` beside them, atomically.
+Nothing is simulated here: every number shown is read from the stored results, or
+(linear stability, the column drawing) computed from the closed-form functions of
+``reference.stability`` / ``models.column``.
+
+One job per module:
+
+    crossval/report/__init__.py   the page: title, contents, sections, summary.md; build_report
+    crossval/report/sections/     one module per section, and the ONE list SECTIONS
+    crossval/report/data.py       data assembly: analyses of the stored numbers, the findings
+    crossval/report/markup.py     the number formatter, HTML helpers, Markdown to HTML
+    crossval/report/style.py      the inline CSS
+
+Adding a report section = its own module in ``crossval/report/sections/`` + one line in
+``crossval.report.sections.SECTIONS`` (see that module's docstring).
+
+The HTML has no external reference of any kind (images are base64 PNG data URIs, the
+style sheet is inline), reads offline, reflows from phone to desktop width (wide tables
+scroll inside their own box) and has a print style sheet.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from crossval.report.data import NOT_RUN
+from crossval.report.markup import esc, fmt, inline_html, markdown_to_html
+from crossval.report.sections import SECTIONS, Section
+from crossval.report.style import CSS
+from crossval.results import Results, load_results
+from models.column import ParameterError
+from models.trajectory import atomic_write
+
+__all__ = ["build_report", "render", "load_results", "fmt", "inline_html", "markdown_to_html",
+           "NOT_RUN", "SECTIONS", "Section", "REPORT_NAME", "SUMMARY_NAME"]
+
+REPORT_NAME = "report.html"
+SUMMARY_NAME = "summary.md"
+
+
+def _suite_name(res: Results) -> str:
+    suite = res.run.get("suite") or res.root.name
+    return suite.get("name", res.root.name) if isinstance(suite, dict) else str(suite)
+
+
+def _intro(res: Results, suite: str) -> str:
+    sims = res.simulators()
+    nav = ("<nav><ul>" + "".join(f'<li><a href="#{s.id}">{esc(s.title)}</a></li>'
+                                 for s in SECTIONS if s.shown(res)) + "</ul></nav>")
+    missing = (f'<p class="warn">Missing from the results: {esc(", ".join(res.missing))}.</p>'
+               if res.missing else "")
+    return (f"<h1>Beck's column under a follower force: cross-validation report — {esc(suite)}</h1>"
+            f'<p class="note">{len(res.cases)} cases; simulators: {esc(", ".join(sims))}. '
+            "Angles are the paper's absolute angles q1, q2 of the bars from the vertical (rad); "
+            "f = FL/k, γ = mgL/k, τ = t·sqrt(k/(mL²)). Errors are maximum angle differences "
+            "(rad) over the run unless stated.</p>\n" + nav + "\n" + missing)
+
+
+def render(res: Results) -> tuple[str, str]:
+    """(HTML page, Markdown summary) of the results."""
+    suite = _suite_name(res)
+    body = [_intro(res, suite)]
+    body += [f'<section id="{s.id}"><h2>{esc(s.title)}</h2>{s.render(res)}</section>'
+             for s in SECTIONS if s.shown(res)]
+    page = ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+            '<meta name="viewport" content="width=device-width, initial-scale=1">'
+            f"<title>Cross-validation report: {esc(suite)}</title><style>{CSS}</style></head>"
+            "<body>" + "\n".join(body) + "</body></html>\n")
+    md = [f"# Cross-validation report: {suite}", "",
+          f"{len(res.cases)} cases; simulators: {', '.join(res.simulators())}. "
+          f"Full report: {REPORT_NAME}.", ""]
+    for s in SECTIONS:
+        if s.markdown is not None and s.shown(res):
+            md += [f"## {s.title}", "", *s.markdown(res), ""]
+    if res.missing:
+        md += [f"Missing from the results: {', '.join(res.missing)}.", ""]
+    return page, "\n".join(md)
+
+
+def build_report(results_dir, out=None) -> Path:
+    """Write ``report.html`` (or ``out``) and ``summary.md`` beside it; returns the HTML path."""
+    res = load_results(results_dir)
+    out_path = Path(out) if out is not None else res.root / REPORT_NAME
+    if out_path.suffix.lower() not in (".html", ".htm"):
+        raise ParameterError("out", str(out_path), "must be a file name ending in .html")
+    page, md = render(res)
+    atomic_write(out_path, lambda fh: fh.write(page.encode("utf-8")), mode="wb")
+    atomic_write(out_path.with_name(SUMMARY_NAME), lambda fh: fh.write(md.encode("utf-8")),
+                 mode="wb")
+    return out_path

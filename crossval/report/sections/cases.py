@@ -1,0 +1,84 @@
+"""One section per case: its facts, metric table, stopped runs and its three figures."""
+
+from __future__ import annotations
+
+from crossval import plots
+from crossval.report.data import METRIC_ORDER, case_check_status, case_params, error_series
+from crossval.report.markup import esc, figure, fmt, num_td, scroll
+from crossval.results import Results, to_float
+
+
+def _case_metric_table(res: Results, case: str) -> str:
+    rows = res.case_metrics(case)
+    if not rows:
+        return '<p class="note">No metrics stored for this case.</p>'
+    metrics = [m for m in METRIC_ORDER if any(r["metric"] == m for r in rows)]
+    metrics += sorted({r["metric"] for r in rows} - set(metrics))
+    units = {r["metric"]: r.get("unit", "") for r in rows}
+    pairs = []
+    for r in rows:
+        if (r["a"], r["b"]) not in pairs:
+            pairs.append((r["a"], r["b"]))
+    val = {(r["a"], r["b"], r["metric"]): r["value"] for r in rows}
+    head = "".join(f"<th>{esc(m)}<br><small>({esc(units.get(m, ''))})</small></th>" for m in metrics)
+    body = []
+    for a, b in pairs:
+        cells = "".join(num_td(val[(a, b, m)], case, a, b, m) if (a, b, m) in val else "<td></td>"
+                        for m in metrics)
+        body.append(f"<tr><td>{esc(a)} vs {esc(b)}</td>{cells}</tr>")
+    return scroll(f'<table class="case-metrics"><thead><tr><th>pair (a vs b)</th>{head}</tr></thead>'
+                   f"<tbody>{''.join(body)}</tbody></table>")
+
+
+def _case_section(res: Results, c: dict) -> str:
+    name = c["case"]
+    params = case_params(c)
+    ts = params.time_scale if params else None
+    desc = c.get("description", "")
+    facts = [f"status <strong>{esc(c.get('status', ''))}</strong>"]
+    for key, lab, unit in (("F", "F", "N"), ("load_ratio", "F/F<sub>fl</sub>", ""),
+                           ("f", "f", ""), ("gamma", "γ", ""), ("q1_0", "q1<sub>0</sub>", "rad"),
+                           ("q2_0", "q2<sub>0</sub>", "rad"), ("q1dot_0", "q̇1<sub>0</sub>", "rad/s"),
+                           ("q2dot_0", "q̇2<sub>0</sub>", "rad/s"), ("t_end", "t<sub>end</sub>", "s"),
+                           ("growth_rate_measured", "growth rate (measured)", "1/s"),
+                           ("growth_rate_linear", "growth rate (linear)", "1/s"),
+                           ("t_fail", "t<sub>fail</sub>", "s")):
+        if key in c and c[key] not in ("", None):
+            facts.append(f"{lab} = {fmt(to_float(c[key]))} {unit}".rstrip())
+    parts = [f'<section class="case" id="case-{esc(name)}"><h3>{esc(name)}</h3>']
+    if desc:
+        parts.append(f"<p>{esc(desc)}</p>")
+    parts.append(f'<p class="note">{", ".join(facts)}</p>')
+    n_checks, failed = case_check_status(res, name)
+    if failed:
+        parts.append('<p class="fail">Failed checks: ' + esc("; ".join(
+            f"{f.get('metric')} {f.get('pair')} = {fmt(f.get('value'))}, limit {f.get('limit')}"
+            for f in failed)) + "</p>")
+    parts.append(_case_metric_table(res, name))
+    trajs = res.trajectories(name)
+    bad = {n: st for n, st in res.statuses(name).items() if st[0] != "ok"}
+    if bad:
+        parts.append('<p class="warn">' + esc("; ".join(
+            f"{n}: {status}" + (f" at t = {fmt(tf)} s" if tf is not None else "")
+            + (f" ({msg})" if msg else "") for n, (status, msg, tf) in bad.items())) + "</p>")
+    if not trajs:
+        parts.append('<p class="note">No trajectories stored for this case.</p></section>')
+        return "".join(parts)
+    title = f"{name}: " + (f"f = {params.f:.3g}, γ = {params.gamma:.3g}" if params else "")
+    figs = [
+        figure(plots.time_series({n: (t.t, t.q) for n, t in trajs.items()}, title, ts),
+                f"{name}: q1 and q2 vs time, every model and engine"),
+    ]
+    ref = "exact" if "exact" in trajs else next(iter(trajs))
+    errs = error_series(trajs, ref)
+    if errs:
+        figs.append(figure(plots.error_vs_time(errs, ref, title, ts),
+                            f"{name}: angle error against {ref} vs time (log axis)"))
+    figs.append(figure(plots.phase_portrait({n: (t.q, t.qdot) for n, t in trajs.items()}, title),
+                        f"{name}: phase portraits"))
+    parts.append('<div class="figs">' + "".join(figs) + "</div></section>")
+    return "".join(parts)
+
+
+def render(res: Results) -> str:
+    return "".join(_case_section(res, c) for c in res.cases)

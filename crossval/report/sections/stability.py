@@ -1,0 +1,51 @@
+"""Linear stability: frequency paths vs F and the (f, gamma) stability map."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from crossval import plots
+from crossval.report.data import base_params
+from crossval.report.markup import esc, figure, fmt
+from crossval.results import Results
+
+
+def render(res: Results) -> str:
+    from reference import stability as st
+    p = base_params(res)
+    fl = st.flutter_load(p)
+    bounds = st.flutter_boundaries(p)
+    F_max = 1.3 * (max(bounds) if bounds else (fl or 5 * p.k / p.L))
+    loads = np.linspace(0.0, F_max, 500)
+    paths = st.frequency_paths(p, loads)
+    figs = [figure(plots.frequency_paths(paths["F"], paths["frequency"], paths["growth_rate"], fl,
+                                          p.k / p.L,
+                                          f"linear modes, γ = {p.gamma:.3g} (m = {p.m:g} kg, "
+                                          f"L = {p.L:g} m, k = {p.k:g} N m/rad)"),
+                    "Linear frequencies and growth rates vs the follower force; the two "
+                    "frequencies coalesce at the flutter load, where a growth rate turns positive.")]
+    f_vals = np.linspace(0.0, 6.0, 121)
+    g_vals = np.linspace(0.0, 1.0, 81)
+    codes = st.stability_map(p, f_vals, g_vals)
+    g_line = np.linspace(0.0, 2.0 / 3.0 - 1e-6, 200)
+    f_line = []
+    for gm in g_line:
+        q = p.with_(g=gm * p.k / (p.m * p.L))
+        v = st.flutter_load_closed_form(q)
+        f_line.append(np.nan if v is None else v * q.L / q.k)
+    marker = None
+    if fl is not None:
+        marker = (fl * p.L / p.k, p.gamma, f"flutter load of this column (f = {fl * p.L / p.k:.4g})")
+    figs.append(figure(plots.stability_map(f_vals, g_vals, codes,
+                                            {"flutter boundary, closed form (S2)":
+                                             (np.array(f_line), g_line)},
+                                            marker, "stability of the straight column"),
+                        "Regions of the (f, γ) plane from the eigenvalues of the linearization, "
+                        "with the closed-form flutter boundary (S2) drawn over them."))
+    rep = st.stability_report(p.with_(F=0.0))
+    facts = (f"Flutter load {fmt(fl)} N (f = {fmt(fl * p.L / p.k if fl else None)}), closed form "
+             f"{fmt(rep['flutter_load_closed_form'])} N; divergence load "
+             f"{fmt(rep['divergence_load'])} N; Ziegler's load of the weightless column "
+             f"{fmt(rep['ziegler_flutter_load_g0'])} N; linear frequencies at F = 0: "
+             + ", ".join(fmt(w) for w in rep["frequencies"]) + " rad/s.")
+    return f'<p>{esc(facts)}</p><div class="figs">{"".join(figs)}</div>'

@@ -69,7 +69,7 @@ def decay_rows(res) -> list[dict]:
                       "decrement_linear": S.logarithmic_decrement(s_lin)}
                      for s_fit, s_lin in S.match_modes(fit.s, lin)]
             rows.append({"case": name, "simulator": sim, "status": "ok", "modes": modes,
-                         "zeta": params.zeta1})
+                         "zeta": (params.zeta1, params.zeta2)})
     return rows
 
 
@@ -84,6 +84,7 @@ def paradox_rows(res) -> list[dict]:
         lab = f"F/F_c = {params.F / Fc:.3f}\nF/F_Z = {params.F / Fz:.3f}"
         for sim, tr in res.trajectories(name).items():
             row = {"case": name, "simulator": sim, "status": tr.status, "label": lab,
+                   "zeta": (params.zeta1, params.zeta2),
                    "F": params.F, "ratio_to_damped": params.F / Fc, "ratio_to_ziegler": params.F / Fz,
                    "sigma_linear": s_lin.real, "sigma": None}
             if tr.status == "ok":
@@ -166,12 +167,13 @@ def body(res) -> str:
              "of the 4-state, crossval/damping_study.py).</p>", stability_figure()]
     dec = decay_rows(res)
     if dec:
-        parts.append("<h3>Free decay at F = 0</h3><table><tr><th>simulator</th><th>mode</th>"
+        parts.append("<h3>Free decay at F = 0</h3><table><tr><th>simulator</th><th>ζ1, ζ2</th><th>mode</th>"
                      "<th>ω (rad/s)</th><th>linear</th><th>decrement</th><th>linear</th>"
                      "<th>|Δs| (1/s)</th></tr>")
         for r in dec:
             for i, m in enumerate(r["modes"]):
-                parts.append(f"<tr><td>{html.escape(r['simulator'])}</td><td>{i + 1}</td>"
+                parts.append(f"<tr><td>{html.escape(r['simulator'])}</td>"
+                             f"<td>{r['zeta'][0]:g}, {r['zeta'][1]:g}</td><td>{i + 1}</td>"
                              + _td(m["s"].imag, "{:.9f}") + _td(m["s_linear"].imag, "{:.9f}")
                              + _td(m["decrement"], "{:.7f}") + _td(m["decrement_linear"], "{:.7f}")
                              + _td(m["error"], "{:.2e}") + "</tr>")
@@ -184,10 +186,11 @@ def body(res) -> str:
         parts.append(_img(paradox_growth(par, loads), "Growth rate of the least stable mode per "
                           "simulator (markers) and the linear eigenvalue (bars) at 0.98 and 1.02 x "
                           "the damped flutter load and 0.99 x Ziegler's load."))
-        parts.append("<table><tr><th>case</th><th>F/F_c</th><th>F/F_Ziegler</th><th>simulator</th>"
+        parts.append("<table><tr><th>case</th><th>ζ1, ζ2</th><th>F/F_c</th><th>F/F_Ziegler</th><th>simulator</th>"
                      "<th>σ (1/s)</th><th>σ linear</th></tr>")
         for r in par:
-            parts.append(f"<tr><td>{html.escape(r['case'])}</td>" + _td(r["ratio_to_damped"], "{:.3f}")
+            parts.append(f"<tr><td>{html.escape(r['case'])}</td><td>{r['zeta'][0]:g}, {r['zeta'][1]:g}</td>"
+                         + _td(r["ratio_to_damped"], "{:.3f}")
                          + _td(r["ratio_to_ziegler"], "{:.3f}")
                          + f"<td>{html.escape(r['simulator'])}</td>" + _td(r["sigma"], "{:+.5e}")
                          + _td(r["sigma_linear"], "{:+.5e}") + "</tr>")
@@ -220,9 +223,9 @@ def markdown(res) -> list[str]:
     md: list[str] = []
     par = paradox_rows(res)
     if par:
-        md += ["| case | F/F_c | F/F_Z | simulator | sigma (1/s) | linear (1/s) |",
-               "|---|---|---|---|---|---|"]
-        md += [f"| {r['case']} | {r['ratio_to_damped']:.3f} | {r['ratio_to_ziegler']:.3f} | "
+        md += ["| case | zeta1, zeta2 | F/F_c | F/F_Z | simulator | sigma (1/s) | linear (1/s) |",
+               "|---|---|---|---|---|---|---|"]
+        md += [f"| {r['case']} | {r['zeta'][0]:g}, {r['zeta'][1]:g} | {r['ratio_to_damped']:.3f} | {r['ratio_to_ziegler']:.3f} | "
                f"{r['simulator']} | {r['sigma'] if r['sigma'] is not None else float('nan'):+.5e} | "
                f"{r['sigma_linear']:+.5e} |" for r in par]
         md.append("")

@@ -7,9 +7,10 @@ Canonical chain run (``chain_case``): m = 1 kg, L = 1 m, k = 100 N m/rad per lin
 exceeds the heavy column's 7.84), F = 0.5 x the chain's flutter load, q0 = 0.05 rad on every
 bar, 2 s, compared on a 0.01 s grid. Every engine at its default settings.
 
-Flutter onset (``onset``): the state starts on the real part of the eigenvector of the least
-stable linear mode at that load (amplitude 1e-3 rad), so that the linear response is one
-mode: at 0.97 x a neutral oscillation (growth 0), at 1.03 x exp(Re(s) t) with Re(s) from
+Flutter onset (``onset``): the state starts on the real part of one linear mode's eigenvector
+(amplitude 1e-3 rad), so that the linear response is that mode alone: at 0.97 x the mode whose
+frequency is nearest the coalescence (the one about to flutter), a neutral oscillation
+(growth 0); at 1.03 x the growing mode, exp(Re(s) t) with Re(s) from
 ``reference.continuum.chain.eigenvalues_si``. Measured growth: least-squares slope of
 log(window maxima of max_a |q_a|) over windows of one period (``metrics.error_growth_rate``).
 """
@@ -87,18 +88,20 @@ def run_against_exact(engine: str, n_links: int, t_end: float = 2.0,
     return ChainRun(engine, n_links, err, cpu / t_end, wall / t_end, tr.status)
 
 
-def mode_state(params: ColumnParams, amplitude: float = 1e-3) -> tuple[ColumnState, complex]:
-    """State on the least stable linear mode (real part of its eigenvector, max |q| =
-    amplitude) and that eigenvalue s."""
-    from reference.continuum.chain import linear_matrices_si
-    M, C, K = linear_matrices_si(params)
+def mode_state(params: ColumnParams, amplitude: float = 1e-3,
+               omega_target: float | None = None) -> tuple[ColumnState, complex]:
+    """State on one linear mode (real part of its eigenvector, max |q| = amplitude) and its
+    eigenvalue s: the most unstable one if any grows, else (all neutral) the one whose
+    frequency is closest to ``omega_target`` (rad/s; default the lowest)."""
+    from reference.continuum.chain import state_matrix_si
     n = params.N
-    A = np.zeros((2 * n, 2 * n))
-    A[:n, n:] = np.eye(n)
-    A[n:, :n] = -np.linalg.solve(M, K)
-    A[n:, n:] = -np.linalg.solve(M, C)
-    s, V = np.linalg.eig(A)
-    i = int(np.argmax(s.real + 1e-9 * np.abs(s.imag)))  # most unstable; ties: the pair's + member
+    s, V = np.linalg.eig(state_matrix_si(params))
+    upper = s.imag > 0
+    s, V = s[upper], V[:, upper]
+    if np.max(s.real) > 1e-9 * np.max(np.abs(s)):     # round-off of eig ~1e-15 |s|
+        i = int(np.argmax(s.real))
+    else:
+        i = int(np.argmin(np.abs(s.imag - (omega_target or 0.0))))
     v = V[:, i]
     v = v / v[np.argmax(np.abs(v[:n]))]               # largest angle real and 1
     y = amplitude * v.real
@@ -127,15 +130,18 @@ def growth_of(tr, omega: float) -> float:
 def onset(engine: str, n_links: int, e_folds: float = 4.0) -> Onset:
     """Flutter-onset growth rates of ``engine`` (or an analytic model) for N links (g = 0)."""
     from crossval.simulators import simulate
+    from reference.continuum.chain import flutter_coefficient
     base = ColumnParams(N=n_links, g=0.0)
     F = flutter_load_si(base)
+    # frequency of the coalescence (continuum units -> rad/s, Eq. C6): the mode probed below
+    omega_c = math.sqrt(flutter_coefficient(n_links).omega2 / (2.0 * n_links**4)) / base.time_scale
     rates, preds = [], []
     p_above = base.with_(F=1.03 * F)
     s_above = eigenvalues_si(p_above)
     t_end = e_folds / float(np.max(s_above.real))
     for ratio in (0.97, 1.03):
         p = base.with_(F=ratio * F)
-        state0, s = mode_state(p)
+        state0, s = mode_state(p, omega_target=omega_c)
         settings = (RunSettings(t_end=t_end, dt=DT_OUT) if engine in ("exact", "linear")
                     else engine_settings(engine, t_end))
         tr = simulate(engine, p, state0, settings)

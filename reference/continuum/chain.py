@@ -130,15 +130,20 @@ def linear_matrices_si(params) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             params.k * mats.stiffness(params.f, params.gamma))
 
 
-def eigenvalues_si(params) -> np.ndarray:
-    """Eigenvalues s (1/s) of the 2N x 2N state matrix, sorted by imaginary then real part."""
+def state_matrix_si(params) -> np.ndarray:
+    """A of y' = A y, y = [q1..qN, q1'..qN'] (1/s units), shape (2N, 2N)."""
     M, C, K = linear_matrices_si(params)
     n = params.N
     A = np.zeros((2 * n, 2 * n))
     A[:n, n:] = np.eye(n)
     A[n:, :n] = -np.linalg.solve(M, K)
     A[n:, n:] = -np.linalg.solve(M, C)
-    s = np.linalg.eigvals(A)
+    return A
+
+
+def eigenvalues_si(params) -> np.ndarray:
+    """Eigenvalues s (1/s) of the 2N x 2N state matrix, sorted by imaginary then real part."""
+    s = np.linalg.eigvals(state_matrix_si(params))
     return s[np.lexsort((s.real, s.imag))]
 
 

@@ -204,7 +204,7 @@ def case_arrays(case: CaseSpec, sims: dict, trajs: dict) -> dict[str, np.ndarray
     for name in case.simulators:
         tr = trajs.get(name)
         t_s, y_s = (stored_samples(tr, case.dt_out) if tr is not None
-                    else (np.zeros(0), np.zeros((0, 4))))
+                    else (np.zeros(0), np.zeros((0, 2 * case.params.N))))
         tf = sims[name]["t_fail"]
         arrays.update({f"{name}__t": t_s, f"{name}__y": y_s,
                        f"{name}__status": np.array(sims[name]["status"]),

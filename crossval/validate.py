@@ -110,9 +110,10 @@ def read_csv(path, columns, numeric=()) -> list[dict]:
     return rows
 
 
-def check_trajectories(path, simulators=None) -> dict[str, int]:
+def check_trajectories(path, simulators=None, n_links: int = 2) -> dict[str, int]:
     """Validate a ``trajectories/<case>.npz``; returns simulator -> number of samples.
-    ``simulators``: the names it must hold (None: whatever it holds)."""
+    ``simulators``: the names it must hold (None: whatever it holds); ``n_links``: the case's
+    number of links N (y holds 2N columns: q1..qN, q1dot..qNdot)."""
     path = Path(path)
     try:
         with np.load(path, allow_pickle=False) as z:
@@ -134,9 +135,9 @@ def check_trajectories(path, simulators=None) -> dict[str, int]:
             if f"{s}__{part}" not in arrays:
                 raise StoredFileError(path, f"array '{s}__{part}' missing")
         t, y = arrays[f"{s}__t"], arrays[f"{s}__y"]
-        if t.ndim != 1 or y.ndim != 2 or y.shape != (t.shape[0], 4):
+        if t.ndim != 1 or y.ndim != 2 or y.shape != (t.shape[0], 2 * n_links):
             raise StoredFileError(path, f"'{s}': shapes t {t.shape}, y {y.shape}; expected "
-                                  "(n,) and (n, 4)")
+                                  f"(n,) and (n, {2 * n_links})")
         if not (np.issubdtype(t.dtype, np.floating) and np.issubdtype(y.dtype, np.floating)):
             raise StoredFileError(path, f"'{s}': t and y must be float arrays")
         if not (np.all(np.isfinite(t)) and np.all(np.isfinite(y))):
@@ -201,10 +202,13 @@ def check_results_dir(root) -> None:
     for name in ("truncation.json", "workprecision.json"):
         if (root / name).is_file():
             read_json(root / name)
+    links = {c["case"]: ((c.get("resolved") or {}).get("params") or {}).get("N", 2)
+             for c in run["cases"]}
     for r in cases:
         npz = root / "trajectories" / f"{r['case']}.npz"
         if npz.exists():
-            check_trajectories(npz)
+            n = links.get(r["case"], 2)
+            check_trajectories(npz, n_links=n if isinstance(n, int) and n >= 1 else 2)
     check_manifest(root, run)
 
 

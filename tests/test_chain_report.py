@@ -32,17 +32,6 @@ def test_section_is_empty_for_the_two_bar_column(tmp_path):
     assert report_chain.section(res) == "" and report_chain.summary_md(res) == []
 
 
-def test_section_of_chain_results(tmp_path):
-    from reference.continuum.beck import flutter_coefficient
-    res = _results(tmp_path, 4, cost=True)
-    html = report_chain.section(res)
-    assert 'id="chain"' in html and html.count("<img") == 2          # convergence + cost figures
-    assert f"{flutter_coefficient():.12f}" in html
-    assert "1.00e-09" in html                                          # the engine error row
-    md = "\n".join(report_chain.summary_md(res))
-    assert "| 160 |" in md and "| 64 |" in md
-
-
 def test_chain_golden_figures_have_tolerance_and_reason():
     doc = json.loads(chain_golden.GOLDEN.read_text())
     for key, g in doc["figures"].items():
@@ -82,3 +71,44 @@ def test_chain_suite_loads():
     assert {c.params.N for c in suite.cases} == {4, 8}
     for c in suite.cases:
         assert c.params.g == 0.0 and c.state0.n_links == c.params.N
+
+
+def test_stored_chain_trajectories_validate_with_their_link_count(tmp_path):
+    """A results folder's trajectories hold 2N columns for an N-link case: accepted with the
+    case's N, refused (naming the file and the shape) with another."""
+    import numpy as np
+    from crossval.validate import StoredFileError, check_trajectories
+    path = tmp_path / "c.npz"
+    np.savez(path, exact__t=np.linspace(0, 1, 5), exact__y=np.zeros((5, 8)),
+             exact__status=np.array("ok"))
+    assert check_trajectories(path, n_links=4) == {"exact": 5}
+    with pytest.raises(StoredFileError, match=r"\(n, 4\)"):
+        check_trajectories(path)
+
+
+def test_a_chain_suite_runs_stores_and_reports(tmp_path, run_suite_in):
+    """End to end for N = 4: the runner stores 2N-column trajectories, the results folder
+    validates, metrics compare all links, and the chain section reads them."""
+    from crossval.results import load_results
+    out = run_suite_in(tmp_path, """
+        name = "mini_chain"
+        [defaults]
+        simulators = ["exact", "linear", "mujoco"]
+        t_end = 0.3
+        dt_out = 0.01
+        params = { N = 4, g = 0.0, load_ratio = 0.5 }
+        q0 = [0.05, 0.0, 0.0, 0.0]
+        [[case]]
+        name = "n4"
+        """)
+    _results(out, 4, cost=True)            # writes a small engine_cost.json into the folder
+    res = load_results(out)
+    err = res.metric("n4", "mujoco", "exact", "max_err")
+    # MuJoCo RK4 at dt = 1e-3 over 0.3 s: ~1e-11 rad; the floor 1e-8 bounds it
+    assert err is not None and 0 <= err < 1e-8
+    from reference.continuum.beck import flutter_coefficient
+    html = report_chain.section(res)
+    assert 'id="chain"' in html and html.count("<img") == 2          # convergence + cost figures
+    assert f"{flutter_coefficient():.12f}" in html and ">n4<" in html
+    md = "\n".join(report_chain.summary_md(res))
+    assert "| 160 |" in md and "| 64 |" in md

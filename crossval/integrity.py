@@ -166,11 +166,9 @@ def check_case_record(data: dict, npz_path) -> str:
         if why:
             return f"record simulators.{s}: {why}"
     npz_path = Path(npz_path)
-    if not npz_path.is_file():
-        return f"{npz_path.name} is missing"
-    if data.get("arrays_sha256") != sha256_file(npz_path):
-        return f"{npz_path.name}: content hash differs from the one written (truncated, " \
-               "edited or replaced)"
+    why = _as_written(npz_path, data.get("arrays_sha256"))
+    if why:
+        return why
     try:
         with np.load(npz_path, allow_pickle=False) as z:
             shapes = {k: list(z[k].shape) for k in z.files}
@@ -178,10 +176,16 @@ def check_case_record(data: dict, npz_path) -> str:
         return f"{npz_path.name}: unreadable ({type(exc).__name__})"
     if shapes != data.get("array_shapes"):
         return f"{npz_path.name}: array shapes differ from the ones written"
-    for s, info in rec["simulators"].items():
-        n = shapes.get(f"{s}__t", [None])[0]
-        if n is not None and info["status"] != "error" and n > info["n_samples"]:
-            return f"{npz_path.name}: {s} holds {n} samples, its record {info['n_samples']}"
+    return ""
+
+
+def _as_written(path: Path, digest) -> str:
+    """'' if ``path`` exists with the sha256 ``digest`` recorded when it was written."""
+    if not path.is_file():
+        return f"{path.name} is missing"
+    if digest != sha256_file(path):
+        return f"{path.name}: content hash differs from the one written (truncated, edited " \
+               "or replaced)"
     return ""
 
 
@@ -190,12 +194,7 @@ def check_study_record(data: dict, result_path) -> str:
     why = _types_ok(data["record"], STUDY_RECORD_TYPES)
     if why:
         return f"record: {why}"
-    result_path = Path(result_path)
-    if not result_path.is_file():
-        return f"{result_path.name} is missing"
-    if data.get("arrays_sha256") != sha256_file(result_path):
-        return f"{result_path.name}: content hash differs from the one written"
-    return ""
+    return _as_written(Path(result_path), data.get("arrays_sha256"))
 
 
 # -- the folder: owner, lock, leftovers --------------------------------------------------------

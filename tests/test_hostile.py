@@ -168,7 +168,7 @@ row("run-unknown-suite", A, ["run", "nosuchsuite"], 2, r"nosuchsuite: suite: fie
     r"such file and no shipped suite of that name; shipped: .*default")
 row("bench-n-zero", A, ["bench", "--n", "0"], 2, r"--n 0: must be an integer >= 1")
 row("stability-param-unknown", A, ["stability", "--param", "c=1"], 2, r"--param 'c': unknown key")
-row("stability-g-1e300", A, ["stability", "--param", "g=1e300"], 2,
+row("why-stability-g-1e300", A, ["stability", "--param", "g=1e300"], 2,
     r"gamma = 1e\+298 is out of range: must be <= 1e\+06")
 row("why-stability-L-1e300", A, ["stability", "--param", "L=1e300"], 2,
     r"gamma = 9.81e\+298 is out of range")
@@ -210,7 +210,7 @@ srow("suite-toml-syntax", suite_text(case_extra="q0 = [0.1, 0.1\ndescription = '
      r"field 'q0': TOML syntax error")
 srow("suite-not-utf8", b"name = \"\xff\xfe\"\n", r"s.toml: suite: field '\?': not UTF-8 text")
 srow("suite-empty", "", r"suite: field 'case': missing field: a suite needs at least one")
-srow("suite-F-1e20", suite_text(case_extra="params = { F = 1e20 }"),
+srow("why-suite-F-1e20", suite_text(case_extra="params = { F = 1e20 }"),
      r"case 'c': field 'params.f': f = 1e\+18 is out of range: must be <= 1e\+06")
 srow("suite-load-ratio-negative", suite_text(case_extra="params = { load_ratio = -1 }"),
      r"field 'params.load_ratio'")
@@ -297,6 +297,22 @@ row("suite-case-budget-expected", B, ["run", "s.toml", "--jobs", "1"], 0,
     files={"s.toml": suite_text(defaults="[defaults.settings.exact]\nmax_steps = 20",
                                 case_extra="params = { k = 1e8 }\nsimulators = [\"exact\"]\n"
                                            "expect_error = true")})
+
+
+row("simulate-engine-step-budget", B, ["simulate", "--engine", "exudyn-tree", "--q0", "0.01,0",
+                                       "--t-end", "10", "--max-steps", "100", *FAST,
+                                       "--out", "t.csv"], 1,
+    r"crossval: exudyn-tree: budget at t = .* s: exudyn-tree: step budget of 100 steps spent")
+row("simulate-rk4-wall-budget", B, ["simulate", "--engine", "exact", "--integrator", "RK4",
+                                    "--q0", "0.01,0", "--t-end", "10", "--dt", "1e-5",
+                                    "--max-wall-time", "0.2", *FAST, "--out", "t.csv"], 1,
+    r"crossval: exact: budget at t = .* s: RK4: wall-clock budget of 0.2 s spent")
+row("suite-case-wall-budget-fails-suite", B, ["run", "s.toml", "--jobs", "1"], 1,
+    r"paper budget: DOP853: wall-clock budget of 0.2 s spent(.*\n)*FAIL case c: status error",
+    files={"s.toml": suite_text(defaults="[defaults.settings.paper]\nmax_wall_time = 0.2",
+                                case_extra="params = { k = 1e8 }\nt_end = 5.0\n"
+                                           "simulators = [\"exact\", \"paper\"]\n"
+                                           "[case.settings.exact]\nmax_steps = 10")})
 
 
 def _memory_error(monkeypatch):
@@ -467,8 +483,7 @@ def golden_setup(fn):
         import json
 
         import crossval.golden as golden
-        from crossval.cli import DEFAULT_GOLDEN_FILE
-        src = Path(__file__).resolve().parents[1] / DEFAULT_GOLDEN_FILE
+        src = Path(__file__).resolve().parent / "golden" / "truncation_golden.json"
         doc = json.loads(src.read_text())
         (tmp / "g.json").write_text(json.dumps(fn(doc)))
 
@@ -627,7 +642,7 @@ def _npz_reshaped_rehashed(path):
 
 rerun_row("run-npz-shapes-changed", "trajectories/c.npz", _npz_reshaped_rehashed,
           NOT_REUSED.format(r"c.npz: array shapes differ from the ones written"))
-rerun_row("run-leftover-temp-files", "trajectories/.c.npz.k2j3.tmp",
+rerun_row("why-run-leftover-temp-files", "trajectories/.c.npz.k2j3.tmp",
           lambda p: (p.write_bytes(b"half"), (p.parents[1] / ".run.json.x1.tmp").write_text("{")),
           r"crossval: s: removed 2 temporary file\(s\) left by an interrupted run in res")
 srow_report("report-metric-edited-after-run", "metrics.csv",
@@ -933,3 +948,39 @@ def test_signal_ends_the_run_and_its_workers(signame, tmp_path):
     while any(_alive(w) for w in workers) and time.monotonic() - t0 < 10:
         time.sleep(0.2)
     assert not any(_alive(w) for w in workers), f"workers outlived the parent: {workers}"
+
+
+@pytest.mark.slow
+def test_two_runs_at_once_into_one_folder(tmp_path):
+    """A second run into a folder while the first computes: refused at once (exit 2, one
+    line naming the holder), the first finishes, and every case its tables list has its
+    files (the issue: interleaved runs left tables listing cases whose files were deleted)."""
+    import csv
+    import subprocess
+    import sys
+    import time
+    (tmp_path / "slow.toml").write_text(SLOW_SUITE.replace('name = "s"', 'name = "slow"'))
+    (tmp_path / "other.toml").write_text(OTHER)
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
+    cmd = [sys.executable, "-m", "crossval.cli", "run"]
+    first = subprocess.Popen(cmd + ["slow.toml", "--out", "res", "--jobs", "1"], cwd=tmp_path,
+                             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while not (tmp_path / "res" / "owner.json").is_file() and time.monotonic() < deadline:
+        time.sleep(0.2)
+    for suite, expect in (("slow.toml", r"results folder res is in use by another crossval run "
+                                        rf"\(pid {first.pid} on "),
+                          ("other.toml", r"results folder res belongs to suite 'slow'")):
+        second = subprocess.run(cmd + [suite, "--out", "res", "--jobs", "1"], cwd=tmp_path,
+                                env=env, capture_output=True, text=True, timeout=120)
+        assert second.returncode == 2, second
+        lines = second.stderr.strip().splitlines()
+        assert len(lines) == 1 and re.search(expect, lines[0]), second.stderr
+    out, err = first.communicate(timeout=600)
+    assert first.returncode == 0, err
+    with (tmp_path / "res" / "cases.csv").open() as fh:
+        listed = [r["case"] for r in csv.DictReader(fh)]
+    assert listed == ["c", "c2", "c3", "c4", "c5"]
+    for name in listed:
+        assert (tmp_path / "res" / "trajectories" / f"{name}.npz").is_file(), name
+    assert cli_main(["report", str(tmp_path / "res")]) == 0

@@ -39,7 +39,7 @@ and where the default suite's wall time goes -- measured in one run, never typed
    127.0.0.1 runs the 10^4-member summary sweep through ``crossval.distributed`` (chunks of
    members as tasks); compared with the local all-thread run of the same sweep, and its
    result checked bit for bit against it.
-5. **Engines** (exudyn, exudyn-tree, pybullet, ...): wall-clock cost per simulated second at
+5. **Engines** (every registered engine, then its other integrators): wall-clock cost per simulated second at
    each engine's default settings on one subcritical case, and its max angle error
    against ``exact``; "unavailable: <reason>" when an engine cannot run.
 6. **Suite split** from ``reports/default/run.json`` (``crossval run``): worker-seconds in
@@ -407,17 +407,26 @@ def _engines(t_end: float) -> dict:
     params = base.with_(F=ENGINE_CASE["load_ratio"] * flutter_load(base))
     state0 = ColumnState(q=ENGINE_CASE["q0"])
     out = {}
+    runs = []  # (row name, engine name, integrator): each engine at its default, then its other integrators
     for name in ENGINES:
+        runs.append((name, name, None))
         try:
-            engine = get_engine(name)()
+            cls = get_engine(name)
+        except Exception:  # reported by the default row below
+            continue
+        runs += [(f"{name}/{i}", name, i) for i in cls.integrators if i != cls.default_integrator]
+    for row_name, name, integrator in runs:
+        try:
+            engine = get_engine(name)(integrator=integrator)
             settings = engine.resolve(RunSettings(t_end=t_end))
             traj, wall, cpu = _timed(lambda: engine.simulate(params, state0, settings))
         except Exception as exc:  # an engine that cannot run is reported, not fatal
-            out[name] = {"available": False, "reason": f"{type(exc).__name__}: {exc}"}
+            out[row_name] = {"available": False, "reason": f"{type(exc).__name__}: {exc}"}
             continue
         row = {"available": True, "status": traj.status, "wall_s": wall, "cpu_s": cpu,
                "simulated_s": float(traj.t[-1]) if len(traj.t) else 0.0,
-               "dt": settings.dt, "rtol": settings.rtol, "samples": int(len(traj.t))}
+               "dt": settings.dt, "rtol": settings.rtol, "samples": int(len(traj.t)),
+               "integrator": engine.integrator, "step_kind": engine.step_kind}
         row["cost_per_sim_s"] = wall / row["simulated_s"] if row["simulated_s"] > 0 else None
         try:
             ref = integrate_batch("exact", params, state0, traj.t, rtol=REF_RTOL, atol=REF_ATOL)
@@ -425,7 +434,7 @@ def _engines(t_end: float) -> dict:
         except (ParameterError, ValueError) as exc:
             row["max_err_vs_exact"] = None
             row["err_note"] = str(exc)
-        out[name] = row
+        out[row_name] = row
     return {"case": {"load_ratio": ENGINE_CASE["load_ratio"], "q0": list(ENGINE_CASE["q0"]),
                      "t_end": t_end, "params": params.as_dict()}, "engines": out}
 
@@ -626,13 +635,14 @@ def format_benchmark(res: dict) -> str:
     e = res["engines"]
     lines += ["", f"Engines at default settings: F = {e['case']['load_ratio']:g} F_flutter, "
               f"q0 = {tuple(e['case']['q0'])} rad, {e['case']['t_end']:g} s simulated",
-              f"  {'engine':<13}{'step':>14}{'wall s':>9}{'s/sim s':>10}{'max err vs exact':>18}"]
+              f"  {'engine[/integrator]':<24}{'step':>14}{'wall s':>9}{'s/sim s':>10}{'max err vs exact':>18}"]
     for name, r in e["engines"].items():
         if not r["available"]:
-            lines.append(f"  {name:<13}unavailable: {r['reason']}")
+            lines.append(f"  {name:<24}unavailable: {r['reason']}")
             continue
-        step = f"dt {r['dt']:g}" if r["dt"] is not None else f"rtol {_fmt(r['rtol'], 'g')}"
-        lines.append(f"  {name:<13}{step:>14}{r['wall_s']:>9.3f}{_fmt(r['cost_per_sim_s'], '10.2e')}"
+        step = (f"dt {r['dt']:g}" if r.get("step_kind", "fixed" if r["rtol"] is None else "adaptive")
+                == "fixed" else f"rtol {_fmt(r['rtol'], 'g')}")
+        lines.append(f"  {name:<24}{step:>14}{r['wall_s']:>9.3f}{_fmt(r['cost_per_sim_s'], '10.2e')}"
                      f"{_fmt(r.get('max_err_vs_exact'), '18.2e')}"
                      + ("" if r["status"] == "ok" else f"  ({r['status']})"))
 

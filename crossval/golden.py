@@ -48,6 +48,7 @@ from crossval.results import METRICS_CSV, read_csv, read_json, study_result
 from crossval.study_results import AmplitudeSweep, ErrorBudget, Validity
 from models.column import ParameterError
 from crossval.validate import StoredFileError, check_golden
+from models.engines import BUILTIN_ENGINES, OPTIONAL_ENGINES
 from models.trajectory import OK, atomic_write
 
 SCHEMA_VERSION = 1
@@ -67,8 +68,9 @@ MODEL_CASES: dict[str, tuple[str, ...]] = {
     "consistent": ("a010_f050_g", "a030_f050_g", "a050_f000_g", "a050_f050_g0",
                    "a010_f075_g", "a010_f095_g0", "a020_f095_g", "a010_f000_g0_v"),
 }
-#: the engines whose error bars are figures (canonical case, default settings)
-ENGINES_CHECKED: tuple[str, ...] = ("exudyn", "exudyn-tree", "pybullet")
+#: the engines whose error bars are figures (canonical case, default settings): every built-in
+#: engine of the registry whose dependency is not optional (every installation has them)
+ENGINES_CHECKED: tuple[str, ...] = tuple(n for n in BUILTIN_ENGINES if n not in OPTIONAL_ENGINES)
 
 #: probe integration (tolerance measurement): every analytic model at this rtol / atol
 PROBE_RTOL, PROBE_ATOL = 1e-13, 1e-15
@@ -406,6 +408,15 @@ def compute_figures(specs: Sequence[FigureSpec] | None = None, probe: bool = Fal
 
 
 # -- tolerances ---------------------------------------------------------------------------
+def engine_tolerance(name: str) -> tuple[float, float, str]:
+    """(rel, abs, reason) of an engine's error-bar figure: the engine's own
+    ``golden_tolerance`` class data where it declares one, else ENGINE_REL with the reason
+    of ``_engine_reason``."""
+    from models.engines import get_engine
+    own = getattr(get_engine(name), "golden_tolerance", None)
+    return tuple(own) if own else (ENGINE_REL, 0.0, _engine_reason(name))
+
+
 def _engine_reason(name: str) -> str:
     from models.engines import get_engine
     cls = get_engine(name)
@@ -456,17 +467,18 @@ def assign_tolerances(specs: Sequence[FigureSpec], fresh: Fresh, probe: Fresh) -
             ref_tol = tol.get(ref_id) or {"rel": REL_FLOOR, "abs": 0.0}
             ref_v = fresh.values.get(ref_id) or 0.0
             eng_v = fresh.values.get(eng_id) or 0.0
+            e_rel, e_abs, _ = engine_tolerance(eng)
             tol[s.id] = {
                 "rel": 0.0,
-                "abs": ref_tol["abs"] + ref_tol["rel"] * abs(ref_v) + ENGINE_REL * eng_v,
+                "abs": ref_tol["abs"] + ref_tol["rel"] * abs(ref_v) + e_rel * eng_v + e_abs,
                 "reason": (f"= {a}-vs-exact error +- {eng}'s error bar (triangle inequality); "
-                           f"tolerance = the {a}-vs-exact tolerance ({ref_id}) + {ENGINE_REL:g} x "
-                           f"{eng}'s error vs exact ({eng_v:.3g} rad, the engine's own 5 % "
-                           f"tolerance)"),
+                           f"tolerance = the {a}-vs-exact tolerance ({ref_id}) + {eng}'s own "
+                           f"error-bar tolerance ({e_rel:g} x its error vs exact, {eng_v:.3g} "
+                           f"rad, + {e_abs:g} rad)"),
                 "measured": {"paper_vs_exact": ref_v, "engine_vs_exact": eng_v}}
         elif s.group == "suite":                        # engine vs exact
-            tol[s.id] = {"rel": ENGINE_REL, "abs": 0.0, "reason": _engine_reason(s.key[1]),
-                         "measured": {}}
+            e_rel, e_abs, reason = engine_tolerance(s.key[1])
+            tol[s.id] = {"rel": e_rel, "abs": e_abs, "reason": reason, "measured": {}}
         elif s.group == "sweep":
             tol[s.id] = {
                 "rel": 0.0, "abs": max(SAFETY * (d or 0.0), ORDER_ABS_FLOOR),

@@ -67,3 +67,33 @@ class TestPinocchioRK45(EngineLadder):
 @pytest.mark.slow
 class TestPinocchioRK4(EngineLadder):
     engine_name, integrator = "pinocchio", "RK4"
+
+
+def _drake():
+    try:
+        import pydrake  # noqa: F401
+        return True
+    except ImportError:
+        return False
+
+
+needs_drake = pytest.mark.skipif(not _drake(), reason="drake is an optional extra")
+
+
+@pytest.mark.slow
+@needs_drake
+class TestDrakeRK5(EngineLadder):
+    engine_name, integrator = "drake", "RK5"
+
+
+@pytest.mark.slow
+@needs_drake
+class TestDrakeRK3(EngineLadder):
+    engine_name, integrator = "drake", "RK3"
+
+
+@pytest.mark.slow
+@needs_drake
+class TestDrakeRK2(EngineLadder):
+    engine_name, integrator = "drake", "RK2"
+

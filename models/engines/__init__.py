@@ -26,8 +26,13 @@ ENGINES: dict[str, str] = {
     "pybullet": "models.engines.pybullet_column:PyBulletColumn",
     "mujoco": "models.engines.mujoco_column:MujocoColumn",
     "pinocchio": "models.engines.pinocchio_column:PinocchioColumn",
+    "drake": "models.engines.drake_column:DrakeColumn",        # optional: pip install drake
 }
 BUILTIN_ENGINES: tuple[str, ...] = tuple(ENGINES)
+#: built-in engines whose dependency is an optional extra (pyproject ``[drake]``): they are
+#: left out where not installed, and out of the figures every installation must reproduce
+#: (default suite, golden file)
+OPTIONAL_ENGINES: tuple[str, ...] = ("drake",)
 
 
 def discover_plugins(group: str = ENTRY_POINT_GROUP) -> dict[str, str]:
@@ -83,5 +88,5 @@ def unavailable_engines() -> dict[str, str]:
     return out
 
 
-__all__ = ["Engine", "Floor", "ENGINES", "BUILTIN_ENGINES", "ENTRY_POINT_GROUP",
+__all__ = ["Engine", "Floor", "ENGINES", "BUILTIN_ENGINES", "OPTIONAL_ENGINES", "ENTRY_POINT_GROUP",
            "discover_plugins", "get_engine", "engine_classes", "unavailable_engines"]

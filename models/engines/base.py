@@ -31,6 +31,7 @@ floor         : ``Floor``, the accuracy it must reach on the canonical run, and 
 ladder        : tuple of settings (dt or rtol) of the common convergence test: errors well
                 above the reference's ~1e-12 rad and inside the asymptotic range
 study_ladder  : tuple, the longer ladder of the work-precision study (default: ``ladder``)
+golden_tolerance : (rel, abs, reason) of its golden error-bar figure, or None (5 %)
 
 Methods: ``simulate(params, state0, settings) -> Trajectory`` (output on the ``settings.dt``
 grid; fixed-step engines also step with dt; a failure is a Trajectory with status
@@ -85,6 +86,9 @@ class Engine(abc.ABC):
     floor: ClassVar[Floor]
     ladder: ClassVar[tuple[float, ...]] = ()
     study_ladder: ClassVar[tuple[float, ...] | None] = None
+    #: golden-figure tolerance of its error bar (rel, abs, reason); None: 5 % of the value
+    #: with the reason built by crossval.golden (integrator, order, default setting)
+    golden_tolerance: ClassVar[tuple[float, float, str] | None] = None
     #: load model of the tip force: "follower" (the physics) or "dead" (fixed direction,
     #: used only by tests to show that the follower version is the one that matches)
     tip_load: str = "follower"
@@ -97,6 +101,12 @@ class Engine(abc.ABC):
             allowed = ("must be 2 (this engine builds the two-bar column only)" if self.max_links == 2
                        else f"must be an integer in 2..{self.max_links} for engine {self.name!r}")
             raise ParameterError("N", params.N, allowed)
+
+    def __init_subclass__(cls, **kw):
+        super().__init_subclass__(**kw)
+        # an engine with several integrators: its class-level order is its default one's
+        if cls.integrators and cls.default_integrator in cls.integrators:
+            cls.order = cls.integrators[cls.default_integrator]
 
     def __init__(self, tip_load: str = "follower", integrator: str | None = None):
         if tip_load not in ("follower", "dead"):

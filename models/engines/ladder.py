@@ -1,5 +1,6 @@
 """Convergence ladder of any registered engine on the canonical run (``python -m
-models.engines.ladder ENGINE [INTEGRATOR]``).
+models.engines.ladder ENGINE [INTEGRATOR]``; ``--table [ENGINE ...]``: every engine and
+integrator, ladder, fitted order, and the run at its default setting).
 
 Canonical run: default column, F = half the flutter load, q0 = (0.1, 0.1) rad, 10 s. Error =
 max over the run's samples and both angles of |q - q_exact|, ``exact`` by DOP853 at rtol
@@ -82,9 +83,43 @@ def print_ladder(engine, values=None) -> None:
     print(f"  fitted order {order:.3f} (declared {engine.order}); CPU {time.process_time() - start:.1f} s")
 
 
+def engine_table(names=None) -> list[dict]:
+    """Every engine (and each of its integrators) on the canonical run: its ladder with the
+    fitted order, and the run at its default setting (error, wall time per simulated s)."""
+    from models.engines import engine_classes
+    rows = []
+    for name, cls in engine_classes(names).items():
+        for integ in (list(cls.integrators) or [None]):
+            engine = cls(integrator=integ)
+            ladder, order = convergence_ladder(engine)
+            default = engine.default_dt if engine.step_kind == "fixed" else engine.default_rtol
+            (d,), _ = convergence_ladder(engine, (default,))
+            rows.append({"engine": name, "integrator": engine.integrator or "-",
+                         "setting": engine.setting, "default": default, "error": d["error"],
+                         "wall_per_s": d["wall_per_s"], "declared_order": engine.order,
+                         "fitted_order": order, "ladder": ladder})
+    return rows
+
+
+def format_table(rows) -> str:
+    import os
+    out = [f"load average {os.getloadavg()[0]:.1f} (2 cores, shared: wall times are noisy)",
+           f"{'engine':<15}{'integrator':<14}{'setting':>16}{'max|q-q_exact|':>16}"
+           f"{'wall/sim-s':>12}{'order':>14}  ladder (setting: error)"]
+    for r in rows:
+        lad = ", ".join(f"{x['value']:g}: {x['error']:.2e}" for x in r["ladder"])
+        out.append(f"{r['engine']:<15}{r['integrator']:<14}{r['setting'] + ' ' + format(r['default'], 'g'):>16}"
+                   f"{r['error']:>16.3e}{r['wall_per_s']:>12.4f}"
+                   f"{r['fitted_order']:>8.3f} ({r['declared_order']:g})  {lad}")
+    return "\n".join(out)
+
+
 def main(argv=None) -> None:
     from models.engines import get_engine
     argv = sys.argv[1:] if argv is None else argv
+    if argv and argv[0] == "--table":
+        print(format_table(engine_table(argv[1:] or None)))
+        return
     cls = get_engine(argv[0])
     print_ladder(cls(integrator=argv[1]) if len(argv) > 1 else cls())
 

@@ -279,6 +279,9 @@ class MujocoColumn(Engine):
     #: chains of up to this many links (one MJCF body and hinge per link, link_table)
     max_links = 256
 
+    #: "actuator" (the site motor, the build) or "xfrc" (world-frame xfrc_applied, tests only)
+    follower_path: str = "actuator"
+
     def __init__(self, tip_load: str = "follower", integrator: str | None = None,
                  follower_path: str = "actuator"):
         super().__init__(tip_load, integrator)

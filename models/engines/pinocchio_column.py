@@ -158,6 +158,16 @@ class PinocchioColumn(Engine):
                "RK4": (1e-2, 5e-3, 2.5e-3)}
     #: chains of up to this many links (one RY joint and body per link, link_table)
     max_links = 256
+    #: golden figure of its error bar (rel, abs, reason): the default 5 % of the value would
+    #: be 5 % of round-off here
+    golden_tolerance = (0.0, 1e-11,
+                        "pinocchio and the suite's exact both run DOP853 at rtol 1e-12, atol "
+                        "1e-14 on the same equations, so they take nearly the same steps and the "
+                        "figure is round-off (~1e-14 rad); a change of step selection (scipy "
+                        "release) can raise it to pinocchio's own integration error, 6.4e-13 rad "
+                        "against exact at rtol 1e-13 (tests/test_engine_pinocchio.py); abs 1e-11 "
+                        "rad = 10x an rtol-1e-12 error; a build change (dead tip load, a wrong "
+                        "mass or spring) moves it by > 1e-3 rad")
     #: atol = ATOL_PER_RTOL x rtol unless set (the angles are O(0.1) rad)
     ATOL_PER_RTOL = 1e-2
 

@@ -635,7 +635,8 @@ def format_benchmark(res: dict) -> str:
     e = res["engines"]
     lines += ["", f"Engines at default settings: F = {e['case']['load_ratio']:g} F_flutter, "
               f"q0 = {tuple(e['case']['q0'])} rad, {e['case']['t_end']:g} s simulated",
-              f"  {'engine[/integrator]':<24}{'step':>14}{'wall s':>9}{'s/sim s':>10}{'max err vs exact':>18}"]
+              f"  {'engine[/integrator]':<24}{'step':>14}{'wall s':>9}{'s/sim s':>10}"
+              f"{'max err vs exact':>18}"]
     for name, r in e["engines"].items():
         if not r["available"]:
             lines.append(f"  {name:<24}unavailable: {r['reason']}")

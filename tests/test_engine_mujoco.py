@@ -211,9 +211,9 @@ def test_bias_of_the_smallest_inertia():
     (omega dt)^4 ~ 1e-8 relative), and the bias of I_MIN = 1e-15 is S x 1e-15 = 7.4e-16 rad,
     seven orders below the engine's 1e-8 rad floor."""
     t_end, dt = 2.0, 1e-3
-    runs = {I: MujocoColumn().simulate(PARAMS, ColumnState(q=Q0), RunSettings(t_end=t_end, dt=dt),
-                                       inertia=I) for I in (I_MIN, 1e-7, 1e-6)}
-    bias = {I: float(np.max(np.abs(runs[I].q - runs[I_MIN].q))) for I in (1e-7, 1e-6)}
+    runs = {i: MujocoColumn().simulate(PARAMS, ColumnState(q=Q0), RunSettings(t_end=t_end, dt=dt),
+                                       inertia=i) for i in (I_MIN, 1e-7, 1e-6)}
+    bias = {i: float(np.max(np.abs(runs[i].q - runs[I_MIN].q))) for i in (1e-7, 1e-6)}
     assert abs(bias[1e-6] / bias[1e-7] / 10 - 1) <= 1e-3, bias
     S_engine = bias[1e-6] / 1e-6
     t = runs[I_MIN].t

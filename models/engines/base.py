@@ -130,6 +130,29 @@ class Engine(abc.ABC):
         ladders = getattr(cls, "ladders", None) or {}
         return tuple(ladders.get(integrator or cls.default_integrator, cls.ladder))
 
+    #: largest accepted fixed step as a fraction of the time scale sqrt(m L^2/k) (None: no
+    #: limit); checked by ``validated``
+    max_dt_over_time_scale: ClassVar[float | None] = None
+
+    def validated(self, params, state0, settings) -> RunSettings:
+        """Check the inputs' types (ParameterError naming the field), fill in the defaults,
+        and check a fixed step against ``max_dt_over_time_scale``; the resolved settings."""
+        if not isinstance(params, ColumnParams):
+            raise ParameterError("params", params, "must be a ColumnParams")
+        if not isinstance(state0, ColumnState):
+            raise ParameterError("state0", state0, "must be a ColumnState")
+        if not isinstance(settings, RunSettings):
+            raise ParameterError("settings", settings, "must be a RunSettings")
+        settings = self.resolve(settings)
+        limit = self.max_dt_over_time_scale
+        if self.step_kind == "fixed" and limit is not None:
+            dt_max = limit * params.time_scale
+            if settings.dt > dt_max:
+                raise ParameterError("dt", settings.dt, f"must be > 0 and <= {limit:g} sqrt(m L^2/k) "
+                                     f"= {dt_max:g} s for {self.name} (explicit steps are unstable "
+                                     f"beyond ~1 sqrt(m L^2/k))")
+        return settings
+
     def resolve(self, settings: RunSettings) -> RunSettings:
         """Fill the engine's defaults into ``settings`` (step or tolerance)."""
         if self.step_kind == "fixed" and settings.dt is None:

@@ -46,7 +46,7 @@ import time
 
 import numpy as np
 
-from models.column import ColumnParams, ColumnState, ParameterError, follower_direction
+from models.column import ColumnParams, ColumnState, follower_direction
 from models.engines.base import Engine, Floor
 from models.engines.mujoco_column import link_table
 from models.settings import RunSettings
@@ -154,6 +154,7 @@ class DrakeColumn(Engine):
     integrators = {k: v[2] for k, v in INTEGRATORS.items()}
     default_integrator = "RK5"
     default_dt = 5e-3
+    max_dt_over_time_scale = MAX_DT_OVER_TIME_SCALE
     floor = Floor("dt", 5e-3, 1e-8,
                   "fixed-step RK5, order 5: measured 2.6e-9 rad at dt = 5e-3 s over 10 s "
                   "(8.3e-8 at 1e-2 / 2^5); the bound leaves a factor ~4")
@@ -168,23 +169,9 @@ class DrakeColumn(Engine):
         super().__init__(tip_load, integrator)
         self.scheme = INTEGRATORS[self.integrator][0]
 
-    def check(self, params, state0, settings) -> RunSettings:
-        if not isinstance(params, ColumnParams):
-            raise ParameterError("params", params, "must be a ColumnParams")
-        if not isinstance(state0, ColumnState):
-            raise ParameterError("state0", state0, "must be a ColumnState")
-        if not isinstance(settings, RunSettings):
-            raise ParameterError("settings", settings, "must be a RunSettings")
-        settings = self.resolve(settings)
-        dt_max = MAX_DT_OVER_TIME_SCALE * params.time_scale
-        if settings.dt > dt_max:
-            raise ParameterError("dt", settings.dt, f"must be > 0 and <= {dt_max:g} s "
-                                 f"({MAX_DT_OVER_TIME_SCALE:g} sqrt(m L^2/k)) for {self.name}")
-        return settings
-
     def simulate(self, params: ColumnParams, state0: ColumnState,
                  settings: RunSettings) -> Trajectory:
-        settings = self.check(params, state0, settings)
+        settings = self.validated(params, state0, settings)
         grid = settings.output_grid()
         info = {"engine": self.name, "integrator": self.integrator, "scheme": self.scheme,
                 "order": self.order, "tip_load": self.tip_load, **settings.as_dict()}

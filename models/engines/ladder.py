@@ -108,7 +108,8 @@ def format_table(rows) -> str:
            f"{'wall/sim-s':>12}{'order':>14}  ladder (setting: error)"]
     for r in rows:
         lad = ", ".join(f"{x['value']:g}: {x['error']:.2e}" for x in r["ladder"])
-        out.append(f"{r['engine']:<15}{r['integrator']:<14}{r['setting'] + ' ' + format(r['default'], 'g'):>16}"
+        setting = f"{r['setting']} {r['default']:g}"
+        out.append(f"{r['engine']:<15}{r['integrator']:<14}{setting:>16}"
                    f"{r['error']:>16.3e}{r['wall_per_s']:>12.4f}"
                    f"{r['fitted_order']:>8.3f} ({r['declared_order']:g})  {lad}")
     return "\n".join(out)

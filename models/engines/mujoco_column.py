@@ -267,6 +267,7 @@ class MujocoColumn(Engine):
     integrators = {k: v[1] for k, v in INTEGRATORS.items()}
     default_integrator = "RK4"
     default_dt = 1.0e-3
+    max_dt_over_time_scale = MAX_DT_OVER_TIME_SCALE
     floor = Floor("dt", 1.0e-3, 1.0e-8,
                   "RK4, order 4: measured ~2e-9 rad at dt = 1e-3 s over 10 s (6.8e-8 at "
                   "2.5e-3 s divided by 2.5^4); the bound leaves a factor ~5 for the constant")
@@ -289,25 +290,10 @@ class MujocoColumn(Engine):
             raise ParameterError("follower_path", follower_path, "must be 'actuator' or 'xfrc'")
         self.follower_path = follower_path
 
-    def check(self, params, state0, settings: RunSettings) -> RunSettings:
-        if not isinstance(params, ColumnParams):
-            raise ParameterError("params", params, "must be a ColumnParams")
-        if not isinstance(state0, ColumnState):
-            raise ParameterError("state0", state0, "must be a ColumnState")
-        if not isinstance(settings, RunSettings):
-            raise ParameterError("settings", settings, "must be a RunSettings")
-        settings = self.resolve(settings)
-        dt_max = MAX_DT_OVER_TIME_SCALE * params.time_scale
-        if settings.dt > dt_max:
-            raise ParameterError("dt", settings.dt,
-                                 f"must be > 0 and <= {MAX_DT_OVER_TIME_SCALE:g} sqrt(m L^2/k) = "
-                                 f"{dt_max:g} s for {self.name}")
-        return settings
-
     def simulate(self, params: ColumnParams, state0: ColumnState,
                  settings: RunSettings, *, inertia: float = I_MIN,
                  overrides: dict | None = None) -> Trajectory:
-        settings = self.check(params, state0, settings)
+        settings = self.validated(params, state0, settings)
         grid = settings.output_grid()
         n = len(grid)
         info = {"engine": self.name, "integrator": self.integrator, "order": self.order,
@@ -321,12 +307,13 @@ class MujocoColumn(Engine):
             build = MujocoColumnBuild(params, state0, settings.dt, self.integrator,
                                       self.tip_load, inertia=inertia,
                                       follower_path=self.follower_path, overrides=overrides)
-            model, data = build.model, build.data
+            model = build.model
             max_angle = settings.max_angle
             for i in range(n):
                 y = build.absolute_state()
                 if not np.all(np.isfinite(y)):
-                    status, t_fail, message = DIVERGED, float(grid[i]), f"non-finite state at t = {grid[i]:.6g} s"
+                    status, t_fail = DIVERGED, float(grid[i])
+                    message = f"non-finite state at t = {grid[i]:.6g} s"
                     break
                 if np.max(np.abs(y[:n_links])) > max_angle:
                     status, t_fail = DIVERGED, float(grid[i])

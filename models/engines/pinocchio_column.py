@@ -40,7 +40,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from models.column import ColumnParams, ColumnState, ParameterError, follower_direction
+from models.column import ColumnParams, ColumnState, follower_direction
 from models.engines.base import Engine, Floor
 from models.engines.mujoco_column import Link, link_table
 from models.settings import RunSettings
@@ -186,13 +186,7 @@ class PinocchioColumn(Engine):
                  settings: RunSettings) -> Trajectory:
         from dataclasses import replace
         from reference.integrate import integrate
-        if not isinstance(params, ColumnParams):
-            raise ParameterError("params", params, "must be a ColumnParams")
-        if not isinstance(state0, ColumnState):
-            raise ParameterError("state0", state0, "must be a ColumnState")
-        if not isinstance(settings, RunSettings):
-            raise ParameterError("settings", settings, "must be a RunSettings")
-        settings = self.resolve(settings)
+        settings = self.validated(params, state0, settings)
         build = PinocchioColumnBuild(params, self.tip_load, state0)
         traj = integrate(_BuildAsModel(build), state0, settings)
         info = {"engine": self.name, "integrator": self.integrator, "order": self.order,

@@ -23,7 +23,7 @@ import time
 
 import numpy as np
 
-from models.column import ColumnParams, ColumnState, ParameterError
+from models.column import ColumnParams, ColumnState
 from models.engines.base import Engine, Floor
 from models.settings import RunSettings
 from models.trajectory import DIVERGED, OK, Trajectory
@@ -90,18 +90,15 @@ class PointMassChainEngine(Engine):
     step_kind = "fixed"
     order = 4.0
     default_dt = 1e-3
+    #: RK4 is stable for omega dt < 2.8; omega_max = 1.83 / sqrt(m L^2/k)
+    max_dt_over_time_scale = 0.5
     floor = Floor("dt", 1e-3, 1e-8, "classical RK4, order 4: ~2e-9 rad at dt = 1e-3 s over the "
                   "canonical 10 s (the same scheme as MuJoCo's RK4 on the same equations)")
     ladder = (4e-3, 2e-3, 1e-3)
 
     def simulate(self, params: ColumnParams, state0: ColumnState,
                  settings: RunSettings) -> Trajectory:
-        if not isinstance(settings, RunSettings):
-            raise ParameterError("settings", settings, "must be a RunSettings")
-        settings = self.resolve(settings)
-        if settings.dt > 0.5 * params.time_scale:
-            raise ParameterError("dt", settings.dt, f"must be > 0 and <= 0.5 sqrt(m L^2/k) = "
-                                 f"{0.5 * params.time_scale:g} s for {self.name}")
+        settings = self.validated(params, state0, settings)  # types, defaults, dt limit
         chain = PointMassChain(params, self.tip_load, state0.q)
         grid = settings.output_grid()
         Y = np.empty((len(grid), 4))

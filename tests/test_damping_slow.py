@@ -27,8 +27,11 @@ import pytest
 
 from crossval import damping_study as S
 from crossval.postflutter import fit_amplitude_exponent
-from models.engines import ENGINES
+from models.engines import BUILTIN_ENGINES, OPTIONAL_ENGINES
 from reference import damped_stability as ds
+
+#: the required built-in engines (an optional one, e.g. drake, is not part of these studies)
+ENGINES = tuple(e for e in BUILTIN_ENGINES if e not in OPTIONAL_ENGINES)
 
 pytestmark = [pytest.mark.slow, pytest.mark.filterwarnings("ignore::DeprecationWarning")]
 

@@ -18,9 +18,10 @@ import pytest
 
 from crossval.chain_study import onset, run_against_exact
 from models.column import ColumnParams
-from models.engines import ENGINES, get_engine
+from models.engines import engine_classes, get_engine
 
-ENGINE_NAMES = list(ENGINES)
+#: every registered engine that imports here (an optional one not installed is left out)
+ENGINE_NAMES = list(engine_classes())
 
 
 def _check_run(name, n_links):

@@ -135,14 +135,16 @@ class Engine(abc.ABC):
     max_dt_over_time_scale: ClassVar[float | None] = None
 
     def validated(self, params, state0, settings) -> RunSettings:
-        """Check the inputs' types (ParameterError naming the field), fill in the defaults,
-        and check a fixed step against ``max_dt_over_time_scale``; the resolved settings."""
+        """Check the inputs' types (ParameterError naming the field), the number of links
+        (``check_links``), fill in the defaults, and check a fixed step against
+        ``max_dt_over_time_scale``; the resolved settings."""
         if not isinstance(params, ColumnParams):
             raise ParameterError("params", params, "must be a ColumnParams")
         if not isinstance(state0, ColumnState):
             raise ParameterError("state0", state0, "must be a ColumnState")
         if not isinstance(settings, RunSettings):
             raise ParameterError("settings", settings, "must be a RunSettings")
+        self.check_links(params)
         settings = self.resolve(settings)
         limit = self.max_dt_over_time_scale
         if self.step_kind == "fixed" and limit is not None:

@@ -48,7 +48,7 @@ import numpy as np
 
 from models.column import ColumnParams, ColumnState, follower_direction
 from models.engines.base import Engine, Floor
-from models.engines.mujoco_column import link_table
+from models.engines.links import link_table
 from models.settings import RunSettings
 from models.trajectory import DIVERGED, FAILED, OK, Trajectory
 
@@ -112,7 +112,7 @@ class DrakeColumnBuild:
                                                            RigidTransform(p)))
             self.bodies.append(body)
         plant.Finalize()
-        dead = follower_direction(state.q[1]) if tip_load == "dead" else None
+        dead = follower_direction(state.q[-1]) if tip_load == "dead" else None
         self.follower = builder.AddSystem(FollowerForce(self.bodies[-1].index(), params, dead))
         builder.Connect(plant.get_state_output_port(), self.follower.get_input_port(0))
         builder.Connect(self.follower.get_output_port(0), plant.get_applied_spatial_force_input_port())
@@ -161,6 +161,8 @@ class DrakeColumn(Engine):
     ladder = (2e-2, 1e-2, 5e-3)
     ladders = {"RK5": (2e-2, 1e-2, 5e-3), "RK3": (4e-3, 2e-3, 1e-3), "RK2": (2e-3, 1e-3, 5e-4)}
     study_ladder = (2e-2, 1e-2, 5e-3, 2.5e-3)
+    #: chains of up to this many links (one body, joint and spring per link, link_table)
+    max_links = 256
 
     #: Drake's scheme name of the integrator in use (set per instance)
     scheme: str = INTEGRATORS["RK5"][0]
@@ -175,7 +177,8 @@ class DrakeColumn(Engine):
         grid = settings.output_grid()
         info = {"engine": self.name, "integrator": self.integrator, "scheme": self.scheme,
                 "order": self.order, "tip_load": self.tip_load, **settings.as_dict()}
-        Y = np.empty((len(grid), 4))
+        n_links = params.N
+        Y = np.empty((len(grid), 2 * n_links))
         status, message, t_fail, filled = OK, "", None, 0
         start = time.perf_counter()
         try:
@@ -187,7 +190,7 @@ class DrakeColumn(Engine):
             for i, t in enumerate(grid):
                 build.simulator.AdvanceTo(float(t))
                 y = build.absolute_state()
-                if not np.all(np.isfinite(y)) or max(abs(y[0]), abs(y[1])) > settings.max_angle:
+                if not np.all(np.isfinite(y)) or np.max(np.abs(y[:n_links])) > settings.max_angle:
                     status, t_fail = DIVERGED, float(t)
                     message = (f"non-finite state or |q| > {settings.max_angle:g} rad at "
                                f"t = {t:.6g} s")
@@ -198,7 +201,7 @@ class DrakeColumn(Engine):
             status = FAILED
             t_fail = float(grid[filled - 1]) if filled else 0.0
             message = f"Drake error after t = {t_fail:.6g} s: {exc}"
-        return Trajectory(t=grid[:filled], q=Y[:filled, :2], qdot=Y[:filled, 2:],
+        return Trajectory(t=grid[:filled], q=Y[:filled, :n_links], qdot=Y[:filled, n_links:],
                           source=self.name, settings=info, status=status, message=message,
                           t_fail=t_fail, wall_time=time.perf_counter() - start)
 

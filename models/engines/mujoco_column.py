@@ -64,12 +64,12 @@ integrator on the canonical run (numbers in tests/test_engine_mujoco.py and note
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 
 import numpy as np
 
 from models.column import ColumnParams, ColumnState, ParameterError, follower_direction
 from models.engines.base import Engine, Floor
+from models.engines.links import link_table
 from models.settings import RunSettings
 from models.trajectory import DIVERGED, FAILED, OK, Trajectory
 
@@ -88,31 +88,6 @@ INTEGRATORS = {"RK4": ("RK4", 4), "Euler": ("Euler", 1), "implicit": ("implicit"
 MAX_DT_OVER_TIME_SCALE = 0.5
 #: the motor's control and force are not clamped (MuJoCo clamps when a range is given)
 LIMITS_OFF = 'ctrllimited="false" forcelimited="false"'
-
-
-@dataclass(frozen=True)
-class Link:
-    """One rigid massless bar with a point mass at its tip and a hinge at its root.
-
-    length: m; tip_mass: kg; stiffness: N m/rad of the hinge spring at its root (relative
-    angle to the parent); damping: N m s/rad of a damper in parallel (c1 at A, c2 at B).
-    """
-
-    length: float
-    tip_mass: float
-    stiffness: float
-    damping: float = 0.0
-
-
-def link_table(params: ColumnParams) -> list[Link]:
-    """The links of the column from A upwards: AB (2m at B, spring k and damper c1 at A), BC
-    (m at C, spring k and damper c2 at B, both on the relative angle q2 - q1). For a chain of
-    N = params.N links: 2m at every interior joint, m at the tip, springs k on every relative
-    angle, c1 at A and c2 at every interior joint (reference/models/chain.py). The one place
-    the MuJoCo and Pinocchio builds read the column's per-link data."""
-    n = params.N
-    return [Link(params.L, (2.0 if i < n - 1 else 1.0) * params.m, params.k,
-                 params.c1 if i == 0 else params.c2) for i in range(n)]
 
 
 def joint_to_absolute(theta, theta_dot):

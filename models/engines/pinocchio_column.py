@@ -42,7 +42,7 @@ import numpy as np
 
 from models.column import ColumnParams, ColumnState, follower_direction
 from models.engines.base import Engine, Floor
-from models.engines.mujoco_column import Link, link_table
+from models.engines.links import Link, link_table
 from models.settings import RunSettings
 from models.trajectory import Trajectory
 

@@ -13,7 +13,7 @@ import pytest
 
 from crossval.cli import main as cli_main
 from crossval.suite import SIMULATOR_NAMES, SuiteError, load_suite, metric_pairs
-from models.engines import ENGINES
+from models.engines import ENGINES, OPTIONAL_ENGINES
 from reference.stability import flutter_load
 
 #: a small valid suite; the bad files below are this text with one thing broken
@@ -171,7 +171,8 @@ def test_shipped_default_suite_spans_the_issue():
     assert {c.params.g > 0 for c in suite.cases} == {True, False}
     assert {any(c.state0.qdot) for c in suite.cases} == {True, False}
     for c in suite.cases:
-        assert set(c.simulators) == set(SIMULATOR_NAMES), c.name
+        # every simulator but the optional engines (not installed everywhere, e.g. drake)
+        assert set(c.simulators) == set(SIMULATOR_NAMES) - set(OPTIONAL_ENGINES), c.name
         assert c.t_end <= 10.0 and math.isfinite(c.max_angle)
     assert suite.truncation is not None and suite.workprecision is not None
     assert suite.checks

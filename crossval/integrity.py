@@ -269,7 +269,7 @@ def _decide(root: Path, suite_name: str, replace: bool) -> tuple[str, str | None
                               "folder, or --replace to start it afresh")
         raise FolderError(f"results folder {root} belongs to suite '{previous}' ({OWNER_FILE}); "
                           f"not running suite '{suite_name}' into it: give --out another "
-                          f"folder, or --replace to replace suite '{previous}''s results")
+                          f"folder, or --replace to replace the results of suite '{previous}'")
     return "replaced", previous
 
 

@@ -307,6 +307,11 @@ row("simulate-rk4-wall-budget", B, ["simulate", "--engine", "exact", "--integrat
                                     "--q0", "0.01,0", "--t-end", "10", "--dt", "1e-5",
                                     "--max-wall-time", "0.2", *FAST, "--out", "t.csv"], 1,
     r"crossval: exact: budget at t = .* s: RK4: wall-clock budget of 0.2 s spent")
+for _engine in ("pybullet", "mujoco"):   # fixed-step engines: the wall budget
+    row(f"simulate-{_engine}-wall-budget", B, ["simulate", "--engine", _engine, "--q0", "0.01,0",
+                                               "--t-end", "10", "--dt", "1e-5",
+                                               "--max-wall-time", "0.2", "--out", "t.csv"], 1,
+        rf"crossval: {_engine}: budget at t = .* s: {_engine}: wall-clock budget of 0.2 s spent")
 row("suite-case-wall-budget-fails-suite", B, ["run", "s.toml", "--jobs", "1"], 1,
     r"paper budget: DOP853: wall-clock budget of 0.2 s spent(.*\n)*FAIL case c: status error",
     files={"s.toml": suite_text(defaults="[defaults.settings.paper]\nmax_wall_time = 0.2",

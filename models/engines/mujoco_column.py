@@ -70,8 +70,8 @@ import numpy as np
 from models.column import ColumnParams, ColumnState, ParameterError, follower_direction
 from models.engines.base import Engine, Floor
 from models.engines.links import link_table
-from models.settings import RunSettings
-from models.trajectory import DIVERGED, FAILED, OK, Trajectory
+from models.settings import Budget, RunSettings
+from models.trajectory import BUDGET, DIVERGED, FAILED, OK, Trajectory
 
 import mujoco
 
@@ -278,6 +278,7 @@ class MujocoColumn(Engine):
         Y = np.empty((n, 2 * n_links))
         status, message, t_fail, filled = OK, "", None, 0
         start = time.perf_counter()
+        budget = Budget.of(settings, max_steps=2**62)  # n steps, known: the wall budget only
         try:
             build = MujocoColumnBuild(params, state0, settings.dt, self.integrator,
                                       self.tip_load, inertia=inertia,
@@ -297,6 +298,11 @@ class MujocoColumn(Engine):
                 Y[i] = y
                 filled = i + 1
                 if i == n - 1:
+                    break
+                if budget.spent(grid[i]):  # the optional wall-clock budget (fixed steps)
+                    status, t_fail = BUDGET, float(grid[i])
+                    message = (f"{self.name}: {budget.exceeded} at t = {grid[i]:.6g} s of "
+                               f"{settings.t_end:g} s")
                     break
                 h = float(grid[i + 1] - grid[i])
                 if abs(h - model.opt.timestep) > 1e-15:  # only a last partial step to t_end

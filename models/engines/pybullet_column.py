@@ -94,8 +94,8 @@ import numpy as np
 
 from models.column import ColumnParams, ColumnState, ParameterError
 from models.engines.base import Engine, Floor
-from models.settings import RunSettings
-from models.trajectory import DIVERGED, FAILED, OK, Trajectory, bad_state_reason
+from models.settings import Budget, RunSettings
+from models.trajectory import BUDGET, DIVERGED, FAILED, OK, Trajectory, bad_state_reason
 
 
 def _import_pybullet_quietly():
@@ -377,6 +377,7 @@ class PyBulletColumn(Engine):
         Y = np.empty((n, 2 * n_links))
         status, message, t_fail, filled = OK, "", None, 0
         start = time.perf_counter()
+        budget = Budget.of(settings, max_steps=2**62)  # n steps, known: the wall budget only
         build = None
         try:
             build = PyBulletColumnBuild(params, state0, settings.dt, self.tip_load)
@@ -400,6 +401,11 @@ class PyBulletColumn(Engine):
                 Y[i] = y
                 filled = i + 1
                 if i == n - 1:
+                    break
+                if budget.spent(grid[i]):  # the optional wall-clock budget (fixed steps)
+                    status, t_fail = BUDGET, float(grid[i])
+                    message = (f"{self.name}: {budget.exceeded} at t = {grid[i]:.6g} s of "
+                               f"{settings.t_end:g} s")
                     break
                 build.apply_loads(theta)
                 build.step(steps[i], steps[i - 1] if i else settings.dt)

@@ -403,8 +403,12 @@ def mechanical_energy(params: ColumnParams, y) -> np.ndarray:
     T = m L^2/2 [3 q1d^2 + q2d^2 + 2 q1d q2d cos(q1 - q2)]   (exact form of Eq. 8)
     U = k/2 [q1^2 + (q2 - q1)^2]                              (Eq. 12, spring part)
     V_g = m g L (3 cos q1 + cos q2)                            (exact self-weight)
-    Conserved when F = 0.
+    Conserved when F = 0. For a chain (params.N != 2) the same energy of N links
+    (``reference.models.chain.ChainDynamics.energy``), y of shape (..., 2N).
     """
+    if params.N != 2:
+        from reference.models.chain import ChainDynamics, EXACT_TERMS
+        return ChainDynamics(params, EXACT_TERMS).energy(y)
     y = np.asarray(y, dtype=float)
     q1, q2, w1, w2 = y[..., 0], y[..., 1], y[..., 2], y[..., 3]
     p = params

@@ -492,6 +492,10 @@ def batch_members(models, params, states):
     for p in params_l:
         if not isinstance(p, ColumnParams):
             raise ParameterError("params", p, "each item must be a ColumnParams")
+        if p.N != 2:  # the kernels are the two-bar closed form; chains: reference.integrate
+            raise ParameterError("N", p.N, "must be 2 for the batch integrator (it integrates "
+                                 "the two-bar column; an N-link chain runs through "
+                                 "reference.integrate.integrate or integrate_jobs)")
     states_l = _as_list(states, "states", ColumnState)
     if (len(states_l) == 4 and not isinstance(states_l[0], ColumnState)
             and np.ndim(states_l[0]) == 0):
@@ -645,7 +649,7 @@ def integrate_jobs(jobs) -> list[Trajectory]:
     for i, (model, state0, settings) in enumerate(jobs):
         grid = settings.output_grid()
         if (settings.method != "DOP853" or grid is None
-                or not isinstance(model, TwoBarColumnModel)):
+                or not isinstance(model, TwoBarColumnModel) or model.params.N != 2):
             out[i] = integrate(model, state0, settings)
             continue
         groups.setdefault((settings.t_end, settings.dt, settings.max_angle, settings.step_budget,

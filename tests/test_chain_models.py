@@ -234,3 +234,25 @@ def test_damped_chain_flutter_at_two_links_is_the_damped_two_bar_load():
         ours, theirs = linear_chain.flutter_load_si(p), damped_stability.flutter_load(p)
         # brentq on Re(s) of a 4x4 eig (~1e-15 |s|) vs a closed form: 1e-8 relative margin
         assert ours == pytest.approx(theirs, rel=1e-8), f"c1={c1}, c2={c2}"
+
+
+def test_batch_integrator_refuses_chains_and_jobs_route_them_to_integrate():
+    """The batch kernels are the two-bar closed form: an N-link member is refused by name, and
+    ``integrate_jobs`` sends chain jobs through ``reference.integrate`` (same result)."""
+    from reference.batch import integrate_batch, integrate_jobs
+    p = ColumnParams(N=3, g=0.0, F=5.0)
+    st = ColumnState(q=(0.05, 0.0, -0.05))
+    with pytest.raises(ParameterError, match="^N = 3 "):
+        integrate_batch("exact", p, st, np.linspace(0, 0.1, 11))
+    settings = RunSettings(t_end=0.1, dt=0.01, rtol=1e-10, atol=1e-12)
+    (tr,) = integrate_jobs([(get_model("exact")(p), st, settings)])
+    ref = integrate(get_model("exact")(p), st, settings)
+    assert tr.ok and np.array_equal(tr.q, ref.q)
+
+
+def test_mechanical_energy_of_a_chain():
+    """models.column.mechanical_energy for N links: at rest straight it is the potential of
+    the lumped weights, m g L sum_a mu_a (mu_a = 2 (N - a) + 1), i.e. m g L N^2."""
+    from models.column import mechanical_energy
+    p = ColumnParams(N=5)
+    assert mechanical_energy(p, np.zeros(10)) == pytest.approx(p.m * p.g * p.L * 25, rel=1e-15)

@@ -269,8 +269,10 @@ def build_parser() -> argparse.ArgumentParser:
                    "RK4); default: the engine's own")
     s.add_argument("--param", action="append", metavar="KEY=VALUE",
                    help="column parameter, KEY in m, L, k, g, F, c1, c2 (SI) or N (links); repeatable")
-    s.add_argument("--q0", required=True, metavar="Q1,Q2", help="initial angles (rad)")
-    s.add_argument("--qdot0", metavar="W1,W2", help="initial rates (rad/s), default 0,0")
+    s.add_argument("--q0", required=True, metavar="Q1,Q2", help="initial angles (rad), one "
+                   "per link (N of them with --param N=...)")
+    s.add_argument("--qdot0", metavar="W1,W2", help="initial rates (rad/s), one per link; "
+                   "default 0")
     s.add_argument("--t-end", type=float, required=True, metavar="T", help="duration (s)")
     s.add_argument("--dt", type=float, help="output grid and step of fixed-step engines (s)")
     s.add_argument("--rtol", type=float, help="relative tolerance of adaptive integrators")

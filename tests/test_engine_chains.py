@@ -18,7 +18,7 @@ import pytest
 
 from crossval.chain_study import onset, run_against_exact
 from models.column import ColumnParams
-from models.engines import engine_classes, get_engine
+from models.engines import OPTIONAL_ENGINES, engine_classes, get_engine
 
 #: every registered engine that imports here (an optional one not installed is left out)
 ENGINE_NAMES = list(engine_classes())
@@ -37,7 +37,8 @@ def _check_run(name, n_links):
     return run
 
 
-@pytest.mark.parametrize("name", ENGINE_NAMES)
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n in OPTIONAL_ENGINES
+                                  else n for n in ENGINE_NAMES])
 def test_four_link_chain_against_exact(name):
     _check_run(name, 4)
 

@@ -17,13 +17,17 @@ import scipy.linalg
 
 from crossval.cli import main as cli_main
 from models.column import DEFAULT_COLUMN, ColumnState, follower_direction, mechanical_energy, node_positions
-from models.engines import engine_classes, get_engine
+from models.engines import OPTIONAL_ENGINES, engine_classes, get_engine
 from models.settings import RunSettings
 from reference.stability import flutter_load, linear_matrices, natural_frequencies
 
 #: every registered engine that imports here (an optional one that is not installed, e.g.
 #: drake, is left out)
 ENGINE_NAMES = list(engine_classes())
+#: as pytest parameters: an optional engine (drake: a Python force system evaluated at every
+#: stage, ~7 s of CPU for this file) runs with ``-m slow`` only, to keep the default run short
+ENGINE_PARAMS = [pytest.param(n, marks=pytest.mark.slow) if n in OPTIONAL_ENGINES else n
+                 for n in ENGINE_NAMES]
 
 #: the canonical case of issue 3: 10 s, q0 = (0.1, 0.1) rad, F at half the flutter load, g on
 T_END = 10.0
@@ -69,7 +73,7 @@ def error_vs_exact(tr, ref) -> float:
 
 
 # -- convergence ------------------------------------------------------------------
-@pytest.mark.parametrize("name", ENGINE_NAMES)
+@pytest.mark.parametrize("name", ENGINE_PARAMS)
 def test_observed_order_matches_declared(name, exact_dense):
     """Error vs step (or tolerance) on the canonical run: log-log slope within +-0.3 of the
     order the engine declares; the errors must also stay below an absolute cap."""
@@ -96,7 +100,7 @@ def test_observed_order_matches_declared(name, exact_dense):
                              f"exceeds the cap {cap:.1e} rad")
 
 
-@pytest.mark.parametrize("name", ENGINE_NAMES)
+@pytest.mark.parametrize("name", ENGINE_PARAMS)
 def test_accuracy_floor(name, exact_dense):
     """Each engine's declared floor on the canonical run (``Engine.floor``, its reason beside
     it there): e.g. exudyn-tree at rtol 1e-12 within 1e-8 rad, pybullet at dt = 1e-4 s within
@@ -116,7 +120,7 @@ def _mode_shapes(params):
     return [np.real(vec[:, i]) / np.max(np.abs(np.real(vec[:, i]))) for i in order]
 
 
-@pytest.mark.parametrize("name", ENGINE_NAMES)
+@pytest.mark.parametrize("name", ENGINE_PARAMS)
 @pytest.mark.parametrize("mode", [0, 1])
 def test_linear_frequencies_at_zero_load(name, mode):
     """F = 0, amplitude 1e-3 rad along one linear mode shape: the oscillation frequency equals
@@ -138,7 +142,7 @@ def test_linear_frequencies_at_zero_load(name, mode):
         f"(rel {got / omega - 1:.2e})")
 
 
-@pytest.mark.parametrize("name", ENGINE_NAMES)
+@pytest.mark.parametrize("name", ENGINE_PARAMS)
 def test_straight_column_stays_put(name):
     """q0 = 0, qdot0 = 0 is an equilibrium (the follower force is axial, the weight vertical):
     only round-off can move it; 1e-9 rad over 10 s bounds round-off growth in a stable
@@ -148,7 +152,7 @@ def test_straight_column_stays_put(name):
     assert_close(name, "q", "straight column", tr.q, np.zeros_like(tr.q), 1e-9, tr.t)
 
 
-@pytest.mark.parametrize("name", ENGINE_NAMES)
+@pytest.mark.parametrize("name", ENGINE_PARAMS)
 def test_energy_conserved_without_follower_force(name):
     """F = 0: the only non-conservative load is gone, so T + U + V_g is constant up to the
     integrator's error. The energy error must fall with the engine's own order when the step
@@ -178,7 +182,7 @@ def test_energy_conserved_without_follower_force(name):
 STATES = [(0.0, 0.0), (0.1, -0.2), (0.4, 0.9), (-0.7, 0.3), (1.2, -1.0)]
 
 
-@pytest.mark.parametrize("name", ENGINE_NAMES)
+@pytest.mark.parametrize("name", ENGINE_PARAMS)
 @pytest.mark.parametrize("q", STATES)
 def test_tip_force_points_from_C_to_B(name, q):
     """At each state the force the engine applies acts at C and points along C->B of the
@@ -193,7 +197,7 @@ def test_tip_force_points_from_C_to_B(name, q):
     assert abs(np.linalg.norm(force) / PARAMS.F - 1) <= 1e-12, f"{name}: |F| = {np.linalg.norm(force)}"
 
 
-@pytest.mark.parametrize("name", ENGINE_NAMES)
+@pytest.mark.parametrize("name", ENGINE_PARAMS)
 def test_dead_load_changes_the_trajectory(name, exact_dense):
     """Replace the follower force by a dead load of fixed direction: the trajectory changes by
     far more than the engine's own error, while the follower version matches ``exact``."""

@@ -514,17 +514,22 @@ def _build_check(file, raw, index: int, cases: tuple[CaseSpec, ...]) -> Check:
     return check
 
 
-#: the study sections: module, run function, config dataclass (when the module has one)
+#: the study sections: module, run function, name of the config dataclass or None (a study
+#: configured by a plain dict checked against the module's DEFAULT_CONFIG, as the truncation
+#: study is: ``crossval.truncation.resolve_config``)
 STUDIES = {
-    "truncation": ("crossval.truncation", "run_truncation_study", "TruncationConfig"),
+    "truncation": ("crossval.truncation", "run_truncation_study", None),
     "workprecision": ("crossval.workprecision", "run_workprecision", "WorkPrecisionConfig"),
 }
 
 
 def study_config_class(kind: str):
-    """The study's config dataclass, or None (module not importable or no such class)."""
+    """The study's config dataclass, or None (a dict-configured study, module not importable,
+    or no such class)."""
     import importlib
     module, _, cls_name = STUDIES[kind]
+    if cls_name is None:
+        return None
     try:
         mod = importlib.import_module(module)
     except ImportError:

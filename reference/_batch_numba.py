@@ -1,4 +1,4 @@
-"""Numba-compiled per-member DOP853 loop for ``reference.batch`` (optional: the ``fast`` extra).
+"""Numba-compiled per-member DOP853 loop for ``reference.batch`` (numba: a project dependency).
 
 The same algorithm as ``scipy.integrate.solve_ivp(method="DOP853")`` with a terminal
 bound event (``reference.integrate._bound_events``), written as a scalar loop so that

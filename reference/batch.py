@@ -12,7 +12,7 @@ touching the other members.
 
 Two interchangeable backends compute it:
 
-- ``"numba"`` (the ``fast`` extra): a compiled scalar loop per member,
+- ``"numba"`` (numba is a dependency of the project): a compiled scalar loop per member,
   ``reference/_batch_numba.py``, whose right-hand side is compiled from the model's
   own four term functions;
 - ``"numpy"``: the members advance in lock step, one step attempt per member per
@@ -399,8 +399,8 @@ def _resolve_backend(backend: str) -> str:
     if backend not in BACKENDS:
         raise ParameterError("backend", backend, f"must be one of {', '.join(BACKENDS)}")
     if backend == "numba" and not numba_available():
-        raise ParameterError("backend", backend, "needs numba (pip install '.[fast]'); "
-                             "use 'numpy' or 'auto'")
+        raise ParameterError("backend", backend, "needs numba (a dependency of the project: "
+                             "pip install numba); use 'numpy' or 'auto'")
     if backend == "auto":
         return "numba" if numba_available() else "numpy"
     return backend

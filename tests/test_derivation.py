@@ -13,6 +13,8 @@ import sympy as sp
 
 from models.column import ColumnParams
 from reference import derivation as D
+from reference import errata as ER
+from reference import paper_equations as PE
 from reference import stability
 from reference.derivation import F, L, g, k, m, q1, q1d, q1dd, q2, q2d, q2dd
 
@@ -24,7 +26,7 @@ def dv():
 
 @pytest.fixture(scope="module")
 def findings():
-    return D.compare_with_paper()
+    return PE.compare_with_paper()
 
 
 # -- the derivation against the equations written in DERIVATION.md --------------------------
@@ -73,7 +75,7 @@ def test_christoffel_matrix_is_skew_with_mdot(dv):
 
 def test_four_terms_cover_everything_but_the_springs(dv):
     for name, eom in (("D7", dv.eom_exact), ("D9", dv.eom_consistent),
-                      ("printed energies", D.variant_equations("printed_energies"))):
+                      ("printed energies", PE.variant_equations("printed_energies"))):
         ft = D.four_terms(eom)
         assert D.is_zero(ft["remainder"]), f"{name}: remainder {ft['remainder']}"
         assert D.is_zero(ft["coupling"] - ft["coupling_21"]), f"{name}: M not symmetric"
@@ -88,7 +90,7 @@ def test_characteristic_polynomial_is_S1(dv):
     assert sp.expand(D.characteristic_polynomial(dv.eom_exact) - S1) == 0
     # the consistent truncation and the paper's model have the same linearization
     assert sp.expand(D.characteristic_polynomial(dv.eom_consistent) - S1) == 0
-    assert sp.expand(D.characteristic_polynomial(D.printed_equations()["(41)"]) - S1) == 0
+    assert sp.expand(D.characteristic_polynomial(PE.printed_equations()["(41)"]) - S1) == 0
 
 
 def test_closed_forms_D12(dv):
@@ -125,7 +127,7 @@ def test_linear_state_matrix_of_derivation_equals_stability():
 
 # -- the comparison with the paper --------------------------------------------------------------
 def _errata_text():
-    return D.ERRATA_PATH.read_text()
+    return ER.ERRATA_PATH.read_text()
 
 
 def test_comparison_covers_every_printed_equation(findings):
@@ -136,7 +138,7 @@ def test_comparison_covers_every_printed_equation(findings):
 
 def test_errata_lists_exactly_the_disagreements(findings):
     found = {f.key for f in findings if not f.agrees}
-    listed = D.parse_errata_table(_errata_text())
+    listed = ER.parse_errata_table(_errata_text())
     assert listed == found, (f"ERRATA.md is stale: listed but not found {sorted(listed - found)}; "
                              f"found but not listed {sorted(found - listed)}; "
                              "rerun python -m reference.derivation --write-errata")
@@ -152,7 +154,7 @@ def test_errata_names_every_agreement(findings):
 def test_every_disagreement_is_classified(findings):
     for f in findings:
         if not f.agrees:
-            assert f.erratum in D.ERRATA_TITLES, f"{f.key}: unclassified disagreement"
+            assert f.erratum in ER.ERRATA_TITLES, f"{f.key}: unclassified disagreement"
             assert f"## {f.erratum}." in _errata_text(), f"{f.erratum} section missing"
 
 
@@ -172,7 +174,7 @@ def _finding(findings, equation, part):
     ("(41)", "row 2", -m * g * L * q2**3 / 6),
 ])
 def test_known_disagreements_have_the_hand_derived_difference(findings, equation, part, difference):
-    pr = D.printed_equations()
+    pr = PE.printed_equations()
     f = _finding(findings, equation, part)
     assert not f.agrees
     derived = {"(10)": D.derive().U, "(11)": D.small_parameter_series(D.derive().W, 4),
@@ -190,7 +192,7 @@ def test_known_disagreements_have_the_hand_derived_difference(findings, equation
 def test_printed_lagrange_terms_agree(findings, equation):
     """The inertia and spring terms (19)-(21), (23)-(25) agree with the derivation to third
     order; only the self-weight terms (22), (26) do not."""
-    pr = D.printed_equations()
+    pr = PE.printed_equations()
     derived = D.small_parameter_series(D.derive().lagrange_terms[equation], 3)
     assert sp.expand(pr[equation] - derived) == 0
     assert _finding(findings, equation, "Lagrange term").agrees
@@ -204,34 +206,34 @@ def test_printed_matrices_agree(findings):
 
 def test_eq41_is_lagrange_of_the_printed_energies():
     """Eq. (41) = Lagrange equations of the printed T (8), V (12), F^nc (29)."""
-    assert D.is_zero(D.variant_equations("printed_energies") - D.printed_equations()["(41)"])
+    assert D.is_zero(PE.variant_equations("printed_energies") - PE.printed_equations()["(41)"])
     # the literal Eq. (10) would not give Eq. (41)
-    assert not D.is_zero(D.variant_equations("literal_U") - D.printed_equations()["(41)"])
+    assert not D.is_zero(PE.variant_equations("literal_U") - PE.printed_equations()["(41)"])
 
 
 def test_comparison_detects_a_planted_error(monkeypatch):
     """The comparison is not vacuous: a wrong printed coefficient is reported."""
-    orig = D.printed_equations
+    orig = PE.printed_equations
 
     def planted():
         pr = orig()
         pr["(20)"] = 2 * pr["(20)"]
         return pr
-    monkeypatch.setattr(D, "printed_equations", planted)
-    D.compare_with_paper.cache_clear()
+    monkeypatch.setattr(PE, "printed_equations", planted)
+    PE.compare_with_paper.cache_clear()
     try:
-        bad = {f.key for f in D.compare_with_paper() if not f.agrees}
+        bad = {f.key for f in PE.compare_with_paper() if not f.agrees}
     finally:
         monkeypatch.undo()
-        D.compare_with_paper.cache_clear()
-        D.variant_equations.cache_clear()
+        PE.compare_with_paper.cache_clear()
+        PE.variant_equations.cache_clear()
     assert ("(20)", "Lagrange term") in bad
 
 
 def test_errata_effect_numbers_are_present():
     """Every erratum section carries measured effects (numbers with units)."""
     text = _errata_text()
-    for eid in D.ERRATA_TITLES:
+    for eid in ER.ERRATA_TITLES:
         section = text.split(f"## {eid}.", 1)[1].split("\n## ", 1)[0]
         effect = section.split("Effect on the dynamics (measured):", 1)[1]
         lines = [ln for ln in effect.splitlines() if ln.startswith("- ")]
@@ -243,4 +245,4 @@ def test_errata_effect_numbers_are_present():
 @pytest.mark.slow
 def test_errata_file_is_current():
     """ERRATA.md equals what the derivation and the measurements give now (~10 s)."""
-    assert D.render_errata() == _errata_text(), "rerun python -m reference.derivation --write-errata"
+    assert ER.render_errata() == _errata_text(), "rerun python -m reference.derivation --write-errata"

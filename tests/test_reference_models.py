@@ -9,6 +9,7 @@ from scipy.integrate import solve_ivp
 
 from models.column import DEFAULT_COLUMN, ColumnParams
 from reference import derivation as D
+from reference import paper_equations as PE
 from reference.models import MODELS, get_model
 from reference.models import paper as paper_module
 from reference.stability import flutter_load
@@ -34,7 +35,7 @@ def test_consistent_model_is_D9():
 
 
 def test_paper_model_is_eq41_as_printed():
-    assert D.is_zero(D.model_class_equations(MODELS["paper"]) - D.printed_equations()["(41)"])
+    assert D.is_zero(D.model_class_equations(MODELS["paper"]) - PE.printed_equations()["(41)"])
 
 
 def test_linear_model_is_the_derived_linearization():
@@ -46,7 +47,7 @@ def test_linear_model_is_the_derived_linearization():
 def test_symbolic_comparison_can_fail(monkeypatch):
     """Mutating one printed coefficient of the paper model is detected."""
     monkeypatch.setattr(paper_module, "INERTIA_HALF", 0.4)
-    assert not D.is_zero(D.model_class_equations(MODELS["paper"]) - D.printed_equations()["(41)"])
+    assert not D.is_zero(D.model_class_equations(MODELS["paper"]) - PE.printed_equations()["(41)"])
 
 
 # -- numeric: exact (numpy trig functions) and the full RHS assembly ----------------------------

@@ -4,7 +4,7 @@
 The golden file is written only by ``crossval golden --update`` (``crossval.golden``); these
 tests never rewrite it (checked by ``golden_file_untouched``). Every tolerance used here is the
 golden file's own, stored beside each figure with its reason (integration contribution measured
-at update time, engine error bars 5 %, ...; see ``crossval.golden.assign_tolerances``).
+at update time, engine error bars 5 %, ...; see ``crossval.golden_tolerances.assign_tolerances``).
 
 Default run (~30 s on the shared 2-core box): every analytic figure (suite cases, fitted orders,
 error budget, validity amplitudes, stability loads), the cheapest engine (exudyn-tree: ms per

@@ -336,6 +336,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help=f"golden file (default: {DEFAULT_GOLDEN_FILE}, relative to the "
                    "current directory: the project root)")
     s.set_defaults(func=cmd_golden)
+
+    from crossval.postflutter.cli import add_commands as add_postflutter_commands
+    add_postflutter_commands(sub)      # crossval postflutter, crossval map (issue 10)
     return parser
 
 
@@ -359,4 +362,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # run the imported module's main, so that commands living in other modules (which
+    # import crossval.cli) raise the same UsageError class that main catches
+    from crossval.cli import main as _main
+    sys.exit(_main())

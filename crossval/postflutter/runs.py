@@ -163,3 +163,66 @@ def run_long_batch(models, params, states, t_end: float, *, dt: float = DT_OUT,
     grid = RunSettings(t_end=t_end, dt=dt).output_grid()
     res = integrate_batch(models, params, states, grid, rtol=rtol, atol=atol, max_angle=max_angle)
     return [res.trajectory(i) for i in range(len(res))]
+
+
+# -- an engine's error bar from a step refinement ----------------------------------------
+#: the coarse run of a refinement: 2 x the step of a fixed-step engine, 100 x the tolerance
+#: of an adaptive one (their declared orders are in dt and in rtol)
+REFINE_DT, REFINE_RTOL = 2.0, 100.0
+
+
+@dataclass(frozen=True)
+class RefinedAmplitude:
+    """Settled amplitude of an engine at its default step and at a coarser one.
+
+    fine, coarse : the two runs' ``PostFlutterMeasures``
+    amplitude    : (2,) rad, the fine run's (q1, q2)
+    error_bar    : (2,) rad, |A_coarse - A_fine|: for an engine of order p in its step the
+                   fine run's own error is ~|A_coarse - A_fine| / (2^p - 1) (fixed step) or
+                   / (100^p - 1) (tolerance), so the bar is conservative by that factor
+    settings     : the fine and coarse steps / tolerances
+    """
+
+    fine: PostFlutterMeasures
+    coarse: PostFlutterMeasures
+    settings: dict
+
+    @property
+    def ok(self) -> bool:
+        return self.fine.ok and self.coarse.ok
+
+    @property
+    def amplitude(self) -> np.ndarray:
+        return self.fine.amplitude
+
+    @property
+    def error_bar(self) -> np.ndarray:
+        return np.abs(self.coarse.amplitude - self.fine.amplitude)
+
+    def as_dict(self) -> dict:
+        d = {"settings": self.settings, "fine": self.fine.as_dict(),
+             "coarse": self.coarse.as_dict(), "ok": self.ok}
+        if self.ok:
+            d["amplitude"] = {"q1": float(self.amplitude[0]), "q2": float(self.amplitude[1])}
+            d["error_bar"] = {"q1": float(self.error_bar[0]), "q2": float(self.error_bar[1])}
+        return d
+
+
+def refinement_settings(name: str) -> tuple[dict, dict]:
+    """(fine, coarse) keyword settings of ``run_long`` for the engine ``name``: its default
+    step (fixed) or tolerance (adaptive), and REFINE_DT x / REFINE_RTOL x that."""
+    from models.engines import get_engine
+
+    cls = get_engine(name)
+    if cls.step_kind == "fixed":
+        return {"dt": cls.default_dt}, {"dt": REFINE_DT * cls.default_dt}
+    return {"rtol": cls.default_rtol}, {"rtol": REFINE_RTOL * cls.default_rtol}
+
+
+def refined_amplitude(name: str, params: ColumnParams, state0: ColumnState, t_end: float,
+                      window: Window | None = None) -> RefinedAmplitude:
+    """The engine's settled amplitude with its error bar from a step refinement."""
+    fine_kw, coarse_kw = refinement_settings(name)
+    _, fine = run_long(name, params, state0, t_end, window=window, **fine_kw)
+    _, coarse = run_long(name, params, state0, t_end, window=window, **coarse_kw)
+    return RefinedAmplitude(fine, coarse, {"fine": fine_kw, "coarse": coarse_kw})

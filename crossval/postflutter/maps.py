@@ -1,0 +1,401 @@
+"""Dynamic stability maps: a grid of long runs of one analytic model, each cell classified.
+
+Planes (``PLANES``)
+-------------------
+* ``load-amplitude``: x = F / F_fl in [0.5, 1.5] (linear), y = a0 in [0.01, 1.0] rad
+  (logarithmic), initial state at rest at q = (a0, a0); the default column (self-weight on).
+* ``load-gamma``: x = f = F L / k in [0, 6], y = gamma = m g L / k in [0, 0.5] (both linear),
+  at the fixed initial amplitude a0 = ``LOAD_GAMMA_A0``; g = gamma k / (m L).
+
+Each cell is one run of ``t_end`` s (default 200), DOP853 at rtol 1e-9, bounded at
+|q| <= pi (a bar swung to the hanging position), sampled only at t = 0 and on the late
+window [t_end / 2, t_end] every ``dt_out`` (0.05 s; the parabola-refined window maximum is
+then good to (omega h)^3 / (9 sqrt 3) ~ 3e-3 relative at omega ~ 7.4 rad/s).
+
+Classes (thresholds stated, ``classify``)
+-----------------------------------------
+* ``ESCAPED`` (2) -- "swing-over or blow-up": the run did not reach t_end (a bar beyond
+  |q| = pi, a non-finite state, or the integrator gave up);
+* ``NEAR`` (0) -- "bounded near the equilibrium": reached t_end with the late-window
+  amplitude of q1 at most ``NEAR_RATIO`` = 3 times the initial amplitude a0. The linear
+  motion from rest at (a0, a0) stays within 1.0 a0 (q1) up to 0.95 F_fl and 1.87 a0 at
+  0.99 F_fl (modal superposition, ``reference.stability``); only within ~0.5 % below the
+  flutter load does the linear transient alone exceed 3 a0 (5.7 a0 at 0.999 F_fl);
+* ``POST`` (1) -- "bounded post-flutter motion": reached t_end with a late-window amplitude
+  of q1 above 3 a0 (the motion grew away from its start and stayed bounded).
+
+Cache
+-----
+Every cell has a key: sha256 of its content (model, parameters, initial state, t_end,
+grid, tolerances, bound) plus package versions and a fingerprint of the code that computes
+it. Computed cells are written in chunks, each file atomically, each cell with the sha256
+of its own record; on reading, a cell whose record does not hash to its stored sha256, or a
+file that does not parse, is recomputed, never used. A map of another size or range reuses
+every cell whose key it shares; an interrupted map resumes from its finished chunks.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import time
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+
+from models.column import ColumnParams, DEFAULT_COLUMN, ParameterError
+from models.trajectory import OK, atomic_write
+
+PLANES = ("load-amplitude", "load-gamma")
+NEAR, POST, ESCAPED = 0, 1, 2
+CLASS_NAMES = {NEAR: "bounded near the equilibrium", POST: "bounded post-flutter motion",
+               ESCAPED: "swing-over or blow-up"}
+#: late-window amplitude of q1 over a0 above which a bounded motion is "post-flutter"
+NEAR_RATIO = 3.0
+#: rad, the fixed initial amplitude of the load-gamma plane
+LOAD_GAMMA_A0 = 0.05
+#: the models mapped by default (the truncation question: paper vs exact, and consistent)
+DEFAULT_MODELS = ("exact", "paper", "consistent")
+MAP_RTOL, MAP_ATOL = 1e-9, 1e-11
+MAP_DT_OUT = 0.05
+SWING_OVER = math.pi
+CHUNK = 500                       # cells per batch call and per cache file
+
+
+@dataclass(frozen=True)
+class MapSpec:
+    """One map: plane, model, n x n cells, run length and integration settings.
+
+    x_range, y_range: axis ranges (load-amplitude: F/F_fl and a0 in rad; load-gamma: f and
+    gamma); None takes the plane's default.
+    """
+
+    plane: str
+    model: str
+    n: int = 100
+    t_end: float = 200.0
+    x_range: tuple[float, float] | None = None
+    y_range: tuple[float, float] | None = None
+    dt_out: float = MAP_DT_OUT
+    rtol: float = MAP_RTOL
+    atol: float = MAP_ATOL
+    base: ColumnParams = DEFAULT_COLUMN
+
+    def __post_init__(self):
+        from reference.models import MODELS
+        if self.plane not in PLANES:
+            raise ParameterError("plane", self.plane, f"must be one of {', '.join(PLANES)}")
+        if self.model not in MODELS:
+            raise ParameterError("model", self.model, f"must be one of {', '.join(MODELS)}")
+        if not (isinstance(self.n, int) and 2 <= self.n <= 1000):
+            raise ParameterError("n", self.n, "must be an integer in [2, 1000]")
+        if not (math.isfinite(self.t_end) and self.t_end > 2 * self.dt_out):
+            raise ParameterError("t_end", self.t_end, f"must be a duration > {2 * self.dt_out:g} s")
+        xr = self.x_range or ((0.5, 1.5) if self.plane == PLANES[0] else (0.0, 6.0))
+        yr = self.y_range or ((0.01, 1.0) if self.plane == PLANES[0] else (0.0, 0.5))
+        for name, (lo, hi) in (("x_range", xr), ("y_range", yr)):
+            if not (math.isfinite(lo) and math.isfinite(hi) and 0 <= lo < hi):
+                raise ParameterError(name, (lo, hi), "must be two finite numbers 0 <= lo < hi")
+        if self.plane == PLANES[0] and not (0 < yr[0] and yr[1] <= math.pi):
+            raise ParameterError("y_range", yr, "initial amplitudes must lie in (0, pi] rad")
+        object.__setattr__(self, "x_range", tuple(map(float, xr)))
+        object.__setattr__(self, "y_range", tuple(map(float, yr)))
+
+    @property
+    def x(self) -> np.ndarray:
+        return np.linspace(*self.x_range, self.n)
+
+    @property
+    def y(self) -> np.ndarray:
+        if self.plane == PLANES[0]:
+            return np.geomspace(*self.y_range, self.n)
+        return np.linspace(*self.y_range, self.n)
+
+    @property
+    def labels(self) -> tuple[str, str]:
+        return (("F / F_fl", "initial amplitude a0 (rad)") if self.plane == PLANES[0]
+                else ("f = F L / k", "gamma = m g L / k"))
+
+    @cached_property
+    def flutter_load(self) -> float:
+        """N, the flutter load of the base column (the load unit of the load-amplitude plane)."""
+        from reference.stability import flutter_load
+        F_fl = flutter_load(self.base)
+        if F_fl is None:
+            raise ParameterError("base", self.base.as_dict(), "the column has no flutter load")
+        return F_fl
+
+    def cell_inputs(self, x: float, y: float) -> tuple[ColumnParams, np.ndarray]:
+        """(parameters, initial state [q1, q2, q1', q2']) of the cell at (x, y)."""
+        b = self.base
+        if self.plane == PLANES[0]:
+            return b.with_(F=x * self.flutter_load), np.array([y, y, 0.0, 0.0])
+        p = b.with_(g=y * b.k / (b.m * b.L), F=x * b.k / b.L)
+        return p, np.array([LOAD_GAMMA_A0, LOAD_GAMMA_A0, 0.0, 0.0])
+
+    def t_eval(self) -> np.ndarray:
+        """t = 0, then the late window [t_end / 2, t_end] every dt_out."""
+        k = int(round(0.5 * self.t_end / self.dt_out))
+        return np.concatenate([[0.0], self.t_end - self.dt_out * np.arange(k, -1, -1)])
+
+    def content(self) -> dict:
+        return {"plane": self.plane, "model": self.model, "n": self.n, "t_end": self.t_end,
+                "x_range": list(self.x_range), "y_range": list(self.y_range),
+                "dt_out": self.dt_out, "rtol": self.rtol, "atol": self.atol,
+                "base": self.base.as_dict()}
+
+
+# -- cells ------------------------------------------------------------------------------
+def _sha(obj) -> str:
+    return hashlib.sha256(json.dumps(obj, sort_keys=True).encode()).hexdigest()
+
+
+def code_identity() -> dict:
+    """Package versions and the fingerprint of the code that computes a cell."""
+    from crossval.runner import code_fingerprint, package_versions
+    return {"versions": package_versions(),
+            "code": code_fingerprint(("postflutter/measures", "postflutter/maps"))}
+
+
+def cell_key(spec: MapSpec, params: ColumnParams, y0: np.ndarray, identity: dict) -> str:
+    return _sha({"model": spec.model, "params": params.as_dict(),
+                 "y0": [float(v) for v in y0], "t_end": spec.t_end, "dt_out": spec.dt_out,
+                 "rtol": spec.rtol, "atol": spec.atol, "max_angle": SWING_OVER, **identity})
+
+
+def measure_cell(t, y: np.ndarray, n_samples: int, status: str, t_fail) -> dict:
+    """The stored record of one cell: status, t_fail and the late-window measures."""
+    from crossval.postflutter.measures import Window, amplitude_band, window_amplitude
+
+    rec = {"status": status, "t_fail": None if t_fail is None or not math.isfinite(t_fail)
+           else float(t_fail), "amp_q1": None, "amp_q2": None, "low_q1": None, "high_q1": None}
+    if status != OK:
+        return rec
+    t, y = t[1:n_samples], y[1:n_samples]
+    w = Window(float(t[0]), float(t[-1]))
+    amp = window_amplitude(t, y[:, :2], w)
+    band = amplitude_band(t, y[:, 0], w)
+    rec.update(amp_q1=float(amp[0]), amp_q2=float(amp[1]),
+               low_q1=None if band.n_peaks == 0 else band.low,
+               high_q1=None if band.n_peaks == 0 else band.high)
+    return rec
+
+
+def classify(rec: dict, a0: float) -> int:
+    """NEAR / POST / ESCAPED of a cell record (thresholds: module docstring)."""
+    if rec["status"] != OK:
+        return ESCAPED
+    return NEAR if rec["amp_q1"] <= NEAR_RATIO * a0 else POST
+
+
+class CellCache:
+    """Content-checked cell records of one map folder (``DIR/cells/*.json``)."""
+
+    def __init__(self, root: Path):
+        self.dir = Path(root) / "cells"
+
+    def load(self) -> dict[str, dict]:
+        """key -> record of every cell that hashes to its stored sha256; the rest is dropped."""
+        out: dict[str, dict] = {}
+        if not self.dir.is_dir():
+            return out
+        for path in sorted(self.dir.glob("*.json")):
+            try:
+                data = json.loads(path.read_text())
+                cells = data["cells"]
+            except (OSError, ValueError, KeyError, TypeError):
+                continue                                  # truncated / corrupt file
+            for entry in cells if isinstance(cells, list) else []:
+                try:
+                    key, rec, sha = entry["key"], entry["record"], entry["sha256"]
+                except (KeyError, TypeError):
+                    continue
+                if isinstance(rec, dict) and _sha({"key": key, "record": rec}) == sha:
+                    out[key] = rec
+        return out
+
+    def store(self, name: str, items: list[tuple[str, dict]]) -> Path:
+        cells = [{"key": k, "record": r, "sha256": _sha({"key": k, "record": r})}
+                 for k, r in items]
+        text = json.dumps({"cells": cells}, sort_keys=True)
+        path = self.dir / f"{name}.json"
+        atomic_write(path, lambda fh: fh.write(text))
+        return path
+
+    def compact(self, name: str, keep: dict[str, dict]) -> None:
+        """Rewrite the folder as one file ``name`` holding the records ``keep``."""
+        old = sorted(self.dir.glob("*.json"))
+        new = self.store(name, sorted(keep.items()))
+        for p in old:
+            if p != new:
+                p.unlink(missing_ok=True)
+
+
+# -- the map ------------------------------------------------------------------------------
+@dataclass
+class MapResult:
+    """A finished map.
+
+    x (n,), y (n,): axis values; klass (n, n) int (NEAR/POST/ESCAPED) indexed [i_x, i_y];
+    amp (n, n, 2) rad, late-window max |q1|, |q2| (NaN where escaped); t_fail (n, n) s
+    (NaN where bounded); a0 (n, n) rad; records: one dict per cell (tidy rows)
+    """
+
+    spec: MapSpec
+    x: np.ndarray
+    y: np.ndarray
+    klass: np.ndarray
+    amp: np.ndarray
+    t_fail: np.ndarray
+    a0: np.ndarray
+    rows: list[dict] = field(default_factory=list)
+    n_computed: int = 0
+    n_cached: int = 0
+    wall_time: float = 0.0
+    compute_time: float = 0.0
+
+    def fractions(self) -> dict[str, float]:
+        return {CLASS_NAMES[c]: float(np.mean(self.klass == c)) for c in CLASS_NAMES}
+
+
+def run_map(spec: MapSpec, out_dir: str | Path, *, force: bool = False,
+            chunk: int = CHUNK) -> MapResult:
+    """Compute (or reuse from ``out_dir``'s cache) every cell of ``spec``; returns the map."""
+    from reference.batch import integrate_batch
+
+    start = time.perf_counter()
+    cache = CellCache(Path(out_dir) / spec.model)
+    identity = code_identity()
+    stored = {} if force else cache.load()
+    xs, ys = spec.x, spec.y
+    cells = []
+    for i, x in enumerate(xs):
+        for j, y in enumerate(ys):
+            params, y0 = spec.cell_inputs(float(x), float(y))
+            cells.append((i, j, params, y0, cell_key(spec, params, y0, identity)))
+    todo = [c for c in cells if c[4] not in stored]
+    t_eval = spec.t_eval()
+    compute = 0.0
+    for k in range(0, len(todo), chunk):
+        part = todo[k:k + chunk]
+        t0 = time.perf_counter()
+        res = integrate_batch(spec.model, [c[2] for c in part], np.array([c[3] for c in part]),
+                              t_eval, rtol=spec.rtol, atol=spec.atol, max_angle=SWING_OVER)
+        y_all = np.ma.getdata(res.y)
+        items = []
+        for m, c in enumerate(part):
+            rec = measure_cell(t_eval, y_all[m], int(res.n_samples[m]), res.status[m],
+                               float(res.t_fail[m]))
+            stored[c[4]] = rec
+            items.append((c[4], rec))
+        compute += time.perf_counter() - t0
+        cache.store(f"chunk-{time.time_ns()}", items)
+    if todo:
+        cache.compact("cells", stored)
+    n = spec.n
+    klass = np.zeros((n, n), dtype=int)
+    amp = np.full((n, n, 2), np.nan)
+    t_fail = np.full((n, n), np.nan)
+    a0 = np.zeros((n, n))
+    rows = []
+    for i, j, params, y0, key in cells:
+        rec = stored[key]
+        a = float(np.max(np.abs(y0[:2])))
+        klass[i, j] = classify(rec, a)
+        a0[i, j] = a
+        if rec["status"] == OK:
+            amp[i, j] = rec["amp_q1"], rec["amp_q2"]
+        elif rec["t_fail"] is not None:
+            t_fail[i, j] = rec["t_fail"]
+        rows.append({"model": spec.model, "plane": spec.plane, "i": i, "j": j,
+                     "x": float(xs[i]), "y": float(ys[j]), "F": params.F, "g": params.g,
+                     "f": params.f, "gamma": params.gamma, "a0": a, **rec,
+                     "class": int(klass[i, j]), "class_name": CLASS_NAMES[int(klass[i, j])]})
+    return MapResult(spec, xs, ys, klass, amp, t_fail, a0, rows, n_computed=len(todo),
+                     n_cached=len(cells) - len(todo), wall_time=time.perf_counter() - start,
+                     compute_time=compute)
+
+
+def disagreement(a: MapResult, b: MapResult) -> dict:
+    """Where the classes of two maps of one plane and grid differ.
+
+    cells: number of cells; fraction: of all cells; area: fraction x the plane's area in
+    its axis units (load-amplitude: F/F_fl x decades of a0; load-gamma: f x gamma).
+    """
+    if a.spec.plane != b.spec.plane or a.klass.shape != b.klass.shape or not (
+            np.allclose(a.x, b.x) and np.allclose(a.y, b.y)):
+        raise ParameterError("maps", (a.spec.model, b.spec.model),
+                             "must share plane and grid to be compared")
+    differ = a.klass != b.klass
+    frac = float(differ.mean())
+    xr, yr = a.spec.x_range, a.spec.y_range
+    height = math.log10(yr[1] / yr[0]) if a.spec.plane == PLANES[0] else yr[1] - yr[0]
+    pairs = {f"{CLASS_NAMES[p]} -> {CLASS_NAMES[q]}": int(np.sum((a.klass == p) & (b.klass == q)))
+             for p in CLASS_NAMES for q in CLASS_NAMES if p != q}
+    return {"cells": int(differ.sum()), "fraction": frac,
+            "area": frac * (xr[1] - xr[0]) * height,
+            "area_units": "F/F_fl x decades of a0" if a.spec.plane == PLANES[0] else "f x gamma",
+            "by_class": {k: v for k, v in pairs.items() if v}}
+
+
+TABLE_COLUMNS = ("model", "plane", "i", "j", "x", "y", "F", "g", "f", "gamma", "a0", "status",
+                 "t_fail", "amp_q1", "amp_q2", "low_q1", "high_q1", "class", "class_name")
+
+
+def write_table(result: MapResult, path: str | Path) -> Path:
+    """The map as a tidy CSV table, one row per cell (columns TABLE_COLUMNS), atomically."""
+    import csv
+
+    def writer(fh):
+        w = csv.DictWriter(fh, fieldnames=list(TABLE_COLUMNS), lineterminator="\n",
+                           extrasaction="ignore")
+        w.writeheader()
+        for r in result.rows:
+            w.writerow({k: ("" if r.get(k) is None else
+                            repr(r[k]) if isinstance(r[k], float) else r[k])
+                        for k in TABLE_COLUMNS})
+    atomic_write(Path(path), writer)
+    return Path(path)
+
+
+def load_average() -> list[float] | None:
+    """1-, 5-, 15-minute load averages (the machine is shared: timings need them)."""
+    import os
+    try:
+        return [round(v, 2) for v in os.getloadavg()]
+    except OSError:
+        return None
+
+
+def map_study(specs: list[MapSpec], out_dir: str | Path, *, force: bool = False) -> dict:
+    """Run the maps ``specs`` (one plane) into ``out_dir``: per model the cell cache
+    (``<model>/cells``) and the tidy table ``<model>.csv``; ``map.json`` with the summary
+    (classes, thresholds, timings with the load average, disagreement of every model with
+    exact when exact is among them). Returns that summary."""
+    out = Path(out_dir)
+    planes = {s.plane for s in specs}
+    if len(planes) != 1:
+        raise ParameterError("plane", sorted(planes), "one plane per map study")
+    results = {}
+    summary = {"plane": specs[0].plane, "out": str(out), "classes": CLASS_NAMES,
+               "near_ratio": NEAR_RATIO, "swing_over": SWING_OVER, "maps": {},
+               "disagreement": {}, "load_average_start": load_average()}
+    for spec in specs:
+        r = run_map(spec, out, force=force)
+        results[spec.model] = r
+        write_table(r, out / f"{spec.model}.csv")
+        summary["maps"][spec.model] = {
+            "spec": spec.content(), "n": spec.n, "computed": r.n_computed, "cached": r.n_cached,
+            "wall_time": r.wall_time, "compute_time": r.compute_time,
+            "time_per_computed_cell": r.compute_time / r.n_computed if r.n_computed else None,
+            "fractions": r.fractions(), "load_average": load_average()}
+    if "exact" in results:
+        for name, r in results.items():
+            if name != "exact":
+                summary["disagreement"][f"{name} vs exact"] = disagreement(r, results["exact"])
+    text = json.dumps(summary, indent=1, default=float)
+    atomic_write(out / "map.json", lambda fh: fh.write(text + "\n"))
+    return summary

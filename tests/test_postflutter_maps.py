@@ -117,3 +117,33 @@ def test_map_cli_writes_tidy_tables_and_a_summary(tmp_path, capsys):
     assert main(["map", "--n", "0", "--out", str(tmp_path / "x")]) == EXIT_BAD_INPUT
     assert "--n" in capsys.readouterr().err
     assert not (tmp_path / "x").exists()                    # nothing ran, nothing written
+
+
+def test_engine_cells_straddle_boundaries_and_sit_inside_regions():
+    from crossval.postflutter.engine_cells import compare, pick_cells
+    k = np.zeros((10, 10), dtype=int)
+    k[5:, :] = POST
+    k[8:, 8:] = ESCAPED
+    cells = pick_cells(fake_map(k), n_cells=30)
+    assert len(cells) >= 30
+    pad = np.pad(k, 1, mode="edge")
+    def on_boundary(i, j):
+        return len({pad[i, j + 1], pad[i + 2, j + 1], pad[i + 1, j], pad[i + 1, j + 2]} | {k[i, j]}) > 1
+    n_bnd = sum(on_boundary(i, j) for i, j in cells)
+    assert n_bnd >= 10 and len(cells) - n_bnd >= 10          # both kinds present
+    assert {int(k[i, j]) for i, j in cells} == {NEAR, POST, ESCAPED}
+    rows = [{"engine": "exact", "i": 0, "j": 0, "class": POST, "amp_q1": 0.2, "amp_q2": 1.0},
+            {"engine": "e", "i": 0, "j": 0, "class": POST, "amp_q1": 0.21, "amp_q2": 1.0,
+             "err_bar_q1": 0.02, "err_bar_q2": 0.01},
+            {"engine": "exact", "i": 1, "j": 0, "class": NEAR, "amp_q1": 0.02, "amp_q2": 0.1},
+            {"engine": "e", "i": 1, "j": 0, "class": POST, "amp_q1": 0.2, "amp_q2": 1.0,
+             "err_bar_q1": 0.01, "err_bar_q2": 0.01}]
+    c = compare(rows)["e"]
+    assert (c["cells"], c["class_agrees"], c["amplitude_within_error_bar"]) == (2, 1, 1)
+
+
+def test_section_names_missing_results_instead_of_inventing_them(tmp_path):
+    from crossval.postflutter.section import render
+    page, md = render(tmp_path)
+    assert "No post-flutter study" in page and "No load-amplitude map" in page
+    assert md.startswith("## Beyond flutter")

@@ -36,7 +36,6 @@ every cell whose key it shares; an interrupted map resumes from its finished chu
 
 from __future__ import annotations
 
-import hashlib
 import json
 import math
 import time
@@ -46,7 +45,9 @@ from pathlib import Path
 
 import numpy as np
 
-from models.column import ColumnParams, DEFAULT_COLUMN, ParameterError
+from crossval.postflutter.cells import (MAP_ATOL, MAP_DT_OUT, MAP_RTOL, SWING_OVER, cell_key,
+                                        code_identity, late_grid, measure_cell, sha256_json)
+from models.column import DEFAULT_COLUMN, ColumnParams, ParameterError
 from models.trajectory import OK, atomic_write
 
 PLANES = ("load-amplitude", "load-gamma")
@@ -59,9 +60,6 @@ NEAR_RATIO = 3.0
 LOAD_GAMMA_A0 = 0.05
 #: the models mapped by default (the truncation question: paper vs exact, and consistent)
 DEFAULT_MODELS = ("exact", "paper", "consistent")
-MAP_RTOL, MAP_ATOL = 1e-9, 1e-11
-MAP_DT_OUT = 0.05
-SWING_OVER = math.pi
 CHUNK = 500                       # cells per batch call and per cache file
 
 
@@ -137,9 +135,7 @@ class MapSpec:
         return p, np.array([LOAD_GAMMA_A0, LOAD_GAMMA_A0, 0.0, 0.0])
 
     def t_eval(self) -> np.ndarray:
-        """t = 0, then the late window [t_end / 2, t_end] every dt_out."""
-        k = int(round(0.5 * self.t_end / self.dt_out))
-        return np.concatenate([[0.0], self.t_end - self.dt_out * np.arange(k, -1, -1)])
+        return late_grid(self.t_end, self.dt_out)
 
     def content(self) -> dict:
         return {"plane": self.plane, "model": self.model, "n": self.n, "t_end": self.t_end,
@@ -149,41 +145,6 @@ class MapSpec:
 
 
 # -- cells ------------------------------------------------------------------------------
-def _sha(obj) -> str:
-    return hashlib.sha256(json.dumps(obj, sort_keys=True).encode()).hexdigest()
-
-
-def code_identity() -> dict:
-    """Package versions and the fingerprint of the code that computes a cell."""
-    from crossval.runner import code_fingerprint, package_versions
-    return {"versions": package_versions(),
-            "code": code_fingerprint(("postflutter/measures", "postflutter/maps"))}
-
-
-def cell_key(spec: MapSpec, params: ColumnParams, y0: np.ndarray, identity: dict) -> str:
-    return _sha({"model": spec.model, "params": params.as_dict(),
-                 "y0": [float(v) for v in y0], "t_end": spec.t_end, "dt_out": spec.dt_out,
-                 "rtol": spec.rtol, "atol": spec.atol, "max_angle": SWING_OVER, **identity})
-
-
-def measure_cell(t, y: np.ndarray, n_samples: int, status: str, t_fail) -> dict:
-    """The stored record of one cell: status, t_fail and the late-window measures."""
-    from crossval.postflutter.measures import Window, amplitude_band, window_amplitude
-
-    rec = {"status": status, "t_fail": None if t_fail is None or not math.isfinite(t_fail)
-           else float(t_fail), "amp_q1": None, "amp_q2": None, "low_q1": None, "high_q1": None}
-    if status != OK:
-        return rec
-    t, y = t[1:n_samples], y[1:n_samples]
-    w = Window(float(t[0]), float(t[-1]))
-    amp = window_amplitude(t, y[:, :2], w)
-    band = amplitude_band(t, y[:, 0], w)
-    rec.update(amp_q1=float(amp[0]), amp_q2=float(amp[1]),
-               low_q1=None if band.n_peaks == 0 else band.low,
-               high_q1=None if band.n_peaks == 0 else band.high)
-    return rec
-
-
 def classify(rec: dict, a0: float) -> int:
     """NEAR / POST / ESCAPED of a cell record (thresholds: module docstring)."""
     if rec["status"] != OK:
@@ -213,12 +174,12 @@ class CellCache:
                     key, rec, sha = entry["key"], entry["record"], entry["sha256"]
                 except (KeyError, TypeError):
                     continue
-                if isinstance(rec, dict) and _sha({"key": key, "record": rec}) == sha:
+                if isinstance(rec, dict) and sha256_json({"key": key, "record": rec}) == sha:
                     out[key] = rec
         return out
 
     def store(self, name: str, items: list[tuple[str, dict]]) -> Path:
-        cells = [{"key": k, "record": r, "sha256": _sha({"key": k, "record": r})}
+        cells = [{"key": k, "record": r, "sha256": sha256_json({"key": k, "record": r})}
                  for k, r in items]
         text = json.dumps({"cells": cells}, sort_keys=True)
         path = self.dir / f"{name}.json"
@@ -275,7 +236,8 @@ def run_map(spec: MapSpec, out_dir: str | Path, *, force: bool = False,
     for i, x in enumerate(xs):
         for j, y in enumerate(ys):
             params, y0 = spec.cell_inputs(float(x), float(y))
-            cells.append((i, j, params, y0, cell_key(spec, params, y0, identity)))
+            cells.append((i, j, params, y0, cell_key(spec.model, params, y0, spec.t_end, spec.dt_out, spec.rtol,
+                                          spec.atol, identity)))
     todo = [c for c in cells if c[4] not in stored]
     t_eval = spec.t_eval()
     compute = 0.0

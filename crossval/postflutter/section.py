@@ -1,0 +1,276 @@
+"""Report section "Beyond flutter" (issue 10): reads stored results, renders HTML + Markdown.
+
+Inputs (each optional; a missing one is named in the section, never invented):
+  reports/postflutter/study.json, runs.csv, portraits.npz  (``crossval.postflutter.study``)
+  reports/maps/<plane>/map.json, <model>.csv, engine_cells.json  (``crossval map`` and
+  ``crossval.postflutter.engine_cells``)
+
+``render(root)`` -> (html, markdown); ``python -m crossval.postflutter.section [--root DIR]
+[--out FILE.html]`` writes the section as a standalone page.
+"""
+
+from __future__ import annotations
+
+import base64
+import csv
+import html
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from crossval.postflutter.maps import CLASS_NAMES, PLANES
+from models.trajectory import atomic_write
+
+STUDY_DIR = Path("reports") / "postflutter"
+MAPS_DIR = Path("reports") / "maps"
+
+
+def _img(fig, caption: str) -> str:
+    from crossval.plots import figure_to_png
+    data = base64.b64encode(figure_to_png(fig)).decode()
+    return (f'<figure><img alt="{html.escape(caption)}" src="data:image/png;base64,{data}">'
+            f"<figcaption>{html.escape(caption)}</figcaption></figure>")
+
+
+def _f(v, digits=4) -> str:
+    if v is None or v == "" or (isinstance(v, float) and not math.isfinite(v)):
+        return "–"
+    try:
+        return f"{float(v):.{digits}g}"
+    except (TypeError, ValueError):
+        return html.escape(str(v))
+
+
+def _rows(path: Path) -> list[dict]:
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def _num(v):
+    return None if v in ("", None) else float(v)
+
+
+def _map_grid(rows: list[dict]):
+    n = max(int(r["i"]) for r in rows) + 1
+    x = np.zeros(n)
+    y = np.zeros(n)
+    klass = np.zeros((n, n), dtype=int)
+    amp = np.full((n, n, 2), np.nan)
+    for r in rows:
+        i, j = int(r["i"]), int(r["j"])
+        x[i], y[j] = float(r["x"]), float(r["y"])
+        klass[i, j] = int(r["class"])
+        if r["amp_q1"] != "":
+            amp[i, j] = float(r["amp_q1"]), float(r["amp_q2"])
+    return x, y, klass, amp
+
+
+def _linear_boundaries(x, y) -> dict[str, tuple]:
+    """Flutter (lower and upper) and divergence boundaries of the linearized column in the
+    (f, gamma) plane (``reference.stability``)."""
+    from models.column import DEFAULT_COLUMN
+    from reference.stability import divergence_boundaries, flutter_boundaries
+
+    b = DEFAULT_COLUMN
+    lower, upper, div = [], [], []
+    for g in np.linspace(y.min(), y.max(), 200):
+        p = b.with_(g=g * b.k / (b.m * b.L))
+        fl = flutter_boundaries(p)
+        if len(fl) >= 1:
+            lower.append((fl[0] * b.L / b.k, g))
+        if len(fl) >= 2:
+            upper.append((fl[-1] * b.L / b.k, g))
+        for F in divergence_boundaries(p):
+            div.append((F * b.L / b.k, g))
+    out = {}
+    for name, pts in (("linear flutter boundary", lower),
+                      ("upper flutter boundary (divergence beyond)", upper),
+                      ("linear divergence boundary (det K = 0)", div)):
+        if pts:
+            a = np.array(sorted(pts, key=lambda pt: pt[1]))
+            out[name] = (a[:, 0], a[:, 1])
+    return out
+
+
+def _maps_part(root: Path, md: list[str]) -> list[str]:
+    from crossval.postflutter import plots
+
+    parts = []
+    for plane in PLANES:
+        d = root / MAPS_DIR / plane
+        summ = d / "map.json"
+        if not summ.is_file():
+            parts.append(f'<p class="note">No {plane} map in {html.escape(str(d))} '
+                         f"(run <code>crossval map --plane {plane}</code>).</p>")
+            continue
+        s = json.loads(summ.read_text())
+        cells = None
+        if (d / "engine_cells.json").is_file():
+            cells = json.loads((d / "engine_cells.json").read_text())
+        parts.append(f"<h3>Dynamic stability map: {plane}</h3>")
+        for model, m in s["maps"].items():
+            if not (d / f"{model}.csv").is_file():
+                continue
+            x, y, klass, amp = _map_grid(_rows(d / f"{model}.csv"))
+            bounds = _linear_boundaries(x, y) if plane == "load-gamma" else {
+                "linear flutter load": (np.array([1.0, 1.0]), np.array([y.min(), y.max()]))}
+            marks = None
+            if cells and model == "exact":
+                pts = [(r["x"], r["y"], "#2ca02c" if r.get("class_agrees") else "#d62728")
+                       for r in cells["rows"] if r["engine"] != "exact"]
+                if pts:
+                    marks = ([p[0] for p in pts], [p[1] for p in pts], [p[2] for p in pts])
+            labels = ((r"F / F_fl", "initial amplitude a0 (rad)") if plane == PLANES[0]
+                      else ("f = FL/k", "gamma = mgL/k (a0 = 0.05 rad)"))
+            fr = ", ".join(f"{k} {v:.1%}" for k, v in m["fractions"].items())
+            parts.append(_img(plots.stability_map(
+                x, y, klass, amp, labels, list(CLASS_NAMES.values()),
+                f"{model}: {m['n']}x{m['n']} cells of {m['spec']['t_end']:g} s", plane == PLANES[0],
+                bounds, marks),
+                f"{model}, {plane}: {fr}. Classes: escaped = a bar beyond |q| = pi or a "
+                f"non-finite state before t_end; post-flutter = bounded with late-window "
+                f"max |q1| > {s['near_ratio']:g} a0; near = bounded within that."
+                + (" Circles: engine cells (green: every engine's class agrees with exact, "
+                   "red: one does not)." if marks else "")))
+            md.append(f"- {plane}, {model}: {fr}")
+        for pair, dis in s.get("disagreement", {}).items():
+            parts.append(f"<p><b>Disagreement {html.escape(pair)}</b>: {dis['cells']} cells = "
+                         f"{dis['fraction']:.2%} of the map, area {dis['area']:.4g} "
+                         f"({html.escape(dis['area_units'])}); by class: "
+                         f"{html.escape(json.dumps(dis['by_class']))}</p>")
+            md.append(f"- {plane}: disagreement {pair}: {dis['cells']} cells = "
+                      f"{dis['fraction']:.2%}, area {dis['area']:.4g} ({dis['area_units']})")
+        if cells:
+            head = ("<tr><th>engine</th><th>cells</th><th>class agrees</th><th>both bounded"
+                    "</th><th>amplitude within error bar</th><th>median error bar / A</th>"
+                    "<th>steps (fine / coarse)</th></tr>")
+            body = "".join(
+                f"<tr><td>{html.escape(n)}</td><td>{c['cells']}</td><td>{c['class_agrees']}</td>"
+                f"<td>{c['both_bounded']}</td><td>{c['amplitude_within_error_bar']}</td>"
+                f"<td>{_f(c['median_rel_error_bar_q1'], 3)}</td>"
+                f"<td>{html.escape(json.dumps(c['settings']))}</td></tr>"
+                for n, c in cells["comparison"].items())
+            parts.append(f"<p>Engines on {len(cells['cells'])} cells of the {plane} map "
+                         "(half on class boundaries, half inside regions), each against exact "
+                         "at rtol 1e-11, error bar = |A(fine) − A(coarse)|:</p>"
+                         f"<table><thead>{head}</thead><tbody>{body}</tbody></table>")
+            for n, c in cells["comparison"].items():
+                md.append(f"- {plane} engine cells, {n}: class agrees {c['class_agrees']}/"
+                          f"{c['cells']}, amplitude within its error bar "
+                          f"{c['amplitude_within_error_bar']}/{c['both_bounded']}")
+        if s.get("timings"):
+            parts.append("<p class='note'>Map timings: " + html.escape(json.dumps(s["timings"]))
+                         + "</p>")
+    return parts
+
+
+def _study_part(root: Path, md: list[str]) -> list[str]:
+    from crossval.postflutter import plots
+
+    d = root / STUDY_DIR
+    if not (d / "study.json").is_file():
+        return [f'<p class="note">No post-flutter study in {html.escape(str(d))} (run '
+                "<code>python -m crossval.postflutter.study</code>).</p>"]
+    s = json.loads((d / "study.json").read_text())
+    rows = _rows(d / "runs.csv")
+    parts = []
+    for g in (9.81, 0.0):
+        curves = {}
+        for sim in dict.fromkeys(r["simulator"] for r in rows):
+            sel = [r for r in rows if r["simulator"] == sim and float(r["g"]) == g
+                   and r["status"] == "ok"]
+            a0s = sorted({float(r["a0"]) for r in sel})
+            if not sel:
+                continue
+            a0 = a0s[0] if sel[0]["kind"] == "model" else float(sel[0]["a0"])
+            sel = sorted((r for r in sel if float(r["a0"]) == a0), key=lambda r: float(r["dF"]))
+            err = [_num(r["err_bar_q1"]) or 0.0 for r in sel]
+            curves[sim] = (np.array([float(r["dF"]) for r in sel]),
+                           np.array([float(r["amp_q1"]) for r in sel]),
+                           np.array(err) if any(err) else None)
+        if curves:
+            parts.append(_img(plots.amplitude_vs_load(
+                curves, f"late-window amplitude vs load, g = {g:g} m/s^2 (models a0 = 1e-3, "
+                "engines a0 = 1e-2 rad with error bars)"),
+                "Amplitude of q1 over [100, 200] s against dF = F/F_fl − 1; dotted: slope 1/2, "
+                "the prediction of the reversible 1:1 resonance normal form as dF → 0. The "
+                "linear model leaves |q| ≤ π in every case (not shown)."))
+    fits = s.get("exponents", {})
+    if fits:
+        body = "".join(f"<tr><td>{html.escape(k)}</td><td>{_f(v['slope'])}</td>"
+                       f"<td>{_f(v['slope_stderr'], 2)}</td><td>{v['points']}</td></tr>"
+                       for k, v in fits.items())
+        parts.append("<p>Fitted amplitude exponents p of A = C dF^p over dF = 0.01 … 0.2 "
+                     "(the local slope grows with dF; it tends to 1/2 as dF → 0, "
+                     "tests/test_postflutter_runs.py):</p><table><thead><tr><th>run</th><th>p"
+                     f"</th><th>std err</th><th>points</th></tr></thead><tbody>{body}</tbody></table>")
+        for k, v in fits.items():
+            md.append(f"- exponent {k}: {v['slope']:.3f}")
+    att = s.get("attracting", {})
+    if att:
+        n_att = sum(v["attracting"] for v in att.values())
+        parts.append(f"<p>Attracting test (runs from a0 = 1e-3 … 0.2 rad at one load end in one "
+                     f"band within 5 %?): {n_att} of {len(att)} (model, g, load) sets attracting. "
+                     "The lower band edges keep each run's a0: the motion is recurrent, not "
+                     "attracted.</p>")
+        md.append(f"- attracting sets: {n_att} of {len(att)}")
+    errs = s.get("amplitude_errors", {})
+    paper = {k: v for k, v in errs.items() if k.startswith("paper ")}
+    if paper:
+        worst = max(paper.items(), key=lambda kv: abs(kv[1]["rel_err_q1"]))
+        parts.append(f"<p>Paper model's error on the post-flutter amplitude of q1: worst "
+                     f"{worst[1]['rel_err_q1']:+.2%} ({html.escape(worst[0])}); all cells in "
+                     "runs.csv.</p>")
+        md.append(f"- paper amplitude error worst: {worst[1]['rel_err_q1']:+.2%} ({worst[0]})")
+    if (d / "portraits.npz").is_file():
+        from crossval.postflutter.measures import poincare_section
+        z = np.load(d / "portraits.npz")
+        keys = sorted(k for k in z.files if not k.endswith("_t"))
+        for tag in sorted({k.split("_", 1)[1] for k in keys}):
+            runs = {}
+            for k in keys:
+                name, rest = k.split("_", 1)
+                if rest == tag and name in ("exact", "paper", "consistent"):
+                    t, y = z[k + "_t"], z[k]
+                    runs[name] = (name, t, y, poincare_section(t, y).y)
+            if runs:
+                ratio, a0 = tag.split("_")
+                parts.append(_img(plots.portraits(runs, f"F = {ratio} F_fl, a0 = {a0} rad"),
+                                  f"Late window [100, 200] s at F = {ratio} F_fl, a0 = {a0} rad: "
+                                  "phase portraits and Poincaré sections."))
+    return parts
+
+
+def render(root: str | Path = ".") -> tuple[str, str]:
+    root = Path(root)
+    md = ["## Beyond flutter", ""]
+    parts = ['<section id="postflutter"><h2>Beyond flutter: long runs and stability maps</h2>',
+             "<p>Theory: the column is undamped and the follower force depends on the angles "
+             "only, so every model is reversible and preserves phase volume (tested in "
+             "tests/test_postflutter_runs.py); such a flow has no attractor. Beyond flutter the "
+             "motion is bounded, amplitude-modulated and recurrent: it keeps returning near its "
+             "initial state.</p>"]
+    parts += _study_part(root, md)
+    parts += _maps_part(root, md)
+    parts.append("</section>")
+    return "\n".join(parts), "\n".join(md)
+
+
+def main(argv=None) -> int:
+    import argparse
+    ap = argparse.ArgumentParser(prog="python -m crossval.postflutter.section")
+    ap.add_argument("--root", default=".")
+    ap.add_argument("--out", default=str(STUDY_DIR / "postflutter.html"))
+    a = ap.parse_args(argv)
+    body, _ = render(a.root)
+    page = ("<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>Beyond "
+            "flutter</title></head><body>" + body + "</body></html>\n")
+    atomic_write(Path(a.out), lambda fh: fh.write(page))
+    print(a.out)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

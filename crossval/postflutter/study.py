@@ -1,0 +1,212 @@
+"""The post-flutter study (issue 10, item 1): long runs of every model and engine beyond flutter.
+
+Grid: F = LOAD_RATIOS x F_fl (of each column), self-weight on and off, initial state at
+rest at (a0, a0) with a0 in AMPLITUDES, T_END = 200 s, late window [100, 200] s
+(``measures.late_window``), bound |q| <= pi (``runs.SWING_OVER``).
+
+* analytic models (every entry of ``reference.models.MODELS``): the whole grid, through
+  the batch path;
+* engines (every entry of ``models.engines.ENGINES``): a0 = ENGINE_A0 at every load with
+  self-weight on, each at its default step and at the refinement's coarse step
+  (``runs.refined_amplitude``), so that every engine amplitude carries its error bar.
+
+Outputs (``run_study(out_dir)``, each file written atomically): ``runs.csv`` (one tidy row
+per run), ``study.json`` (exponent fits, attracting tests, amplitude errors against exact,
+timings with the load average) and ``portraits.npz`` (late-window samples of representative
+runs for the phase portraits and Poincare sections of the report).
+
+    python -m crossval.postflutter.study [--out reports/postflutter] [--jobs N] [--no-engines]
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from crossval.postflutter.measures import attracting_test, fit_amplitude_exponent
+from crossval.postflutter.runs import measure, refined_amplitude, run_long_batch
+from models.column import DEFAULT_COLUMN, ColumnParams, ColumnState
+from models.trajectory import atomic_write
+
+LOAD_RATIOS = (1.01, 1.02, 1.05, 1.1, 1.2)
+GRAVITY = (9.81, 0.0)
+AMPLITUDES = (1e-3, 1e-2, 0.05, 0.2)
+ENGINE_A0 = 1e-2
+T_END = 200.0
+#: tolerance of the attracting test: an attracting cycle's band is a line after the
+#: transient (its edges agree to the peak sampling, ~1e-4); 5 % is far above that
+ATTRACT_TOL = 0.05
+#: representative runs for phase portraits and Poincare sections: (load ratio, a0), g on
+PORTRAITS = ((1.05, 1e-2), (1.2, 1e-2))
+
+COLUMNS = ("simulator", "kind", "g", "load_ratio", "dF", "a0", "status", "t_fail", "amp_q1",
+           "amp_q2", "err_bar_q1", "err_bar_q2", "low_q1", "high_q1", "depth_q1",
+           "freq1", "spectrum", "modulation", "stationarity", "window_t0", "window_t1",
+           "settings")
+
+
+def column(g: float, ratio: float) -> ColumnParams:
+    from reference.stability import flutter_load
+    base = DEFAULT_COLUMN.with_(g=g)
+    return base.with_(F=ratio * flutter_load(base))
+
+
+def _row(sim, kind, g, ratio, a0, m, err=None, settings=None) -> dict:
+    d = m.as_dict()
+    row = {"simulator": sim, "kind": kind, "g": g, "load_ratio": ratio, "dF": ratio - 1.0,
+           "a0": a0, "status": m.status, "t_fail": m.t_fail, "window_t0": m.window.t0,
+           "window_t1": m.window.t1, "settings": json.dumps(settings or {})}
+    if m.ok:
+        row.update(amp_q1=float(m.amplitude[0]), amp_q2=float(m.amplitude[1]),
+                   low_q1=m.band_q1.low, high_q1=m.band_q1.high, depth_q1=m.band_q1.depth,
+                   freq1=float(m.frequencies[0]) if len(m.frequencies) else None,
+                   spectrum=m.spectrum, modulation=d["modulation"],
+                   stationarity=d["stationarity"])
+        if err is not None:
+            row.update(err_bar_q1=float(err[0]), err_bar_q2=float(err[1]))
+    return row
+
+
+def analytic_rows(t_end: float = T_END) -> tuple[list[dict], dict]:
+    """Every analytic model over the whole grid; also the portrait samples."""
+    from reference.models import MODELS
+
+    rows, portraits = [], {}
+    cells = [(g, r, a) for g in GRAVITY for r in LOAD_RATIOS for a in AMPLITUDES]
+    for name in MODELS:
+        trs = run_long_batch(name, [column(g, r) for g, r, _ in cells],
+                             [[a, a, 0.0, 0.0] for _, _, a in cells], t_end)
+        for (g, r, a), tr in zip(cells, trs):
+            m = measure(tr)
+            rows.append(_row(name, "model", g, r, a, m, settings={"rtol": tr.settings.get("rtol")}))
+            if g > 0 and (r, a) in PORTRAITS and m.ok:
+                w = m.window.mask(tr.t)
+                portraits[f"{name}_{r:g}_{a:g}"] = tr.y[w]
+                portraits[f"{name}_{r:g}_{a:g}_t"] = tr.t[w]
+    return rows, portraits
+
+
+def _engine_job(args):
+    name, ratio, t_end = args
+    t0 = time.perf_counter()
+    r = refined_amplitude(name, column(9.81, ratio), ColumnState(q=(ENGINE_A0, ENGINE_A0)), t_end)
+    return name, ratio, r, time.perf_counter() - t0
+
+
+def engine_rows(t_end: float = T_END, jobs: int = 1) -> tuple[list[dict], dict]:
+    from joblib import Parallel, delayed
+
+    from models.engines import ENGINES
+
+    tasks = [(name, r, t_end) for name in ENGINES for r in LOAD_RATIOS]
+    out = Parallel(n_jobs=jobs)(delayed(_engine_job)(t) for t in tasks)
+    rows, walls = [], {}
+    for name, ratio, r, wall in out:
+        err = r.error_bar if r.ok else None
+        rows.append(_row(name, "engine", 9.81, ratio, ENGINE_A0, r.fine, err, r.settings))
+        walls[f"{name}@{ratio:g}"] = wall
+    return rows, walls
+
+
+def summarize(rows: list[dict]) -> dict:
+    """Exponent fits, attracting tests, amplitude errors against exact."""
+    ok = [r for r in rows if r["status"] == "ok"]
+    fits = {}
+    for sim in sorted({r["simulator"] for r in rows}):
+        for g in GRAVITY:
+            a0 = AMPLITUDES[0] if any(r["kind"] == "model" and r["simulator"] == sim
+                                      for r in rows) else ENGINE_A0
+            pts = sorted((r["dF"], r["amp_q1"]) for r in ok
+                         if r["simulator"] == sim and r["g"] == g and r["a0"] == a0)
+            if len(pts) >= 2:
+                f = fit_amplitude_exponent([p[0] for p in pts], [p[1] for p in pts])
+                fits[f"{sim} g={g:g}"] = {**f.as_dict(), "a0": a0, "points": len(pts)}
+    attract = {}
+    from crossval.postflutter.measures import Band
+    for sim in sorted({r["simulator"] for r in rows if r["kind"] == "model"}):
+        for g in GRAVITY:
+            for ratio in LOAD_RATIOS:
+                sel = [r for r in ok if r["simulator"] == sim and r["g"] == g
+                       and r["load_ratio"] == ratio and r["low_q1"] is not None]
+                if len(sel) >= 2:
+                    t = attracting_test([Band(r["low_q1"], r["high_q1"], 1) for r in sel],
+                                        ATTRACT_TOL)
+                    attract[f"{sim} g={g:g} F/F_fl={ratio:g}"] = t.as_dict()
+    errors = {}
+    exact = {(r["g"], r["load_ratio"], r["a0"]): r for r in ok if r["simulator"] == "exact"}
+    for r in ok:
+        if r["simulator"] == "exact":
+            continue
+        ref = exact.get((r["g"], r["load_ratio"], r["a0"]))
+        if ref is None:
+            continue
+        key = f"{r['simulator']} g={r['g']:g} F/F_fl={r['load_ratio']:g} a0={r['a0']:g}"
+        errors[key] = {"rel_err_q1": (r["amp_q1"] - ref["amp_q1"]) / ref["amp_q1"],
+                       "rel_err_q2": (r["amp_q2"] - ref["amp_q2"]) / ref["amp_q2"],
+                       "err_bar_q1": r.get("err_bar_q1"), "err_bar_q2": r.get("err_bar_q2")}
+    failed = {f"{r['simulator']} g={r['g']:g} F/F_fl={r['load_ratio']:g} a0={r['a0']:g}":
+              {"status": r["status"], "t_fail": r["t_fail"]} for r in rows if r["status"] != "ok"}
+    return {"exponents": fits, "attracting": attract, "amplitude_errors": errors,
+            "not_finished": failed}
+
+
+def write_rows(path: Path, rows: list[dict]) -> None:
+    def writer(fh):
+        w = csv.DictWriter(fh, fieldnames=list(COLUMNS), lineterminator="\n", extrasaction="ignore")
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: "" if r.get(k) is None else
+                        (repr(r[k]) if isinstance(r[k], float) and math.isfinite(r[k])
+                         else ("" if isinstance(r[k], float) else r[k])) for k in COLUMNS})
+    atomic_write(path, writer)
+
+
+def run_study(out_dir: str | Path = "reports/postflutter", *, engines: bool = True,
+              jobs: int = 1, t_end: float = T_END) -> dict:
+    from crossval.postflutter.maps import load_average
+
+    out = Path(out_dir)
+    start = time.perf_counter()
+    load0 = load_average()
+    rows, portraits = analytic_rows(t_end)
+    t_models = time.perf_counter() - start
+    walls = {}
+    if engines:
+        erows, walls = engine_rows(t_end, jobs)
+        rows += erows
+    summary = {"grid": {"load_ratios": LOAD_RATIOS, "g": GRAVITY, "amplitudes": AMPLITUDES,
+                        "engine_a0": ENGINE_A0, "t_end": t_end,
+                        "window": [t_end / 2, t_end]},
+               **summarize(rows),
+               "timing": {"models_s": t_models, "engines_s": walls,
+                          "total_s": time.perf_counter() - start,
+                          "load_average_start": load0, "load_average_end": load_average()}}
+    write_rows(out / "runs.csv", rows)
+    text = json.dumps(summary, indent=1, default=float)
+    atomic_write(out / "study.json", lambda fh: fh.write(text + "\n"))
+    atomic_write(out / "portraits.npz", lambda fh: np.savez_compressed(fh, **portraits), mode="wb")
+    return summary
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m crossval.postflutter.study",
+                                 description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="reports/postflutter")
+    ap.add_argument("--jobs", type=int, default=1)
+    ap.add_argument("--no-engines", action="store_true")
+    ap.add_argument("--t-end", type=float, default=T_END)
+    a = ap.parse_args(argv)
+    s = run_study(a.out, engines=not a.no_engines, jobs=a.jobs, t_end=a.t_end)
+    print(json.dumps({"exponents": s["exponents"], "not_finished": s["not_finished"],
+                      "timing": s["timing"]}, indent=1, default=float))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -285,7 +285,9 @@ def disagreement(a: MapResult, b: MapResult) -> dict:
     """Where the classes of two maps of one plane and grid differ.
 
     cells: number of cells; fraction: of all cells; area: fraction x the plane's area in
-    its axis units (load-amplitude: F/F_fl x decades of a0; load-gamma: f x gamma).
+    its axis units (load-amplitude: F/F_fl x decades of a0; load-gamma: f x gamma);
+    amplitude: over the cells bounded in both, the relative difference of the late-window
+    amplitude of q1 of ``a`` against ``b`` (median, max, share above 5 %).
     """
     if a.spec.plane != b.spec.plane or a.klass.shape != b.klass.shape or not (
             np.allclose(a.x, b.x) and np.allclose(a.y, b.y)):
@@ -297,8 +299,14 @@ def disagreement(a: MapResult, b: MapResult) -> dict:
     height = math.log10(yr[1] / yr[0]) if a.spec.plane == PLANES[0] else yr[1] - yr[0]
     pairs = {f"{CLASS_NAMES[p]} -> {CLASS_NAMES[q]}": int(np.sum((a.klass == p) & (b.klass == q)))
              for p in CLASS_NAMES for q in CLASS_NAMES if p != q}
+    both = np.isfinite(a.amp[..., 0]) & np.isfinite(b.amp[..., 0]) & (b.amp[..., 0] > 0)
+    rel = np.abs(a.amp[..., 0][both] / b.amp[..., 0][both] - 1.0)
+    amp = {"cells_both_bounded": int(both.sum()),
+           "median_rel_diff_q1": float(np.median(rel)) if rel.size else None,
+           "max_rel_diff_q1": float(np.max(rel)) if rel.size else None,
+           "fraction_rel_diff_q1_above_5pct": float(np.mean(rel > 0.05)) if rel.size else None}
     return {"cells": int(differ.sum()), "fraction": frac,
-            "area": frac * (xr[1] - xr[0]) * height,
+            "area": frac * (xr[1] - xr[0]) * height, "amplitude": amp,
             "area_units": "F/F_fl x decades of a0" if a.spec.plane == PLANES[0] else "f x gamma",
             "by_class": {k: v for k, v in pairs.items() if v}}
 

@@ -139,7 +139,10 @@ def _maps_part(root: Path, md: list[str]) -> list[str]:
             parts.append(f"<p><b>Disagreement {html.escape(pair)}</b>: {dis['cells']} cells = "
                          f"{dis['fraction']:.2%} of the map, area {dis['area']:.4g} "
                          f"({html.escape(dis['area_units'])}); by class: "
-                         f"{html.escape(json.dumps(dis['by_class']))}</p>")
+                         f"{html.escape(json.dumps(dis['by_class']))}. Where both are bounded "
+                         f"({dis['amplitude']['cells_both_bounded']} cells) the amplitude of q1 "
+                         f"differs by {_f(dis['amplitude']['median_rel_diff_q1'], 3)} (median) and "
+                         f"{_f(dis['amplitude']['max_rel_diff_q1'], 3)} (max), relative.</p>")
             md.append(f"- {plane}: disagreement {pair}: {dis['cells']} cells = "
                       f"{dis['fraction']:.2%}, area {dis['area']:.4g} ({dis['area_units']})")
         if cells:

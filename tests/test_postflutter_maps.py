@@ -146,4 +146,10 @@ def test_section_names_missing_results_instead_of_inventing_them(tmp_path):
     from crossval.postflutter.section import render
     page, md = render(tmp_path)
     assert "No post-flutter study" in page and "No load-amplitude map" in page
-    assert md.startswith("## Beyond flutter")
+    from crossval.report.sections import SECTIONS
+    assert "postflutter" in [s.id for s in SECTIONS]
+
+
+def test_a_budget_stop_is_not_counted_as_an_escape():
+    from crossval.postflutter.maps import UNFINISHED
+    assert classify({"status": "budget", "amp_q1": None, "t_fail": 50.0}, a0=0.01) == UNFINISHED

@@ -15,7 +15,10 @@ then good to (omega h)^3 / (9 sqrt 3) ~ 3e-3 relative at omega ~ 7.4 rad/s).
 Classes (thresholds stated, ``classify``)
 -----------------------------------------
 * ``ESCAPED`` (2) -- "swing-over or blow-up": the run did not reach t_end (a bar beyond
-  |q| = pi, a non-finite state, or the integrator gave up);
+  |q| = pi, a non-finite state, or the integrator gave up: for a truncated model a singular
+  mass matrix or a runaway solution);
+* ``UNFINISHED`` (3) -- stopped by its step budget (``models.settings.DEFAULT_MAX_STEPS``,
+  ~100x the steps a 200-s cell takes): not a physical outcome, reported apart (none so far);
 * ``NEAR`` (0) -- "bounded near the equilibrium": reached t_end with the late-window
   amplitude of q1 at most ``NEAR_RATIO`` = 3 times the initial amplitude a0. The linear
   motion from rest at (a0, a0) stays within 1.0 a0 (q1) up to 0.95 F_fl and 1.87 a0 at
@@ -36,6 +39,7 @@ every cell whose key it shares; an interrupted map resumes from its finished chu
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import time
@@ -48,12 +52,12 @@ import numpy as np
 from crossval.postflutter.cells import (MAP_ATOL, MAP_DT_OUT, MAP_RTOL, SWING_OVER, cell_key,
                                         code_identity, late_grid, measure_cell, sha256_json)
 from models.column import DEFAULT_COLUMN, ColumnParams, ParameterError
-from models.trajectory import OK, atomic_write
+from models.trajectory import BUDGET, OK, atomic_write
 
 PLANES = ("load-amplitude", "load-gamma")
-NEAR, POST, ESCAPED = 0, 1, 2
+NEAR, POST, ESCAPED, UNFINISHED = 0, 1, 2, 3
 CLASS_NAMES = {NEAR: "bounded near the equilibrium", POST: "bounded post-flutter motion",
-               ESCAPED: "swing-over or blow-up"}
+               ESCAPED: "swing-over or blow-up", UNFINISHED: "not finished (step budget)"}
 #: late-window amplitude of q1 over a0 above which a bounded motion is "post-flutter"
 NEAR_RATIO = 3.0
 #: rad, the fixed initial amplitude of the load-gamma plane
@@ -146,7 +150,9 @@ class MapSpec:
 
 # -- cells ------------------------------------------------------------------------------
 def classify(rec: dict, a0: float) -> int:
-    """NEAR / POST / ESCAPED of a cell record (thresholds: module docstring)."""
+    """NEAR / POST / ESCAPED / UNFINISHED of a cell record (thresholds: module docstring)."""
+    if rec["status"] == BUDGET:
+        return UNFINISHED
     if rec["status"] != OK:
         return ESCAPED
     return NEAR if rec["amp_q1"] <= NEAR_RATIO * a0 else POST
@@ -196,6 +202,15 @@ class CellCache:
 
 
 # -- the map ------------------------------------------------------------------------------
+@functools.lru_cache(maxsize=1)
+def process_identity() -> dict:
+    """``cells.code_identity()`` once per process: reading the package metadata costs ~0.3 s,
+    more than reusing a small map, and neither the loaded code nor the installed packages
+    change while a process runs."""
+    return code_identity()
+
+
+
 @dataclass
 class MapResult:
     """A finished map.
@@ -229,7 +244,7 @@ def run_map(spec: MapSpec, out_dir: str | Path, *, force: bool = False,
 
     start = time.perf_counter()
     cache = CellCache(Path(out_dir) / spec.model)
-    identity = code_identity()
+    identity = process_identity()
     stored = {} if force else cache.load()
     xs, ys = spec.x, spec.y
     cells = []

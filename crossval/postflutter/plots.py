@@ -12,7 +12,7 @@ from matplotlib.patches import Patch
 
 from crossval.plots import style
 
-CLASS_COLORS = ("#e8f4e8", "#fdae6b", "#9e9ac8")     # near, post-flutter, escaped
+CLASS_COLORS = ("#e8f4e8", "#fdae6b", "#9e9ac8", "#bdbdbd")  # near, post, escaped, unfinished
 
 
 def _fig(size=(6.4, 3.6), nrows=1, ncols=1, **kw):
@@ -28,9 +28,11 @@ def stability_map(x, y, klass, amp, labels, class_names, title: str, log_y: bool
     of engine cells, drawn as circles coloured by agreement."""
     fig, axes = _fig((10.0, 4.0), 1, 2)
     a, b = axes[0]
-    a.pcolormesh(x, y, klass.T, cmap=ListedColormap(CLASS_COLORS), vmin=-0.5, vmax=2.5,
+    a.pcolormesh(x, y, klass.T, cmap=ListedColormap(CLASS_COLORS), vmin=-0.5, vmax=3.5,
                  shading="nearest", rasterized=True)
-    top = np.nanmax(amp, axis=2) if np.isfinite(amp).any() else np.full(klass.shape, np.nan)
+    top = np.full(klass.shape, np.nan)
+    bounded = np.isfinite(amp).all(axis=2)
+    top[bounded] = amp[bounded].max(axis=1)
     finite = top[np.isfinite(top) & (top > 0)]
     norm = LogNorm(vmin=max(finite.min(), 1e-3), vmax=finite.max()) if finite.size else None
     pc = b.pcolormesh(x, y, top.T, cmap="viridis", norm=norm, shading="nearest", rasterized=True)

@@ -1,12 +1,14 @@
 """Report section "Beyond flutter" (issue 10): reads stored results, renders HTML + Markdown.
 
-Inputs (each optional; a missing one is named in the section, never invented):
-  reports/postflutter/study.json, runs.csv, portraits.npz  (``crossval.postflutter.study``)
-  reports/maps/<plane>/map.json, <model>.csv, engine_cells.json  (``crossval map`` and
+Inputs, in the reports folder (each optional; a missing one is named, never invented):
+  postflutter/study.json, runs.csv, portraits.npz  (``crossval.postflutter.study``)
+  maps/<plane>/map.json, <model>.csv, engine_cells.json  (``crossval map`` and
   ``crossval.postflutter.engine_cells``)
 
-``render(root)`` -> (html, markdown); ``python -m crossval.postflutter.section [--root DIR]
-[--out FILE.html]`` writes the section as a standalone page.
+``render(reports_dir)`` -> (html, markdown); ``TITLE``, ``applies``, ``body``, ``markdown``
+for the report's section list (the reports folder is the parent of the suite's results
+folder; the section is shown only when it holds post-flutter results); ``python -m crossval.postflutter.section
+[--reports DIR] [--out FILE.html]`` writes the section as a standalone page.
 """
 
 from __future__ import annotations
@@ -23,12 +25,16 @@ import numpy as np
 from crossval.postflutter.maps import CLASS_NAMES, PLANES
 from models.trajectory import atomic_write
 
-STUDY_DIR = Path("reports") / "postflutter"
-MAPS_DIR = Path("reports") / "maps"
+STUDY_DIR = Path("postflutter")
+MAPS_DIR = Path("maps")
 
 
-def _img(fig, caption: str) -> str:
+def _img(make, caption: str, figures: bool = True) -> str:
+    """An embedded PNG of the Figure ``make()`` (not drawn at all when ``figures`` is off)."""
+    if not figures:
+        return ""
     from crossval.plots import figure_to_png
+    fig = make()
     data = base64.b64encode(figure_to_png(fig)).decode()
     return (f'<figure><img alt="{html.escape(caption)}" src="data:image/png;base64,{data}">'
             f"<figcaption>{html.escape(caption)}</figcaption></figure>")
@@ -94,7 +100,7 @@ def _linear_boundaries(x, y) -> dict[str, tuple]:
     return out
 
 
-def _maps_part(root: Path, md: list[str]) -> list[str]:
+def _maps_part(root: Path, md: list[str], figures: bool = True) -> list[str]:
     from crossval.postflutter import plots
 
     parts = []
@@ -125,24 +131,25 @@ def _maps_part(root: Path, md: list[str]) -> list[str]:
             labels = ((r"F / F_fl", "initial amplitude a0 (rad)") if plane == PLANES[0]
                       else ("f = FL/k", "gamma = mgL/k (a0 = 0.05 rad)"))
             fr = ", ".join(f"{k} {v:.1%}" for k, v in m["fractions"].items())
-            parts.append(_img(plots.stability_map(
+            parts.append(_img(lambda: plots.stability_map(
                 x, y, klass, amp, labels, list(CLASS_NAMES.values()),
                 f"{model}: {m['n']}x{m['n']} cells of {m['spec']['t_end']:g} s", plane == PLANES[0],
                 bounds, marks),
                 f"{model}, {plane}: {fr}. Classes: escaped = a bar beyond |q| = pi or a "
                 f"non-finite state before t_end; post-flutter = bounded with late-window "
                 f"max |q1| > {s['near_ratio']:g} a0; near = bounded within that."
-                + (" Circles: engine cells (green: every engine's class agrees with exact, "
-                   "red: one does not)." if marks else "")))
+                + (" Circles: the engine runs at their cells (green: that engine's class "
+                   "agrees with exact; red: it does not)." if marks else ""), figures))
             md.append(f"- {plane}, {model}: {fr}")
         for pair, dis in s.get("disagreement", {}).items():
             parts.append(f"<p><b>Disagreement {html.escape(pair)}</b>: {dis['cells']} cells = "
                          f"{dis['fraction']:.2%} of the map, area {dis['area']:.4g} "
                          f"({html.escape(dis['area_units'])}); by class: "
-                         f"{html.escape(json.dumps(dis['by_class']))}. Where both are bounded "
-                         f"({dis['amplitude']['cells_both_bounded']} cells) the amplitude of q1 "
-                         f"differs by {_f(dis['amplitude']['median_rel_diff_q1'], 3)} (median) and "
-                         f"{_f(dis['amplitude']['max_rel_diff_q1'], 3)} (max), relative.</p>")
+                         f"{html.escape(json.dumps(dis['by_class']))}." + (
+                             f" Where both are bounded ({amp['cells_both_bounded']} cells) the "
+                             f"amplitude of q1 differs by {_f(amp['median_rel_diff_q1'], 3)} "
+                             f"(median) and {_f(amp['max_rel_diff_q1'], 3)} (max), relative."
+                             if (amp := dis.get("amplitude")) else "") + "</p>")
             md.append(f"- {plane}: disagreement {pair}: {dis['cells']} cells = "
                       f"{dis['fraction']:.2%}, area {dis['area']:.4g} ({dis['area_units']})")
         if cells:
@@ -169,7 +176,7 @@ def _maps_part(root: Path, md: list[str]) -> list[str]:
     return parts
 
 
-def _study_part(root: Path, md: list[str]) -> list[str]:
+def _study_part(root: Path, md: list[str], figures: bool = True) -> list[str]:
     from crossval.postflutter import plots
 
     d = root / STUDY_DIR
@@ -194,12 +201,12 @@ def _study_part(root: Path, md: list[str]) -> list[str]:
                            np.array([float(r["amp_q1"]) for r in sel]),
                            np.array(err) if any(err) else None)
         if curves:
-            parts.append(_img(plots.amplitude_vs_load(
+            parts.append(_img(lambda: plots.amplitude_vs_load(
                 curves, f"late-window amplitude vs load, g = {g:g} m/s^2 (models a0 = 1e-3, "
                 "engines a0 = 1e-2 rad with error bars)"),
                 "Amplitude of q1 over [100, 200] s against dF = F/F_fl − 1; dotted: slope 1/2, "
                 "the prediction of the reversible 1:1 resonance normal form as dF → 0. The "
-                "linear model leaves |q| ≤ π in every case (not shown)."))
+                "linear model leaves |q| ≤ π in every case (not shown).", figures))
     fits = s.get("exponents", {})
     if fits:
         body = "".join(f"<tr><td>{html.escape(k)}</td><td>{_f(v['slope'])}</td>"
@@ -240,36 +247,62 @@ def _study_part(root: Path, md: list[str]) -> list[str]:
                     runs[name] = (name, t, y, poincare_section(t, y).y)
             if runs:
                 ratio, a0 = tag.split("_")
-                parts.append(_img(plots.portraits(runs, f"F = {ratio} F_fl, a0 = {a0} rad"),
+                parts.append(_img(lambda: plots.portraits(runs, f"F = {ratio} F_fl, a0 = {a0} rad"),
                                   f"Late window [100, 200] s at F = {ratio} F_fl, a0 = {a0} rad: "
-                                  "phase portraits and Poincaré sections."))
+                                  "phase portraits and Poincaré sections.", figures))
     return parts
 
 
-def render(root: str | Path = ".") -> tuple[str, str]:
+TITLE = "Beyond flutter: long runs and dynamic stability maps"
+
+
+def render(root: str | Path = "reports", figures: bool = True) -> tuple[str, str]:
+    """(HTML body, Markdown lines) of the section from the reports folder ``root``."""
     root = Path(root)
-    md = ["## Beyond flutter", ""]
-    parts = ['<section id="postflutter"><h2>Beyond flutter: long runs and stability maps</h2>',
-             "<p>Theory: the column is undamped and the follower force depends on the angles "
+    md: list[str] = []
+    parts = ["<p>Theory: the column is undamped and the follower force depends on the angles "
              "only, so every model is reversible and preserves phase volume (tested in "
              "tests/test_postflutter_runs.py); such a flow has no attractor. Beyond flutter the "
              "motion is bounded, amplitude-modulated and recurrent: it keeps returning near its "
              "initial state.</p>"]
-    parts += _study_part(root, md)
-    parts += _maps_part(root, md)
-    parts.append("</section>")
+    parts += _study_part(root, md, figures)
+    parts += _maps_part(root, md, figures)
     return "\n".join(parts), "\n".join(md)
+
+
+def _has_results(reports: Path) -> bool:
+    return (reports / STUDY_DIR / "study.json").is_file() or any(
+        (reports / MAPS_DIR / p / "map.json").is_file() for p in PLANES)
+
+
+def _reports(res) -> Path:
+    return Path(res.root).resolve().parent
+
+
+def applies(res) -> bool:
+    """Shown when the reports folder beside the suite's results holds post-flutter results."""
+    return _has_results(_reports(res))
+
+
+def body(res) -> str:
+    """The section's body (``crossval.report.sections`` wraps it with its id and title)."""
+    return render(_reports(res))[0]
+
+
+def markdown(res) -> list[str]:
+    """The section's lines in summary.md, below its heading."""
+    return render(_reports(res), figures=False)[1].splitlines()
 
 
 def main(argv=None) -> int:
     import argparse
     ap = argparse.ArgumentParser(prog="python -m crossval.postflutter.section")
-    ap.add_argument("--root", default=".")
-    ap.add_argument("--out", default=str(STUDY_DIR / "postflutter.html"))
+    ap.add_argument("--reports", default="reports")
+    ap.add_argument("--out", default=str(Path("reports") / STUDY_DIR / "postflutter.html"))
     a = ap.parse_args(argv)
-    body, _ = render(a.root)
+    html_body, _ = render(a.reports)
     page = ("<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>Beyond "
-            "flutter</title></head><body>" + body + "</body></html>\n")
+            f"flutter</title></head><body><h2>{TITLE}</h2>" + html_body + "</body></html>\n")
     atomic_write(Path(a.out), lambda fh: fh.write(page))
     print(a.out)
     return 0

@@ -19,6 +19,7 @@ from __future__ import annotations
 from typing import Callable, NamedTuple
 
 from crossval import report_chain, report_damped
+from crossval.postflutter import section as postflutter_section
 from crossval.report.sections import (cases, checks, engines, errata, headline, model,
                                       provenance, stability, summary, truncation)
 
@@ -45,6 +46,8 @@ SECTIONS: list[Section] = [
             report_damped.applies),
     Section("chain", report_chain.TITLE, report_chain.body, report_chain.markdown,
             report_chain.applies),
+    Section("postflutter", postflutter_section.TITLE, postflutter_section.body,
+            postflutter_section.markdown, postflutter_section.applies),
     Section("cases", "Cases", cases.render),
     Section("checks", "Checks", checks.render),
     Section("errata", "Errata of the printed equations", errata.render),

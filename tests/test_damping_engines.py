@@ -166,3 +166,17 @@ def test_pinocchio_has_no_built_in_joint_damper_so_the_torque_interface_is_used(
     np.testing.assert_array_equal(b.joint_accelerations(th, om), a0)
     damped = PinocchioColumnBuild(P.with_(c1=5.0, c2=5.0), "follower", ColumnState(q=(0.1, 0.05)))
     assert np.max(np.abs(damped.joint_accelerations(th, om) - a0)) > 1.0
+
+
+def test_limit_cycle_short_exact_and_exudyn_tree():
+    """The post-flutter limit cycle in the default set (every engine under -m slow): at 1.2 x
+    the damped flutter load (zeta = 0.1, g on) exact and exudyn-tree settle on ONE cycle from
+    0.5x and 1.5x its amplitude (band spread < 1e-3, the depth of a settled band), and the
+    engine's cycle amplitude equals exact's: an attractor does not accumulate the engine's error,
+    which at rtol 1e-10 is ~1e-8 rad (measured 1e-9 over 100 s): 1e-6 relative bounds it."""
+    rows = S.limit_cycle_study(["exact", "exudyn-tree"], [0.2])
+    amp = {}
+    for r in rows:
+        assert r["attracting"]["attracting"], f"{r['simulator']}: {r['attracting']['message']}"
+        amp[r["simulator"]] = r["runs"]["inside"]["amplitude"][1]
+    assert abs(amp["exudyn-tree"] / amp["exact"] - 1) < 1e-6, amp

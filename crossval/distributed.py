@@ -211,49 +211,48 @@ def batch_summary_on(address, models, params, states, t_eval, *, chunk: int = CH
     same bits as the local call's.
     """
     from reference.batch import BatchSummary
-    client = connect(address)
-    start = time.perf_counter()
-    items, n, tol = _chunk_items(models, params, states, t_eval, chunk, kw)
-    run_id = f"{time.time_ns():x}"
-    parts = dict(_gather(client, _summary_task, items,
-                         [f"crossval-summary-{i}-{run_id}" for i in range(len(items))]))
-    ordered = [parts[i] for i in range(len(items))]
+    ordered, settings, start = _run_chunks(address, _summary_task, "summary", models, params,
+                                           states, t_eval, chunk, kw)
     fields = ("max_abs", "y_last", "t_last", "n_samples", "t_fail", "nfev", "n_steps")
-    first = ordered[0]
-    settings = {**first.settings, "batch_size": n, "dask_chunk": int(chunk),
-                "rtol": _tol_setting(tol["rtol"]), "atol": _tol_setting(tol["atol"]),
-                "backend": "+".join(sorted({b for p in ordered
-                                            for b in p.settings["backend"].split("+")}))}
-    return BatchSummary(window=first.window,
-                        status=tuple(s for p in ordered for s in p.status),
-                        message=tuple(s for p in ordered for s in p.message),
-                        models=tuple(s for p in ordered for s in p.models),
-                        settings=settings, wall_time=time.perf_counter() - start,
+    return BatchSummary(window=ordered[0].window, settings=settings,
+                        wall_time=time.perf_counter() - start, **_joined(ordered),
                         **{f: np.concatenate([getattr(p, f) for p in ordered]) for f in fields})
 
 
 def batch_on(address, models, params, states, t_eval, *, chunk: int = CHUNK_MEMBERS, **kw):
     """``integrate_batch`` on a Dask cluster (full trajectories): one ``BatchResult``."""
     from reference.batch import BatchResult
+    ordered, settings, start = _run_chunks(address, _batch_task, "batch", models, params,
+                                           states, t_eval, chunk, kw)
+    fields = ("n_samples", "t_fail", "nfev", "n_steps", "states0")
+    return BatchResult(t=ordered[0].t, y=np.concatenate([np.ma.getdata(p.y) for p in ordered]),
+                       params=tuple(s for p in ordered for s in p.params), settings=settings,
+                       wall_time=time.perf_counter() - start, **_joined(ordered),
+                       **{f: np.concatenate([np.asarray(getattr(p, f)) for p in ordered])
+                          for f in fields})
+
+
+def _run_chunks(address, task, prefix, models, params, states, t_eval, chunk, kw):
+    """The chunks as tasks on the cluster: (chunk results in member order, the settings of the
+    whole batch, start time)."""
     client = connect(address)
     start = time.perf_counter()
     items, n, tol = _chunk_items(models, params, states, t_eval, chunk, kw)
     run_id = f"{time.time_ns():x}"
-    parts = dict(_gather(client, _batch_task, items,
-                         [f"crossval-batch-{i}-{run_id}" for i in range(len(items))]))
+    parts = dict(_gather(client, task, items,
+                         [f"crossval-{prefix}-{i}-{run_id}" for i in range(len(items))]))
     ordered = [parts[i] for i in range(len(items))]
     settings = {**ordered[0].settings, "batch_size": n, "dask_chunk": int(chunk),
                 "rtol": _tol_setting(tol["rtol"]), "atol": _tol_setting(tol["atol"]),
                 "backend": "+".join(sorted({b for p in ordered
                                             for b in p.settings["backend"].split("+")}))}
-    cat = {f: np.concatenate([np.asarray(getattr(p, f)) for p in ordered])
-           for f in ("n_samples", "t_fail", "nfev", "n_steps", "states0")}
-    return BatchResult(t=ordered[0].t, y=np.concatenate([np.ma.getdata(p.y) for p in ordered]),
-                       status=tuple(s for p in ordered for s in p.status),
-                       message=tuple(s for p in ordered for s in p.message),
-                       models=tuple(s for p in ordered for s in p.models),
-                       params=tuple(s for p in ordered for s in p.params),
-                       settings=settings, wall_time=time.perf_counter() - start, **cat)
+    return ordered, settings, start
+
+
+def _joined(ordered) -> dict:
+    """The per-member tuples of the chunk results, joined in member order."""
+    return {f: tuple(x for p in ordered for x in getattr(p, f))
+            for f in ("status", "message", "models")}
 
 
 def warm_up(client, models=("exact",), specialize: bool | None = None) -> float:

@@ -485,6 +485,22 @@ def _check_specialize(specialize, n: int, t_end: float, models) -> bool:
     return specialize
 
 
+def _suspect_members(y, n_samples, max_angle: float, block: int = 256) -> np.ndarray:
+    """Members with a kept sample that is non-finite or beyond the bound (the only ones
+    ``first_bad_sample`` can cut): one vectorized pass, ``block`` members at a time so the
+    temporaries stay small."""
+    n, m = y.shape[0], y.shape[1]
+    nq = y.shape[2] // 2
+    out = []
+    for lo in range(0, n, block):
+        blk = y[lo:lo + block]
+        with np.errstate(invalid="ignore"):
+            good = np.isfinite(blk).all(axis=2) & (np.abs(blk[..., :nq]) <= max_angle).all(axis=2)
+        first = np.where(good.all(axis=1), m, np.argmin(good, axis=1))
+        out.append(lo + np.flatnonzero(first < n_samples[lo:lo + block]))
+    return np.concatenate(out) if out else np.zeros(0, dtype=int)
+
+
 def batch_members(models, params, states):
     """The batch's members, validated and broadcast: (model classes, params, Y0 (n, 4))."""
     models_l = [_model_class(mdl) for mdl in _as_list(models, "models", (str, type))]
@@ -585,7 +601,7 @@ def integrate_batch(models, params, states, t_eval, *, rtol: float = DEFAULT_RTO
     # as reference.integrate (truncate_at_first_bad): no kept sample may be non-finite or
     # beyond the bound; a member with such a sample is cut there and reported diverged
     reasons = {}
-    for i in range(n):
+    for i in _suspect_members(y, n_samples, max_angle):
         j, reason = first_bad_sample(y[i, :n_samples[i]], max_angle)
         if j is None:
             continue
@@ -716,9 +732,15 @@ class BatchSummary:
 
 def summarize(res: BatchResult, window: tuple[float, float]) -> dict:
     """The per-member arrays of ``BatchSummary`` from a ``BatchResult``."""
-    in_window = (res.t >= window[0]) & (res.t <= window[1])
-    y = res.y[:, in_window]
-    max_abs = np.ma.filled(np.ma.max(np.ma.abs(y), axis=1).astype(float), np.nan)
+    # the window is a contiguous run of grid points [lo, hi); a member's valid samples in it
+    # are [lo, min(hi, n_samples)) -- read in place, member by member (no batch-size copies)
+    lo = int(np.searchsorted(res.t, window[0], side="left"))
+    hi = int(np.searchsorted(res.t, window[1], side="right"))
+    data = np.ma.getdata(res.y)
+    max_abs = np.full((len(res), 4), np.nan)
+    for i, k in enumerate(np.minimum(np.asarray(res.n_samples), hi)):
+        if k > lo:
+            max_abs[i] = np.max(np.abs(data[i, lo:k]), axis=0)
     last = np.asarray(res.n_samples) - 1
     has = last >= 0
     y_last = np.full((len(res), 4), np.nan)
@@ -778,6 +800,7 @@ def integrate_batch_summary(models, params, states, t_eval, *, window=None,
                       "nfev": res.nfev, "n_steps": res.n_steps})
         settings = res.settings
         used.update(res.settings["backend"].split("+"))
+        del res      # the chunk's trajectories go before the next chunk is allocated
     cat = {k: (tuple(x for p in parts for x in p[k]) if k in ("status", "message")
                else np.concatenate([p[k] for p in parts])) for k in parts[0]}
     settings = {**settings, "rtol": _scalar_or_list(RT), "atol": _scalar_or_list(AT),

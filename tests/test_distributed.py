@@ -122,11 +122,15 @@ def test_a_worker_killed_mid_run_loses_and_duplicates_nothing(local_cluster):
 # -- suites -----------------------------------------------------------------------------------
 #: fields that are timings of this run, not results (they differ between two local runs too)
 TIMING_FIELDS = ("wall_time", "engine_wall_time")
+#: a cache record's seal over its record, which holds the timings: differs with them (the
+#: seal over the arrays, ``arrays_sha256``, is compared)
+TIMING_DERIVED = ("record_sha256",)
 
 
 def _without_timings(obj):
     if isinstance(obj, dict):
-        return {k: _without_timings(v) for k, v in obj.items() if k not in TIMING_FIELDS}
+        return {k: _without_timings(v) for k, v in obj.items()
+                if k not in TIMING_FIELDS + TIMING_DERIVED}
     if isinstance(obj, list):
         return [_without_timings(v) for v in obj]
     return obj
@@ -165,6 +169,9 @@ def test_smoke_suite_on_the_cluster_is_the_local_run(local_cluster, tmp_path):
     assert records
     for rec in records:
         other = remote / rec.relative_to(local)
+        if "arrays_sha256" in json.loads(rec.read_text()):
+            assert json.loads(other.read_text())["arrays_sha256"] == \
+                json.loads(rec.read_text())["arrays_sha256"], str(rec.relative_to(local))
         assert _without_timings(json.loads(other.read_text())) == \
             _without_timings(json.loads(rec.read_text())), str(rec.relative_to(local))
     run_local, run_dask = (json.loads((d / "run.json").read_text()) for d in (local, remote))

@@ -12,7 +12,7 @@ bar, never hide it.
 import numpy as np
 import pytest
 
-from crossval.postflutter.runs import refined_amplitude, run_long_batch, measure
+from crossval.postflutter.runs import DT_OUT, measure, refined_amplitude, run_long_batch
 from models.column import ColumnParams, ColumnState
 from models.engines import ENGINES
 from reference.stability import flutter_load
@@ -23,19 +23,21 @@ Q0 = (0.01, 0.01)
 T_END = 200.0
 
 
-@pytest.fixture(scope="module")
-def exact_amplitude():
-    # DOP853 rtol 1e-12: tolerance effect on the amplitude < 1e-7 rad (test_postflutter_runs)
-    tr = run_long_batch("exact", P105, [*Q0, 0, 0], T_END, rtol=1e-12, atol=1e-14)[0]
+def exact_amplitude(dt: float):
+    """exact (DOP853 rtol 1e-12: tolerance effect < 1e-7 rad, test_postflutter_runs) sampled
+    on the engine's own output grid: the parabola-refined window maximum moves by ~8e-8 rad
+    between the 0.01-s and a 1e-3-s grid, more than the finest engines' error bars, so both
+    sides of the comparison must be sampled alike."""
+    tr = run_long_batch("exact", P105, [*Q0, 0, 0], T_END, dt=dt, rtol=1e-12, atol=1e-14)[0]
     return measure(tr).amplitude
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("engine", list(ENGINES))
-def test_engine_settled_amplitude_agrees_with_exact_within_its_error_bar(engine, exact_amplitude):
+def test_engine_settled_amplitude_agrees_with_exact_within_its_error_bar(engine):
     r = refined_amplitude(engine, P105, ColumnState(q=Q0), T_END)
     assert r.ok, (r.fine.message, r.coarse.message)
-    err = np.abs(r.amplitude - exact_amplitude)
+    err = np.abs(r.amplitude - exact_amplitude(r.settings["fine"].get("dt", DT_OUT)))
     # the bar |A(h) - A(h_coarse)| bounds the fine run's error for any convergent engine of
     # order >= 1 whose error is monotone in its step (it over-estimates it 2^p - 1 fold)
     for j, name in enumerate(("q1", "q2")):

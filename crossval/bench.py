@@ -356,18 +356,22 @@ mode, n = sys.argv[1], int(sys.argv[2])
 params, states = workload(n)
 fn = integrate_batch if mode == "trajectories" else integrate_batch_summary
 fn("exact", params[:2], states[:2], _grid(), rtol=RTOL, atol=ATOL, specialize=False)
-import os
+import os, tracemalloc
 before = os.sysconf("SC_PAGE_SIZE") * int(open("/proc/self/statm").read().split()[1]) // 1024
+tracemalloc.start()
 res = fn("exact", params, states, _grid(), rtol=RTOL, atol=ATOL, specialize=False)
 after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-print(json.dumps({"before_kb": before, "after_kb": after, "members": len(res)}))
+print(json.dumps({"before_kb": before, "after_kb": after, "members": len(res),
+                  "numpy_peak_kb": tracemalloc.get_traced_memory()[1] // 1024}))
 """
 
 
 def _memory(n: int) -> dict:
     """Peak RSS of n members with trajectories and with summaries, each in a fresh process:
     the process's peak RSS after the run (``ru_maxrss``) minus its RSS just before it (an
-    upper bound on what the run added, if an earlier peak was higher)."""
+    upper bound on what the run added, if an earlier peak was higher), and the peak of the
+    arrays alive at once (``tracemalloc``, which numpy reports to): the RSS also holds what
+    glibc keeps of freed chunks, which varies from run to run."""
     out = {"members": n}
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(
         [str(Path(__file__).resolve().parents[1])] + [p for p in
@@ -381,7 +385,8 @@ def _memory(n: int) -> dict:
         r = json.loads(proc.stdout.strip().splitlines()[-1])
         peak = (r["after_kb"] - r["before_kb"]) / 1024.0
         out[mode] = {"available": True, "peak_mb": peak, "process_peak_mb": r["after_kb"] / 1024.0,
-                     "peak_mb_per_1e4": peak * 1e4 / n}
+                     "peak_mb_per_1e4": peak * 1e4 / n,
+                     "numpy_peak_mb": r["numpy_peak_kb"] / 1024.0}
     out["trajectory_bytes_mb"] = n * _grid().size * 4 * 8 / 2**20   # the float64 samples alone
     return out
 
@@ -614,8 +619,11 @@ def format_benchmark(res: dict) -> str:
         r = m[mode]
         lines.append(f"  {mode:<14}" + (f"{r['peak_mb']:>8.0f} MB = {r['peak_mb_per_1e4']:.0f} MB "
                                          f"per 10^4 members (process peak "
-                                         f"{r['process_peak_mb']:.0f} MB)" if r["available"]
-                                         else f"unavailable: {r['reason']}"))
+                                         f"{r['process_peak_mb']:.0f} MB); arrays alive at once "
+                                         f"(tracemalloc peak) {r['numpy_peak_mb']:.0f} MB"
+                                         if r["available"] else f"unavailable: {r['reason']}"))
+    lines.append("  (peak RSS also counts what the allocator keeps after a chunk is freed; the "
+                 "tracemalloc peak is what the code holds)")
 
     d = res["dask"]
     lines += ["", "Dask LocalCluster (2 single-thread workers, 127.0.0.1):"]

@@ -1,7 +1,6 @@
 """Dynamic stability maps: classes, disagreement, the content-checked cell cache, the CLI."""
 
 import json
-import math
 import time
 
 import numpy as np

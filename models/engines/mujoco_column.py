@@ -71,7 +71,7 @@ from models.column import ColumnParams, ColumnState, ParameterError, follower_di
 from models.engines.base import Engine, Floor
 from models.engines.links import link_table
 from models.settings import Budget, RunSettings
-from models.trajectory import BUDGET, DIVERGED, FAILED, OK, Trajectory
+from models.trajectory import BUDGET, DIVERGED, FAILED, OK, Trajectory, bad_state_reason
 
 import mujoco
 
@@ -287,13 +287,10 @@ class MujocoColumn(Engine):
             max_angle = settings.max_angle
             for i in range(n):
                 y = build.absolute_state()
-                if not np.all(np.isfinite(y)):
+                reason = bad_state_reason(y, max_angle)
+                if reason:
                     status, t_fail = DIVERGED, float(grid[i])
-                    message = f"non-finite state at t = {grid[i]:.6g} s"
-                    break
-                if np.max(np.abs(y[:n_links])) > max_angle:
-                    status, t_fail = DIVERGED, float(grid[i])
-                    message = f"angle beyond the bound |q| <= {max_angle:g} rad at t = {grid[i]:.6g} s"
+                    message = f"{reason} at t = {grid[i]:.6g} s"
                     break
                 Y[i] = y
                 filled = i + 1

@@ -1,7 +1,6 @@
 """Dynamic stability maps: classes, disagreement, the content-checked cell cache, the CLI."""
 
 import json
-import time
 
 import numpy as np
 import pytest
@@ -53,21 +52,20 @@ def test_map_spec_rejects_bad_input_naming_the_field():
         MapSpec("load-amplitude", "exact", y_range=(0.0, 1.0))   # a0 = 0 has no ratio
 
 
-def test_cached_rerun_is_20x_faster_and_identical(tmp_path):
+def test_cached_rerun_integrates_nothing_and_is_identical(tmp_path, monkeypatch):
     spec = MapSpec("load-amplitude", "exact", n=10, t_end=100.0)
-    run_map(MapSpec("load-amplitude", "exact", n=2, t_end=1.0), tmp_path / "warm")  # compile
-    t0 = time.perf_counter()
     first = run_map(spec, tmp_path)
-    t_first = time.perf_counter() - t0
-    t0 = time.perf_counter()
+
+    def no_integration(*args, **kwargs):
+        raise AssertionError("a cached rerun called the integrator")
+
+    # every cell is read from the cache: the batch integrator must not be reached at all
+    # (how much faster that is lives in the benchmark, python -m crossval.postflutter.bench)
+    monkeypatch.setattr("reference.batch.integrate_batch", no_integration)
     again = run_map(spec, tmp_path)
-    t_again = time.perf_counter() - t0
     assert (first.n_computed, again.n_computed, again.n_cached) == (100, 0, 100)
     assert np.array_equal(first.klass, again.klass)
     assert np.array_equal(first.amp, again.amp, equal_nan=True)
-    # the ratio of two timings of the same run (not an absolute time): 100 integrations
-    # of 100 s (~7000 DOP853 steps each) against reading and hashing 100 records
-    assert t_first >= 20 * t_again, f"first {t_first:.3f} s, cached {t_again:.3f} s"
 
 
 def test_a_corrupt_or_truncated_cached_cell_is_recomputed_not_used(tmp_path):

@@ -45,6 +45,24 @@ def map_timings(sizes=(25, 50, 100), model: str = "exact", plane: str = "load-am
     return out
 
 
+def cache_timing(n: int = 10, model: str = "exact", plane: str = "load-amplitude",
+                 t_end: float = 100.0) -> dict:
+    """A first map run against its cached rerun, in the same process: the ratio of the two."""
+    from crossval.postflutter.maps import MapSpec, run_map
+
+    run_map(MapSpec(plane, model, n=2, t_end=1.0), tempfile.mkdtemp())      # compile first
+    with tempfile.TemporaryDirectory() as d:
+        spec = MapSpec(plane, model, n=n, t_end=t_end)
+        t0 = time.perf_counter()
+        run_map(spec, d)
+        first = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        again = run_map(spec, d)
+        cached = time.perf_counter() - t0
+    return {"cells": n * n, "t_end": t_end, "first_s": first, "cached_s": cached,
+            "ratio": first / cached, "n_cached": again.n_cached}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m crossval.postflutter.bench")
     ap.add_argument("--sizes", default="25,50,100")
@@ -54,6 +72,7 @@ def main(argv=None) -> int:
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args(argv)
     res = map_timings(tuple(int(s) for s in a.sizes.split(",")), a.model, a.plane, a.t_end)
+    res["cache"] = cache_timing(model=a.model, plane=a.plane)
     if a.json:
         print(json.dumps(res, indent=1))
     else:
@@ -64,6 +83,9 @@ def main(argv=None) -> int:
                   f"load {r['load_average_before']} -> {r['load_average_after']}")
         if "meets_target" in res:
             print(f"  100^2 target < {TARGET_100_S:g} s: {'met' if res['meets_target'] else 'NOT met'}")
+        c = res["cache"]
+        print(f"  cached rerun of {c['cells']} cells of {c['t_end']:g} s: {c['first_s']:.3f} s "
+              f"first, {c['cached_s']:.4f} s cached ({c['n_cached']} read): x{c['ratio']:.0f}")
     return 0
 
 

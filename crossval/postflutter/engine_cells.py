@@ -8,9 +8,15 @@ At each cell every engine of ``models.engines.ENGINES`` runs twice, at its map s
 the coarse step of the refinement (fixed step: ``max(default_dt, MAP_ENGINE_DT)`` and 2x that;
 adaptive: ``max(default_rtol, MAP_ENGINE_RTOL)`` and 100x), over the map's run length with
 the map's bound. The fine run's class and late-window amplitude are compared with ``exact``
-(DOP853 at rtol 1e-11 at the same cell); the engine's error bar there is |A_fine - A_coarse|.
+(DOP853 at rtol 1e-11 at the same cell, sampled on the engine's own output grid: the
+parabola-refined window maximum moves by ~1e-7 rad between a 0.01-s and a 1e-3-s grid, more
+than the finest engines' bars, so both sides are sampled alike); the engine's error bar
+there is |A_fine - A_coarse|.
 The map steps are coarser than the engines' suite defaults (a 200-s run at dt = 1e-4 costs
 about a minute per engine and cell); the error bar says what that costs in accuracy.
+
+    python -m crossval.postflutter.engine_cells --plane load-gamma [--n 100] [--cells 30]
+        [--jobs 1] [--engine NAME ...]     # -> reports/maps/<plane>/engine_cells.json
 """
 
 from __future__ import annotations
@@ -22,13 +28,15 @@ from pathlib import Path
 import numpy as np
 
 from crossval.postflutter.maps import CLASS_NAMES, MapResult, MapSpec, classify
-from crossval.postflutter.runs import run_long
+from crossval.postflutter.runs import DT_OUT, measure, run_long, run_long_batch
 from models.column import ColumnState
 from models.trajectory import atomic_write
 
 MAP_ENGINE_DT = 1e-3
 MAP_ENGINE_RTOL = 1e-8
 EXACT_RTOL = 1e-11
+#: s, the grid exact is computed on: every engine's output grid is a multiple of it
+EXACT_DT = 1e-3
 
 
 def pick_cells(result: MapResult, n_cells: int = 30, seed: int = 0) -> list[tuple[int, int]]:
@@ -69,6 +77,25 @@ def map_settings(name: str) -> tuple[dict, dict]:
     return {"rtol": rtol}, {"rtol": 100.0 * rtol}
 
 
+def output_dt(settings: dict) -> float:
+    """s, the output grid of an engine run with ``run_long`` settings ``settings``."""
+    return float(settings.get("dt", DT_OUT))
+
+
+def subsample(traj, dt: float):
+    """``traj`` (on the EXACT_DT grid) on the coarser grid of step ``dt`` (a multiple)."""
+    from dataclasses import replace
+    k = int(round(dt / EXACT_DT))
+    if k < 1 or abs(k * EXACT_DT - dt) > 1e-9 * dt:
+        raise ValueError(f"output dt {dt:g} s is not a multiple of EXACT_DT = {EXACT_DT:g} s")
+    return replace(traj, t=traj.t[::k], q=traj.q[::k], qdot=traj.qdot[::k])
+
+
+def engine_grids(names) -> list[float]:
+    """The distinct output steps (s) of the fine runs of engines ``names``."""
+    return sorted({output_dt(map_settings(n)[0]) for n in names if n != "exact"})
+
+
 def _record(m) -> dict:
     amp = m.amplitude if m.ok else None
     return {"status": m.status, "t_fail": m.t_fail,
@@ -77,7 +104,7 @@ def _record(m) -> dict:
 
 
 def _one(args):
-    name, spec_content, x, y, i, j = args
+    name, spec_content, x, y, i, j, grids = args
     spec = MapSpec(**{k: (tuple(v) if isinstance(v, list) else v)
                       for k, v in spec_content.items() if k != "base"})
     params, y0 = spec.cell_inputs(x, y)
@@ -85,10 +112,16 @@ def _one(args):
     a0 = float(np.max(np.abs(y0[:2])))
     t0 = time.perf_counter()
     if name == "exact":
-        _, m = run_long("exact", params, state0, spec.t_end, rtol=EXACT_RTOL, atol=EXACT_RTOL * 1e-2)
-        rec = _record(m)
+        tr = run_long_batch("exact", params, [y0], spec.t_end, dt=EXACT_DT, rtol=EXACT_RTOL,
+                            atol=EXACT_RTOL * 1e-2)[0]
+        rec = _record(measure(tr))
+        by_grid = {}
+        for dt in grids:
+            r = _record(measure(subsample(tr, dt), t_end=spec.t_end))
+            by_grid[f"{dt:g}"] = None if r["amp_q1"] is None else [r["amp_q1"], r["amp_q2"]]
         return {"engine": name, "i": i, "j": j, "x": x, "y": y, "a0": a0, **rec,
-                "class": classify(rec, a0), "wall": time.perf_counter() - t0}
+                "class": classify(rec, a0), "amp_by_grid": by_grid, "dt_out": EXACT_DT,
+                "wall": time.perf_counter() - t0}
     fine_kw, coarse_kw = map_settings(name)
     _, fine = run_long(name, params, state0, spec.t_end, **fine_kw)
     _, coarse = run_long(name, params, state0, spec.t_end, **coarse_kw)
@@ -99,8 +132,8 @@ def _one(args):
     return {"engine": name, "i": i, "j": j, "x": x, "y": y, "a0": a0, **rec,
             "class": classify(rec, a0), "coarse_status": rc["status"],
             "coarse_class": classify(rc, a0), "err_bar_q1": None if err is None else err[0],
-            "err_bar_q2": None if err is None else err[1], "settings": {"fine": fine_kw,
-                                                                        "coarse": coarse_kw},
+            "err_bar_q2": None if err is None else err[1], "dt_out": output_dt(fine_kw),
+            "settings": {"fine": fine_kw, "coarse": coarse_kw},
             "wall": time.perf_counter() - t0}
 
 
@@ -117,9 +150,12 @@ def compare(rows: list[dict]) -> dict:
             r["exact_class"] = e["class"]
             r["class_agrees"] = r["class"] == e["class"]
             same_class += r["class_agrees"]
-            if r["amp_q1"] is not None and e["amp_q1"] is not None and r["err_bar_q1"] is not None:
+            ea = (e.get("amp_by_grid") or {}).get(f"{r.get('dt_out', DT_OUT):g}")
+            if ea is None and e["amp_q1"] is not None:     # rows without per-grid amplitudes
+                ea = [e["amp_q1"], e["amp_q2"]]
+            if r["amp_q1"] is not None and ea is not None and r["err_bar_q1"] is not None:
                 both_ok += 1
-                d = [abs(r["amp_q1"] - e["amp_q1"]), abs(r["amp_q2"] - e["amp_q2"])]
+                d = [abs(r["amp_q1"] - ea[0]), abs(r["amp_q2"] - ea[1])]
                 r["amp_err_q1"], r["amp_err_q2"] = d
                 r["amp_within_bar"] = d[0] <= r["err_bar_q1"] and d[1] <= r["err_bar_q2"]
                 amp_ok += r["amp_within_bar"]
@@ -143,14 +179,62 @@ def run_engine_cells(exact_map: MapResult, out_dir: str | Path, *, n_cells: int 
     names = ["exact"] + list(engines or ENGINES)
     cells = pick_cells(exact_map, n_cells)
     content = {k: v for k, v in exact_map.spec.content().items() if k != "base"}
-    tasks = [(name, content, float(exact_map.x[i]), float(exact_map.y[j]), i, j)
+    grids = engine_grids(names)
+    tasks = [(name, content, float(exact_map.x[i]), float(exact_map.y[j]), i, j, grids)
              for name in names for i, j in cells]
     start, load0 = time.perf_counter(), load_average()
     rows = Parallel(n_jobs=jobs)(delayed(_one)(t) for t in tasks)
     summary = {"plane": exact_map.spec.plane, "map": content, "cells": cells,
                "classes": CLASS_NAMES, "comparison": compare(rows), "rows": rows,
+               "exact": {"rtol": EXACT_RTOL, "atol": EXACT_RTOL * 1e-2, "dt_out": EXACT_DT,
+                         "sampled_on": grids},
+               "provenance": provenance(),
                "wall_time": time.perf_counter() - start, "load_average_start": load0,
                "load_average_end": load_average()}
     text = json.dumps(summary, indent=1, default=float)
     atomic_write(Path(out_dir) / "engine_cells.json", lambda fh: fh.write(text + "\n"))
     return summary
+
+
+def provenance() -> dict:
+    """When, at which commit and with which code and packages the cells were run."""
+    from datetime import datetime, timezone
+
+    from crossval.postflutter.cells import code_identity
+    from crossval.provenance import git_commit
+    ident = code_identity()
+    return {"created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+            "git_commit": git_commit(), "code_fingerprint": ident["code"],
+            "versions": ident["versions"]}
+
+
+def main(argv=None) -> int:
+    import argparse
+
+    from crossval.postflutter.maps import PLANES, run_map
+    ap = argparse.ArgumentParser(prog="python -m crossval.postflutter.engine_cells",
+                                 description=__doc__.splitlines()[0])
+    ap.add_argument("--plane", choices=PLANES, required=True)
+    ap.add_argument("--n", type=int, default=100, help="cells per side of the exact map")
+    ap.add_argument("--cells", type=int, default=30, help="engine cells (>= 1)")
+    ap.add_argument("--jobs", type=int, default=1)
+    ap.add_argument("--engine", action="append", help="engine (repeatable; default: all)")
+    ap.add_argument("--out", default=None, help="default: reports/maps/<plane>")
+    a = ap.parse_args(argv)
+    if a.cells < 1:
+        ap.error(f"--cells: {a.cells} must be >= 1")
+    if a.engine:
+        from crossval.simulators import check_simulator
+        for name in a.engine:
+            check_simulator(name)
+    out = Path(a.out or f"reports/maps/{a.plane}")
+    exact_map = run_map(MapSpec(a.plane, "exact", n=a.n), out)
+    print(f"exact map: {exact_map.n_computed} computed, {exact_map.n_cached} cached, "
+          f"{exact_map.wall_time:.1f} s", flush=True)
+    s = run_engine_cells(exact_map, out, n_cells=a.cells, engines=a.engine, jobs=a.jobs)
+    print(json.dumps(s["comparison"], indent=1, default=float))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -168,7 +168,7 @@ def compare(rows: list[dict]) -> dict:
 
 
 def run_engine_cells(exact_map: MapResult, out_dir: str | Path, *, n_cells: int = 30,
-                     engines=None, jobs: int = 1) -> dict:
+                     engines=None, jobs: int = 1, verbose: int = 0) -> dict:
     """Every engine (default: the registry) on ``pick_cells(exact_map)``; writes
     ``engine_cells.json`` (rows + per-engine comparison) into ``out_dir``."""
     from joblib import Parallel, delayed
@@ -183,7 +183,7 @@ def run_engine_cells(exact_map: MapResult, out_dir: str | Path, *, n_cells: int 
     tasks = [(name, content, float(exact_map.x[i]), float(exact_map.y[j]), i, j, grids)
              for name in names for i, j in cells]
     start, load0 = time.perf_counter(), load_average()
-    rows = Parallel(n_jobs=jobs)(delayed(_one)(t) for t in tasks)
+    rows = Parallel(n_jobs=jobs, verbose=verbose)(delayed(_one)(t) for t in tasks)
     summary = {"plane": exact_map.spec.plane, "map": content, "cells": cells,
                "classes": CLASS_NAMES, "comparison": compare(rows), "rows": rows,
                "exact": {"rtol": EXACT_RTOL, "atol": EXACT_RTOL * 1e-2, "dt_out": EXACT_DT,
@@ -231,7 +231,7 @@ def main(argv=None) -> int:
     exact_map = run_map(MapSpec(a.plane, "exact", n=a.n), out)
     print(f"exact map: {exact_map.n_computed} computed, {exact_map.n_cached} cached, "
           f"{exact_map.wall_time:.1f} s", flush=True)
-    s = run_engine_cells(exact_map, out, n_cells=a.cells, engines=a.engine, jobs=a.jobs)
+    s = run_engine_cells(exact_map, out, n_cells=a.cells, engines=a.engine, jobs=a.jobs, verbose=10)
     print(json.dumps(s["comparison"], indent=1, default=float))
     return 0
 

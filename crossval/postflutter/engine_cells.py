@@ -100,7 +100,8 @@ def _record(m) -> dict:
     amp = m.amplitude if m.ok else None
     return {"status": m.status, "t_fail": m.t_fail,
             "amp_q1": None if amp is None else float(amp[0]),
-            "amp_q2": None if amp is None else float(amp[1])}
+            "amp_q2": None if amp is None else float(amp[1]),
+            "low_q1": m.band_q1.low if m.ok else None, "spectrum": m.spectrum}
 
 
 def _one(args):

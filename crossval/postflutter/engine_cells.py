@@ -35,6 +35,11 @@ from models.trajectory import atomic_write
 MAP_ENGINE_DT = 1e-3
 MAP_ENGINE_RTOL = 1e-8
 EXACT_RTOL = 1e-11
+#: exact's own error bar: |A(EXACT_RTOL) - A(EXACT_REFINE x EXACT_RTOL)|. Below ~1.1 F_fl
+#: it is ~1e-8 relative (a converged torus); at 1.2 F_fl the motion is chaotic and the
+#: late-window maximum moves by ~1 % between any two tolerances (rtol 1e-9 ... 1e-13), so a
+#: reference at one rtol is one sample of a spread, and that spread is part of the comparison
+EXACT_REFINE = 100.0
 #: s, the grid exact is computed on: every engine's output grid is a multiple of it
 EXACT_DT = 1e-3
 
@@ -96,6 +101,28 @@ def engine_grids(names) -> list[float]:
     return sorted({output_dt(map_settings(n)[0]) for n in names if n != "exact"})
 
 
+def exact_on_grids(params, y0s, t_end: float, grids) -> list[dict]:
+    """exact at each (params, y0) (DOP853 at EXACT_RTOL on the EXACT_DT grid, and at
+    EXACT_REFINE x EXACT_RTOL for its error bar), measured on each output step of ``grids``:
+    per member {"record": measures on EXACT_DT, "amp_by_grid": {dt: [A1, A2] | None},
+    "bar_by_grid": {dt: [|dA1|, |dA2|] | None}} (dt keys formatted with :g)."""
+    runs = [run_long_batch("exact", params, y0s, t_end, dt=EXACT_DT, rtol=rt, atol=rt * 1e-2)
+            for rt in (EXACT_RTOL, EXACT_REFINE * EXACT_RTOL)]
+    out = []
+    for tr, tc in zip(*runs):
+        rec = _record(measure(tr, t_end=t_end))
+        amp, bar = {}, {}
+        for dt in grids:
+            a = _record(measure(subsample(tr, dt), t_end=t_end))
+            b = _record(measure(subsample(tc, dt), t_end=t_end))
+            ok = a["amp_q1"] is not None
+            amp[f"{dt:g}"] = [a["amp_q1"], a["amp_q2"]] if ok else None
+            bar[f"{dt:g}"] = ([abs(b["amp_q1"] - a["amp_q1"]), abs(b["amp_q2"] - a["amp_q2"])]
+                              if ok and b["amp_q1"] is not None else None)
+        out.append({"record": rec, "amp_by_grid": amp, "bar_by_grid": bar})
+    return out
+
+
 def _record(m) -> dict:
     amp = m.amplitude if m.ok else None
     return {"status": m.status, "t_fail": m.t_fail,
@@ -113,15 +140,11 @@ def _one(args):
     a0 = float(np.max(np.abs(y0[:2])))
     t0 = time.perf_counter()
     if name == "exact":
-        tr = run_long_batch("exact", params, [y0], spec.t_end, dt=EXACT_DT, rtol=EXACT_RTOL,
-                            atol=EXACT_RTOL * 1e-2)[0]
-        rec = _record(measure(tr))
-        by_grid = {}
-        for dt in grids:
-            r = _record(measure(subsample(tr, dt), t_end=spec.t_end))
-            by_grid[f"{dt:g}"] = None if r["amp_q1"] is None else [r["amp_q1"], r["amp_q2"]]
+        ex = exact_on_grids(params, [y0], spec.t_end, grids)[0]
+        rec = ex["record"]
         return {"engine": name, "i": i, "j": j, "x": x, "y": y, "a0": a0, **rec,
-                "class": classify(rec, a0), "amp_by_grid": by_grid, "dt_out": EXACT_DT,
+                "class": classify(rec, a0), "amp_by_grid": ex["amp_by_grid"],
+                "bar_by_grid": ex["bar_by_grid"], "dt_out": EXACT_DT,
                 "wall": time.perf_counter() - t0}
     fine_kw, coarse_kw = map_settings(name)
     _, fine = run_long(name, params, state0, spec.t_end, **fine_kw)
@@ -139,19 +162,22 @@ def _one(args):
 
 
 def compare(rows: list[dict]) -> dict:
-    """Per engine: cells, class agreements with exact, amplitude agreements within the bar."""
+    """Per engine: cells, class agreements with exact, amplitude agreements within the
+    engine's bar (strict) and within the engine's bar plus exact's own (``EXACT_REFINE``)."""
     exact = {(r["i"], r["j"]): r for r in rows if r["engine"] == "exact"}
     out = {}
     for name in sorted({r["engine"] for r in rows} - {"exact"}):
         sel = [r for r in rows if r["engine"] == name]
-        same_class = amp_ok = both_ok = 0
+        same_class = amp_ok = both_ok = comb_ok = 0
         bars = []
         for r in sel:
             e = exact[(r["i"], r["j"])]
             r["exact_class"] = e["class"]
             r["class_agrees"] = r["class"] == e["class"]
             same_class += r["class_agrees"]
-            ea = (e.get("amp_by_grid") or {}).get(f"{r.get('dt_out', DT_OUT):g}")
+            grid = f"{r.get('dt_out', DT_OUT):g}"
+            ea = (e.get("amp_by_grid") or {}).get(grid)
+            eb = (e.get("bar_by_grid") or {}).get(grid) or [0.0, 0.0]
             if ea is None and e["amp_q1"] is not None:     # rows without per-grid amplitudes
                 ea = [e["amp_q1"], e["amp_q2"]]
             if r["amp_q1"] is not None and ea is not None and r["err_bar_q1"] is not None:
@@ -160,9 +186,14 @@ def compare(rows: list[dict]) -> dict:
                 r["amp_err_q1"], r["amp_err_q2"] = d
                 r["amp_within_bar"] = d[0] <= r["err_bar_q1"] and d[1] <= r["err_bar_q2"]
                 amp_ok += r["amp_within_bar"]
+                r["exact_bar_q1"], r["exact_bar_q2"] = eb
+                r["amp_within_combined_bar"] = (d[0] <= r["err_bar_q1"] + eb[0]
+                                                and d[1] <= r["err_bar_q2"] + eb[1])
+                comb_ok += r["amp_within_combined_bar"]
                 bars.append(r["err_bar_q1"] / max(e["amp_q1"], 1e-300))
         out[name] = {"cells": len(sel), "class_agrees": same_class, "both_bounded": both_ok,
                      "amplitude_within_error_bar": amp_ok,
+                     "amplitude_within_combined_bar": comb_ok,
                      "median_rel_error_bar_q1": float(np.median(bars)) if bars else None,
                      "settings": sel[0].get("settings") if sel else None}
     return out
@@ -188,7 +219,7 @@ def run_engine_cells(exact_map: MapResult, out_dir: str | Path, *, n_cells: int 
     summary = {"plane": exact_map.spec.plane, "map": content, "cells": cells,
                "classes": CLASS_NAMES, "comparison": compare(rows), "rows": rows,
                "exact": {"rtol": EXACT_RTOL, "atol": EXACT_RTOL * 1e-2, "dt_out": EXACT_DT,
-                         "sampled_on": grids},
+                         "bar_rtol": EXACT_REFINE * EXACT_RTOL, "sampled_on": grids},
                "provenance": provenance(),
                "wall_time": time.perf_counter() - start, "load_average_start": load0,
                "load_average_end": load_average()}

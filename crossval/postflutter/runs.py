@@ -220,9 +220,11 @@ def refinement_settings(name: str) -> tuple[dict, dict]:
 
 
 def refined_amplitude(name: str, params: ColumnParams, state0: ColumnState, t_end: float,
-                      window: Window | None = None) -> RefinedAmplitude:
-    """The engine's settled amplitude with its error bar from a step refinement."""
-    fine_kw, coarse_kw = refinement_settings(name)
+                      window: Window | None = None,
+                      settings: tuple[dict, dict] | None = None) -> RefinedAmplitude:
+    """The engine's settled amplitude with its error bar from a step refinement between the
+    (fine, coarse) ``run_long`` settings ``settings`` (default ``refinement_settings``)."""
+    fine_kw, coarse_kw = settings or refinement_settings(name)
     _, fine = run_long(name, params, state0, t_end, window=window, **fine_kw)
     _, coarse = run_long(name, params, state0, t_end, window=window, **coarse_kw)
     return RefinedAmplitude(fine, coarse, {"fine": fine_kw, "coarse": coarse_kw})

@@ -6,9 +6,15 @@ rest at (a0, a0) with a0 in AMPLITUDES, T_END = 200 s, late window [100, 200] s
 
 * analytic models (every entry of ``reference.models.MODELS``): the whole grid, through
   the batch path;
-* engines (every entry of ``models.engines.ENGINES``): a0 = ENGINE_A0 at every load with
-  self-weight on, each at its default step and at the refinement's coarse step
-  (``runs.refined_amplitude``), so that every engine amplitude carries its error bar.
+* engines (every entry of ``models.engines.ENGINES``): a0 = ENGINE_A0 at every load, self-
+  weight on and off, each at its map step and at that refinement's coarse step
+  (``engine_cells.map_settings``: fixed step max(default, 1e-3 s) and 2x; adaptive rtol
+  max(default, 1e-8) and 100x), so that every engine amplitude carries its error bar. The
+  suite-default steps (dt 1e-4) cost ~1 min per 200-s run and engine, 20x the map steps; the
+  map steps' measured bars (in study.json, ``engine_error_bars``) say what that saves costs.
+  Each engine amplitude is compared with exact (DOP853 rtol 1e-11) sampled on the engine's own
+  output grid (``engine_cells.subsample``): the window maximum depends on the grid by ~1e-7
+  rad, more than the finest bars.
 
 Outputs (``run_study(out_dir)``, each file written atomically): ``runs.csv`` (one tidy row
 per run), ``study.json`` (exponent fits, attracting tests, amplitude errors against exact,
@@ -48,7 +54,8 @@ PORTRAITS = ((1.05, 1e-2), (1.2, 1e-2))
 COLUMNS = ("simulator", "kind", "g", "load_ratio", "dF", "a0", "status", "t_fail", "amp_q1",
            "amp_q2", "err_bar_q1", "err_bar_q2", "low_q1", "high_q1", "depth_q1",
            "freq1", "spectrum", "modulation", "stationarity", "window_t0", "window_t1",
-           "settings")
+           "settings", "exact_amp_q1", "exact_amp_q2", "exact_err_bar_q1",
+           "exact_err_bar_q2", "within_bar", "within_combined_bar")
 
 
 def column(g: float, ratio: float) -> ColumnParams:
@@ -93,24 +100,55 @@ def analytic_rows(t_end: float = T_END) -> tuple[list[dict], dict]:
 
 
 def _engine_job(args):
-    name, ratio, t_end = args
+    from crossval.postflutter.engine_cells import map_settings
+
+    name, g, ratio, t_end = args
     t0 = time.perf_counter()
-    r = refined_amplitude(name, column(9.81, ratio), ColumnState(q=(ENGINE_A0, ENGINE_A0)), t_end)
-    return name, ratio, r, time.perf_counter() - t0
+    r = refined_amplitude(name, column(g, ratio), ColumnState(q=(ENGINE_A0, ENGINE_A0)), t_end,
+                          settings=map_settings(name))
+    return name, g, ratio, r, time.perf_counter() - t0
+
+
+def exact_on_engine_grids(t_end: float, names) -> dict:
+    """(g, load ratio) -> ``engine_cells.exact_on_grids`` of exact at a0 = ENGINE_A0 (its
+    amplitude and its own error bar on each engine grid)."""
+    from crossval.postflutter import engine_cells as ec
+
+    keys = [(g, r) for g in GRAVITY for r in LOAD_RATIOS]
+    res = ec.exact_on_grids([column(g, r) for g, r in keys],
+                            [[ENGINE_A0, ENGINE_A0, 0.0, 0.0]] * len(keys), t_end,
+                            ec.engine_grids(names))
+    return dict(zip(keys, res))
 
 
 def engine_rows(t_end: float = T_END, jobs: int = 1) -> tuple[list[dict], dict]:
     from joblib import Parallel, delayed
 
+    from crossval.postflutter.engine_cells import output_dt
     from models.engines import ENGINES
 
-    tasks = [(name, r, t_end) for name in ENGINES for r in LOAD_RATIOS]
-    out = Parallel(n_jobs=jobs)(delayed(_engine_job)(t) for t in tasks)
+    exact = exact_on_engine_grids(t_end, ENGINES)
+    tasks = [(name, g, r, t_end) for name in ENGINES for g in GRAVITY for r in LOAD_RATIOS]
+    out = Parallel(n_jobs=jobs, verbose=10)(delayed(_engine_job)(t) for t in tasks)
     rows, walls = [], {}
-    for name, ratio, r, wall in out:
+    for name, g, ratio, r, wall in out:
         err = r.error_bar if r.ok else None
-        rows.append(_row(name, "engine", 9.81, ratio, ENGINE_A0, r.fine, err, r.settings))
-        walls[f"{name}@{ratio:g}"] = wall
+        row = _row(name, "engine", g, ratio, ENGINE_A0, r.fine, err, r.settings)
+        grid = f"{output_dt(r.settings['fine']):g}"
+        ea = exact[(g, ratio)]["amp_by_grid"].get(grid)
+        eb = exact[(g, ratio)]["bar_by_grid"].get(grid)
+        if ea is not None:
+            row.update(exact_amp_q1=ea[0], exact_amp_q2=ea[1])
+            if eb is not None:
+                row.update(exact_err_bar_q1=eb[0], exact_err_bar_q2=eb[1])
+            if err is not None:
+                d = (abs(row["amp_q1"] - ea[0]), abs(row["amp_q2"] - ea[1]))
+                row["within_bar"] = bool(d[0] <= err[0] and d[1] <= err[1])
+                if eb is not None:
+                    row["within_combined_bar"] = bool(d[0] <= err[0] + eb[0]
+                                                      and d[1] <= err[1] + eb[1])
+        rows.append(row)
+        walls[f"{name} g={g:g} F/F_fl={ratio:g}"] = wall
     return rows, walls
 
 
@@ -144,16 +182,37 @@ def summarize(rows: list[dict]) -> dict:
         if r["simulator"] == "exact":
             continue
         ref = exact.get((r["g"], r["load_ratio"], r["a0"]))
+        if r.get("exact_amp_q1") is not None:          # exact on the engine's own grid
+            ref = {"amp_q1": r["exact_amp_q1"], "amp_q2": r["exact_amp_q2"]}
         if ref is None:
             continue
         key = f"{r['simulator']} g={r['g']:g} F/F_fl={r['load_ratio']:g} a0={r['a0']:g}"
         errors[key] = {"rel_err_q1": (r["amp_q1"] - ref["amp_q1"]) / ref["amp_q1"],
                        "rel_err_q2": (r["amp_q2"] - ref["amp_q2"]) / ref["amp_q2"],
                        "err_bar_q1": r.get("err_bar_q1"), "err_bar_q2": r.get("err_bar_q2")}
+        if r["kind"] == "engine":
+            errors[key].update(within_bar=r.get("within_bar"),
+                               within_combined_bar=r.get("within_combined_bar"),
+                               exact_err_bar_q1=r.get("exact_err_bar_q1"))
+    engines = {}
+    for sim in sorted({r["simulator"] for r in rows if r["kind"] == "engine"}):
+        sel = [r for r in rows if r["simulator"] == sim]
+        good = [r for r in sel if r.get("within_bar") is not None]
+        bars = [r["err_bar_q1"] / r["amp_q1"] for r in good]
+        errs = [abs(r["amp_q1"] - r["exact_amp_q1"]) / r["exact_amp_q1"] for r in good]
+        engines[sim] = {"runs": len(sel), "compared": len(good),
+                        "within_bar": sum(bool(r["within_bar"]) for r in good),
+                        "within_combined_bar": sum(bool(r.get("within_combined_bar"))
+                                                   for r in good),
+                        "rel_error_bar_q1": {"median": float(np.median(bars)) if bars else None,
+                                             "max": float(np.max(bars)) if bars else None},
+                        "rel_error_q1": {"median": float(np.median(errs)) if errs else None,
+                                         "max": float(np.max(errs)) if errs else None},
+                        "settings": json.loads(sel[0]["settings"]) if sel else None}
     failed = {f"{r['simulator']} g={r['g']:g} F/F_fl={r['load_ratio']:g} a0={r['a0']:g}":
               {"status": r["status"], "t_fail": r["t_fail"]} for r in rows if r["status"] != "ok"}
     return {"exponents": fits, "attracting": attract, "amplitude_errors": errors,
-            "not_finished": failed}
+            "engine_error_bars": engines, "not_finished": failed}
 
 
 def write_rows(path: Path, rows: list[dict]) -> None:
@@ -169,6 +228,7 @@ def write_rows(path: Path, rows: list[dict]) -> None:
 
 def run_study(out_dir: str | Path = "reports/postflutter", *, engines: bool = True,
               jobs: int = 1, t_end: float = T_END) -> dict:
+    from crossval.postflutter.engine_cells import provenance
     from crossval.postflutter.maps import load_average
 
     out = Path(out_dir)
@@ -184,6 +244,7 @@ def run_study(out_dir: str | Path = "reports/postflutter", *, engines: bool = Tr
                         "engine_a0": ENGINE_A0, "t_end": t_end,
                         "window": [t_end / 2, t_end]},
                **summarize(rows),
+               "provenance": provenance(),
                "timing": {"models_s": t_models, "engines_s": walls,
                           "total_s": time.perf_counter() - start,
                           "load_average_start": load0, "load_average_end": load_average()}}

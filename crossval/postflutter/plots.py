@@ -21,11 +21,13 @@ def _fig(size=(6.4, 3.6), nrows=1, ncols=1, **kw):
 
 
 def stability_map(x, y, klass, amp, labels, class_names, title: str, log_y: bool,
-                  boundaries: dict[str, tuple] | None = None, marks=None) -> Figure:
+                  boundaries: dict[str, tuple] | None = None, marks=None,
+                  mark_legend: dict[str, str] | None = None) -> Figure:
     """Two panels: the class of every cell, and the late-window amplitude max(|q1|, |q2|)
     (log colour scale, blank where the run escaped). ``boundaries``: name -> (x, y) curves
-    drawn on both (the linear flutter/divergence boundaries); ``marks``: (x, y, colors)
-    of engine cells, drawn as circles coloured by agreement."""
+    drawn on both (the linear flutter/divergence boundaries); ``marks``: engine name ->
+    (x (k,), y (k,), edge colours (k,)) of that engine's cells, drawn with the engine's marker
+    (``style``) and coloured by agreement; ``mark_legend``: colour -> meaning."""
     fig, axes = _fig((10.0, 4.0), 1, 2)
     a, b = axes[0]
     a.pcolormesh(x, y, klass.T, cmap=ListedColormap(CLASS_COLORS), vmin=-0.5, vmax=3.5,
@@ -40,9 +42,9 @@ def stability_map(x, y, klass, amp, labels, class_names, title: str, log_y: bool
     for ax in (a, b):
         for (name, (bx, by)), ls in zip((boundaries or {}).items(), ("-", "--", "-.", ":")):
             ax.plot(bx, by, color="#000000" if ax is a else "#ffffff", ls=ls, lw=1.2, label=name)
-        if marks is not None:
-            mx, my, mc = marks
-            ax.scatter(mx, my, s=22, facecolors="none", edgecolors=mc, linewidths=1.3)
+        for name, (mx, my, mc) in (marks or {}).items():
+            ax.scatter(mx, my, s=20, marker=style(name)["marker"], facecolors="none",
+                       edgecolors=mc, linewidths=1.1)
         ax.set_xlabel(labels[0])
         ax.set_ylabel(labels[1])
         if log_y:
@@ -52,6 +54,13 @@ def stability_map(x, y, klass, amp, labels, class_names, title: str, log_y: bool
     handles, _ = a.get_legend_handles_labels()
     handles += [Patch(color=c, label=n) for c, n in zip(CLASS_COLORS, class_names)]
     a.legend(handles=handles, fontsize=7, loc="upper left", framealpha=0.9)
+    if marks:
+        from matplotlib.lines import Line2D
+        keys = [Line2D([], [], ls="none", marker=style(n)["marker"], mfc="none", mec="#000000",
+                       label=style(n)["label"]) for n in marks]
+        keys += [Line2D([], [], ls="none", marker="o", mfc="none", mec=c, label=m)
+                 for c, m in (mark_legend or {}).items()]
+        b.legend(handles=keys, fontsize=6, loc="upper left", framealpha=0.8, ncol=2)
     a.set_title(title, fontsize=9)
     b.set_title("late-window amplitude", fontsize=9)
     return fig

@@ -122,24 +122,21 @@ def _maps_part(root: Path, md: list[str], figures: bool = True) -> list[str]:
             x, y, klass, amp = _map_grid(_rows(d / f"{model}.csv"))
             bounds = _linear_boundaries(x, y) if plane == "load-gamma" else {
                 "linear flutter load": (np.array([1.0, 1.0]), np.array([y.min(), y.max()]))}
-            marks = None
-            if cells and model == "exact":
-                pts = [(r["x"], r["y"], "#2ca02c" if r.get("class_agrees") else "#d62728")
-                       for r in cells["rows"] if r["engine"] != "exact"]
-                if pts:
-                    marks = ([p[0] for p in pts], [p[1] for p in pts], [p[2] for p in pts])
+            marks = engine_marks(cells, x, plane == PLANES[0]) if cells and model == "exact" else None
             labels = ((r"F / F_fl", "initial amplitude a0 (rad)") if plane == PLANES[0]
                       else ("f = FL/k", "gamma = mgL/k (a0 = 0.05 rad)"))
             fr = ", ".join(f"{k} {v:.1%}" for k, v in m["fractions"].items())
             parts.append(_img(lambda: plots.stability_map(
                 x, y, klass, amp, labels, list(CLASS_NAMES.values()),
                 f"{model}: {m['n']}x{m['n']} cells of {m['spec']['t_end']:g} s", plane == PLANES[0],
-                bounds, marks),
+                bounds, marks, MARK_LEGEND),
                 f"{model}, {plane}: {fr}. Classes: escaped = a bar beyond |q| = pi or a "
                 f"non-finite state before t_end; post-flutter = bounded with late-window "
                 f"max |q1| > {s['near_ratio']:g} a0; near = bounded within that."
-                + (" Circles: the engine runs at their cells (green: that engine's class "
-                   "agrees with exact; red: it does not)." if marks else ""), figures))
+                + (" Markers: the engine runs at their cells, one marker shape per engine, "
+                   "side by side (green: class and amplitude agree with exact within the "
+                   "engine's error bar; orange: class agrees, amplitude outside the engine's "
+                   "bar; red: class differs)." if marks else ""), figures))
             md.append(f"- {plane}, {model}: {fr}")
         for pair, dis in s.get("disagreement", {}).items():
             parts.append(f"<p><b>Disagreement {html.escape(pair)}</b>: {dis['cells']} cells = "
@@ -153,27 +150,169 @@ def _maps_part(root: Path, md: list[str], figures: bool = True) -> list[str]:
             md.append(f"- {plane}: disagreement {pair}: {dis['cells']} cells = "
                       f"{dis['fraction']:.2%}, area {dis['area']:.4g} ({dis['area_units']})")
         if cells:
-            head = ("<tr><th>engine</th><th>cells</th><th>class agrees</th><th>both bounded"
-                    "</th><th>amplitude within error bar</th><th>median error bar / A</th>"
-                    "<th>steps (fine / coarse)</th></tr>")
-            body = "".join(
-                f"<tr><td>{html.escape(n)}</td><td>{c['cells']}</td><td>{c['class_agrees']}</td>"
-                f"<td>{c['both_bounded']}</td><td>{c['amplitude_within_error_bar']}</td>"
-                f"<td>{_f(c['median_rel_error_bar_q1'], 3)}</td>"
-                f"<td>{html.escape(json.dumps(c['settings']))}</td></tr>"
-                for n, c in cells["comparison"].items())
-            parts.append(f"<p>Engines on {len(cells['cells'])} cells of the {plane} map "
-                         "(half on class boundaries, half inside regions), each against exact "
-                         "at rtol 1e-11, error bar = |A(fine) − A(coarse)|:</p>"
-                         f"<table><thead>{head}</thead><tbody>{body}</tbody></table>")
-            for n, c in cells["comparison"].items():
-                md.append(f"- {plane} engine cells, {n}: class agrees {c['class_agrees']}/"
-                          f"{c['cells']}, amplitude within its error bar "
-                          f"{c['amplitude_within_error_bar']}/{c['both_bounded']}")
+            parts += _engine_cells_part(plane, cells, md)
         if s.get("timings"):
             parts.append("<p class='note'>Map timings: " + html.escape(json.dumps(s["timings"]))
                          + "</p>")
     return parts
+
+
+#: agreement colours of the engine marks on the exact map
+GREEN, ORANGE, RED = "#1a9641", "#f08c00", "#d7191c"
+MARK_LEGEND = {GREEN: "class + amplitude agree", ORANGE: "amplitude outside bar",
+               RED: "class differs"}
+
+
+def mark_color(r: dict) -> str:
+    """Agreement colour of one engine row of engine_cells.json (after ``compare``)."""
+    if not r.get("class_agrees"):
+        return RED
+    return ORANGE if r.get("amp_within_bar") is False else GREEN
+
+
+def engine_marks(cells: dict, x, log_y: bool) -> dict[str, tuple]:
+    """engine -> (x, y, colours) of its cells, each engine shifted sideways by a fraction
+    of a map cell so that the engines at one cell stay visible side by side."""
+    names = [n for n in cells["comparison"]]
+    dx = (float(np.max(x)) - float(np.min(x))) / max(len(x) - 1, 1)
+    out = {}
+    for k, name in enumerate(names):
+        rows = [r for r in cells["rows"] if r["engine"] == name]
+        shift = (k - (len(names) - 1) / 2) * 0.9 * dx
+        out[name] = ([r["x"] + shift for r in rows], [r["y"] for r in rows],
+                     [mark_color(r) for r in rows])
+    return out
+
+
+def _engine_meta(name: str) -> str:
+    """Integrator and order of engine ``name`` as its class declares them."""
+    try:
+        from models.engines import get_engine
+        c = get_engine(name)
+    except (ImportError, KeyError, ValueError):
+        return "–"
+    integ = c.default_integrator
+    order = c.integrators.get(integ) if integ else getattr(c, "order", None)
+    return f"{integ or c.step_kind}, order {_f(order, 2)} ({c.step_kind} step)"
+
+
+def _engine_cells_part(plane: str, cells: dict, md: list[str]) -> list[str]:
+    """Per engine: class and amplitude agreement with exact on the map cells, the numerical
+    dissipation indicator, and every cell where an engine disagrees."""
+    exact = {(r["i"], r["j"]): r for r in cells["rows"] if r["engine"] == "exact"}
+    head = ("<tr><th>engine</th><th>integrator</th><th>steps (fine / coarse)</th><th>cells</th>"
+            "<th>class agrees</th><th>both bounded</th><th>amplitude within the engine's bar"
+            "</th><th>within engine + exact bar</th><th>median bar / A</th><th>median "
+            "lower band edge, engine / exact</th></tr>")
+    body, notes = [], []
+    for n, c in cells["comparison"].items():
+        rows = [r for r in cells["rows"] if r["engine"] == n]
+        lows = [r["low_q1"] / exact[(r["i"], r["j"])]["low_q1"] for r in rows
+                if r.get("low_q1") and exact[(r["i"], r["j"])].get("low_q1")]
+        low = float(np.median(lows)) if lows else None
+        body.append(
+            f"<tr><td>{html.escape(n)}</td><td>{html.escape(_engine_meta(n))}</td>"
+            f"<td>{html.escape(json.dumps(c['settings']))}</td><td>{c['cells']}</td>"
+            f"<td>{c['class_agrees']}</td><td>{c['both_bounded']}</td>"
+            f"<td>{c['amplitude_within_error_bar']}</td>"
+            f"<td>{c.get('amplitude_within_combined_bar', '–')}</td>"
+            f"<td>{_f(c['median_rel_error_bar_q1'], 3)}</td><td>{_f(low, 3)}</td></tr>")
+        md.append(f"- {plane} engine cells, {n}: class agrees {c['class_agrees']}/{c['cells']}, "
+                  f"amplitude within its error bar {c['amplitude_within_error_bar']}/"
+                  f"{c['both_bounded']} (with exact's bar: "
+                  f"{c.get('amplitude_within_combined_bar', '–')}), median lower band edge "
+                  f"engine/exact {_f(low, 3)}")
+        for r in rows:
+            if r.get("class_agrees") and r.get("amp_within_bar") is not False:
+                continue
+            e = exact[(r["i"], r["j"])]
+            what = ("class " + html.escape(CLASS_NAMES.get(r["class"], str(r["class"]))) +
+                    " vs exact's " + html.escape(CLASS_NAMES.get(e["class"], str(e["class"])))
+                    if not r.get("class_agrees") else "amplitude outside the bar")
+            notes.append(
+                f"<tr><td>{html.escape(n)}</td><td>{_f(r['x'])}</td><td>{_f(r['y'])}</td>"
+                f"<td>{what}</td><td>{_f(r.get('amp_q1'))}</td><td>{_f(e.get('amp_q1'))}</td>"
+                f"<td>{_f(r.get('amp_err_q1'), 2)}</td><td>{_f(r.get('err_bar_q1'), 2)}</td>"
+                f"<td>{_f(r.get('exact_bar_q1'), 2)}</td><td>{_f(r.get('t_fail'))}</td>"
+                f"<td>{_f(e.get('t_fail'))}</td></tr>")
+    ex = cells.get("exact", {})
+    parts = [f"<p>Engines on {len(cells['cells'])} cells of the {plane} map (half on class "
+             "boundaries, half inside regions), each against exact (DOP853 at rtol "
+             f"{_f(ex.get('rtol', 1e-11), 2)}, sampled on the engine's own output grid); the "
+             "engine's error bar is |A(fine) − A(coarse)| of max |q1|, |q2| over the late window, "
+             f"exact's own bar |A(rtol {_f(ex.get('rtol', 1e-11), 2)}) − A(rtol "
+             f"{_f(ex.get('bar_rtol'), 2)})| (large only where the motion is chaotic). The lower "
+             "band edge (lowest half-period peak of q1 over the window) is the dissipation "
+             "indicator: a volume-preserving integrator keeps exact's (ratio ~1); numerical "
+             "damping lifts it towards the top of the band. "
+             f"Run at commit {html.escape(str(cells.get('provenance', {}).get('git_commit')))}.</p>",
+             f"<table><thead>{head}</thead><tbody>{''.join(body)}</tbody></table>"]
+    if notes:
+        parts.append("<p>Every cell where an engine disagrees with exact:</p><table><thead><tr>"
+                     "<th>engine</th><th>x</th><th>y</th><th>what</th><th>A_q1 engine</th>"
+                     "<th>A_q1 exact</th><th>|difference|</th><th>engine bar</th><th>exact bar"
+                     "</th><th>engine t_fail</th><th>exact t_fail</th></tr></thead><tbody>"
+                     + "".join(notes) + "</tbody></table>")
+    else:
+        parts.append("<p>No engine disagrees with exact on any cell.</p>")
+    return parts
+
+
+def _engines_vs_exact(s: dict, rows: list[dict], md: list[str]) -> list[str]:
+    """The study's engines against exact at every load, g on and off (study.json, runs.csv)."""
+    eb = s.get("engine_error_bars") or {}
+    if not eb:
+        return []
+    head = ("<tr><th>engine</th><th>steps (fine / coarse)</th><th>runs</th><th>compared</th>"
+            "<th>within the engine's bar</th><th>within engine + exact bar</th><th>median "
+            "bar / A</th><th>max bar / A</th><th>median |error| / A</th><th>max |error| / A"
+            "</th></tr>")
+    body = "".join(
+        f"<tr><td>{html.escape(n)}</td><td>{html.escape(json.dumps(c['settings']))}</td>"
+        f"<td>{c['runs']}</td><td>{c['compared']}</td><td>{c['within_bar']}</td>"
+        f"<td>{c.get('within_combined_bar', '–')}</td>"
+        f"<td>{_f(c['rel_error_bar_q1']['median'], 2)}</td>"
+        f"<td>{_f(c['rel_error_bar_q1']['max'], 2)}</td>"
+        f"<td>{_f(c['rel_error_q1']['median'], 2)}</td><td>{_f(c['rel_error_q1']['max'], 2)}</td></tr>"
+        for n, c in eb.items())
+    for n, c in eb.items():
+        md.append(f"- engine {n} vs exact over loads and g: compared {c['compared']} of "
+                  f"{c['runs']} runs (the others did not finish), within its bar "
+                  f"{c['within_bar']}, within its bar + exact's "
+                  f"{c.get('within_combined_bar', '–')}, median |error|/A "
+                  f"{_f(c['rel_error_q1']['median'], 2)}")
+    eng = [r for r in rows if r["kind"] == "engine"]
+    names = list(dict.fromkeys(r["simulator"] for r in eng))
+    cases = sorted({(float(r["g"]), float(r["load_ratio"])) for r in eng}, key=lambda c: (-c[0], c[1]))
+    grid = []
+    for g, ratio in cases:
+        sel = {r["simulator"]: r for r in eng if float(r["g"]) == g and float(r["load_ratio"]) == ratio}
+        ref = next((r for r in sel.values() if _num(r.get("exact_amp_q1"))), None)
+        cells = []
+        for n in names:
+            r = sel.get(n)
+            if r is None or r["status"] != "ok":
+                cells.append(f"<td>{html.escape(r['status'] if r else '–')} at t = "
+                             f"{_f(r['t_fail'] if r else None)} s</td>")
+                continue
+            ea, bar = _num(r.get("exact_amp_q1")), _num(r.get("err_bar_q1"))
+            err = (float(r["amp_q1"]) - ea) / ea if ea else None
+            cells.append(f"<td>{_f(err, 2)} ± {_f(bar / ea if bar is not None and ea else None, 2)}"
+                         "</td>")
+        grid.append(f"<tr><td>{g:g}</td><td>{ratio:g}</td><td>{_f(_num(ref and ref['exact_amp_q1']), 6)}"
+                    f"</td><td>{_f(_num(ref and ref.get('exact_err_bar_q1')), 2)}</td>"
+                    + "".join(cells) + "</tr>")
+    return ["<p>Every engine at every load ratio, self-weight on and off, a0 = 1e-2 rad, 200 s, "
+            "against exact on the engine's own output grid (amplitude of q1; the verdict "
+            "'within' uses q1 and q2):</p>"
+            f"<table><thead>{head}</thead><tbody>{body}</tbody></table>",
+            "<p>Relative error of each engine's late-window max |q1| against exact, ± its error "
+            "bar / A. exact's own bar (rtol 1e-11 vs 1e-9) is ~1e-8 rad where the motion lies on "
+            "a torus and jumps to ~1e-3 rad where it is chaotic: there one run's window maximum "
+            "is one sample of a spread, and only agreement within both bars is expected.</p>"
+            "<table><thead><tr><th>g (m/s²)</th><th>F/F_fl</th><th>A_q1 exact (rad)</th><th>exact's"
+            " bar (rad)</th>" + "".join(f"<th>{html.escape(n)}</th>" for n in names)
+            + f"</tr></thead><tbody>{''.join(grid)}</tbody></table>"]
 
 
 def _study_part(root: Path, md: list[str], figures: bool = True) -> list[str]:
@@ -207,6 +346,7 @@ def _study_part(root: Path, md: list[str], figures: bool = True) -> list[str]:
                 "Amplitude of q1 over [100, 200] s against dF = F/F_fl − 1; dotted: slope 1/2, "
                 "the prediction of the reversible 1:1 resonance normal form as dF → 0. The "
                 "linear model leaves |q| ≤ π in every case (not shown).", figures))
+    parts += _engines_vs_exact(s, rows, md)
     fits = s.get("exponents", {})
     if fits:
         body = "".join(f"<tr><td>{html.escape(k)}</td><td>{_f(v['slope'])}</td>"

@@ -1,0 +1,124 @@
+"""The 'Beyond flutter' section shows what was run: every model and engine on the
+amplitude-vs-load curves, every engine's agreement on the map cells, every disagreement;
+and the engine-vs-exact comparison samples both sides alike."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from matplotlib.figure import Figure
+
+from crossval.postflutter import engine_cells as ec
+from crossval.postflutter import plots, section
+from crossval.postflutter.maps import NEAR, POST
+from models.column import DEFAULT_COLUMN
+from models.engines import ENGINES
+from reference.models import MODELS
+
+REPORTS = Path(__file__).resolve().parents[1] / "reports"
+
+
+@pytest.fixture
+def captured(monkeypatch):
+    """The data handed to the plotting functions (no figure is drawn)."""
+    seen = {"curves": [], "marks": []}
+
+    def curves(c, title, *a, **k):
+        seen["curves"].append((title, c))
+        return Figure()
+
+    def smap(*a, **k):
+        seen["marks"].append(a[8] if len(a) > 8 else k.get("marks"))
+        return Figure()
+
+    monkeypatch.setattr(plots, "amplitude_vs_load", curves)
+    monkeypatch.setattr(plots, "stability_map", smap)
+    monkeypatch.setattr(plots, "portraits", lambda *a, **k: Figure())
+    return seen
+
+
+def test_amplitude_curves_show_every_model_and_engine_with_and_without_self_weight(captured):
+    section.render(REPORTS)
+    assert len(captured["curves"]) == 2                                    # g on, g off
+    for title, curves in captured["curves"]:
+        # the linear model leaves |q| <= pi in every run (reported, not drawn)
+        assert set(curves) == (set(MODELS) - {"linear"}) | set(ENGINES), title
+        for name in ENGINES:
+            dF, A, err = curves[name]
+            assert len(dF) >= 3 and err is not None, (title, name)       # with error bars
+
+
+def test_engine_table_and_cells_name_every_engine(captured):
+    html, md = section.render(REPORTS, figures=True)
+    for name in ENGINES:
+        assert f"engine {name} vs exact over loads and g" in md, name
+    for plane in ("load-amplitude", "load-gamma"):
+        if (REPORTS / "maps" / plane / "engine_cells.json").is_file():
+            for name in ENGINES:
+                assert f"{plane} engine cells, {name}:" in md, (plane, name)
+
+
+def _cells_doc():
+    rows = [{"engine": "exact", "i": 0, "j": 0, "x": 1.0, "y": 0.1, "class": POST,
+             "amp_q1": 0.2, "amp_q2": 1.0, "low_q1": 0.01, "t_fail": None,
+             "amp_by_grid": {"0.001": [0.2, 1.0]}, "bar_by_grid": {"0.001": [1e-3, 1e-3]}},
+            {"engine": "exact", "i": 1, "j": 0, "x": 2.0, "y": 0.1, "class": NEAR,
+             "amp_q1": 0.02, "amp_q2": 0.1, "low_q1": 0.01, "t_fail": None,
+             "amp_by_grid": {"0.001": [0.02, 0.1]}, "bar_by_grid": {"0.001": [0.0, 0.0]}}]
+    for name in ("e1", "e2"):
+        rows += [{"engine": name, "i": 0, "j": 0, "x": 1.0, "y": 0.1, "class": POST,
+                  "amp_q1": 0.2015, "amp_q2": 1.0, "err_bar_q1": 1e-3, "err_bar_q2": 1e-3,
+                  "low_q1": 0.05, "dt_out": 0.001, "t_fail": None},
+                 {"engine": name, "i": 1, "j": 0, "x": 2.0, "y": 0.1,
+                  "class": POST if name == "e2" else NEAR, "amp_q1": 0.02, "amp_q2": 0.1,
+                  "err_bar_q1": 1e-4, "err_bar_q2": 1e-4, "low_q1": 0.01, "dt_out": 0.001,
+                  "t_fail": None}]
+    return {"cells": [[0, 0], [1, 0]], "rows": rows, "comparison": ec.compare(rows),
+            "exact": {"rtol": 1e-11, "bar_rtol": 1e-9}, "provenance": {"git_commit": "abc"}}
+
+
+def test_compare_uses_exact_on_the_engine_grid_and_counts_exact_s_own_bar():
+    c = _cells_doc()["comparison"]
+    # |0.2015 - 0.2| = 1.5e-3 > the engine's bar 1e-3, < 1e-3 + exact's 1e-3
+    assert c["e1"]["amplitude_within_error_bar"] == 1          # only the near cell
+    assert c["e1"]["amplitude_within_combined_bar"] == 2
+    assert (c["e1"]["class_agrees"], c["e2"]["class_agrees"]) == (2, 1)
+
+
+def test_cells_part_lists_every_disagreement(tmp_path, captured):
+    d = tmp_path / "maps" / "load-gamma"
+    d.mkdir(parents=True)
+    (d / "map.json").write_text(json.dumps({"maps": {}, "near_ratio": 3.0}))
+    (d / "engine_cells.json").write_text(json.dumps(_cells_doc()))
+    html, md = section.render(tmp_path, figures=False)
+    assert "load-gamma engine cells, e1: class agrees 2/2" in md
+    assert "load-gamma engine cells, e2: class agrees 1/2" in md
+    table = html[html.index("Every cell where an engine disagrees"):]
+    # e1, e2 at cell 0 (amplitude outside the bar), e2 at cell 1 (class)
+    assert table.count("<tr><td>e1") == 1 and table.count("<tr><td>e2") == 2
+    assert "class bounded post-flutter motion vs exact's bounded near the equilibrium" in table
+    # the dissipation indicator: median of 0.05/0.01 and 0.01/0.01
+    assert "<td>3</td>" in html
+
+
+def test_engine_marks_colour_by_agreement_and_sit_side_by_side():
+    doc = _cells_doc()
+    ec.compare(doc["rows"])
+    marks = section.engine_marks(doc, np.linspace(0.0, 6.0, 7), False)
+    (x1, _, c1), (x2, _, c2) = marks["e1"], marks["e2"]
+    assert c1 == [section.ORANGE, section.GREEN] and c2 == [section.ORANGE, section.RED]
+    assert x1[0] < 1.0 < x2[0] and x2[0] - x1[0] < 1.0          # within one cell width
+
+
+def test_subsampled_exact_is_the_run_on_the_coarser_grid():
+    from crossval.postflutter.runs import run_long_batch
+    p = DEFAULT_COLUMN
+    fine = run_long_batch("exact", p, [0.05, 0.05, 0, 0], 10.0, dt=ec.EXACT_DT)[0]
+    coarse = run_long_batch("exact", p, [0.05, 0.05, 0, 0], 10.0, dt=0.01)[0]
+    sub = ec.subsample(fine, 0.01)
+    assert np.allclose(sub.t, coarse.t, rtol=0, atol=1e-12)
+    # same steps, dense output at the same times: equal to round-off
+    assert np.max(np.abs(sub.q - coarse.q)) < 1e-12
+    with pytest.raises(ValueError, match="multiple"):
+        ec.subsample(fine, 0.0015)

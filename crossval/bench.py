@@ -38,7 +38,10 @@ and where the default suite's wall time goes -- measured in one run, never typed
 4. **Dask**: a ``distributed.LocalCluster`` of 2 single-thread worker processes on
    127.0.0.1 runs the 10^4-member summary sweep through ``crossval.distributed`` (chunks of
    members as tasks); compared with the local all-thread run of the same sweep, and its
-   result checked bit for bit against it.
+   result checked bit for bit against it. Cluster start and warm-up (imports, code
+   identity, compile in every process) are timed apart; local and Dask runs then alternate
+   3 times and the fastest of each is compared; the Dask task stream says where its time
+   went (workers' busy share, first task, idle tail).
 5. **Engines** (every registered engine, then its other integrators): wall-clock cost per simulated second at
    each engine's default settings on one subcritical case, and its max angle error
    against ``exact``; "unavailable: <reason>" when an engine cannot run.
@@ -630,12 +633,22 @@ def format_benchmark(res: dict) -> str:
     if not d["available"]:
         lines.append(f"  {d['reason']}")
     else:
-        lines += [f"  {d['members']} members, summaries, chunks of {d['chunk']} members as tasks",
-                  f"  local all-core  {d['local_wall_s']:>8.2f} s {d['local_traj_per_s']:>9.0f} traj/s",
+        walls = lambda k: ", ".join(f"{w:.2f}" for w in d[k])  # noqa: E731
+        ts = d.get("task_stream") or {}
+        lines += [f"  {d['members']} members, summaries, chunks of {d['chunk']} members as tasks;"
+                  f" local and dask alternate {d['repeats']} times, the fastest of each shown",
+                  f"  local all-core  {d['local_wall_s']:>8.2f} s {d['local_traj_per_s']:>9.0f} traj/s"
+                  f"   ({d['local_threads']} threads; all runs {walls('local_walls_s')} s)",
                   f"  dask            {d['dask_wall_s']:>8.2f} s {d['dask_traj_per_s']:>9.0f} traj/s"
-                  f"   (cluster start {d['startup_s']:.1f} s and worker warm-up {d['warmup_s']:.1f} s"
-                  " excluded)",
-                  f"  same bits as the local run: {d['identical']}",
+                  f"   (all runs {walls('dask_walls_s')} s)",
+                  f"  excluded: cluster start {d['startup_s']:.1f} s, warm-up {d['warmup_s']:.1f} s "
+                  "(imports, code identity, kernel compile in every process)"]
+        if ts:
+            lines.append(f"  fastest dask run: {ts['tasks']} tasks on {ts['workers']} workers, "
+                         f"busy {ts['busy_share']:.0%} of wall x workers; task median "
+                         f"{ts['median_task_s']:.3f} s, first {ts['first_task_s']:.3f} s; idle tail "
+                         f"{ts['tail_s']:.3f} s; gaps between tasks {ts['gaps_s']:.3f} s")
+        lines += [f"  same bits as the local run (every repetition): {d['identical']}",
                   f"  target dask within {d['target_share']:.0%} of local all-core: "
                   f"{_verdict(d['met'], d['applies'], f'{N_DASK} members')} "
                   f"(dask / local = {d['ratio']:.2f})"]

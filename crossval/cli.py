@@ -152,19 +152,36 @@ def cmd_stability(args) -> int:
     return EXIT_OK
 
 
-def _scheduler_executor(address):
-    """``--scheduler tcp://HOST:PORT`` -> the Dask executor (None: the local default); a
-    scheduler that does not answer is bad input, reported before anything runs."""
+def add_scheduler_argument(parser, what: str) -> None:
+    """The ``--scheduler tcp://HOST:PORT`` option of a sweep command (``what`` becomes tasks)."""
+    parser.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                        help=f"run the {what} on this Dask scheduler's workers (results and "
+                        "cache stay here); default: this machine")
+
+
+def _on_scheduler(address, make):
+    """``make(crossval.distributed, address)``, or None without ``--scheduler``; a missing
+    ``distributed`` or a scheduler that does not answer is bad input, reported before
+    anything runs."""
     if address is None:
         return None
+    from crossval import distributed
     try:
-        from crossval.distributed import dask_executor
+        return make(distributed, address)
     except ImportError as exc:
         raise UsageError(f"--scheduler {address}: needs dask[distributed] ({exc})") from None
-    try:
-        return dask_executor(address)
     except ParameterError as exc:
         raise UsageError(f"--scheduler {address}: {exc.allowed}") from None
+
+
+def scheduler_client(address):
+    """``--scheduler tcp://HOST:PORT`` -> a connected ``distributed.Client`` (None: local)."""
+    return _on_scheduler(address, lambda d, a: d.connect(a))
+
+
+def _scheduler_executor(address):
+    """``--scheduler`` -> the Dask executor of a suite (None: the local joblib default)."""
+    return _on_scheduler(address, lambda d, a: d.dask_executor(a))
 
 
 def cmd_run(args) -> int:
@@ -191,6 +208,9 @@ def cmd_run(args) -> int:
                             executor=executor, replace=args.replace)
     except FolderError as exc:  # another suite's folder, in use, or not a results folder
         raise UsageError(str(exc)) from None
+    finally:
+        if executor is not None:
+            executor.client.close()
     print(format_summary(outcome))
     if args.report:
         try:
@@ -311,9 +331,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="a suite file (.toml) or a shipped suite name (default: default)")
     s.add_argument("--out", metavar="DIR", help="results directory (default: reports/<suite name>)")
     s.add_argument("--jobs", type=int, metavar="N", help="worker processes (default: the cores)")
-    s.add_argument("--scheduler", metavar="tcp://HOST:PORT",
-                   help="run the cases on this Dask scheduler's workers (results and cache stay "
-                   "here); default: local joblib processes")
+    add_scheduler_argument(s, "cases and studies")
     s.add_argument("--force", action="store_true", help="ignore the cache, rerun every case")
     s.add_argument("--replace", action="store_true", help="run into a results folder that "
                    "belongs to another suite, removing that suite's results first")

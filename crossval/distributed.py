@@ -48,6 +48,12 @@ from models.column import ParameterError
 CHUNK_MEMBERS = 500
 
 
+#: numba threads of one batch task unless ``workers=`` says otherwise: one per Dask thread
+#: -- a worker runs as many tasks at once as it has threads, so more kernel threads per task
+#: would oversubscribe its cores (``dask worker --nthreads`` is the parallelism knob)
+TASK_THREADS = 1
+
+
 class TaskAccountingError(RuntimeError):
     """A task came back twice, or not at all: the run is not trusted."""
 
@@ -67,13 +73,12 @@ def code_identity() -> tuple[str, str]:
     return code_fingerprint(), hashlib.sha256(versions.encode()).hexdigest()
 
 
-def _check_identity(identity, where: str) -> None:
-    mine = code_identity()
-    if tuple(identity) != mine:
-        what = "code fingerprint" if identity[0] != mine[0] else "package versions"
+def _check_identity(identity, mine, where: str) -> None:
+    if identity != mine:
         raise CodeMismatchError(
-            f"{where}: the worker's {what} differs from the client's ({identity} vs {mine}); "
-            "install the same checkout and packages on every worker")
+            f"{where}: the worker's code fingerprint or package versions differ from the "
+            f"client's ({identity} vs {mine}); install the same checkout and packages on "
+            "every worker")
 
 
 def connect(address):
@@ -93,20 +98,27 @@ def connect(address):
                              "start one with `dask scheduler`") from None
 
 
-def _workers_info(client) -> dict:
+def describe(address) -> dict:
+    """The cluster for provenance (never part of a result or a cache key): backend, the
+    scheduler address, and the workers and threads it has now."""
+    client = connect(address)
     info = client.scheduler_info(n_workers=-1)["workers"]
-    return {"workers": len(info), "threads": int(sum(w["nthreads"] for w in info.values()))}
+    where = address if isinstance(address, str) else client.scheduler.address
+    return {"backend": "dask", "scheduler": str(where), "workers": len(info),
+            "threads": int(sum(w["nthreads"] for w in info.values()))}
 
 
-def _run_remote(fn, item):
-    """What a worker runs: the task and the identity of the code that ran it."""
-    return code_identity(), fn(item)
+def _run_remote(fn, item, identity):
+    """What a worker runs: the task and the identity of the code that ran it (``identity()``,
+    computed once per process: it is cached)."""
+    return identity(), fn(item)
 
 
-def _gather(client, fn, items, keys) -> Iterator[tuple[int, object]]:
+def _gather(client, fn, items, keys, identity=code_identity) -> Iterator[tuple[int, object]]:
     """Submit ``fn(item)`` per item; yield (index, result) as they finish, each exactly once."""
     from distributed import as_completed
-    futures = {client.submit(_run_remote, fn, item, key=key, pure=False): i
+    mine = identity()
+    futures = {client.submit(_run_remote, fn, item, identity, key=key, pure=False): i
                for i, (item, key) in enumerate(zip(items, keys))}
     seen: set[int] = set()
     try:
@@ -114,8 +126,8 @@ def _gather(client, fn, items, keys) -> Iterator[tuple[int, object]]:
             i = futures[fut]
             if i in seen:
                 raise TaskAccountingError(f"task {keys[i]!r} came back twice")
-            identity, result = fut.result()
-            _check_identity(identity, f"task {keys[i]!r}")
+            got, result = fut.result()
+            _check_identity(got, mine, f"task {keys[i]!r}")
             seen.add(i)
             fut.release()
             yield i, result
@@ -126,6 +138,23 @@ def _gather(client, fn, items, keys) -> Iterator[tuple[int, object]]:
     missing = [keys[i] for i in range(len(items)) if i not in seen]
     if missing:
         raise TaskAccountingError(f"{len(missing)} task(s) never came back: {missing[:5]}")
+
+
+def run_tasks(address, fn, items, *, name: str = "task",
+              identity=code_identity) -> Iterator[tuple[int, object]]:
+    """``fn(item)`` for every item, one Dask task each: (index, result) pairs as they finish,
+    each index exactly once (``TaskAccountingError`` otherwise).
+
+    ``fn`` and the items must pickle (a module-level function). ``identity``: a cached
+    function of no argument naming the code that computes ``fn``'s results (default the
+    suite cases' ``code_identity``; a study with its own cache key passes its own); a
+    worker whose identity differs from the client's raises ``CodeMismatchError``.
+    """
+    client = connect(address)
+    run_id = f"{time.time_ns():x}"
+    items = list(items)
+    return _gather(client, fn, items, [f"crossval-{name}-{i}-{run_id}" for i in range(len(items))],
+                   identity)
 
 
 # -- suites ---------------------------------------------------------------------------------
@@ -144,14 +173,12 @@ class DaskExecutor:
     def __init__(self, address):
         self.client = connect(address)
         self.address = address if isinstance(address, str) else self.client.scheduler.address
-        self.provenance = {"backend": "dask", "scheduler": str(self.address),
-                           **_workers_info(self.client)}
+        self.provenance = {**describe(self.client), "scheduler": str(self.address)}
 
     def __call__(self, tasks: list, jobs: int = 0) -> Iterator[tuple]:
         from crossval.executor import execute_task
         tasks = list(tasks)
-        self.provenance = {"backend": "dask", "scheduler": str(self.address),
-                           **_workers_info(self.client)}
+        self.provenance = {**describe(self.client), "scheduler": str(self.address)}
         run_id = f"{time.time_ns():x}"
         keys = [_task_key(t, run_id) for t in tasks]
         return (result for _, result in _gather(self.client, execute_task, tasks, keys))
@@ -188,6 +215,7 @@ def _chunk_items(models, params, states, t_eval, chunk, kw):
                                  specialize_pays)
     models_l, params_l, Y0 = batch_members(models, params, states)
     n = len(models_l)
+    kw = {"workers": TASK_THREADS, **kw}
     if kw.get("specialize") is None:   # decided on the whole sweep, not on one chunk
         kw = {**kw, "specialize": specialize_pays(n, float(np.asarray(t_eval)[-1]))}
     tol = {k: member_tolerances(k, kw.get(k, d), n) for k, d in (("rtol", DEFAULT_RTOL),
@@ -206,8 +234,8 @@ def batch_summary_on(address, models, params, states, t_eval, *, chunk: int = CH
     """``integrate_batch_summary`` on a Dask cluster: chunks of ``chunk`` members as tasks.
 
     ``kw``: the keyword arguments of ``integrate_batch_summary`` (window, rtol, atol,
-    max_angle, backend, workers -- threads per task, default all the worker process may
-    use --, specialize). Returns one ``BatchSummary`` in member order whose arrays are the
+    max_angle, backend, workers -- numba threads per task, default ``TASK_THREADS`` --,
+    specialize). Returns one ``BatchSummary`` in member order whose arrays are the
     same bits as the local call's.
     """
     from reference.batch import BatchSummary
@@ -235,12 +263,9 @@ def batch_on(address, models, params, states, t_eval, *, chunk: int = CHUNK_MEMB
 def _run_chunks(address, task, prefix, models, params, states, t_eval, chunk, kw):
     """The chunks as tasks on the cluster: (chunk results in member order, the settings of the
     whole batch, start time)."""
-    client = connect(address)
     start = time.perf_counter()
     items, n, tol = _chunk_items(models, params, states, t_eval, chunk, kw)
-    run_id = f"{time.time_ns():x}"
-    parts = dict(_gather(client, task, items,
-                         [f"crossval-{prefix}-{i}-{run_id}" for i in range(len(items))]))
+    parts = dict(run_tasks(address, task, items, name=prefix))
     ordered = [parts[i] for i in range(len(items))]
     settings = {**ordered[0].settings, "batch_size": n, "dask_chunk": int(chunk),
                 "rtol": _tol_setting(tol["rtol"]), "atol": _tol_setting(tol["atol"]),
@@ -255,37 +280,75 @@ def _joined(ordered) -> dict:
             for f in ("status", "message", "models")}
 
 
-def warm_up(client, models=("exact",), specialize: bool | None = None) -> float:
-    """Compile the batch kernel in every worker process now (a few seconds each), so that a
-    timed run measures integration, not compiling; returns the wall time it took."""
-    def warm():
-        import numpy as np
+def _warm_process(models, specialize) -> bool:
+    """What a process pays once: the code identity (it imports every engine to read their
+    package versions, ~1-2 s) and the batch kernel's compile (a few seconds)."""
+    from models.column import ColumnParams
+    from reference.batch import integrate_batch
+    code_identity()
+    for m in models:
+        integrate_batch(m, ColumnParams(), (0.1, 0.1, 0.0, 0.0), np.array([0.0, 0.01]),
+                        specialize=specialize)
+    return True
 
-        from models.column import ColumnParams
-        from reference.batch import integrate_batch
-        for m in models:
-            integrate_batch(m, ColumnParams(), (0.1, 0.1, 0.0, 0.0), np.array([0.0, 0.01]),
-                            specialize=specialize)
-        return True
+
+def warm_up(client, models=("exact",), specialize: bool | None = None) -> float:
+    """Pay every process's one-time costs now -- in the client and in each worker --
+    so that a timed run measures integration, not imports and compiling; returns the wall
+    time it took. Without it the first task of each worker pays them."""
     start = time.perf_counter()
-    client.run(warm)
+    code_identity()
+    client.run(_warm_process, tuple(models), specialize)
     return time.perf_counter() - start
 
 
-def benchmark_sweep(n: int, workload, t_eval, rtol: float, atol: float) -> dict:
+#: timed repetitions of each side in ``benchmark_sweep``, alternating local and Dask so that
+#: both see the same load drift; the minimum of each is compared
+BENCH_REPEATS = 3
+
+
+def _task_stream_summary(records, wall: float) -> dict:
+    """Where a Dask run's wall time went, from ``distributed.get_task_stream`` records:
+    compute time in the workers, the share of (wall x workers) they spent computing, the
+    first task's and the median task's compute time, the idle tail (last worker done first
+    until the end of the run) and the gaps between a worker's tasks."""
+    per_worker: dict = {}
+    for r in records:
+        for s in r["startstops"]:
+            if s["action"] == "compute":
+                per_worker.setdefault(r["worker"], []).append((s["start"], s["stop"]))
+    if not per_worker:
+        return {}
+    spans = [sorted(v) for v in per_worker.values()]
+    durations = np.array([b - a for v in spans for a, b in v])
+    first = min(v[0][0] for v in spans)
+    ends = [v[-1][1] for v in spans]
+    gaps = sum(v[i + 1][0] - v[i][1] for v in spans for i in range(len(v) - 1))
+    return {"tasks": int(durations.size), "workers": len(spans),
+            "compute_s": float(durations.sum()),
+            "busy_share": float(durations.sum() / (wall * len(spans))),
+            "first_task_s": float(max(v[0][1] - v[0][0] for v in spans)),
+            "median_task_s": float(np.median(durations)),
+            "tail_s": float(max(ends) - min(ends)), "gaps_s": float(gaps)}
+
+
+def benchmark_sweep(n: int, workload, t_eval, rtol: float, atol: float,
+                    repeats: int = BENCH_REPEATS) -> dict:
     """The benchmark's Dask row: a LocalCluster of 2 single-thread worker processes on
-    127.0.0.1 against the local all-thread run of the same n-member summary sweep."""
+    127.0.0.1 against the local all-thread run of the same n-member summary sweep.
+
+    The cluster start and the warm-up (``warm_up``: imports, code identity, kernel compile
+    in every process) are timed apart; then local and Dask runs alternate ``repeats`` times
+    and the fastest of each is compared (a shared machine's load drifts during a run)."""
     import logging
 
-    from distributed import LocalCluster
+    from distributed import LocalCluster, get_task_stream
 
     from reference.batch import available_workers, integrate_batch_summary
     params, states = workload(n)
     kw = dict(rtol=rtol, atol=atol, specialize=True)
     integrate_batch_summary("exact", params[:2], states[:2], t_eval, **kw)
-    t0 = time.perf_counter()
-    local = integrate_batch_summary("exact", params, states, t_eval, **kw)
-    local_wall = time.perf_counter() - t0
+    local_walls, dask_walls, streams, identical = [], [], [], True
     t0 = time.perf_counter()
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
                       dashboard_address=None, silence_logs=logging.CRITICAL) as cluster, \
@@ -293,15 +356,25 @@ def benchmark_sweep(n: int, workload, t_eval, rtol: float, atol: float) -> dict:
         startup = time.perf_counter() - t0
         warm = warm_up(client, specialize=True)
         chunk = max(1, min(CHUNK_MEMBERS, n // 8))
-        t0 = time.perf_counter()
-        remote = batch_summary_on(client, "exact", params, states, t_eval, chunk=chunk,
-                                  workers=1, **kw)
-        dask_wall = time.perf_counter() - t0
-    identical = all(np.array_equal(getattr(local, f), getattr(remote, f), equal_nan=True)
-                    for f in ("max_abs", "y_last", "t_last", "n_samples", "t_fail", "nfev",
-                              "n_steps")) and local.status == remote.status
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            local = integrate_batch_summary("exact", params, states, t_eval, **kw)
+            local_walls.append(time.perf_counter() - t0)
+            with get_task_stream(client) as ts:
+                t0 = time.perf_counter()
+                remote = batch_summary_on(client, "exact", params, states, t_eval, chunk=chunk,
+                                          workers=1, **kw)
+                dask_walls.append(time.perf_counter() - t0)
+            streams.append(_task_stream_summary(ts.data, dask_walls[-1]))
+            identical &= all(np.array_equal(getattr(local, f), getattr(remote, f),
+                                            equal_nan=True)
+                             for f in ("max_abs", "y_last", "t_last", "n_samples", "t_fail",
+                                       "nfev", "n_steps")) and local.status == remote.status
+    local_wall, dask_wall = min(local_walls), min(dask_walls)
     return {"available": True, "members": n, "chunk": chunk, "local_threads": available_workers(),
+            "repeats": repeats, "local_walls_s": local_walls, "dask_walls_s": dask_walls,
             "local_wall_s": local_wall, "local_traj_per_s": n / local_wall,
             "dask_wall_s": dask_wall, "dask_traj_per_s": n / dask_wall,
             "startup_s": startup, "warmup_s": warm, "identical": bool(identical),
+            "task_stream": streams[int(np.argmin(dask_walls))],
             "ratio": local_wall / dask_wall}

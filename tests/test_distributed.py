@@ -185,3 +185,90 @@ def test_smoke_suite_on_the_cluster_is_the_local_run(local_cluster, tmp_path):
     again = run_suite(suite, tmp_path / "dask", executor=executor, progress=False)
     assert again.cached == {c.name for c in suite.cases} | {f"[{k}]" for k in again.studies}
     assert transitions() == before, "a cached run sent tasks to the cluster"
+
+
+# -- maps (crossval map --scheduler) ----------------------------------------------------------
+def _scheduler_transitions(client):
+    """The scheduler's task transition counter once the released tasks of earlier runs are
+    forgotten (their last transitions arrive after the results)."""
+    deadline = time.monotonic() + 30.0
+    while client.run_on_scheduler(lambda dask_scheduler: len(dask_scheduler.tasks)) and \
+            time.monotonic() < deadline:
+        time.sleep(0.05)
+    return client.run_on_scheduler(lambda dask_scheduler: dask_scheduler.transition_counter)
+
+
+def test_map_chunks_on_the_cluster_are_the_local_map(local_cluster, tmp_path):
+    """A map whose chunks of cells run as Dask tasks: the same cell records (cells.json byte
+    for byte), classes, amplitudes and table rows as the local map; the cache stays with the
+    client (a rerun on the cluster finds every cell and sends no task)."""
+    from crossval.postflutter.maps import MapSpec, run_map
+
+    # 7 x 7 cells of 20 s on the load-gamma plane (bounded, post-flutter and escaped cells),
+    # chunks of 8 cells: 7 tasks, the last one short
+    spec = MapSpec("load-gamma", "exact", n=7, t_end=20.0)
+    local = run_map(spec, tmp_path / "local", chunk=8)
+    remote = run_map(spec, tmp_path / "dask", chunk=8, scheduler=local_cluster)
+    assert remote.n_computed == local.n_computed == 49
+    assert len(set(local.klass.ravel().tolist())) >= 2, "a map of one class proves little"
+    assert (tmp_path / "dask" / "exact" / "cells" / "cells.json").read_bytes() == \
+        (tmp_path / "local" / "exact" / "cells" / "cells.json").read_bytes()
+    np.testing.assert_array_equal(remote.klass, local.klass)
+    np.testing.assert_array_equal(remote.amp, local.amp)
+    np.testing.assert_array_equal(remote.t_fail, local.t_fail)
+    assert remote.rows == local.rows
+    before = _scheduler_transitions(local_cluster)
+    again = run_map(spec, tmp_path / "dask", chunk=8, scheduler=local_cluster)
+    assert again.n_cached == 49 and again.n_computed == 0
+    assert _scheduler_transitions(local_cluster) == before, "a cached map sent tasks"
+
+
+def test_crossval_map_with_scheduler_writes_the_local_tables(local_cluster, tmp_path):
+    """``crossval map ... --scheduler tcp://HOST:PORT`` (the CLI, a real scheduler address):
+    the tables byte for byte the local command's; map.json the same classes and the cluster
+    as its executor."""
+    import json
+
+    from crossval.cli import EXIT_OK, main
+
+    address = local_cluster.scheduler.address
+    args = ["map", "--plane", "load-amplitude", "--model", "exact", "--model", "paper",
+            "--n", "4", "--t-end", "20"]
+    assert main(args + ["--out", str(tmp_path / "local")]) == EXIT_OK
+    assert main(args + ["--out", str(tmp_path / "dask"), "--scheduler", address]) == EXIT_OK
+    for name in ("exact.csv", "paper.csv", "exact/cells/cells.json", "paper/cells/cells.json"):
+        assert (tmp_path / "dask" / name).read_bytes() == (tmp_path / "local" / name).read_bytes(), name
+    summary = {d: json.loads((tmp_path / d / "map.json").read_text()) for d in ("local", "dask")}
+    for model in ("exact", "paper"):
+        assert summary["dask"]["maps"][model]["fractions"] == summary["local"]["maps"][model]["fractions"]
+    assert summary["dask"]["disagreement"] == summary["local"]["disagreement"]
+    assert summary["dask"]["executor"]["backend"] == "dask"
+    assert summary["dask"]["executor"]["scheduler"] == address
+    assert summary["dask"]["executor"]["workers"] == 2
+    assert summary["local"]["executor"]["backend"] == "local"
+
+
+def test_a_worker_with_other_code_is_refused(local_cluster, tmp_path):
+    """The identity a task returns is the client's check: a worker whose map code identity
+    differs (here: patched in the worker processes) gets its chunk refused, and nothing it
+    computed reaches the cache."""
+    from crossval.postflutter.maps import MapSpec, run_map
+
+    def patch():
+        from crossval.postflutter import maps
+        maps.process_identity.cache_clear()
+        maps.process_identity()["code"] = "another checkout"
+        return True
+
+    def unpatch():
+        from crossval.postflutter import maps
+        maps.process_identity.cache_clear()
+        return True
+
+    local_cluster.run(patch)
+    try:
+        with pytest.raises(cd.CodeMismatchError, match="fingerprint"):
+            run_map(MapSpec("load-gamma", "exact", n=2, t_end=2.0), tmp_path, scheduler=local_cluster)
+    finally:
+        local_cluster.run(unpatch)
+    assert not list(tmp_path.rglob("*.json")), "a refused chunk reached the cache"

@@ -124,7 +124,13 @@ def cmd_map(args) -> int:
             raise _bad(flag, exc.value, exc.allowed) from None
         raise
     assert args.plane in PLANES
-    summary = map_study(specs, out, force=args.force)
+    from crossval.cli import scheduler_client
+    client = scheduler_client(args.scheduler)
+    try:
+        summary = map_study(specs, out, force=args.force, scheduler=client)
+    finally:
+        if client is not None:
+            client.close()
     print(json.dumps(summary, indent=2) if args.json else format_map_summary(summary))
     return EXIT_OK
 
@@ -157,4 +163,6 @@ def add_map_command(sub) -> None:
     s.add_argument("--out", metavar="DIR", help="results folder (default reports/maps/PLANE)")
     s.add_argument("--force", action="store_true", help="ignore cached cells")
     s.add_argument("--json", action="store_true", help="print the summary as JSON")
+    from crossval.cli import add_scheduler_argument
+    add_scheduler_argument(s, "chunks of cells")
     s.set_defaults(func=cmd_map)

@@ -46,11 +46,12 @@ import time
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
+from typing import Iterator
 
 import numpy as np
 
 from crossval.postflutter.cells import (MAP_ATOL, MAP_DT_OUT, MAP_RTOL, SWING_OVER, cell_key,
-                                        code_identity, late_grid, measure_cell, sha256_json)
+                                        code_identity, late_grid, measure_chunk, sha256_json)
 from models.column import DEFAULT_COLUMN, ColumnParams, ParameterError
 from models.trajectory import BUDGET, OK, atomic_write
 
@@ -237,11 +238,24 @@ class MapResult:
         return {CLASS_NAMES[c]: float(np.mean(self.klass == c)) for c in CLASS_NAMES}
 
 
-def run_map(spec: MapSpec, out_dir: str | Path, *, force: bool = False,
-            chunk: int = CHUNK) -> MapResult:
-    """Compute (or reuse from ``out_dir``'s cache) every cell of ``spec``; returns the map."""
-    from reference.batch import integrate_batch
+def _chunk_results(items: list, scheduler) -> Iterator[tuple[int, list[dict]]]:
+    """(chunk index, records) of every chunk as it finishes: here, in order, or on the Dask
+    cluster at ``scheduler`` (one task per chunk, one numba thread per task, each chunk
+    exactly once, computed by code whose ``process_identity`` is this process's)."""
+    if scheduler is None:
+        return ((k, measure_chunk(item)) for k, item in enumerate(items))
+    from crossval.distributed import TASK_THREADS, run_tasks
+    return run_tasks(scheduler, measure_chunk, [(*it[:-1], TASK_THREADS) for it in items],
+                     name=f"map-{items[0][0]}", identity=process_identity)
 
+
+def run_map(spec: MapSpec, out_dir: str | Path, *, force: bool = False,
+            chunk: int = CHUNK, scheduler=None) -> MapResult:
+    """Compute (or reuse from ``out_dir``'s cache) every cell of ``spec``; returns the map.
+
+    scheduler: None (this process, all cores) or a Dask cluster (``tcp://HOST:PORT``, a
+    ``Client`` or ``LocalCluster``): the chunks of cells become tasks there; the cache, the
+    keys and the records stay here and are the same as a local run's."""
     start = time.perf_counter()
     cache = CellCache(Path(out_dir) / spec.model)
     identity = process_identity()
@@ -255,21 +269,17 @@ def run_map(spec: MapSpec, out_dir: str | Path, *, force: bool = False,
                                           spec.atol, identity)))
     todo = [c for c in cells if c[4] not in stored]
     t_eval = spec.t_eval()
-    compute = 0.0
-    for k in range(0, len(todo), chunk):
-        part = todo[k:k + chunk]
-        t0 = time.perf_counter()
-        res = integrate_batch(spec.model, [c[2] for c in part], np.array([c[3] for c in part]),
-                              t_eval, rtol=spec.rtol, atol=spec.atol, max_angle=SWING_OVER)
-        y_all = np.ma.getdata(res.y)
-        items = []
-        for m, c in enumerate(part):
-            rec = measure_cell(t_eval, y_all[m], int(res.n_samples[m]), res.status[m],
-                               float(res.t_fail[m]))
+    parts = [todo[k:k + chunk] for k in range(0, len(todo), chunk)]
+    items = [(spec.model, [c[2] for c in part], np.array([c[3] for c in part]), t_eval,
+              spec.rtol, spec.atol, None) for part in parts]
+    t0, storing = time.perf_counter(), 0.0
+    for k, records in (_chunk_results(items, scheduler) if items else ()):
+        t1 = time.perf_counter()
+        for c, rec in zip(parts[k], records):
             stored[c[4]] = rec
-            items.append((c[4], rec))
-        compute += time.perf_counter() - t0
-        cache.store(f"chunk-{time.time_ns()}", items)
+        cache.store(f"chunk-{time.time_ns()}", [(c[4], rec) for c, rec in zip(parts[k], records)])
+        storing += time.perf_counter() - t1
+    compute = time.perf_counter() - t0 - storing
     if todo:
         cache.compact("cells", stored)
     n = spec.n
@@ -355,11 +365,24 @@ def load_average() -> list[float] | None:
         return None
 
 
-def map_study(specs: list[MapSpec], out_dir: str | Path, *, force: bool = False) -> dict:
+def executor_provenance(scheduler) -> dict:
+    """What computes the cells (never part of a record or a key): this process and its batch
+    threads, or the Dask cluster (``crossval.distributed.describe``)."""
+    if scheduler is not None:
+        from crossval.distributed import TASK_THREADS, describe
+        return {**describe(scheduler), "batch_threads_per_task": TASK_THREADS}
+    from reference.batch import available_workers
+    return {"backend": "local", "processes": 1, "batch_threads_per_process": available_workers()}
+
+
+def map_study(specs: list[MapSpec], out_dir: str | Path, *, force: bool = False,
+              scheduler=None) -> dict:
     """Run the maps ``specs`` (one plane) into ``out_dir``: per model the cell cache
     (``<model>/cells``) and the tidy table ``<model>.csv``; ``map.json`` with the summary
-    (classes, thresholds, timings with the load average, disagreement of every model with
-    exact when exact is among them). Returns that summary."""
+    (classes, thresholds, timings with the load average, what computed the cells --
+    ``executor`` --, disagreement of every model with exact when exact is among them).
+    scheduler: a Dask cluster for the cells (``run_map``), None for this process. Returns
+    that summary."""
     out = Path(out_dir)
     planes = {s.plane for s in specs}
     if len(planes) != 1:
@@ -368,8 +391,9 @@ def map_study(specs: list[MapSpec], out_dir: str | Path, *, force: bool = False)
     summary = {"plane": specs[0].plane, "out": str(out), "classes": CLASS_NAMES,
                "near_ratio": NEAR_RATIO, "swing_over": SWING_OVER, "maps": {},
                "disagreement": {}, "load_average_start": load_average()}
+    summary["executor"] = executor_provenance(scheduler)
     for spec in specs:
-        r = run_map(spec, out, force=force)
+        r = run_map(spec, out, force=force, scheduler=scheduler)
         results[spec.model] = r
         write_table(r, out / f"{spec.model}.csv")
         summary["maps"][spec.model] = {

@@ -321,7 +321,6 @@ def _task_stream_summary(records, wall: float) -> dict:
         return {}
     spans = [sorted(v) for v in per_worker.values()]
     durations = np.array([b - a for v in spans for a, b in v])
-    first = min(v[0][0] for v in spans)
     ends = [v[-1][1] for v in spans]
     gaps = sum(v[i + 1][0] - v[i][1] for v in spans for i in range(len(v) - 1))
     return {"tasks": int(durations.size), "workers": len(spans),

@@ -80,7 +80,7 @@ SEED = 20240607
 N_DEFAULT, N_QUICK = 1000, 100
 SUBSET_DEFAULT, SUBSET_QUICK = 20, 5
 N_PROFILE, N_PROFILE_QUICK = 200, 100
-REPEAT = 3              # the profile takes the best of REPEAT runs of each measurement
+REPEAT = 3              # every timed row is the best of REPEAT runs (``_best_of``)
 SCALING, SCALING_QUICK = (1_000, 10_000, 100_000), (500, 2_000)
 N_MEMORY, N_MEMORY_QUICK = 10_000, 2_000
 N_DASK, N_DASK_QUICK = 10_000, 2_000
@@ -133,6 +133,14 @@ def _timed(fn):
     w0, c0 = time.perf_counter(), time.process_time()
     out = fn()
     return out, time.perf_counter() - w0, time.process_time() - c0
+
+
+def _best_of(fn, repeat: int = REPEAT):
+    """``_timed`` ``repeat`` times: (last output, least wall time, least CPU time). The
+    least of a few runs is the run least disturbed by the rest of a shared machine; every
+    row of a table (baselines and batch paths alike) is measured this way."""
+    runs = [_timed(fn) for _ in range(repeat)]
+    return runs[-1][0], min(r[1] for r in runs), min(r[2] for r in runs)
 
 
 def _max_q_err(y, y_ref) -> float:
@@ -195,18 +203,18 @@ def _analytic(n: int, n_subset: int, workers: int | None = None) -> dict:
 
     ref = np.array([ivp(m.rhs, states[i], REF_RTOL, REF_ATOL) for i, m in enumerate(models)])
     rows = {}
-    base, wall, cpu = _timed(lambda: np.array(
+    base, wall, cpu = _best_of(lambda: np.array(
         [ivp(m.rhs_solve, states[i], RTOL, ATOL) for i, m in enumerate(models)]))
     rows["baseline"] = dict(label="solve_ivp DOP853 + numpy.linalg.solve RHS", members=k,
                             wall_s=wall, cpu_s=cpu, max_err=_max_q_err(base, ref), threads=1)
-    scal, wall, cpu = _timed(lambda: np.array(
+    scal, wall, cpu = _best_of(lambda: np.array(
         [ivp(scalar_rhs, states[i], RTOL, ATOL, (m.w_k, m.w_g, m.w_F))
          for i, m in enumerate(models)]))
     rows["scalar"] = dict(label="solve_ivp DOP853 + scalar closed-form RHS (plain Python)",
                           members=k, wall_s=wall, cpu_s=cpu, max_err=_max_q_err(scal, ref),
                           threads=1)
     settings = RunSettings(t_end=T_END, dt=DT_OUT, rtol=RTOL, atol=ATOL)
-    single, wall, cpu = _timed(lambda: [integrate(m, ColumnState.from_y(states[i]), settings)
+    single, wall, cpu = _best_of(lambda: [integrate(m, ColumnState.from_y(states[i]), settings)
                                         for i, m in enumerate(models)])
     rows["single"] = dict(label="reference.integrate.integrate (closed-form RHS)", members=k,
                           wall_s=wall, cpu_s=cpu, threads=1,
@@ -225,7 +233,7 @@ def _analytic(n: int, n_subset: int, workers: int | None = None) -> dict:
     for name, kw in variants:
         _, warm, _ = _timed(lambda: integrate_batch("exact", params[:2], states[:2], t_eval,
                                                     rtol=RTOL, atol=ATOL, **kw))
-        res, wall, cpu = _timed(lambda: integrate_batch("exact", params, states, t_eval,
+        res, wall, cpu = _best_of(lambda: integrate_batch("exact", params, states, t_eval,
                                                         rtol=RTOL, atol=ATOL, **kw))
         if not all(s == "ok" for s in res.status):
             notes.append(f"{name}: {sum(s != 'ok' for s in res.status)} members not ok")
@@ -238,7 +246,7 @@ def _analytic(n: int, n_subset: int, workers: int | None = None) -> dict:
         name = f"pool {procs} proc"
         _, warm, _ = _timed(lambda: _pool_run(params[:2 * procs], states[:2 * procs], t_eval,
                                               procs, False))
-        (y, n_samp, status, n_steps), wall, cpu = _timed(
+        (y, n_samp, status, n_steps), wall, cpu = _best_of(
             lambda: _pool_run(params, states, t_eval, procs, False))
         ref_res = results[f"numba {all_threads} thr"]
         same = bool(np.array_equal(y, np.ma.getdata(ref_res.y))
@@ -342,9 +350,11 @@ def _scaling(sizes, workers: int | None = None) -> dict:
     kw = dict(rtol=RTOL, atol=ATOL, specialize=True, workers=workers)
     integrate_batch_summary("exact", params[:2], states[:2], t_eval, **kw)
     for n in sizes:
-        res, wall, cpu = _timed(lambda: integrate_batch_summary(
-            "exact", params[:n], states[:n], t_eval, **kw))
-        rows.append({"members": n, "wall_s": wall, "cpu_s": cpu, "per_member_s": wall / n,
+        repeat = REPEAT if n <= 10_000 else 1   # 10^5 members take ~30 s a run
+        res, wall, cpu = _best_of(lambda: integrate_batch_summary(
+            "exact", params[:n], states[:n], t_eval, **kw), repeat)
+        rows.append({"members": n, "repeat": repeat, "wall_s": wall, "cpu_s": cpu,
+                     "per_member_s": wall / n,
                      "traj_per_s": n / wall, "ok": int(np.sum(res.ok)),
                      "load_average_1min": os.getloadavg()[0]})
     return {"threads": res.settings["threads"], "rows": rows,
@@ -555,6 +565,7 @@ def format_benchmark(res: dict) -> str:
              f"  max err = max |q - q_ref| (rad) on the first {a['n_subset']} members against "
              f"solve_ivp DOP853 at rtol {a['ref_rtol']:g}",
              "  x base = x the linalg.solve baseline, x scal = x the scalar-RHS solve_ivp loop",
+             f"  every row: the least wall (and CPU) time of {REPEAT} runs, baselines included",
              f"  {'path':<15}{'members':>8}{'thr':>4}{'wall s':>9}{'traj/s':>10}{'x base':>8}"
              f"{'x scal':>8}{'traj/CPU s':>11}{'x scal':>8}{'s/sim s':>10}{'max err':>10}"]
     for name, r in a["paths"].items():
@@ -609,10 +620,12 @@ def format_benchmark(res: dict) -> str:
     sc = res["scaling"]
     lines += ["", f"Scaling: integrate_batch_summary (summaries, no trajectories), "
               f"{sc['threads']} threads, specialized"]
-    lines.append(f"  {'members':>9}{'wall s':>9}{'traj/s':>10}{'us/member':>11}{'load':>7}")
+    lines.append(f"  {'members':>9}{'wall s':>9}{'traj/s':>10}{'us/member':>11}{'load':>7}"
+                 f"{'runs':>6}")
     for r in sc["rows"]:
         lines.append(f"  {r['members']:>9}{r['wall_s']:>9.2f}{r['traj_per_s']:>10.0f}"
-                     f"{r['per_member_s'] * 1e6:>11.1f}{r['load_average_1min']:>7.2f}")
+                     f"{r['per_member_s'] * 1e6:>11.1f}{r['load_average_1min']:>7.2f}"
+                     f"{r.get('repeat', 1):>6}")
     lines.append(f"  time per member, largest / smallest: {sc['flatness']:.2f}")
 
     m = res["memory"]

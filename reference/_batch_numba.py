@@ -328,6 +328,28 @@ def _kernel(cpl, gyr, grv, fol, Y0, W, t_eval, rtol, atol, max_angle, out_y, out
         out_nsteps[i] = n_steps
 
 
+@numba.njit(cache=True, parallel=True)
+def first_bad_samples(y, n_samples, max_angle, out):
+    """out[i] = index of member i's first kept sample (of its n_samples[i]) that is
+    non-finite or has an angle beyond max_angle, or n_samples[i] if none: y (n, m, 2 nq)
+    with the nq angles first; in parallel over members."""
+    nq = y.shape[2] // 2
+    for i in numba.prange(y.shape[0]):
+        k = n_samples[i]
+        out[i] = k
+        for s in range(k):
+            ok = True
+            for j in range(y.shape[2]):
+                if not math.isfinite(y[i, s, j]):
+                    ok = False
+            for j in range(nq):
+                if abs(y[i, s, j]) > max_angle:
+                    ok = False
+            if not ok:
+                out[i] = s
+                break
+
+
 _CHAIN = ("_rhs", "_rms", "_dense_eval", "_stages", "_integrate_one", "_kernel")
 _SPECIALIZED: list = []
 

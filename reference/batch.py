@@ -487,9 +487,16 @@ def _check_specialize(specialize, n: int, t_end: float, models) -> bool:
 
 def _suspect_members(y, n_samples, max_angle: float, block: int = 256) -> np.ndarray:
     """Members with a kept sample that is non-finite or beyond the bound (the only ones
-    ``first_bad_sample`` can cut): one vectorized pass, ``block`` members at a time so the
-    temporaries stay small."""
+    ``first_bad_sample`` can cut): one compiled pass on all cores with numba
+    (``_batch_numba.first_bad_samples``), else one vectorized pass, ``block`` members at a
+    time so the temporaries stay small."""
     n, m = y.shape[0], y.shape[1]
+    if numba_available() and y.dtype == np.float64 and y.flags.c_contiguous:
+        from reference import _batch_numba
+        first = np.empty(n, dtype=np.int64)
+        _batch_numba.first_bad_samples(y, np.ascontiguousarray(n_samples, dtype=np.int64),
+                                       float(max_angle), first)
+        return np.flatnonzero(first < n_samples)
     nq = y.shape[2] // 2
     out = []
     for lo in range(0, n, block):

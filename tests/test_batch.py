@@ -317,3 +317,24 @@ def test_auto_falls_back_to_numpy_for_terms_numba_cannot_compile():
     assert_same_trajectory(res.trajectory(0), ref.trajectory(0), bound, "fallback vs numba")
     with pytest.raises(Exception, match="Untyped global name"):
         integrate_batch(CallsPlainPython, COLUMN, (0.1, 0.1, 0.0, 0.0), grid, backend="numba")
+
+
+def test_suspect_members_compiled_and_numpy_passes_agree(monkeypatch):
+    """The screen for bad kept samples: a NaN, an inf, an angle beyond the bound (in q,
+    not in a rate), each inside the kept samples, are found by the compiled pass and by the
+    numpy pass alike; the same defects after a member's n_samples are ignored by both."""
+    import reference.batch as rb
+
+    y = np.zeros((7, 50, 4))
+    n_samples = np.full(7, 50)
+    y[1, 10, 2] = np.nan                  # a rate NaN: suspect
+    y[2, 20, 0] = np.inf                  # an angle inf: suspect
+    y[3, 30, 1] = 1.6                     # q2 beyond 1.5 rad: suspect
+    y[4, 30, 3] = 1.6                     # a rate of 1.6 rad/s is no angle: fine
+    y[5, 40, 0] = np.nan
+    n_samples[5] = 40                     # the NaN is past the kept samples: fine
+    y[6, 0, 1] = -1.5                     # on the bound, not beyond: fine
+    want = [1, 2, 3]
+    assert rb._suspect_members(y, n_samples, 1.5).tolist() == want
+    monkeypatch.setattr(rb, "numba_available", lambda: False)
+    assert rb._suspect_members(y, n_samples, 1.5).tolist() == want

@@ -161,3 +161,88 @@ def test_run_scheduler_address_is_checked_before_anything_runs(tmp_path, capsys)
     out = tmp_path / "results"
     assert main(["run", "smoke", "--out", str(out), "--scheduler", "localhost:8786"]) == EXIT_BAD_INPUT
     assert "--scheduler" in capsys.readouterr().err and not out.exists()
+
+
+# -- the generated, unrolled DOP853 loops (reference/_dop853_unrolled.py) ----------------------
+
+def test_unrolled_loops_file_is_what_the_generator_writes():
+    from reference import _dop853_codegen
+    assert _dop853_codegen.main(["--check"]) == 0, (
+        "reference/_dop853_unrolled.py: rerun `python -m reference._dop853_codegen`")
+
+
+def _loop_sum(terms):
+    acc = 0.0
+    for t in terms:
+        acc += t
+    return acc
+
+
+def _check_unrolled(K, y, y_new, h):
+    """Each generated function against the loop it replaces, in plain Python floats."""
+    from reference import _dop853_unrolled as U
+    from reference._batch_numba import get_jit_terms
+    from reference._batch_rhs import _rhs
+    from reference.dop853 import A, B, D, E3, E5, N_STAGES, N_STAGES_EXTENDED
+    from reference.models import MODELS as REGISTRY
+
+    ns, nse = N_STAGES, N_STAGES_EXTENDED
+    rtol, atol = 1e-9, 1e-12
+    got = np.empty(4)
+    U._solution(K, y, h, got)
+    want = [y[j] + h * _loop_sum(K[r, j] * B[r] for r in range(ns)) for j in range(4)]
+    assert got.tolist() == want, "_solution"
+    e5, e3 = 0.0, 0.0
+    for j in range(4):
+        sc = atol + max(abs(y[j]), abs(y_new[j])) * rtol
+        a5 = _loop_sum(K[r, j] * E5[r] for r in range(ns + 1)) / sc
+        a3 = _loop_sum(K[r, j] * E3[r] for r in range(ns + 1)) / sc
+        e5 += a5 * a5
+        e3 += a3 * a3
+    assert U._error_sums(K, y, y_new, rtol, atol) == (e5, e3), "_error_sums"
+    F = np.arange(28.0).reshape(7, 4) / 7.0
+    U._dense_rows(K, h, F)
+    want_rows = [[h * _loop_sum(D[r, s] * K[s, j] for s in range(nse)) for j in range(4)]
+                 for r in range(4)]
+    assert F[3:].tolist() == want_rows, "_dense_rows"
+    x = 0.37
+    U._dense_eval(F, y, x, got)
+    for j in range(4):
+        acc = 0.0
+        for i in range(7):
+            acc += F[6 - i, j]
+            acc *= x if i % 2 == 0 else (1.0 - x)
+        assert got[j] == acc + y[j], f"_dense_eval component {j}"
+    # the stages, through the exact model's own terms (libm sin/cos from Python and numba
+    # are the same C functions) and the kernel's right-hand side run as Python
+    cls = REGISTRY["exact"]
+    w = np.array([1.3, 0.7, 1.1, 0.05, 0.02])
+    for KK, name, stages in ((K, "_stages_step", range(1, ns)),
+                             (K, "_stages_dense", range(ns + 1, nse))):
+        Kc, ys, tmp = KK.copy(), np.empty(4), np.empty(4)
+        getattr(U, name)(*get_jit_terms(cls), Kc, y, h, w, ys, tmp)
+        Kp = KK.copy()
+        py_terms = [getattr(cls, n) for n in ("coupling", "gyroscopic", "gravity", "follower")]
+        for s in stages:
+            ysp = np.array([y[j] + _loop_sum(Kp[r, j] * A[s, r] for r in range(s)) * h
+                            for j in range(4)])
+            _rhs.py_func(*py_terms, ysp, w, tmp)
+            Kp[s] = tmp
+        assert Kc.tolist() == Kp.tolist(), name
+
+
+def test_unrolled_loops_give_the_bits_of_the_loops_over_the_tableau():
+    """What theory predicts: unrolling changes no operation and no order, so no bit may
+    move; a reordered sum or a wrong literal would. Checked on a random K (the order of the
+    sums) and on K = e_r for every stage r with y = 0, h = 1, where each output is one
+    coefficient itself (a literal one ulp off would round away inside a random sum)."""
+    from reference.dop853 import N_STAGES_EXTENDED
+
+    rng = np.random.default_rng(3)
+    K = rng.normal(size=(N_STAGES_EXTENDED, 4))
+    K[2, 1] = -0.0                                     # a signed zero must survive
+    _check_unrolled(K, rng.normal(size=4), rng.normal(size=4), 0.0123)
+    for r in range(N_STAGES_EXTENDED):
+        K = np.zeros((N_STAGES_EXTENDED, 4))
+        K[r] = 1.0
+        _check_unrolled(K, np.zeros(4), np.ones(4), 1.0)

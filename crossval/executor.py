@@ -107,6 +107,23 @@ def executor_provenance(executor, jobs: int, n_tasks: int) -> dict:
     return {"backend": "joblib", "processes": processes, "batch_threads_per_process": threads}
 
 
+def map_tasks(fn, items, *, jobs: int = 1, scheduler=None, name: str = "task", identity=None,
+              verbose: int = 0) -> list:
+    """``[fn(item) for item in items]`` for a study's sweep, in item order: on the Dask
+    cluster at ``scheduler`` (``tcp://HOST:PORT``, a ``Client`` or a cluster; one task per
+    item, each exactly once, refused if computed by other code: ``identity``, default
+    ``crossval.distributed.code_identity``), else over ``jobs`` loky processes (joblib;
+    serial for one). ``fn`` is a module-level function (it is pickled)."""
+    items = list(items)
+    if scheduler is None:
+        from joblib import Parallel, delayed
+        return Parallel(n_jobs=jobs, verbose=verbose)(delayed(fn)(item) for item in items)
+    from crossval import distributed
+    kw = {} if identity is None else {"identity": identity}
+    done = dict(distributed.run_tasks(scheduler, fn, items, name=name, **kw))
+    return [done[i] for i in range(len(items))]
+
+
 #: executors by name (the default first)
 EXECUTORS: dict[str, Executor] = {"joblib": joblib_executor, "serial": serial_executor}
 DEFAULT_EXECUTOR = "joblib"

@@ -272,3 +272,26 @@ def test_a_worker_with_other_code_is_refused(local_cluster, tmp_path):
     finally:
         local_cluster.run(unpatch)
     assert not list(tmp_path.rglob("*.json")), "a refused chunk reached the cache"
+
+
+def test_engine_cells_on_the_cluster_are_the_local_rows(local_cluster, tmp_path):
+    """``run_engine_cells(..., scheduler=...)``: every (engine, cell) run is a Dask task;
+    the rows and the per-engine comparison are the local run's, timings aside."""
+    from crossval.postflutter.engine_cells import run_engine_cells
+    from crossval.postflutter.maps import MapSpec, run_map
+    from models.engines import ENGINES
+
+    engine = "mujoco" if "mujoco" in ENGINES else next(iter(ENGINES))
+    exact_map = run_map(MapSpec("load-gamma", "exact", n=4, t_end=10.0), tmp_path / "map")
+    local = run_engine_cells(exact_map, tmp_path / "local", n_cells=3, engines=[engine])
+    remote = run_engine_cells(exact_map, tmp_path / "dask", n_cells=3, engines=[engine],
+                              scheduler=local_cluster)
+    assert len(local["rows"]) >= 4                      # exact + engine at >= 2 cells
+    assert _without_timings_wall(remote["rows"]) == _without_timings_wall(local["rows"])
+    assert remote["comparison"] == local["comparison"]
+    assert remote["executor"]["backend"] == "dask" and remote["executor"]["workers"] == 2
+
+
+def _without_timings_wall(rows):
+    """The rows without their "wall" (a timing of this run, not a result)."""
+    return [{k: v for k, v in r.items() if k != "wall"} for r in rows]

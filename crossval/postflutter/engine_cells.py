@@ -17,10 +17,12 @@ about a minute per engine and cell); the error bar says what that costs in accur
 
     python -m crossval.postflutter.engine_cells --plane load-gamma [--n 100] [--cells 30]
         [--jobs 1] [--engine NAME ...]     # -> reports/maps/<plane>/engine_cells.json
+        [--scheduler tcp://HOST:PORT]      # the map's chunks and the engine runs as Dask tasks
 """
 
 from __future__ import annotations
 
+import functools
 import json
 import time
 from pathlib import Path
@@ -199,13 +201,23 @@ def compare(rows: list[dict]) -> dict:
     return out
 
 
-def run_engine_cells(exact_map: MapResult, out_dir: str | Path, *, n_cells: int = 30,
-                     engines=None, jobs: int = 1, verbose: int = 0) -> dict:
-    """Every engine (default: the registry) on ``pick_cells(exact_map)``; writes
-    ``engine_cells.json`` (rows + per-engine comparison) into ``out_dir``."""
-    from joblib import Parallel, delayed
+@functools.lru_cache(maxsize=1)
+def task_identity() -> tuple:
+    """The code an engine cell depends on: the engines and models (``crossval.distributed.
+    code_identity``) and the map cells' measures (``maps.process_identity``)."""
+    from crossval.distributed import code_identity
+    from crossval.postflutter.maps import process_identity
+    return code_identity(), process_identity()
 
-    from crossval.postflutter.maps import load_average
+
+def run_engine_cells(exact_map: MapResult, out_dir: str | Path, *, n_cells: int = 30,
+                     engines=None, jobs: int = 1, verbose: int = 0, scheduler=None) -> dict:
+    """Every engine (default: the registry) on ``pick_cells(exact_map)``; writes
+    ``engine_cells.json`` (rows + per-engine comparison) into ``out_dir``. The runs are
+    tasks over ``jobs`` local processes, or on the Dask cluster ``scheduler``
+    (``crossval.executor.map_tasks``)."""
+    from crossval.executor import map_tasks
+    from crossval.postflutter.maps import executor_provenance, load_average
     from models.engines import ENGINES
 
     names = ["exact"] + list(engines or ENGINES)
@@ -215,12 +227,15 @@ def run_engine_cells(exact_map: MapResult, out_dir: str | Path, *, n_cells: int 
     tasks = [(name, content, float(exact_map.x[i]), float(exact_map.y[j]), i, j, grids)
              for name in names for i, j in cells]
     start, load0 = time.perf_counter(), load_average()
-    rows = Parallel(n_jobs=jobs, verbose=verbose)(delayed(_one)(t) for t in tasks)
+    rows = map_tasks(_one, tasks, jobs=jobs, scheduler=scheduler, name="engine-cell",
+                     identity=task_identity, verbose=verbose)
     summary = {"plane": exact_map.spec.plane, "map": content, "cells": cells,
                "classes": CLASS_NAMES, "comparison": compare(rows), "rows": rows,
                "exact": {"rtol": EXACT_RTOL, "atol": EXACT_RTOL * 1e-2, "dt_out": EXACT_DT,
                          "bar_rtol": EXACT_REFINE * EXACT_RTOL, "sampled_on": grids},
                "provenance": provenance(),
+               "executor": (executor_provenance(scheduler) if scheduler is not None
+                            else {"backend": "joblib" if jobs != 1 else "serial", "jobs": jobs}),
                "wall_time": time.perf_counter() - start, "load_average_start": load0,
                "load_average_end": load_average()}
     text = json.dumps(summary, indent=1, default=float)
@@ -252,6 +267,8 @@ def main(argv=None) -> int:
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--engine", action="append", help="engine (repeatable; default: all)")
     ap.add_argument("--out", default=None, help="default: reports/maps/<plane>")
+    from crossval.cli import add_scheduler_argument
+    add_scheduler_argument(ap, "exact map's chunks of cells and the engine runs")
     a = ap.parse_args(argv)
     if a.cells < 1:
         ap.error(f"--cells: {a.cells} must be >= 1")
@@ -260,10 +277,13 @@ def main(argv=None) -> int:
         for name in a.engine:
             check_simulator(name)
     out = Path(a.out or f"reports/maps/{a.plane}")
-    exact_map = run_map(MapSpec(a.plane, "exact", n=a.n), out)
+    from crossval.cli import scheduler_for
+    client = scheduler_for(ap, a.scheduler)
+    exact_map = run_map(MapSpec(a.plane, "exact", n=a.n), out, scheduler=client)
     print(f"exact map: {exact_map.n_computed} computed, {exact_map.n_cached} cached, "
           f"{exact_map.wall_time:.1f} s", flush=True)
-    s = run_engine_cells(exact_map, out, n_cells=a.cells, engines=a.engine, jobs=a.jobs, verbose=10)
+    s = run_engine_cells(exact_map, out, n_cells=a.cells, engines=a.engine, jobs=a.jobs,
+                         verbose=10, scheduler=client)
     print(json.dumps(s["comparison"], indent=1, default=float))
     return 0
 

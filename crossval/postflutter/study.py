@@ -121,15 +121,17 @@ def exact_on_engine_grids(t_end: float, names) -> dict:
     return dict(zip(keys, res))
 
 
-def engine_rows(t_end: float = T_END, jobs: int = 1) -> tuple[list[dict], dict]:
-    from joblib import Parallel, delayed
-
-    from crossval.postflutter.engine_cells import output_dt
+def engine_rows(t_end: float = T_END, jobs: int = 1, scheduler=None) -> tuple[list[dict], dict]:
+    """Every engine at every load, g on and off: tasks over ``jobs`` local processes or on
+    the Dask cluster ``scheduler`` (``crossval.executor.map_tasks``)."""
+    from crossval.executor import map_tasks
+    from crossval.postflutter.engine_cells import output_dt, task_identity
     from models.engines import ENGINES
 
     exact = exact_on_engine_grids(t_end, ENGINES)
     tasks = [(name, g, r, t_end) for name in ENGINES for g in GRAVITY for r in LOAD_RATIOS]
-    out = Parallel(n_jobs=jobs, verbose=10)(delayed(_engine_job)(t) for t in tasks)
+    out = map_tasks(_engine_job, tasks, jobs=jobs, scheduler=scheduler, name="study-engine",
+                    identity=task_identity, verbose=10)
     rows, walls = [], {}
     for name, g, ratio, r, wall in out:
         err = r.error_bar if r.ok else None
@@ -227,7 +229,7 @@ def write_rows(path: Path, rows: list[dict]) -> None:
 
 
 def run_study(out_dir: str | Path = "reports/postflutter", *, engines: bool = True,
-              jobs: int = 1, t_end: float = T_END) -> dict:
+              jobs: int = 1, t_end: float = T_END, scheduler=None) -> dict:
     from crossval.postflutter.engine_cells import provenance
     from crossval.postflutter.maps import load_average
 
@@ -238,7 +240,7 @@ def run_study(out_dir: str | Path = "reports/postflutter", *, engines: bool = Tr
     t_models = time.perf_counter() - start
     walls = {}
     if engines:
-        erows, walls = engine_rows(t_end, jobs)
+        erows, walls = engine_rows(t_end, jobs, scheduler)
         rows += erows
     summary = {"grid": {"load_ratios": LOAD_RATIOS, "g": GRAVITY, "amplitudes": AMPLITUDES,
                         "engine_a0": ENGINE_A0, "t_end": t_end,
@@ -259,11 +261,14 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m crossval.postflutter.study",
                                  description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="reports/postflutter")
+    from crossval.cli import add_scheduler_argument, scheduler_for
+    add_scheduler_argument(ap, "engine runs")
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--no-engines", action="store_true")
     ap.add_argument("--t-end", type=float, default=T_END)
     a = ap.parse_args(argv)
-    s = run_study(a.out, engines=not a.no_engines, jobs=a.jobs, t_end=a.t_end)
+    s = run_study(a.out, engines=not a.no_engines, jobs=a.jobs, t_end=a.t_end,
+                  scheduler=scheduler_for(ap, a.scheduler))
     print(json.dumps({"exponents": s["exponents"], "not_finished": s["not_finished"],
                       "timing": s["timing"]}, indent=1, default=float))
     return 0

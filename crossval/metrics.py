@@ -208,24 +208,49 @@ def _parabola_vertex(t3, y3):
 
 
 def half_period_peaks(t, x) -> tuple[np.ndarray, np.ndarray]:
-    """(times, values) of the peak |x| in every complete half-period (see module docstring)."""
+    """(times, values) of the peak |x| in every complete half-period (see module docstring).
+
+    Vectorized over the half-periods: the largest sample strictly between two crossings
+    (the first one if several are equal), refined by ``_parabola_vertex`` through it and its
+    two neighbours when it is not the record's first or last sample -- the same arithmetic
+    as a loop over the half-periods, element for element."""
     t = np.asarray(t, dtype=float)
     ax = np.abs(np.asarray(x, dtype=float))
     c = zero_crossings(t, x)
     lo = np.searchsorted(t, c, side="right")    # first sample after each crossing
     hi = np.searchsorted(t, c, side="left")     # first sample at or after each crossing
-    times, peaks = [], []
-    for i0, i1 in zip(lo[:-1], hi[1:]):         # samples strictly between two crossings
-        if i1 <= i0:
-            continue
-        i = int(i0 + np.argmax(ax[i0:i1]))
-        if 0 < i < len(t) - 1:
-            tp, vp = _parabola_vertex(t[i - 1:i + 2], ax[i - 1:i + 2])
-        else:
-            tp, vp = t[i], ax[i]
-        times.append(tp)
-        peaks.append(vp)
-    return np.array(times), np.array(peaks)
+    i0, i1 = lo[:-1], hi[1:]                     # samples strictly between two crossings
+    keep = i1 > i0
+    i0, i1 = i0[keep], i1[keep]
+    if len(i0) == 0:
+        return np.zeros(0), np.zeros(0)
+    # the half-periods are disjoint and in order: their maxima by one reduceat over the
+    # boundaries [i0_0, i1_0, i0_1, i1_1, ...] (even entries: the half-periods)
+    bounds = np.empty(2 * len(i0), dtype=np.intp)
+    bounds[0::2], bounds[1::2] = i0, i1
+    top = np.maximum.reduceat(np.append(ax, 0.0), bounds)[0::2]
+    # the first sample of each half-period that equals its maximum (as np.argmax)
+    n_in = i1 - i0
+    seg = np.repeat(np.arange(len(i0)), n_in)
+    pos = np.arange(n_in.sum()) - np.repeat(np.cumsum(n_in) - n_in, n_in) + np.repeat(i0, n_in)
+    at_top = ax[pos] == top[seg]
+    _, first = np.unique(seg[at_top], return_index=True)
+    i = pos[at_top][first]
+    tp, vp = t[i].copy(), ax[i].copy()
+    mid = (i > 0) & (i < len(t) - 1)
+    j = i[mid]
+    t0, t1, t2 = t[j - 1], t[j], t[j + 1]
+    y0, y1, y2 = ax[j - 1], ax[j], ax[j + 1]
+    s0 = (y1 - y0) / (t1 - t0)
+    s1 = (y2 - y1) / (t2 - t1)
+    cc = (s1 - s0) / (t2 - t0)                  # second divided difference
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ts = 0.5 * (t0 + t1) - s0 / (2.0 * cc)
+        ok = (cc < 0) & (t0 <= ts) & (ts <= t2)
+        ys = y0 + s0 * (ts - t0) + cc * (ts - t0) * (ts - t1)
+    tp[mid] = np.where(ok, ts, t1)
+    vp[mid] = np.where(ok, ys, y1)
+    return tp, vp
 
 
 def oscillation_amplitude(t, x) -> float:

@@ -273,3 +273,41 @@ def test_compare_on_unequal_grids_uses_hermite_resampling():
     # cubic Hermite error <= h^4/384 max|x''''| = A (w h)^4 / 384 for each of the two runs
     # (grid step 10/4000 = a's own spacing; b interpolated at h = 10/3000)
     assert m["max_err"] <= A * ((w * 10 / 3000) ** 4 + (w * 10 / 4000) ** 4) / 384
+
+
+def _half_period_peaks_loop(t, x):
+    """The definition of ``half_period_peaks`` as a loop over the half-periods (its form
+    before it was vectorized): np.argmax between two crossings, then the parabola vertex."""
+    ax = np.abs(x)
+    c = metrics.zero_crossings(t, x)
+    lo = np.searchsorted(t, c, side="right")
+    hi = np.searchsorted(t, c, side="left")
+    times, peaks = [], []
+    for i0, i1 in zip(lo[:-1], hi[1:]):
+        if i1 <= i0:
+            continue
+        i = int(i0 + np.argmax(ax[i0:i1]))
+        tp, vp = (metrics._parabola_vertex(t[i - 1:i + 2], ax[i - 1:i + 2])
+                  if 0 < i < len(t) - 1 else (t[i], ax[i]))
+        times.append(tp)
+        peaks.append(vp)
+    return np.array(times), np.array(peaks)
+
+
+def test_vectorized_half_period_peaks_equal_the_loop_bit_for_bit():
+    """What theory predicts: the vectorized form does the same IEEE operations per peak, so
+    every time and value is equal, not close -- on sines, decaying noisy sines, noise, and
+    signals with ties and exact zeros (where 'the first maximum' and 'a crossing at a
+    sample' decide), on uniform and non-uniform grids, down to 2 samples."""
+    rng = np.random.default_rng(10)
+    for k in range(400):
+        n = int(rng.integers(2, 300))
+        t = np.sort(rng.uniform(0, 10, n)) if k % 3 == 0 else np.linspace(0, 10, n)
+        x = [np.sin(rng.uniform(0.5, 20) * t + rng.uniform(0, 6)),
+             rng.normal(size=n),
+             np.round(rng.normal(size=n) * 2) / 2,
+             np.sin(3 * t) * np.exp(-0.1 * t) + 0.01 * rng.normal(size=n),
+             np.where(rng.random(n) < 0.3, 0.0, np.sign(rng.normal(size=n)))][k % 5]
+        want, got = _half_period_peaks_loop(t, x), metrics.half_period_peaks(t, x)
+        for name, a, b in (("times", want[0], got[0]), ("values", want[1], got[1])):
+            assert np.array_equal(a, b), f"signal {k} (kind {k % 5}, n {n}): {name}"

@@ -19,9 +19,8 @@ from reference.models import MODELS
 REPORTS = Path(__file__).resolve().parents[1] / "reports"
 
 
-@pytest.fixture
-def captured(monkeypatch):
-    """The data handed to the plotting functions (no figure is drawn)."""
+def _capture(mp):
+    """Patch the plotting functions to record the data handed to them (no figure drawn)."""
     seen = {"curves": [], "marks": []}
 
     def curves(c, title, *a, **k):
@@ -29,17 +28,31 @@ def captured(monkeypatch):
         return Figure()
 
     def smap(*a, **k):
-        seen["marks"].append(a[8] if len(a) > 8 else k.get("marks"))
+        seen["marks"].append(a[9] if len(a) > 9 else k.get("marks"))
         return Figure()
 
-    monkeypatch.setattr(plots, "amplitude_vs_load", curves)
-    monkeypatch.setattr(plots, "stability_map", smap)
-    monkeypatch.setattr(plots, "portraits", lambda *a, **k: Figure())
+    mp.setattr(plots, "amplitude_vs_load", curves)
+    mp.setattr(plots, "stability_map", smap)
+    mp.setattr(plots, "portraits", lambda *a, **k: Figure())
     return seen
 
 
-def test_amplitude_curves_show_every_model_and_engine_with_and_without_self_weight(captured):
-    section.render(REPORTS)
+@pytest.fixture
+def captured(monkeypatch):
+    return _capture(monkeypatch)
+
+
+@pytest.fixture(scope="module")
+def committed():
+    """The section rendered once from the committed reports/ (plots captured)."""
+    with pytest.MonkeyPatch.context() as mp:
+        seen = _capture(mp)
+        html, md = section.render(REPORTS)
+    return seen, html, md
+
+
+def test_amplitude_curves_show_every_model_and_engine_with_and_without_self_weight(committed):
+    captured = committed[0]
     assert len(captured["curves"]) == 2                                    # g on, g off
     for title, curves in captured["curves"]:
         # the linear model leaves |q| <= pi in every run (reported, not drawn)
@@ -49,14 +62,17 @@ def test_amplitude_curves_show_every_model_and_engine_with_and_without_self_weig
             assert len(dF) >= 3 and err is not None, (title, name)       # with error bars
 
 
-def test_engine_table_and_cells_name_every_engine(captured):
-    html, md = section.render(REPORTS, figures=True)
+def test_engine_table_and_cells_name_every_engine(committed):
+    captured, html, md = committed
     for name in ENGINES:
         assert f"engine {name} vs exact over loads and g" in md, name
     for plane in ("load-amplitude", "load-gamma"):
         if (REPORTS / "maps" / plane / "engine_cells.json").is_file():
             for name in ENGINES:
                 assert f"{plane} engine cells, {name}:" in md, (plane, name)
+    # the engine marks are drawn on the exact maps, one set per engine
+    drawn = [m for m in captured["marks"] if m]
+    assert drawn and all(set(m) == set(ENGINES) for m in drawn)
 
 
 def _cells_doc():
@@ -122,3 +138,30 @@ def test_subsampled_exact_is_the_run_on_the_coarser_grid():
     assert np.max(np.abs(sub.q - coarse.q)) < 1e-12
     with pytest.raises(ValueError, match="multiple"):
         ec.subsample(fine, 0.0015)
+
+
+def test_exact_sensitivity_counts_an_engine_class_inside_exact_s_spread(tmp_path):
+    from crossval.postflutter.maps import MapSpec, run_map
+    spec = MapSpec("load-gamma", "exact", n=3, t_end=10.0)
+    m = run_map(spec, tmp_path)
+    content = {k: v for k, v in spec.content().items() if k != "base"}
+    rows = [{"engine": "exact", "i": 0, "j": 0, "x": float(m.x[0]), "y": float(m.y[0]),
+             "class": int(m.klass[0, 0])}]
+    other = (int(m.klass[0, 0]) + 1) % 3
+    rows += [{"engine": "e", "i": 0, "j": 0, "x": rows[0]["x"], "y": rows[0]["y"],
+              "class": int(m.klass[0, 0]), "amp_q1": None},
+             {"engine": "f", "i": 0, "j": 0, "x": rows[0]["x"], "y": rows[0]["y"],
+              "class": other, "amp_q1": None}]
+    doc = {"map": content, "cells": [[0, 0]], "rows": rows, "comparison": {"e": {}, "f": {}}}
+    s = ec.exact_sensitivity(doc)["sensitivity"]
+    # f = 0, gamma = 0: a stable cell, the same class at every tolerance
+    assert s["cells"]["0,0"]["classes"] == [int(m.klass[0, 0])] * len(ec.SENSITIVITY_RTOLS)
+    assert s["engines"]["e"]["class_within_exact_spread"] == 1
+    assert s["engines"]["f"]["class_within_exact_spread"] == 0
+
+
+def test_step_ladder_cli_names_a_bad_cell(capsys):
+    from crossval.postflutter.study import main
+    with pytest.raises(SystemExit):
+        main(["--ladder", "mujoco", "--cell", "load-speed,1,2"])
+    assert "--cell" in capsys.readouterr().err

@@ -238,9 +238,69 @@ def run_engine_cells(exact_map: MapResult, out_dir: str | Path, *, n_cells: int 
                             else {"backend": "joblib" if jobs != 1 else "serial", "jobs": jobs}),
                "wall_time": time.perf_counter() - start, "load_average_start": load0,
                "load_average_end": load_average()}
-    text = json.dumps(summary, indent=1, default=float)
-    atomic_write(Path(out_dir) / "engine_cells.json", lambda fh: fh.write(text + "\n"))
+    exact_sensitivity(summary)
+    write_cells(summary, out_dir)
     return summary
+
+
+#: tolerances of exact's sensitivity check at every cell (``exact_sensitivity``)
+SENSITIVITY_RTOLS = (1e-9, 1e-10, 1e-11, 1e-12, 1e-13)
+
+
+def exact_sensitivity(doc: dict) -> dict:
+    """exact at every cell of an engine_cells document at each of SENSITIVITY_RTOLS: its
+    class, t_fail and amplitude per tolerance, and per engine how many cells agree with exact
+    at SOME tolerance (class among exact's classes; amplitude of q1 within exact's range
+    widened by the engine's own bar). Where exact's class or amplitude moves with its own
+    tolerance the motion is chaotic (or a chaotic transient that escapes late), and an
+    engine can only be asked to land inside that spread. Adds ``sensitivity`` to ``doc``."""
+    spec = MapSpec(**{k: (tuple(v) if isinstance(v, list) else v)
+                      for k, v in doc["map"].items() if k != "base"})
+    cells = [tuple(c) for c in doc["cells"]]
+    rows = {(r["i"], r["j"]): r for r in doc["rows"] if r["engine"] == "exact"}
+    inputs = [spec.cell_inputs(rows[c]["x"], rows[c]["y"]) for c in cells]
+    per_cell = {f"{i},{j}": {"classes": [], "t_fail": [], "amp_q1": []} for i, j in cells}
+    for rt in SENSITIVITY_RTOLS:
+        trs = run_long_batch("exact", [p for p, _ in inputs], [y for _, y in inputs],
+                             spec.t_end, dt=EXACT_DT, rtol=rt, atol=rt * 1e-2)
+        for (i, j), (_, y0), tr in zip(cells, inputs, trs):
+            rec = _record(measure(tr, t_end=spec.t_end))
+            c = per_cell[f"{i},{j}"]
+            c["classes"].append(classify(rec, float(np.max(np.abs(y0[:2])))))
+            c["t_fail"].append(rec["t_fail"])
+            c["amp_q1"].append(rec["amp_q1"])
+    for c in per_cell.values():
+        c["class_moves"] = len(set(c["classes"])) > 1
+        a = [v for v in c["amp_q1"] if v is not None]
+        c["amp_q1_range"] = [min(a), max(a)] if a else None
+    agree = {}
+    for name in doc["comparison"]:
+        n_cls = n_amp = n_both = 0
+        for r in doc["rows"]:
+            if r["engine"] != name:
+                continue
+            c = per_cell[f"{r['i']},{r['j']}"]
+            r["class_within_exact_spread"] = r["class"] in c["classes"]
+            n_cls += r["class_within_exact_spread"]
+            rng, bar = c["amp_q1_range"], r.get("err_bar_q1")
+            if r["amp_q1"] is not None and rng is not None and bar is not None:
+                n_both += 1
+                r["amp_within_exact_spread"] = rng[0] - bar <= r["amp_q1"] <= rng[1] + bar
+                n_amp += r["amp_within_exact_spread"]
+        agree[name] = {"class_within_exact_spread": n_cls, "compared_amplitudes": n_both,
+                       "amp_q1_within_exact_spread": n_amp}
+    doc["sensitivity"] = {"rtols": list(SENSITIVITY_RTOLS), "cells": per_cell,
+                          "cells_where_exact_class_moves": sum(c["class_moves"]
+                                                               for c in per_cell.values()),
+                          "engines": agree}
+    return doc
+
+
+def write_cells(doc: dict, out_dir: str | Path) -> Path:
+    text = json.dumps(doc, indent=1, default=float)
+    path = Path(out_dir) / "engine_cells.json"
+    atomic_write(path, lambda fh: fh.write(text + "\n"))
+    return path
 
 
 def provenance() -> dict:
@@ -269,6 +329,8 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=None, help="default: reports/maps/<plane>")
     from crossval.cli import add_scheduler_argument
     add_scheduler_argument(ap, "exact map's chunks of cells and the engine runs")
+    ap.add_argument("--sensitivity-only", action="store_true",
+                    help="only add exact's tolerance sensitivity to an existing engine_cells.json")
     a = ap.parse_args(argv)
     if a.cells < 1:
         ap.error(f"--cells: {a.cells} must be >= 1")
@@ -277,6 +339,14 @@ def main(argv=None) -> int:
         for name in a.engine:
             check_simulator(name)
     out = Path(a.out or f"reports/maps/{a.plane}")
+    if a.sensitivity_only:
+        path = out / "engine_cells.json"
+        if not path.is_file():
+            ap.error(f"--sensitivity-only: no {path} (run without the flag first)")
+        doc = exact_sensitivity(json.loads(path.read_text()))
+        write_cells(doc, out)
+        print(json.dumps(doc["sensitivity"]["engines"], indent=1))
+        return 0
     from crossval.cli import scheduler_for
     client = scheduler_for(ap, a.scheduler)
     exact_map = run_map(MapSpec(a.plane, "exact", n=a.n), out, scheduler=client)

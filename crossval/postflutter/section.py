@@ -158,15 +158,16 @@ def _maps_part(root: Path, md: list[str], figures: bool = True) -> list[str]:
 
 
 #: agreement colours of the engine marks on the exact map
-GREEN, ORANGE, RED = "#1a9641", "#f08c00", "#d7191c"
+GREEN, ORANGE, PURPLE, RED = "#1a9641", "#f08c00", "#7b3294", "#d7191c"
 MARK_LEGEND = {GREEN: "class + amplitude agree", ORANGE: "amplitude outside bar",
-               RED: "class differs"}
+               PURPLE: "class differs, within exact's rtol spread", RED: "class differs"}
 
 
 def mark_color(r: dict) -> str:
-    """Agreement colour of one engine row of engine_cells.json (after ``compare``)."""
+    """Agreement colour of one engine row of engine_cells.json (after ``compare`` and, when
+    present, ``exact_sensitivity``)."""
     if not r.get("class_agrees"):
-        return RED
+        return PURPLE if r.get("class_within_exact_spread") else RED
     return ORANGE if r.get("amp_within_bar") is False else GREEN
 
 
@@ -196,19 +197,38 @@ def _engine_meta(name: str) -> str:
     return f"{integ or c.step_kind}, order {_f(order, 2)} ({c.step_kind} step)"
 
 
+def _pos(v) -> bool:
+    """A finite positive number (a band edge that was measured)."""
+    return isinstance(v, (int, float)) and math.isfinite(v) and v > 0
+
+
+def _spread(sens: dict, r: dict) -> str:
+    """exact's classes and amplitude range over its rtol spread at the cell of row r."""
+    c = (sens.get("cells") or {}).get(f"{r['i']},{r['j']}")
+    if not c:
+        return "–"
+    short = {0: "near", 1: "post", 2: "escaped", 3: "unfinished"}
+    rng = c.get("amp_q1_range")
+    return ("/".join(short.get(k, str(k)) for k in c["classes"])
+            + (f"; {rng[0]:.4g} … {rng[1]:.4g} rad" if rng else ""))
+
+
 def _engine_cells_part(plane: str, cells: dict, md: list[str]) -> list[str]:
     """Per engine: class and amplitude agreement with exact on the map cells, the numerical
     dissipation indicator, and every cell where an engine disagrees."""
     exact = {(r["i"], r["j"]): r for r in cells["rows"] if r["engine"] == "exact"}
     head = ("<tr><th>engine</th><th>integrator</th><th>steps (fine / coarse)</th><th>cells</th>"
             "<th>class agrees</th><th>both bounded</th><th>amplitude within the engine's bar"
-            "</th><th>within engine + exact bar</th><th>median bar / A</th><th>median "
+            "</th><th>within engine + exact bar</th><th>class within exact's rtol spread</th>"
+            "<th>amplitude within exact's rtol spread ± bar</th><th>median bar / A</th><th>median "
             "lower band edge, engine / exact</th></tr>")
+    sens = cells.get("sensitivity") or {}
+    sens_e = sens.get("engines", {})
     body, notes = [], []
     for n, c in cells["comparison"].items():
         rows = [r for r in cells["rows"] if r["engine"] == n]
         lows = [r["low_q1"] / exact[(r["i"], r["j"])]["low_q1"] for r in rows
-                if r.get("low_q1") and exact[(r["i"], r["j"])].get("low_q1")]
+                if _pos(r.get("low_q1")) and _pos(exact[(r["i"], r["j"])].get("low_q1"))]
         low = float(np.median(lows)) if lows else None
         body.append(
             f"<tr><td>{html.escape(n)}</td><td>{html.escape(_engine_meta(n))}</td>"
@@ -216,12 +236,16 @@ def _engine_cells_part(plane: str, cells: dict, md: list[str]) -> list[str]:
             f"<td>{c['class_agrees']}</td><td>{c['both_bounded']}</td>"
             f"<td>{c['amplitude_within_error_bar']}</td>"
             f"<td>{c.get('amplitude_within_combined_bar', '–')}</td>"
+            f"<td>{sens_e.get(n, {}).get('class_within_exact_spread', '–')}</td>"
+            f"<td>{sens_e.get(n, {}).get('amp_q1_within_exact_spread', '–')} of "
+            f"{sens_e.get(n, {}).get('compared_amplitudes', '–')}</td>"
             f"<td>{_f(c['median_rel_error_bar_q1'], 3)}</td><td>{_f(low, 3)}</td></tr>")
         md.append(f"- {plane} engine cells, {n}: class agrees {c['class_agrees']}/{c['cells']}, "
                   f"amplitude within its error bar {c['amplitude_within_error_bar']}/"
                   f"{c['both_bounded']} (with exact's bar: "
-                  f"{c.get('amplitude_within_combined_bar', '–')}), median lower band edge "
-                  f"engine/exact {_f(low, 3)}")
+                  f"{c.get('amplitude_within_combined_bar', '–')}), class within exact's rtol "
+                  f"spread {sens_e.get(n, {}).get('class_within_exact_spread', '–')}/{c['cells']}, "
+                  f"median lower band edge engine/exact {_f(low, 3)}")
         for r in rows:
             if r.get("class_agrees") and r.get("amp_within_bar") is not False:
                 continue
@@ -234,7 +258,7 @@ def _engine_cells_part(plane: str, cells: dict, md: list[str]) -> list[str]:
                 f"<td>{what}</td><td>{_f(r.get('amp_q1'))}</td><td>{_f(e.get('amp_q1'))}</td>"
                 f"<td>{_f(r.get('amp_err_q1'), 2)}</td><td>{_f(r.get('err_bar_q1'), 2)}</td>"
                 f"<td>{_f(r.get('exact_bar_q1'), 2)}</td><td>{_f(r.get('t_fail'))}</td>"
-                f"<td>{_f(e.get('t_fail'))}</td></tr>")
+                f"<td>{_f(e.get('t_fail'))}</td><td>{html.escape(_spread(sens, r))}</td></tr>")
     ex = cells.get("exact", {})
     parts = [f"<p>Engines on {len(cells['cells'])} cells of the {plane} map (half on class "
              "boundaries, half inside regions), each against exact (DOP853 at rtol "
@@ -247,11 +271,22 @@ def _engine_cells_part(plane: str, cells: dict, md: list[str]) -> list[str]:
              "damping lifts it towards the top of the band. "
              f"Run at commit {html.escape(str(cells.get('provenance', {}).get('git_commit')))}.</p>",
              f"<table><thead>{head}</thead><tbody>{''.join(body)}</tbody></table>"]
+    if sens:
+        parts.append(f"<p>exact's own sensitivity: at each cell exact was rerun at rtol "
+                     f"{', '.join(_f(r, 2) for r in sens['rtols'])}; its class moves with the "
+                     f"tolerance at {sens['cells_where_exact_class_moves']} of "
+                     f"{len(sens['cells'])} cells (chaotic transients that swing over late, or "
+                     "not, by chance). An engine's class is 'within exact's spread' when it is "
+                     "one of exact's classes over those tolerances; its amplitude when it lies in "
+                     "exact's range of max |q1| widened by the engine's bar.</p>")
+        md.append(f"- {plane}: exact's class moves with its own rtol at "
+                  f"{sens['cells_where_exact_class_moves']} of {len(sens['cells'])} engine cells")
     if notes:
         parts.append("<p>Every cell where an engine disagrees with exact:</p><table><thead><tr>"
                      "<th>engine</th><th>x</th><th>y</th><th>what</th><th>A_q1 engine</th>"
                      "<th>A_q1 exact</th><th>|difference|</th><th>engine bar</th><th>exact bar"
-                     "</th><th>engine t_fail</th><th>exact t_fail</th></tr></thead><tbody>"
+                     "</th><th>engine t_fail</th><th>exact t_fail</th><th>exact over its rtol "
+                     "spread: classes, max |q1|</th></tr></thead><tbody>"
                      + "".join(notes) + "</tbody></table>")
     else:
         parts.append("<p>No engine disagrees with exact on any cell.</p>")
@@ -277,7 +312,8 @@ def _engines_vs_exact(s: dict, rows: list[dict], md: list[str]) -> list[str]:
         for n, c in eb.items())
     for n, c in eb.items():
         md.append(f"- engine {n} vs exact over loads and g: compared {c['compared']} of "
-                  f"{c['runs']} runs (the others did not finish), within its bar "
+                  f"{c['runs']} runs" + (" (the others did not finish)" if c["compared"] < c["runs"]
+                                         else "") + f", within its bar "
                   f"{c['within_bar']}, within its bar + exact's "
                   f"{c.get('within_combined_bar', '–')}, median |error|/A "
                   f"{_f(c['rel_error_q1']['median'], 2)}")

@@ -22,6 +22,8 @@ timings with the load average) and ``portraits.npz`` (late-window samples of rep
 runs for the phase portraits and Poincare sections of the report).
 
     python -m crossval.postflutter.study [--out reports/postflutter] [--jobs N] [--no-engines]
+    python -m crossval.postflutter.study --ladder ENGINE [--load-ratio 1.05] [--g 9.81]
+        [--dt 1e-3,5e-4,...]     # one engine's step ladder at one load -> ladder_<ENGINE>.json
 """
 
 from __future__ import annotations
@@ -154,6 +156,54 @@ def engine_rows(t_end: float = T_END, jobs: int = 1, scheduler=None) -> tuple[li
     return rows, walls
 
 
+def step_ladder(name: str, ratio: float, g: float, steps, t_end: float = T_END,
+                cell: tuple[str, float, float] | None = None) -> dict:
+    """Engine ``name`` at F = ratio F_fl (self-weight g), a0 = ENGINE_A0 -- or at the map
+    cell ``cell`` = (plane, x, y) -- at each fixed step (or tolerance, adaptive engines) of
+    ``steps``, against exact on the same output grid: amplitude, lower band edge, spectrum
+    and error per step, and the observed order of the amplitude error between steps."""
+    from crossval.postflutter import engine_cells as ec
+    from crossval.postflutter.maps import load_average
+    from crossval.postflutter.runs import run_long
+    from models.engines import get_engine
+
+    kind = get_engine(name).step_kind
+    if cell is None:
+        p, y = column(g, ratio), np.array([ENGINE_A0, ENGINE_A0, 0.0, 0.0])
+    else:
+        from crossval.postflutter.maps import MapSpec
+        p, y = MapSpec(cell[0], "exact").cell_inputs(float(cell[1]), float(cell[2]))
+    state0 = ColumnState(q=(y[0], y[1]), qdot=(y[2], y[3]))
+    y0 = [list(map(float, y))]
+    rows = []
+    load0 = load_average()
+    for h in steps:
+        kw = {"dt": h} if kind == "fixed" else {"rtol": h}
+        t0 = time.perf_counter()
+        _, m = run_long(name, p, state0, t_end, **kw)
+        wall = time.perf_counter() - t0
+        grid = ec.output_dt(kw)
+        ex = ec.exact_on_grids(p, y0, t_end, [max(grid, ec.EXACT_DT)])[0]
+        ea = ex["amp_by_grid"][f"{max(grid, ec.EXACT_DT):g}"]
+        row = {"step": h, "status": m.status, "t_fail": m.t_fail, "wall_s": wall,
+               "exact_amp_q1": ea[0], "exact_low_q1": ex["record"]["low_q1"]}
+        if m.ok:
+            row.update(amp_q1=float(m.amplitude[0]), amp_q2=float(m.amplitude[1]),
+                       low_q1=m.band_q1.low, spectrum=m.spectrum,
+                       rel_err_q1=float(m.amplitude[0]) / ea[0] - 1.0)
+        rows.append(row)
+    for a, b in zip(rows, rows[1:]):
+        if a.get("rel_err_q1") and b.get("rel_err_q1"):
+            b["observed_order"] = math.log(abs(a["rel_err_q1"] / b["rel_err_q1"])) / math.log(
+                a["step"] / b["step"])
+    from crossval.postflutter.engine_cells import provenance
+    where = ({"load_ratio": ratio, "g": g} if cell is None else
+             {"cell": {"plane": cell[0], "x": cell[1], "y": cell[2]}})
+    return {"engine": name, **where, "params": p.as_dict(), "y0": y0[0], "t_end": t_end,
+            "step_kind": kind, "rows": rows, "provenance": provenance(),
+            "load_average_start": load0, "load_average_end": load_average()}
+
+
 def summarize(rows: list[dict]) -> dict:
     """Exponent fits, attracting tests, amplitude errors against exact."""
     ok = [r for r in rows if r["status"] == "ok"]
@@ -266,7 +316,39 @@ def main(argv=None) -> int:
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--no-engines", action="store_true")
     ap.add_argument("--t-end", type=float, default=T_END)
+    ap.add_argument("--ladder", metavar="ENGINE", help="one engine's step ladder instead")
+    ap.add_argument("--load-ratio", type=float, default=1.05)
+    ap.add_argument("--g", type=float, default=9.81)
+    ap.add_argument("--cell", metavar="PLANE,X,Y", help="the ladder at a map cell instead")
+    ap.add_argument("--dt", default="1e-3,5e-4,2.5e-4,1e-4,5e-5",
+                    help="steps (s) or tolerances of the ladder, comma-separated")
     a = ap.parse_args(argv)
+    if a.ladder:
+        from crossval.simulators import check_simulator
+        check_simulator(a.ladder)
+        try:
+            steps = [float(v) for v in a.dt.split(",")]
+        except ValueError:
+            ap.error(f"--dt: {a.dt!r} must be comma-separated numbers")
+        if not steps or min(steps) <= 0:
+            ap.error(f"--dt: {a.dt!r} must be positive steps")
+        cell = None
+        if a.cell:
+            from crossval.postflutter.maps import PLANES
+            try:
+                plane, x, y = a.cell.split(",")
+                cell = (plane, float(x), float(y))
+            except ValueError:
+                ap.error(f"--cell: {a.cell!r} must be PLANE,X,Y")
+            if plane not in PLANES:
+                ap.error(f"--cell: plane {plane!r} must be one of {', '.join(PLANES)}")
+        doc = step_ladder(a.ladder, a.load_ratio, a.g, steps, a.t_end, cell)
+        text = json.dumps(doc, indent=1, default=float)
+        tag = "" if cell is None else f"_{cell[0]}_{cell[1]:g}_{cell[2]:g}"
+        path = Path(a.out) / f"ladder_{a.ladder}{tag}.json"
+        atomic_write(path, lambda fh: fh.write(text + "\n"))
+        print(text)
+        return 0
     s = run_study(a.out, engines=not a.no_engines, jobs=a.jobs, t_end=a.t_end,
                   scheduler=scheduler_for(ap, a.scheduler))
     print(json.dumps({"exponents": s["exponents"], "not_finished": s["not_finished"],

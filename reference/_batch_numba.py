@@ -243,13 +243,14 @@ def _integrate_one(cpl, gyr, grv, fol, y0, w, t_eval, rtol, atol, max_angle,
             return i_out, CODE_OK, np.nan, nfev, n_steps
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True, parallel=True, nogil=True)
 def _kernel(cpl, gyr, grv, fol, Y0, W, t_eval, rtol, atol, max_angle, out_y, out_n, out_code,
             out_tfail, out_nfev, out_nsteps, max_steps):
     """All members, in parallel over members (numba ``prange``, one member per iteration:
     each member's arithmetic is the same whichever thread runs it, so the result does not
     depend on the thread count): Y0 (n, 4), W (n, 5) = (w_k, w_g, w_F, w_c1, w_c2), rtol
-    and atol (n,), out_y (n, m, 4)."""
+    and atol (n,), out_y (n, m, 4). Runs without the GIL (``nogil``): a Python thread
+    may measure one batch while the kernel integrates the next."""
     for i in numba.prange(Y0.shape[0]):
         K = np.empty((_NSE, 4))
         F = np.empty((_IP, 4))
@@ -264,7 +265,7 @@ def _kernel(cpl, gyr, grv, fol, Y0, W, t_eval, rtol, atol, max_angle, out_y, out
         out_nsteps[i] = n_steps
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True, parallel=True, nogil=True)
 def first_bad_samples(y, n_samples, max_angle, out):
     """out[i] = index of member i's first kept sample (of its n_samples[i]) that is
     non-finite or has an angle beyond max_angle, or n_samples[i] if none: y (n, m, 2 nq)
@@ -301,7 +302,7 @@ def _specialized_kernel():
         namespace = dict(globals())
         for name in _CHAIN:
             fn = globals()[name].py_func
-            namespace[name] = numba.njit(parallel=name == "_kernel")(
+            namespace[name] = numba.njit(parallel=name == "_kernel", nogil=name == "_kernel")(
                 types.FunctionType(fn.__code__, namespace, name, fn.__defaults__, fn.__closure__))
         _SPECIALIZED.append(namespace["_kernel"])
     return _SPECIALIZED[0]

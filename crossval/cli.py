@@ -143,7 +143,8 @@ def cmd_stability(args) -> int:
               + (" (damped)" if params.damped else ""))
         print(f"divergence load : {dv if dv is None else f'{dv:.10g} N'}")
         fc = report["flutter_load_coefficient"]
-        print(f"flutter P L_total^2/EI : {fc if fc is None else f'{fc:.10g}'} (N = {report['n_links']} links)")
+        shown = fc if fc is None else f"{fc:.10g}"
+        print(f"flutter P L_total^2/EI : {shown} (N = {report['n_links']} links)")
         print("frequencies     : " + ", ".join(f"{w:.8g}" for w in report["frequencies"]) + " rad/s")
         if "damping_limit" in report:
             lim = report["damping_limit"]

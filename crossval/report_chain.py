@@ -79,15 +79,18 @@ def body(res) -> str:
     parts.append(
         "<table><tr><th>series</th><th>fitted error law</th><th>predicted</th>"
         "<th>Richardson (orders)</th><th>vs Beck</th></tr>"
-        f"<tr><td>chain</td><td>{ch.law.constant:+.4g} N^-{ch.law.order:.4f} (N = {ch.law.ns[0]}..{ch.law.ns[-1]})</td>"
+        f"<tr><td>chain</td><td>{ch.law.constant:+.4g} N^-{ch.law.order:.4f} "
+        f"(N = {ch.law.ns[0]}..{ch.law.ns[-1]})</td>"
         f"<td>-p* N^-1 (effective length L + l/2)</td><td>{ch.extrapolated:.9f} {ch.richardson_orders}</td>"
         f"<td>{(ch.extrapolated - st.beck) / st.beck:+.2e}</td></tr>"
-        f"<tr><td>FEM</td><td>{fe.law.constant:+.4g} n^-{fe.law.order:.4f} (n = {fe.law.ns[0]}..{fe.law.ns[-1]})</td>"
+        f"<tr><td>FEM</td><td>{fe.law.constant:+.4g} n^-{fe.law.order:.4f} "
+        f"(n = {fe.law.ns[0]}..{fe.law.ns[-1]})</td>"
         f"<td>O(n^-4)</td><td>{fe.extrapolated:.11f} {fe.richardson_orders}</td>"
         f"<td>{(fe.extrapolated - st.beck) / st.beck:+.2e}</td></tr>"
         f"<tr><td>Beck</td><td colspan=\"3\">{st.beck:.12f} (literature 20.05)</td><td></td></tr></table>")
     parts.append("<table><tr><th>n</th><th>chain P L²/EI</th><th>FEM P L²/EI</th></tr>"
-                 + "".join(f"<tr><td>{a}</td><td>{b}</td><td>{c}</td></tr>" for a, b, c in coefficient_rows(st))
+                 + "".join(f"<tr><td>{a}</td><td>{b}</td><td>{c}</td></tr>"
+                           for a, b, c in coefficient_rows(st))
                  + "</table>")
     sims = sorted({r["a"] for r in res.metrics if r["b"] == "exact"})
     parts.append("<h3>Simulators against the exact N-link equations</h3><table><tr><th>case</th>"

@@ -186,7 +186,8 @@ def body(res) -> str:
         parts.append(_img(paradox_growth(par, loads), "Growth rate of the least stable mode per "
                           "simulator (markers) and the linear eigenvalue (bars) at 0.98 and 1.02 x "
                           "the damped flutter load and 0.99 x Ziegler's load."))
-        parts.append("<table><tr><th>case</th><th>ζ1, ζ2</th><th>F/F_c</th><th>F/F_Ziegler</th><th>simulator</th>"
+        parts.append("<table><tr><th>case</th><th>ζ1, ζ2</th><th>F/F_c</th>"
+                     "<th>F/F_Ziegler</th><th>simulator</th>"
                      "<th>σ (1/s)</th><th>σ linear</th></tr>")
         for r in par:
             parts.append(f"<tr><td>{html.escape(r['case'])}</td><td>{r['zeta'][0]:g}, {r['zeta'][1]:g}</td>"
@@ -225,7 +226,8 @@ def markdown(res) -> list[str]:
     if par:
         md += ["| case | zeta1, zeta2 | F/F_c | F/F_Z | simulator | sigma (1/s) | linear (1/s) |",
                "|---|---|---|---|---|---|---|"]
-        md += [f"| {r['case']} | {r['zeta'][0]:g}, {r['zeta'][1]:g} | {r['ratio_to_damped']:.3f} | {r['ratio_to_ziegler']:.3f} | "
+        md += [f"| {r['case']} | {r['zeta'][0]:g}, {r['zeta'][1]:g} | {r['ratio_to_damped']:.3f} | "
+               f"{r['ratio_to_ziegler']:.3f} | "
                f"{r['simulator']} | {r['sigma'] if r['sigma'] is not None else float('nan'):+.5e} | "
                f"{r['sigma_linear']:+.5e} |" for r in par]
         md.append("")

@@ -21,8 +21,9 @@ def _results(tmp_path, n_links, cost=False):
                                           {"N": 4, "cpu_per_s": 0.14, "ratio": 1.4}]}}}))
     res = SimpleNamespace(root=tmp_path, run={"cases": [{"case": "c", "resolved": {"params": params}}]},
                           metrics=metrics)
-    res.metric = lambda case, a, b, m: next((r["value"] for r in metrics if (r["case"], r["a"], r["b"],
-                                                                               r["metric"]) == (case, a, b, m)), None)
+    res.metric = lambda case, a, b, m: next(
+        (r["value"] for r in metrics if (r["case"], r["a"], r["b"], r["metric"]) == (case, a, b, m)),
+        None)
     return res
 
 

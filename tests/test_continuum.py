@@ -142,7 +142,8 @@ def test_chain_flutter_onset_by_the_eigenvalues_themselves():
         mu = lowest_modes(mats.mass, mats.stiffness(chain.follower_ratio(p, n), 0.0), 2)
         im = np.max(np.abs(mu.imag)) / np.max(np.abs(mu))
         if sign < 0:
-            assert im < 1e-7, f"complex pair below p*: {mu}"   # eig round-off at a near-double root ~ sqrt(eps)
+            # eig round-off at a near-double root ~ sqrt(eps)
+            assert im < 1e-7, f"complex pair below p*: {mu}"
         else:
             assert im > 1e-4, f"no complex pair above p*: {mu}"  # ~ sqrt(1e-5) = 3e-3
 

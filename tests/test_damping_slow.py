@@ -101,7 +101,8 @@ def test_hopf_is_supercritical_everywhere(hopf):
     for sim in ENGINES:
         d_sigma = S.free_decay(sim, settings=S.PARADOX_SETTINGS.get(sim))["modes"][0]["error"]
         bound = 0.01 + d_sigma / (a2 * abs(l1))
-        assert abs(hopf[sim]["l1"] / l1 - 1) < bound, f"{sim}: l1 {hopf[sim]['l1']} vs {l1}, bound {bound:.3g}"
+        assert abs(hopf[sim]["l1"] / l1 - 1) < bound, (
+            f"{sim}: l1 {hopf[sim]['l1']} vs {l1}, bound {bound:.3g}")
     assert abs(hopf["paper"]["l1"] / l1 - 1) > 0.05
 
 
@@ -131,7 +132,8 @@ def test_limit_cycle_amplitude_engines_against_exact(cycles):
     for r in cycles:
         if r["simulator"] in ENGINES:
             a = r["runs"]["inside"]["amplitude"][1]
-            assert abs(a / exact[r["dF"]] - 1) < 0.01, f"{r['simulator']} dF {r['dF']}: {a} vs {exact[r['dF']]}"
+            assert abs(a / exact[r["dF"]] - 1) < 0.01, (
+                f"{r['simulator']} dF {r['dF']}: {a} vs {exact[r['dF']]}")
 
 
 def test_hopf_amplitude_law_and_eq41_error(cycles, hopf):

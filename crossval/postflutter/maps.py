@@ -266,7 +266,8 @@ def run_map(spec: MapSpec, out_dir: str | Path, *, force: bool = False,
     for i, x in enumerate(xs):
         for j, y in enumerate(ys):
             params, y0 = spec.cell_inputs(float(x), float(y))
-            cells.append((i, j, params, y0, cell_key(spec.model, params, y0, spec.t_end, spec.dt_out, spec.rtol,
+            cells.append((i, j, params, y0, cell_key(spec.model, params, y0, spec.t_end,
+                                                     spec.dt_out, spec.rtol,
                                           spec.atol, identity)))
     todo = [c for c in cells if c[4] not in stored]
     t_eval = spec.t_eval()

@@ -136,7 +136,8 @@ class RedundantModel:
         for a, body in enumerate(bodies):
             parent = (mbs.AddMarker(MarkerBodyPosition(bodyNumber=ground, localPosition=[0.0, 0.0, 0.0]))
                       if a == 0 else
-                      mbs.AddMarker(MarkerBodyPosition(bodyNumber=bodies[a - 1], localPosition=[0.0, 0.0, 0.0])))
+                      mbs.AddMarker(MarkerBodyPosition(bodyNumber=bodies[a - 1],
+                                                       localPosition=[0.0, 0.0, 0.0])))
             child = mbs.AddMarker(MarkerBodyPosition(bodyNumber=body, localPosition=[0.0, -p.L, 0.0]))
             pairs.append([parent, child])
         for pair in pairs:

@@ -77,7 +77,8 @@ def frequencies(p: float, n: int = 2, omega_max: float = 80.0, n_scan: int = 800
     roots = []
     for a, b, fa, fb in zip(grid[:-1], grid[1:], vals[:-1], vals[1:]):
         if fa * fb < 0:
-            roots.append(brentq(lambda w: characteristic(p, w), a, b, xtol=1e-14, rtol=4 * np.finfo(float).eps))
+            roots.append(brentq(lambda w: characteristic(p, w), a, b, xtol=1e-14,
+                                rtol=4 * np.finfo(float).eps))
             if len(roots) == n:
                 break
     return roots
@@ -113,7 +114,8 @@ def flutter() -> BeckFlutter:
     grid = np.linspace(lo + 0.6, hi - 3.0, 40)  # inside (Omega_1(0), Omega_2(0)) = (3.52, 22.03)
     loads = [load_on_root_curve(w) for w in grid]
     i = int(np.nanargmax(loads))
-    res = minimize_scalar(lambda w: -load_on_root_curve(w), bounds=(grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)]),
+    res = minimize_scalar(lambda w: -load_on_root_curve(w),
+                          bounds=(grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)]),
                           method="bounded", options={"xatol": 1e-10})
     return BeckFlutter(coefficient=float(-res.fun), omega=float(res.x))
 

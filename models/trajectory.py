@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import os
 import tempfile
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -132,6 +133,60 @@ def bad_state_reason(y, max_angle: float) -> str:
     if any(abs(v) > max_angle for v in y[: len(y) // 2]):
         return f"angle beyond the bound |q| <= {max_angle:g} rad"
     return ""
+
+
+class FixedStepRecorder:
+    """The record loop of an engine that steps on its output grid (MuJoCo, PyBullet, Drake).
+
+    ``run(read, advance)``: at each grid time t_i, ``read()`` gives the absolute state
+    [q1..qN, q1dot..qNdot]; a bad state (``bad_state_reason``) stops the run "diverged" at
+    t_i, else it is kept; then the optional wall-clock budget of ``settings`` is checked
+    (status "budget" at t_i) and ``advance(i)`` steps the engine from t_i to t_(i+1). An
+    engine error raised by ``read`` or ``advance`` is the caller's to catch; ``failed``
+    records it ("failed" after the last kept sample). ``trajectory`` returns what was kept.
+
+    Arrays: ``Y`` (len(grid), 2N), its first ``filled`` rows kept.
+    """
+
+    def __init__(self, name: str, grid: np.ndarray, n_links: int, settings):
+        from models.settings import Budget
+        self.name, self.grid, self.n_links, self.settings = name, grid, n_links, settings
+        self.Y = np.empty((len(grid), 2 * n_links))
+        self.filled, self.status, self.message, self.t_fail = 0, OK, "", None
+        self.budget = Budget.of(settings, max_steps=2**62)  # steps known: the wall budget only
+        self.start = time.perf_counter()
+
+    def run(self, read, advance) -> None:
+        grid, n = self.grid, len(self.grid)
+        for i in range(n):
+            y = read()
+            reason = bad_state_reason(y, self.settings.max_angle)
+            if reason:
+                self.status, self.t_fail = DIVERGED, float(grid[i])
+                self.message = f"{reason} at t = {grid[i]:.6g} s"
+                return
+            self.Y[i] = y
+            self.filled = i + 1
+            if i == n - 1:
+                return
+            if self.budget.spent(grid[i]):
+                self.status, self.t_fail = BUDGET, float(grid[i])
+                self.message = (f"{self.name}: {self.budget.exceeded} at t = {grid[i]:.6g} s "
+                                f"of {self.settings.t_end:g} s")
+                return
+            advance(i)
+
+    def failed(self, engine_label: str, exc: BaseException) -> None:
+        self.status = FAILED
+        self.t_fail = float(self.grid[self.filled - 1]) if self.filled else 0.0
+        self.message = f"{engine_label} error after t = {self.t_fail:.6g} s: {exc}"
+
+    def trajectory(self, info: dict) -> "Trajectory":
+        k, n = self.filled, self.n_links
+        return Trajectory(t=self.grid[:k], q=self.Y[:k, :n], qdot=self.Y[:k, n:],
+                          source=self.name, settings=info, status=self.status,
+                          message=self.message, t_fail=self.t_fail,
+                          wall_time=time.perf_counter() - self.start)
 
 
 def first_bad_sample(y, max_angle: float) -> tuple[int | None, str]:

@@ -21,6 +21,7 @@ slow; the default ones are tiny analytic suites (t_end <= 0.2 s of simulated tim
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import re
 from dataclasses import dataclass, field
@@ -307,7 +308,9 @@ row("simulate-rk4-wall-budget", B, ["simulate", "--engine", "exact", "--integrat
                                     "--q0", "0.01,0", "--t-end", "10", "--dt", "1e-5",
                                     "--max-wall-time", "0.2", *FAST, "--out", "t.csv"], 1,
     r"crossval: exact: budget at t = .* s: RK4: wall-clock budget of 0.2 s spent")
-for _engine in ("pybullet", "mujoco"):   # fixed-step engines: the wall budget
+# fixed-step engines (one shared record loop, models.trajectory.FixedStepRecorder): the wall
+# budget; Drake only where its optional package is installed
+for _engine in ("pybullet", "mujoco") + (("drake",) if importlib.util.find_spec("pydrake") else ()):
     row(f"simulate-{_engine}-wall-budget", B, ["simulate", "--engine", _engine, "--q0", "0.01,0",
                                                "--t-end", "10", "--dt", "1e-5",
                                                "--max-wall-time", "0.2", "--out", "t.csv"], 1,

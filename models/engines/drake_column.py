@@ -42,15 +42,13 @@ run, output every 0.01 s):
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
 from models.column import ColumnParams, ColumnState, follower_direction
 from models.engines.base import Engine, Floor
 from models.engines.links import link_table
 from models.settings import RunSettings
-from models.trajectory import DIVERGED, FAILED, OK, Trajectory
+from models.trajectory import FixedStepRecorder, Trajectory
 
 from pydrake.all import (AbstractValue, DiagramBuilder, ExternallyAppliedSpatialForce,
                          FixedOffsetFrame, LeafSystem, MultibodyPlant, ResetIntegratorFromFlags,
@@ -177,33 +175,19 @@ class DrakeColumn(Engine):
         grid = settings.output_grid()
         info = {"engine": self.name, "integrator": self.integrator, "scheme": self.scheme,
                 "order": self.order, "tip_load": self.tip_load, **settings.as_dict()}
-        n_links = params.N
-        Y = np.empty((len(grid), 2 * n_links))
-        status, message, t_fail, filled = OK, "", None, 0
-        start = time.perf_counter()
+        rec = FixedStepRecorder(self.name, grid, params.N, settings)
         try:
             build = DrakeColumnBuild(params, state0, self.tip_load)
             integ = ResetIntegratorFromFlags(build.simulator, self.scheme, settings.dt)
             if self.scheme != "runge_kutta2":  # RK2 has no error estimate: always fixed
                 integ.set_fixed_step_mode(True)
             build.simulator.Initialize()
-            for i, t in enumerate(grid):
-                build.simulator.AdvanceTo(float(t))
-                y = build.absolute_state()
-                if not np.all(np.isfinite(y)) or np.max(np.abs(y[:n_links])) > settings.max_angle:
-                    status, t_fail = DIVERGED, float(t)
-                    message = (f"non-finite state or |q| > {settings.max_angle:g} rad at "
-                               f"t = {t:.6g} s")
-                    break
-                Y[i], filled = y, i + 1
+            rec.run(build.absolute_state,
+                    lambda i: build.simulator.AdvanceTo(float(grid[i + 1])))
             info["steps"] = integ.get_num_steps_taken()
         except RuntimeError as exc:
-            status = FAILED
-            t_fail = float(grid[filled - 1]) if filled else 0.0
-            message = f"Drake error after t = {t_fail:.6g} s: {exc}"
-        return Trajectory(t=grid[:filled], q=Y[:filled, :n_links], qdot=Y[:filled, n_links:],
-                          source=self.name, settings=info, status=status, message=message,
-                          t_fail=t_fail, wall_time=time.perf_counter() - start)
+            rec.failed("Drake", exc)
+        return rec.trajectory(info)
 
     def tip_force(self, params: ColumnParams, state: ColumnState):
         C, f = DrakeColumnBuild(params, state, self.tip_load).tip_force()

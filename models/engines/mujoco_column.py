@@ -63,15 +63,13 @@ integrator on the canonical run (numbers in tests/test_engine_mujoco.py and note
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
 from models.column import ColumnParams, ColumnState, ParameterError, follower_direction
 from models.engines.base import Engine, Floor
 from models.engines.links import link_table
-from models.settings import Budget, RunSettings
-from models.trajectory import BUDGET, DIVERGED, FAILED, OK, Trajectory, bad_state_reason
+from models.settings import RunSettings
+from models.trajectory import FixedStepRecorder, Trajectory
 
 import mujoco
 
@@ -270,48 +268,26 @@ class MujocoColumn(Engine):
                  overrides: dict | None = None) -> Trajectory:
         settings = self.validated(params, state0, settings)
         grid = settings.output_grid()
-        n = len(grid)
         info = {"engine": self.name, "integrator": self.integrator, "order": self.order,
                 "tip_load": self.tip_load, "follower_path": self.follower_path,
                 "inertia": inertia, **settings.as_dict()}
-        n_links = params.N
-        Y = np.empty((n, 2 * n_links))
-        status, message, t_fail, filled = OK, "", None, 0
-        start = time.perf_counter()
-        budget = Budget.of(settings, max_steps=2**62)  # n steps, known: the wall budget only
+        rec = FixedStepRecorder(self.name, grid, params.N, settings)
         try:
             build = MujocoColumnBuild(params, state0, settings.dt, self.integrator,
                                       self.tip_load, inertia=inertia,
                                       follower_path=self.follower_path, overrides=overrides)
             model = build.model
-            max_angle = settings.max_angle
-            for i in range(n):
-                y = build.absolute_state()
-                reason = bad_state_reason(y, max_angle)
-                if reason:
-                    status, t_fail = DIVERGED, float(grid[i])
-                    message = f"{reason} at t = {grid[i]:.6g} s"
-                    break
-                Y[i] = y
-                filled = i + 1
-                if i == n - 1:
-                    break
-                if budget.spent(grid[i]):  # the optional wall-clock budget (fixed steps)
-                    status, t_fail = BUDGET, float(grid[i])
-                    message = (f"{self.name}: {budget.exceeded} at t = {grid[i]:.6g} s of "
-                               f"{settings.t_end:g} s")
-                    break
+
+            def advance(i):
                 h = float(grid[i + 1] - grid[i])
                 if abs(h - model.opt.timestep) > 1e-15:  # only a last partial step to t_end
                     model.opt.timestep = h
                 build.step()
+
+            rec.run(build.absolute_state, advance)
         except (ValueError, mujoco.FatalError) as exc:
-            status = FAILED
-            t_fail = float(grid[filled - 1]) if filled else 0.0
-            message = f"MuJoCo error after t = {t_fail:.6g} s: {exc}"
-        return Trajectory(t=grid[:filled], q=Y[:filled, :n_links], qdot=Y[:filled, n_links:],
-                          source=self.name, settings=info, status=status, message=message,
-                          t_fail=t_fail, wall_time=time.perf_counter() - start)
+            rec.failed("MuJoCo", exc)
+        return rec.trajectory(info)
 
     def tip_force(self, params: ColumnParams, state: ColumnState):
         dt = MAX_DT_OVER_TIME_SCALE * params.time_scale  # nothing is stepped

@@ -88,14 +88,13 @@ floor.
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 
 from models.column import ColumnParams, ColumnState, ParameterError
 from models.engines.base import Engine, Floor
-from models.settings import Budget, RunSettings
-from models.trajectory import BUDGET, DIVERGED, FAILED, OK, Trajectory, bad_state_reason
+from models.settings import RunSettings
+from models.trajectory import FixedStepRecorder, Trajectory
 
 
 def _import_pybullet_quietly():
@@ -374,10 +373,7 @@ class PyBulletColumn(Engine):
                 "integrator": "semi-implicit Euler (Bullet btMultiBody)", **settings.as_dict()}
         n = len(grid)
         n_links = params.N
-        Y = np.empty((n, 2 * n_links))
-        status, message, t_fail, filled = OK, "", None, 0
-        start = time.perf_counter()
-        budget = Budget.of(settings, max_steps=2**62)  # n steps, known: the wall budget only
+        rec = FixedStepRecorder(self.name, grid, n_links, settings)
         build = None
         try:
             build = PyBulletColumnBuild(params, state0, settings.dt, self.tip_load)
@@ -386,39 +382,25 @@ class PyBulletColumn(Engine):
             steps = [settings.dt] * (n - 1)
             if n >= 2 and grid[-1] - grid[-2] < settings.dt * (1 - 1e-9):
                 steps[-1] = float(grid[-1] - grid[-2])
-            max_angle = settings.max_angle
-            for i in range(n):
-                theta, theta_dot = build.joint_state()
+            joints = {}
+
+            def read():
+                theta, theta_dot = joints["now"] = build.joint_state()
                 if n_links == 2:
-                    y = (theta[0], theta[0] + theta[1], theta_dot[0], theta_dot[0] + theta_dot[1])
-                else:
-                    y = tuple(np.cumsum(theta)) + tuple(np.cumsum(theta_dot))
-                reason = bad_state_reason(y, max_angle)
-                if reason:
-                    status, t_fail = DIVERGED, float(grid[i])
-                    message = f"{reason} at t = {grid[i]:.6g} s"
-                    break
-                Y[i] = y
-                filled = i + 1
-                if i == n - 1:
-                    break
-                if budget.spent(grid[i]):  # the optional wall-clock budget (fixed steps)
-                    status, t_fail = BUDGET, float(grid[i])
-                    message = (f"{self.name}: {budget.exceeded} at t = {grid[i]:.6g} s of "
-                               f"{settings.t_end:g} s")
-                    break
-                build.apply_loads(theta)
+                    return (theta[0], theta[0] + theta[1], theta_dot[0], theta_dot[0] + theta_dot[1])
+                return tuple(np.cumsum(theta)) + tuple(np.cumsum(theta_dot))
+
+            def advance(i):
+                build.apply_loads(joints["now"][0])
                 build.step(steps[i], steps[i - 1] if i else settings.dt)
+
+            rec.run(read, advance)
         except p.error as exc:
-            status = FAILED
-            t_fail = float(grid[filled - 1]) if filled else 0.0
-            message = f"PyBullet error after t = {t_fail:.6g} s: {exc}"
+            rec.failed("PyBullet", exc)
         finally:
             if build is not None:
                 build.close()
-        return Trajectory(t=grid[:filled], q=Y[:filled, :n_links], qdot=Y[:filled, n_links:],
-                          source=self.name, settings=info, status=status, message=message,
-                          t_fail=t_fail, wall_time=time.perf_counter() - start)
+        return rec.trajectory(info)
 
     def tip_force(self, params: ColumnParams, state: ColumnState):
         """(C, force) in the paper's plane, exactly as ``apply_loads`` hands them to

@@ -22,6 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
+# the results folder's file names: crossval.results owns the layout
+from crossval.results import CASES_CSV, METRICS_CSV, RUN_JSON, TRAJECTORIES_DIR
+
 #: statuses a stored simulator may have: the trajectory statuses plus the runner's "error"
 SIM_STATUSES = ("ok", "diverged", "failed", "budget", "error")
 
@@ -191,21 +194,21 @@ def check_results_dir(root) -> None:
     """Validate a results folder written by ``crossval run`` before a reader uses it:
     run.json, cases.csv, metrics.csv, the study files present, every case's trajectories."""
     root = Path(root)
-    run = read_json(root / "run.json", RUN_JSON_KEYS)
+    run = read_json(root / RUN_JSON, RUN_JSON_KEYS)
     for i, c in enumerate(run["cases"]):
         if not isinstance(c, dict) or not isinstance(c.get("case"), str):
-            raise StoredFileError(root / "run.json", f"cases[{i}] lacks its 'case' name")
+            raise StoredFileError(root / RUN_JSON, f"cases[{i}] lacks its 'case' name")
     if not isinstance(run["suite"].get("name"), str):
-        raise StoredFileError(root / "run.json", "suite lacks its 'name'")
-    cases = read_csv(root / "cases.csv", CASES_CSV_COLUMNS)
-    read_csv(root / "metrics.csv", METRICS_CSV_COLUMNS, numeric=("value",))
+        raise StoredFileError(root / RUN_JSON, "suite lacks its 'name'")
+    cases = read_csv(root / CASES_CSV, CASES_CSV_COLUMNS)
+    read_csv(root / METRICS_CSV, METRICS_CSV_COLUMNS, numeric=("value",))
     for name in ("truncation.json", "workprecision.json"):
         if (root / name).is_file():
             read_json(root / name)
     links = {c["case"]: ((c.get("resolved") or {}).get("params") or {}).get("N", 2)
              for c in run["cases"]}
     for r in cases:
-        npz = root / "trajectories" / f"{r['case']}.npz"
+        npz = root / TRAJECTORIES_DIR / f"{r['case']}.npz"
         if npz.exists():
             n = links.get(r["case"], 2)
             check_trajectories(npz, n_links=n if isinstance(n, int) and n >= 1 else 2)

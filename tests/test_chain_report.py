@@ -7,7 +7,8 @@ from types import SimpleNamespace
 
 import pytest
 
-from crossval import chain_golden, report_chain
+from crossval import chain_golden
+from crossval.report.sections import chain as report_chain
 
 
 def _results(tmp_path, n_links, cost=False):

@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 
 from crossval.report import build_report, load_results
-from crossval import report_damped as R
+from crossval.report.sections import damped as R
 from crossval.suite import load_suite
 
 SUITE = """

@@ -18,10 +18,11 @@ from __future__ import annotations
 
 from typing import Callable, NamedTuple
 
-from crossval import report_chain, report_damped
 from crossval.postflutter import section as postflutter_section
 from crossval.report.sections import (cases, checks, engines, errata, headline, model,
                                       provenance, stability, summary, truncation)
+from crossval.report.sections import chain as report_chain
+from crossval.report.sections import damped as report_damped
 
 
 class Section(NamedTuple):

@@ -249,9 +249,10 @@ SENSITIVITY_RTOLS = (1e-9, 1e-10, 1e-11, 1e-12, 1e-13)
 
 def exact_sensitivity(doc: dict) -> dict:
     """exact at every cell of an engine_cells document at each of SENSITIVITY_RTOLS: its
-    class, t_fail and amplitude per tolerance, and per engine how many cells agree with exact
-    at SOME tolerance (class among exact's classes; amplitude of q1 within exact's range
-    widened by the engine's own bar). Where exact's class or amplitude moves with its own
+    class, t_fail and amplitude per tolerance (the amplitude on every engine output grid,
+    sampled alike), and per engine how many cells agree with exact at SOME tolerance (class
+    among exact's classes; amplitude of q1 within exact's range on the engine's grid widened
+    by the engine's own bar). Where exact's class or amplitude moves with its own
     tolerance the motion is chaotic (or a chaotic transient that escapes late), and an
     engine can only be asked to land inside that spread. Adds ``sensitivity`` to ``doc``."""
     spec = MapSpec(**{k: (tuple(v) if isinstance(v, list) else v)
@@ -259,7 +260,9 @@ def exact_sensitivity(doc: dict) -> dict:
     cells = [tuple(c) for c in doc["cells"]]
     rows = {(r["i"], r["j"]): r for r in doc["rows"] if r["engine"] == "exact"}
     inputs = [spec.cell_inputs(rows[c]["x"], rows[c]["y"]) for c in cells]
-    per_cell = {f"{i},{j}": {"classes": [], "t_fail": [], "amp_q1": []} for i, j in cells}
+    grids = sorted({float(r.get("dt_out", DT_OUT)) for r in doc["rows"] if r["engine"] != "exact"})
+    per_cell = {f"{i},{j}": {"classes": [], "t_fail": [], "amp_q1": [],
+                             "amp_q1_by_grid": {f"{g:g}": [] for g in grids}} for i, j in cells}
     for rt in SENSITIVITY_RTOLS:
         trs = run_long_batch("exact", [p for p, _ in inputs], [y for _, y in inputs],
                              spec.t_end, dt=EXACT_DT, rtol=rt, atol=rt * 1e-2)
@@ -269,10 +272,17 @@ def exact_sensitivity(doc: dict) -> dict:
             c["classes"].append(classify(rec, float(np.max(np.abs(y0[:2])))))
             c["t_fail"].append(rec["t_fail"])
             c["amp_q1"].append(rec["amp_q1"])
+            for g in grids:
+                c["amp_q1_by_grid"][f"{g:g}"].append(
+                    _record(measure(subsample(tr, g), t_end=spec.t_end))["amp_q1"])
     for c in per_cell.values():
         c["class_moves"] = len(set(c["classes"])) > 1
         a = [v for v in c["amp_q1"] if v is not None]
         c["amp_q1_range"] = [min(a), max(a)] if a else None
+        c["amp_q1_range_by_grid"] = {}
+        for g, vals in c.pop("amp_q1_by_grid").items():
+            a = [v for v in vals if v is not None]
+            c["amp_q1_range_by_grid"][g] = [min(a), max(a)] if a else None
     agree = {}
     for name in doc["comparison"]:
         n_cls = n_amp = n_both = 0
@@ -282,7 +292,8 @@ def exact_sensitivity(doc: dict) -> dict:
             c = per_cell[f"{r['i']},{r['j']}"]
             r["class_within_exact_spread"] = r["class"] in c["classes"]
             n_cls += r["class_within_exact_spread"]
-            rng, bar = c["amp_q1_range"], r.get("err_bar_q1")
+            rng = c["amp_q1_range_by_grid"].get(f"{r.get('dt_out', DT_OUT):g}")
+            bar = r.get("err_bar_q1")
             if r["amp_q1"] is not None and rng is not None and bar is not None:
                 n_both += 1
                 r["amp_within_exact_spread"] = rng[0] - bar <= r["amp_q1"] <= rng[1] + bar

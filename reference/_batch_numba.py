@@ -107,7 +107,7 @@ def _rms(v):
 
 @numba.njit(cache=True)
 def _integrate_one(cpl, gyr, grv, fol, y0, w, t_eval, rtol, atol, max_angle,
-                   out_y, K, F, work, max_steps):
+                   out_y, K, F, work, max_steps, stop):
     """One member. Returns (n_samples, status code, t_fail, nfev, n_steps)."""
     t_end = t_eval[-1]
     m = t_eval.shape[0]
@@ -145,7 +145,13 @@ def _integrate_one(cpl, gyr, grv, fol, y0, w, t_eval, rtol, atol, max_angle,
     g2_old = max_angle - abs(y[1])
     n_steps = 0
     while True:
-        if n_steps >= max_steps:            # the step budget: status "budget" at t
+        # the step budget, or the wall-clock budget (stop[0] set by run's timer thread while
+        # the kernel runs without the GIL): status "budget" at t
+        if n_steps >= max_steps or stop[0] != 0:
+            if i_out == 0:              # stopped before its first step: keep the t = 0 sample
+                for j in range(4):       # (what the dense output gives there: y itself)
+                    out_y[0, j] = y[j]
+                i_out = 1
             return i_out, CODE_BUDGET, t, nfev, n_steps
         # -- one accepted step (RungeKutta._step_impl)
         min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
@@ -245,7 +251,7 @@ def _integrate_one(cpl, gyr, grv, fol, y0, w, t_eval, rtol, atol, max_angle,
 
 @numba.njit(cache=True, parallel=True, nogil=True)
 def _kernel(cpl, gyr, grv, fol, Y0, W, t_eval, rtol, atol, max_angle, out_y, out_n, out_code,
-            out_tfail, out_nfev, out_nsteps, max_steps):
+            out_tfail, out_nfev, out_nsteps, max_steps, stop):
     """All members, in parallel over members (numba ``prange``, one member per iteration:
     each member's arithmetic is the same whichever thread runs it, so the result does not
     depend on the thread count): Y0 (n, 4), W (n, 5) = (w_k, w_g, w_F, w_c1, w_c2), rtol
@@ -257,7 +263,7 @@ def _kernel(cpl, gyr, grv, fol, Y0, W, t_eval, rtol, atol, max_angle, out_y, out
         work = np.empty((7, 4))
         n_out, code, t_fail, nfev, n_steps = _integrate_one(
             cpl, gyr, grv, fol, Y0[i], W[i], t_eval, rtol[i], atol[i],
-            max_angle, out_y[i], K, F, work, max_steps)
+            max_angle, out_y[i], K, F, work, max_steps, stop)
         out_n[i] = n_out
         out_code[i] = code
         out_tfail[i] = t_fail
@@ -316,7 +322,7 @@ def max_threads() -> int:
 
 def run(model_cls, Y0: np.ndarray, W: np.ndarray, t_eval: np.ndarray, rtol: np.ndarray,
         atol: np.ndarray, max_angle: float, threads: int = 1, specialize: bool = False,
-        max_steps: int = 1_000_000):
+        max_steps: int = 1_000_000, max_wall_time: float | None = None):
     """Integrate members Y0 (n, 4) with coefficients W (n, 5) (``reference.models.base.
     COEFFICIENTS``) and tolerances rtol, atol (n,).
 
@@ -324,7 +330,10 @@ def run(model_cls, Y0: np.ndarray, W: np.ndarray, t_eval: np.ndarray, rtol: np.n
     into the kernel (``get_jit_terms``) instead of calling them through function pointers
     (``get_terms``). Neither changes a single bit of the result (same operations in the same
     order, no fast-math); both only change the speed. max_steps: step budget of each
-    member (accepted steps); a member beyond it stops with CODE_BUDGET.
+    member (accepted steps); a member beyond it stops with CODE_BUDGET. max_wall_time: s,
+    optional budget of the whole call: a timer thread raises a flag the kernel reads at
+    every step (the kernel runs without the GIL), and every member still running then stops
+    with CODE_BUDGET at its current time, keeping its samples.
 
     Returns (y (n, m, 4) NaN after a member stopped, n_samples, status code, t_fail,
     nfev, n_steps).
@@ -338,19 +347,31 @@ def run(model_cls, Y0: np.ndarray, W: np.ndarray, t_eval: np.ndarray, rtol: np.n
     out_tfail = np.full(n, np.nan)
     out_nfev = np.zeros(n, dtype=np.int64)
     out_nsteps = np.zeros(n, dtype=np.int64)
+    stop = np.zeros(1, dtype=np.int64)
+    args = (np.ascontiguousarray(Y0, dtype=float), np.ascontiguousarray(W, dtype=float),
+            np.ascontiguousarray(t_eval, dtype=float), np.ascontiguousarray(rtol, dtype=float),
+            np.ascontiguousarray(atol, dtype=float), float(max_angle), out_y, out_n, out_code,
+            out_tfail, out_nfev, out_nsteps, int(max_steps), stop)
+    timer = None
+    if max_wall_time is not None:
+        import threading
+        # compile first (a call on no member), so that the budget counts integration only
+        kernel(*terms, *(a[:0] if isinstance(a, np.ndarray) and a is not stop else a
+                         for a in args))
+        timer = threading.Timer(float(max_wall_time), stop.__setitem__, args=(0, 1))
+        timer.daemon = True
+        timer.start()
     previous = numba.get_num_threads()
     numba.set_num_threads(max(1, min(int(threads), max_threads())))
     try:
         # dynamic scheduling, a few members at a time: members differ in cost (a diverged
         # member stops early), so a static split would leave one thread idle at the end
         with numba.parallel_chunksize(CHUNK_MEMBERS):
-            kernel(*terms, np.ascontiguousarray(Y0, dtype=float),
-                    np.ascontiguousarray(W, dtype=float), np.ascontiguousarray(t_eval, dtype=float),
-                    np.ascontiguousarray(rtol, dtype=float), np.ascontiguousarray(atol, dtype=float),
-                    float(max_angle), out_y, out_n, out_code, out_tfail, out_nfev, out_nsteps,
-                    int(max_steps))
+            kernel(*terms, *args)
     finally:
         numba.set_num_threads(previous)
+        if timer is not None:
+            timer.cancel()
     for i in np.flatnonzero(out_n < m):
         out_y[i, out_n[i]:] = np.nan
     return out_y, out_n, out_code, out_tfail, out_nfev, out_nsteps

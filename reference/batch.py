@@ -428,7 +428,7 @@ def _run_group(backend, strict, model_cls, params_list, Y0, t_eval, rtol, atol, 
         try:
             return _batch_numba.run(model_cls, Y0, W, t_eval, rtol, atol, max_angle,
                                     threads=threads, specialize=specialize,
-                                    max_steps=max_steps), "numba"
+                                    max_steps=max_steps, max_wall_time=max_wall_time), "numba"
         except NumbaError as exc:  # a term numba cannot compile: numpy computes the same
             if strict:
                 raise
@@ -562,8 +562,9 @@ def integrate_batch(models, params, states, t_eval, *, rtol: float = DEFAULT_RTO
              ``SPECIALIZE_MEMBER_SECONDS`` member-seconds or the kernel is already compiled
 
     max_steps: step budget of each member (accepted steps); a member beyond it stops with
-             status "budget"; max_wall_time: s, optional budget of the whole batch (numpy
-             backend; the compiled numba loop has the step budget only)
+             status "budget"; max_wall_time: s, optional wall-clock budget of each model's
+             group of members (both backends): members still running then stop "budget"
+             at their current time with the samples they have
 
     Neither ``workers`` nor ``specialize`` changes any bit of the result.
     Singletons are broadcast to the batch size. Each member follows

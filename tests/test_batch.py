@@ -338,3 +338,23 @@ def test_suspect_members_compiled_and_numpy_passes_agree(monkeypatch):
     assert rb._suspect_members(y, n_samples, 1.5).tolist() == want
     monkeypatch.setattr(rb, "numba_available", lambda: False)
     assert rb._suspect_members(y, n_samples, 1.5).tolist() == want
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_wall_clock_budget_stops_every_member_with_status_budget(backend):
+    """A batch whose members could not finish within the budget: 4 members of 10^6 s each
+    (~10^8 DOP853 steps, hours of work) under max_wall_time = 0.3 s. What must happen: every
+    member stops "budget" at some t in (0, t_end) with its samples so far (here: t = 0),
+    the message names the wall-clock budget, and no member reaches t_end. Both backends;
+    the compiled kernel reads the flag its timer thread raises (it runs without the GIL). A
+    member not yet started when the budget is spent stops at t = 0; the first one runs."""
+    p = ColumnParams()
+    states = [(0.1 * (k + 1), 0.0, 0.0, 0.0) for k in range(4)]
+    res = integrate_batch("exact", p, states, np.array([0.0, 1e6]), rtol=1e-9, atol=1e-12,
+                          backend=backend, max_wall_time=0.3, max_steps=10**12)
+    for i in range(4):
+        assert res.status[i] == "budget", f"[{backend}] member {i}: {res.status[i]}"
+        assert 0.0 <= res.t_fail[i] < 1e6, f"[{backend}] member {i}: t_fail {res.t_fail[i]}"
+        assert "wall-clock budget of 0.3 s" in res.message[i], res.message[i]
+        assert res.n_samples[i] == 1
+    assert res.t_fail[0] > 0.0, f"[{backend}] member 0 never ran"

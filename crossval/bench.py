@@ -40,8 +40,9 @@ and where the default suite's wall time goes -- measured in one run, never typed
    members as tasks); compared with the local all-thread run of the same sweep, and its
    result checked bit for bit against it. Cluster start and warm-up (imports, code
    identity, compile in every process) are timed apart; local and Dask runs then alternate
-   3 times and the fastest of each is compared; the Dask task stream says where its time
-   went (workers' busy share, first task, idle tail).
+   ``crossval.distributed.BENCH_REPEATS`` (5) times and the fastest of each is compared;
+   the Dask task stream says where its time went (workers' busy share, first task, idle
+   tail).
 5. **Engines** (every registered engine, then its other integrators): wall-clock cost per simulated second at
    each engine's default settings on one subcritical case, and its max angle error
    against ``exact``; "unavailable: <reason>" when an engine cannot run.

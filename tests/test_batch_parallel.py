@@ -163,6 +163,34 @@ def test_run_scheduler_address_is_checked_before_anything_runs(tmp_path, capsys)
     assert "--scheduler" in capsys.readouterr().err and not out.exists()
 
 
+def test_map_scheduler_address_is_checked_before_anything_runs(tmp_path, capsys):
+    """``crossval map --scheduler`` too: a malformed address is bad input, nothing written."""
+    pytest.importorskip("distributed")
+    from crossval.cli import EXIT_BAD_INPUT, main
+    out = tmp_path / "maps"
+    assert main(["map", "--n", "2", "--t-end", "2", "--model", "exact", "--out", str(out),
+                 "--scheduler", "localhost:8786"]) == EXIT_BAD_INPUT
+    assert "--scheduler" in capsys.readouterr().err and not out.exists()
+
+
+@pytest.mark.parametrize("n, chunk", [(10_000, 500), (480, 30), (1001, 500), (1000, 500),
+                                      (60, 7), (7, 1), (1, 500)])
+def test_dask_chunks_cover_every_member_once_in_order(n, chunk):
+    """The Dask tasks of a batch sweep (``crossval.distributed._chunks``): consecutive slices
+    of at most ``chunk`` members from 0 to n, the last 2 chunks' worth in pieces of a quarter
+    chunk (the workers then finish within a short piece of each other)."""
+    from crossval.distributed import TAPER, TAPER_CHUNKS, _chunks
+    slices = _chunks(n, chunk)
+    assert slices[0].start == 0 and slices[-1].stop == n
+    assert all(a.stop == b.start for a, b in zip(slices, slices[1:]))
+    sizes = [s.stop - s.start for s in slices]
+    assert min(sizes) >= 1 and max(sizes) <= chunk
+    piece = -(-chunk // TAPER)
+    tail = [s for s in slices if s.start >= n - TAPER_CHUNKS * chunk]
+    assert TAPER_CHUNKS >= 1 and tail, "no tapered tail"
+    assert all(s.stop - s.start <= piece for s in tail), "the last members are not tapered"
+
+
 # -- the generated, unrolled DOP853 loops (reference/_dop853_unrolled.py) ----------------------
 
 def test_unrolled_loops_file_is_what_the_generator_writes():

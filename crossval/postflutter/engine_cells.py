@@ -300,7 +300,8 @@ def exact_sensitivity(doc: dict) -> dict:
                 n_amp += r["amp_within_exact_spread"]
         agree[name] = {"class_within_exact_spread": n_cls, "compared_amplitudes": n_both,
                        "amp_q1_within_exact_spread": n_amp}
-    doc["sensitivity"] = {"rtols": list(SENSITIVITY_RTOLS), "cells": per_cell,
+    doc["sensitivity"] = {"rtols": list(SENSITIVITY_RTOLS), "provenance": provenance(),
+                          "cells": per_cell,
                           "cells_where_exact_class_moves": sum(c["class_moves"]
                                                                for c in per_cell.values()),
                           "engines": agree}

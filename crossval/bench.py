@@ -663,6 +663,8 @@ def format_benchmark(res: dict) -> str:
                          f"{ts['median_task_s']:.3f} s, first {ts['first_task_s']:.3f} s; idle tail "
                          f"{ts['tail_s']:.3f} s; gaps between tasks {ts['gaps_s']:.3f} s")
         lines += [f"  same bits as the local run (every repetition): {d['identical']}",
+                  f"  local / dask of each back-to-back pair, median: "
+                  f"{d.get('paired_ratio_median', float('nan')):.2f} (the load's drift check)",
                   f"  target dask within {d['target_share']:.0%} of local all-core: "
                   f"{_verdict(d['met'], d['applies'], f'{N_DASK} members')} "
                   f"(dask / local = {d['ratio']:.2f})"]

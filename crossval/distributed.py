@@ -387,4 +387,5 @@ def benchmark_sweep(n: int, workload, t_eval, rtol: float, atol: float,
             "dask_wall_s": dask_wall, "dask_traj_per_s": n / dask_wall,
             "startup_s": startup, "warmup_s": warm, "identical": bool(identical),
             "task_stream": streams[int(np.argmin(dask_walls))],
-            "ratio": local_wall / dask_wall}
+            "ratio": local_wall / dask_wall,
+            "paired_ratio_median": float(np.median(np.divide(local_walls, dask_walls)))}

@@ -70,6 +70,9 @@ def test_engine_table_and_cells_name_every_engine(committed):
         if (REPORTS / "maps" / plane / "engine_cells.json").is_file():
             for name in ENGINES:
                 assert f"{plane} engine cells, {name}:" in md, (plane, name)
+    # every stored step ladder is tabulated
+    ladders = list(REPORTS.glob("postflutter/ladder_*.json")) + list(REPORTS.glob("maps/*/ladder_*.json"))
+    assert ladders and md.count("- ladder ") == len(ladders)
     # the engine marks are drawn on the exact maps, one set per engine
     drawn = [m for m in captured["marks"] if m]
     assert drawn and all(set(m) == set(ENGINES) for m in drawn)

@@ -429,6 +429,34 @@ def _study_part(root: Path, md: list[str], figures: bool = True) -> list[str]:
     return parts
 
 
+def _ladders_part(root: Path, md: list[str]) -> list[str]:
+    """Every stored step ladder (``python -m crossval.postflutter.study --ladder``): how one
+    engine's amplitude, band and outcome converge with its step at one load or map cell."""
+    paths = sorted((root / STUDY_DIR).glob("ladder_*.json")) + sorted(
+        p for plane in PLANES for p in (root / MAPS_DIR / plane).glob("ladder_*.json"))
+    parts = []
+    for path in paths:
+        d = json.loads(path.read_text())
+        where = (f"F = {d['load_ratio']:g} F_fl, g = {d['g']:g} m/s²" if "load_ratio" in d else
+                 f"{d['cell']['plane']} cell ({d['cell']['x']:.4g}, {d['cell']['y']:.4g})")
+        body = "".join(
+            f"<tr><td>{_f(r['step'], 3)}</td><td>{html.escape(r['status'])}</td>"
+            f"<td>{_f(r['t_fail'])}</td><td>{_f(r.get('amp_q1'), 6)}</td>"
+            f"<td>{_f(r['exact_amp_q1'], 6)}</td><td>{_f(r.get('rel_err_q1'), 3)}</td>"
+            f"<td>{_f(r.get('observed_order'), 3)}</td><td>{_f(r.get('low_q1'), 4)}</td>"
+            f"<td>{_f(r['exact_low_q1'], 4)}</td></tr>" for r in d["rows"])
+        parts.append(f"<p>Step ladder of {html.escape(d['engine'])} at {html.escape(where)}, "
+                     f"{d['t_end']:g} s ({html.escape(path.name)}):</p><table><thead><tr>"
+                     f"<th>{'dt (s)' if d['step_kind'] == 'fixed' else 'rtol'}</th><th>status"
+                     "</th><th>t_fail (s)</th><th>A_q1</th><th>A_q1 exact</th><th>relative "
+                     "error</th><th>observed order</th><th>lower band edge</th><th>exact's</th>"
+                     f"</tr></thead><tbody>{body}</tbody></table>")
+        last = d["rows"][-1]
+        md.append(f"- ladder {d['engine']} at {where}: finest step {last['step']:g}: "
+                  f"{last['status']}, relative error {_f(last.get('rel_err_q1'), 3)}")
+    return parts
+
+
 TITLE = "Beyond flutter: long runs and dynamic stability maps"
 
 
@@ -443,6 +471,7 @@ def render(root: str | Path = "reports", figures: bool = True) -> tuple[str, str
              "initial state.</p>"]
     parts += _study_part(root, md, figures)
     parts += _maps_part(root, md, figures)
+    parts += _ladders_part(root, md)
     return "\n".join(parts), "\n".join(md)
 
 

@@ -4,11 +4,13 @@ Inputs, in the reports folder (each optional; a missing one is named, never inve
   postflutter/study.json, runs.csv, portraits.npz  (``crossval.postflutter.study``)
   maps/<plane>/map.json, <model>.csv, engine_cells.json  (``crossval map`` and
   ``crossval.postflutter.engine_cells``)
+  postflutter/ladder_*.json, maps/<plane>/ladder_*.json  (``crossval.postflutter.study --ladder``)
 
 ``render(reports_dir)`` -> (html, markdown); ``TITLE``, ``applies``, ``body``, ``markdown``
 for the report's section list (the reports folder is the parent of the suite's results
-folder; the section is shown only when it holds post-flutter results); ``python -m crossval.postflutter.section
-[--reports DIR] [--out FILE.html]`` writes the section as a standalone page.
+folder; the section is shown only when it holds post-flutter results);
+``python -m crossval.postflutter.section [--reports DIR] [--out FILE.html]`` writes the
+section as a standalone page.
 """
 
 from __future__ import annotations

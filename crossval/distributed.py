@@ -48,9 +48,9 @@ from models.column import ParameterError
 CHUNK_MEMBERS = 500
 
 
-#: numba threads of one batch task unless ``workers=`` says otherwise: one per Dask thread
-#: -- a worker runs as many tasks at once as it has threads, so more kernel threads per task
-#: would oversubscribe its cores (``dask worker --nthreads`` is the parallelism knob)
+#: numba threads of a batch call inside any task of ours unless it says ``workers=``: one
+#: per Dask thread -- a worker runs as many tasks at once as it has threads, so more kernel
+#: threads per task would oversubscribe its cores (``dask worker --nthreads`` is the knob)
 TASK_THREADS = 1
 
 
@@ -109,9 +109,12 @@ def describe(address) -> dict:
 
 
 def _run_remote(fn, item, identity):
-    """What a worker runs: the task and the identity of the code that ran it (``identity()``,
-    computed once per process: it is cached)."""
-    return identity(), fn(item)
+    """What a worker runs: the task, with the batch path's default threads at
+    ``TASK_THREADS`` (``reference.batch.default_workers``), and the identity of the code
+    that ran it (``identity()``, computed once per process: it is cached)."""
+    from reference.batch import default_workers
+    with default_workers(TASK_THREADS):
+        return identity(), fn(item)
 
 
 def _gather(client, fn, items, keys, identity=code_identity) -> Iterator[tuple[int, object]]:
@@ -167,20 +170,25 @@ class DaskExecutor:
     """``executor(tasks, jobs)`` of ``crossval.executor`` running each task on the cluster.
 
     ``jobs`` is ignored (the cluster's workers decide the parallelism). ``provenance``:
-    the backend, the scheduler address and the workers and threads it had when a run began.
+    the backend, the scheduler address, the workers and threads it had when a run began,
+    and the batch kernel's threads per task.
     """
 
     def __init__(self, address):
         self.client = connect(address)
         self.address = address if isinstance(address, str) else self.client.scheduler.address
-        self.provenance = {**describe(self.client), "scheduler": str(self.address)}
+        self.provenance = self._provenance()
+
+    def _provenance(self) -> dict:
+        return {**describe(self.client), "scheduler": str(self.address),
+                "batch_threads_per_task": TASK_THREADS}
 
     def __call__(self, tasks: list, jobs: int = 0) -> Iterator[tuple]:
-        from crossval.executor import execute_task
         tasks = list(tasks)
-        self.provenance = {**describe(self.client), "scheduler": str(self.address)}
+        self.provenance = self._provenance()
         run_id = f"{time.time_ns():x}"
         keys = [_task_key(t, run_id) for t in tasks]
+        from crossval.executor import execute_task
         return (result for _, result in _gather(self.client, execute_task, tasks, keys))
 
 
@@ -226,7 +234,6 @@ def _chunk_items(models, params, states, t_eval, chunk, kw):
                                  specialize_pays)
     models_l, params_l, Y0 = batch_members(models, params, states)
     n = len(models_l)
-    kw = {"workers": TASK_THREADS, **kw}
     if kw.get("specialize") is None:   # decided on the whole sweep, not on one chunk
         kw = {**kw, "specialize": specialize_pays(n, float(np.asarray(t_eval)[-1]))}
     tol = {k: member_tolerances(k, kw.get(k, d), n) for k, d in (("rtol", DEFAULT_RTOL),

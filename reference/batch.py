@@ -42,12 +42,17 @@ Public API (for sweeps, studies and the CLI):
 - ``integrate_jobs(jobs)``: the drop-in batch version of a loop over ``integrate``.
 - ``available_workers()``, ``batch_members(...)``, ``member_tolerances(...)``,
   ``numba_kernel(...)`` (the kernel alone, for profiling).
+- ``default_workers(n)``: a context manager; inside it (this thread only) ``workers=None``
+  means at most n threads -- for a runner that executes several tasks at once in one
+  process (a Dask worker), whose tasks would otherwise each take every core.
 - On a Dask cluster: ``crossval.distributed.batch_summary_on`` / ``batch_on`` (chunks of
   members as tasks, the same bits).
 """
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import math
 import time
 from dataclasses import dataclass, field
@@ -459,10 +464,29 @@ def available_workers() -> int:
     return max_threads()
 
 
+#: what ``workers=None`` means in the current context: None = every available thread
+_DEFAULT_WORKERS: contextvars.ContextVar[int | None] = contextvars.ContextVar(
+    "reference_batch_default_workers", default=None)
+
+
+@contextlib.contextmanager
+def default_workers(n: int):
+    """Within the block (this thread / context only), ``workers=None`` of the batch calls
+    means ``min(n, available_workers())`` threads. Results do not depend on it."""
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ParameterError("default_workers", n, "must be an integer >= 1 (threads)")
+    token = _DEFAULT_WORKERS.set(int(n))
+    try:
+        yield
+    finally:
+        _DEFAULT_WORKERS.reset(token)
+
+
 def _check_workers(workers) -> int:
     limit = available_workers()
     if workers is None:
-        return limit
+        default = _DEFAULT_WORKERS.get()
+        return limit if default is None else min(default, limit)
     if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
         raise ParameterError("workers", workers, f"must be an integer in 1 .. {limit} "
                              "(threads of the numba kernel) or None (all)")

@@ -173,6 +173,27 @@ def test_map_scheduler_address_is_checked_before_anything_runs(tmp_path, capsys)
     assert "--scheduler" in capsys.readouterr().err and not out.exists()
 
 
+def test_default_workers_bounds_the_threads_of_workers_none_only():
+    """``default_workers(n)`` (what a Dask task runs under): ``workers=None`` takes at most
+    n threads inside the block and every thread again after it; an explicit ``workers``
+    is kept; the bits do not change; a bad n names the field."""
+    from reference.batch import available_workers, default_workers
+    grid = GRID[:101]
+    outside = integrate_batch("exact", COLUMN, (0.1, 0.1, 0.0, 0.0), grid)
+    with default_workers(1):
+        inside = integrate_batch("exact", COLUMN, (0.1, 0.1, 0.0, 0.0), grid)
+        explicit = integrate_batch("exact", COLUMN, (0.1, 0.1, 0.0, 0.0), grid,
+                                   workers=available_workers())
+    assert inside.settings["threads"] == 1
+    assert outside.settings["threads"] == explicit.settings["threads"] == available_workers()
+    assert integrate_batch("exact", COLUMN, (0.1, 0.1, 0.0, 0.0), grid).settings["threads"] \
+        == available_workers()
+    np.testing.assert_array_equal(np.ma.getdata(inside.y), np.ma.getdata(outside.y))
+    with pytest.raises(ParameterError, match="default_workers"):
+        with default_workers(0):
+            pass
+
+
 @pytest.mark.parametrize("n, chunk", [(10_000, 500), (480, 30), (1001, 500), (1000, 500),
                                       (60, 7), (7, 1), (1, 500)])
 def test_dask_chunks_cover_every_member_once_in_order(n, chunk):

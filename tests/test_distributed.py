@@ -178,6 +178,7 @@ def test_smoke_suite_on_the_cluster_is_the_local_run(local_cluster, tmp_path):
     assert [c["key"] for c in run_dask["cases"]] == [c["key"] for c in run_local["cases"]]
     assert run_dask["checks"] == run_local["checks"]
     assert run_dask["executor"]["backend"] == "dask" and run_dask["executor"]["workers"] == 2
+    assert run_dask["executor"]["batch_threads_per_task"] == cd.TASK_THREADS
     # the second run finds every case in the client's cache: nothing reaches the cluster
     def transitions():
         return local_cluster.run_on_scheduler(lambda dask_scheduler: dask_scheduler.transition_counter)
@@ -295,3 +296,20 @@ def test_engine_cells_on_the_cluster_are_the_local_rows(local_cluster, tmp_path)
 def _without_timings_wall(rows):
     """The rows without their "wall" (a timing of this run, not a result)."""
     return [{k: v for k, v in r.items() if k != "wall"} for r in rows]
+
+
+def test_a_batch_call_in_a_task_takes_one_thread_unless_told(local_cluster):
+    """Inside our tasks ``workers=None`` means ``TASK_THREADS`` (a worker runs one task per
+    Dask thread: all cores per task would oversubscribe them); ``workers=2`` is kept."""
+    def threads(workers):
+        import numpy as np
+
+        from models.column import ColumnParams
+        from reference.batch import integrate_batch
+        return integrate_batch("exact", ColumnParams(), (0.1, 0.1, 0.0, 0.0),
+                               np.array([0.0, 0.01]), workers=workers).settings["threads"]
+
+    got = dict(cd.run_tasks(local_cluster, threads, [None, 2], name="threads"))
+    cores = local_cluster.run(lambda: __import__("reference.batch", fromlist=["x"]).available_workers())
+    assert got[0] == cd.TASK_THREADS
+    assert got[1] == min(2, min(cores.values()))

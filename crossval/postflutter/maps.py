@@ -245,9 +245,9 @@ def _chunk_results(items: list, scheduler) -> Iterator[tuple[int, list[dict]]]:
     exactly once, computed by code whose ``process_identity`` is this process's)."""
     if scheduler is None:
         return measure_chunks_pipelined(items)
-    from crossval.distributed import TASK_THREADS, run_tasks
-    return run_tasks(scheduler, measure_chunk, [(*it[:-1], TASK_THREADS) for it in items],
-                     name=f"map-{items[0][0]}", identity=process_identity)
+    from crossval.distributed import run_tasks
+    return run_tasks(scheduler, measure_chunk, items, name=f"map-{items[0][0]}",
+                     identity=process_identity)
 
 
 def run_map(spec: MapSpec, out_dir: str | Path, *, force: bool = False,

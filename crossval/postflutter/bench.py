@@ -16,6 +16,19 @@ import tempfile
 import time
 
 TARGET_100_S = 45.0
+TARGET_CACHE_RATIO = 20.0   # a cached rerun of a map at least 20x faster than its first run
+
+
+def _warm_up(model: str, plane: str) -> None:
+    """Compile before timing: the map path on a tiny map, and the kernel specialized on the
+    model's terms that every chunk of 500 cells x 200 s uses (3-4 s, once per process)."""
+    from crossval.postflutter.maps import MapSpec, run_map
+    from reference.batch import integrate_batch
+
+    run_map(MapSpec(plane, model, n=2, t_end=1.0), tempfile.mkdtemp())
+    spec = MapSpec(plane, model)
+    params, y0 = spec.cell_inputs(float(spec.x[0]), float(spec.y[0]))
+    integrate_batch(model, params, [y0], [0.0, 1.0], specialize=True)
 
 
 def map_timings(sizes=(25, 50, 100), model: str = "exact", plane: str = "load-amplitude",
@@ -24,7 +37,7 @@ def map_timings(sizes=(25, 50, 100), model: str = "exact", plane: str = "load-am
     from reference.batch import available_workers
 
     rows = []
-    run_map(MapSpec(plane, model, n=2, t_end=1.0), tempfile.mkdtemp())      # compile first
+    _warm_up(model, plane)
     for n in sizes:
         load0 = load_average()
         with tempfile.TemporaryDirectory() as d:
@@ -45,12 +58,12 @@ def map_timings(sizes=(25, 50, 100), model: str = "exact", plane: str = "load-am
     return out
 
 
-def cache_timing(n: int = 10, model: str = "exact", plane: str = "load-amplitude",
-                 t_end: float = 100.0) -> dict:
+def cache_timing(n: int = 25, model: str = "exact", plane: str = "load-amplitude",
+                 t_end: float = 200.0) -> dict:
     """A first map run against its cached rerun, in the same process: the ratio of the two."""
     from crossval.postflutter.maps import MapSpec, run_map
 
-    run_map(MapSpec(plane, model, n=2, t_end=1.0), tempfile.mkdtemp())      # compile first
+    _warm_up(model, plane)
     with tempfile.TemporaryDirectory() as d:
         spec = MapSpec(plane, model, n=n, t_end=t_end)
         t0 = time.perf_counter()
@@ -85,7 +98,8 @@ def main(argv=None) -> int:
             print(f"  100^2 target < {TARGET_100_S:g} s: {'met' if res['meets_target'] else 'NOT met'}")
         c = res["cache"]
         print(f"  cached rerun of {c['cells']} cells of {c['t_end']:g} s: {c['first_s']:.3f} s "
-              f"first, {c['cached_s']:.4f} s cached ({c['n_cached']} read): x{c['ratio']:.0f}")
+              f"first, {c['cached_s']:.4f} s cached ({c['n_cached']} read): x{c['ratio']:.0f}; "
+              f"target >= {TARGET_CACHE_RATIO:g}x: {'met' if c['ratio'] >= TARGET_CACHE_RATIO else 'NOT met'}")
     return 0
 
 

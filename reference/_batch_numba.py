@@ -319,8 +319,8 @@ def _kernel(cpl, gyr, grv, fol, Y0, W, t_eval, rtol, atol, max_angle, out_y, out
     """All members, in parallel over members (numba ``prange``, one member per iteration:
     each member's arithmetic is the same whichever thread runs it, so the result does not
     depend on the thread count): Y0 (n, 4), W (n, 5) = (w_k, w_g, w_F, w_c1, w_c2), rtol
-    and atol (n,), out_y (n, m, 4). Runs without the GIL (``nogil``): a Python thread
-    may measure one batch while the kernel integrates the next."""
+    and atol (n,), out_y (n, m, 4). Runs without the GIL (``nogil``), so that the timer
+    thread of ``run`` can raise the wall-clock flag while it runs."""
     for i in numba.prange(Y0.shape[0]):
         K = np.empty((_NSE, 4))
         F = np.empty((_IP, 4))

@@ -150,19 +150,3 @@ def test_section_names_missing_results_instead_of_inventing_them(tmp_path):
 def test_a_budget_stop_is_not_counted_as_an_escape():
     from crossval.postflutter.maps import UNFINISHED
     assert classify({"status": "budget", "amp_q1": None, "t_fail": 50.0}, a0=0.01) == UNFINISHED
-
-
-def test_pipelined_chunks_give_the_records_of_one_chunk_after_the_other():
-    """The local map path integrates chunk k + 1 in a thread while chunk k is measured. The
-    records are those of measure_chunk run chunk after chunk, equal (not close): the same
-    two functions on the same inputs, only overlapped in time."""
-    from crossval.postflutter.cells import measure_chunk, measure_chunks_pipelined
-
-    spec = MapSpec("load-gamma", "exact", **SMALL)
-    cells = [spec.cell_inputs(float(x), float(y)) for x in spec.x for y in spec.y]
-    items = [("exact", [c[0] for c in part], np.array([c[1] for c in part]), spec.t_eval(),
-              spec.rtol, spec.atol, None) for part in (cells[:5], cells[5:11], cells[11:])]
-    piped = list(measure_chunks_pipelined(items))
-    assert [k for k, _ in piped] == [0, 1, 2]
-    for k, records in piped:
-        assert records == measure_chunk(items[k]), f"chunk {k}"

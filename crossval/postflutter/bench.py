@@ -97,9 +97,10 @@ def main(argv=None) -> int:
         if "meets_target" in res:
             print(f"  100^2 target < {TARGET_100_S:g} s: {'met' if res['meets_target'] else 'NOT met'}")
         c = res["cache"]
+        verdict = "met" if c["ratio"] >= TARGET_CACHE_RATIO else "NOT met"
         print(f"  cached rerun of {c['cells']} cells of {c['t_end']:g} s: {c['first_s']:.3f} s "
               f"first, {c['cached_s']:.4f} s cached ({c['n_cached']} read): x{c['ratio']:.0f}; "
-              f"target >= {TARGET_CACHE_RATIO:g}x: {'met' if c['ratio'] >= TARGET_CACHE_RATIO else 'NOT met'}")
+              f"target >= {TARGET_CACHE_RATIO:g}x: {verdict}")
     return 0
 
 

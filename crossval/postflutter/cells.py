@@ -109,22 +109,3 @@ def measure_chunk(item) -> list[dict]:
     The cells are integrated member by member (``reference.batch.integrate_batch``), so a
     record does not depend on the chunk it was computed in."""
     return measure_batch(item[3], integrate_chunk(item))
-
-
-def measure_chunks_pipelined(items):
-    """(chunk index, records) of every chunk, in order, as ``measure_chunk`` gives them, with
-    the integration of chunk k + 1 (the numba kernel on all cores, without the GIL) running
-    in a thread while chunk k is measured here: the measuring (Python, one core) no longer
-    waits for the kernel, nor the kernel for it. The same records: the same two functions
-    on the same inputs, only overlapped in time."""
-    from concurrent.futures import ThreadPoolExecutor
-
-    if not items:
-        return
-    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="map-kernel") as pool:
-        running = pool.submit(integrate_chunk, items[0])
-        for k, item in enumerate(items):
-            res = running.result()
-            if k + 1 < len(items):
-                running = pool.submit(integrate_chunk, items[k + 1])
-            yield k, measure_batch(item[3], res)

@@ -51,8 +51,7 @@ from typing import Iterator
 import numpy as np
 
 from crossval.postflutter.cells import (MAP_ATOL, MAP_DT_OUT, MAP_RTOL, SWING_OVER, cell_key,
-                                        code_identity, late_grid, measure_chunk,
-                                        measure_chunks_pipelined, sha256_json)
+                                        code_identity, late_grid, measure_chunk, sha256_json)
 from models.column import DEFAULT_COLUMN, ColumnParams, ParameterError
 from models.trajectory import BUDGET, OK, atomic_write
 
@@ -244,7 +243,7 @@ def _chunk_results(items: list, scheduler) -> Iterator[tuple[int, list[dict]]]:
     cluster at ``scheduler`` (one task per chunk, one numba thread per task, each chunk
     exactly once, computed by code whose ``process_identity`` is this process's)."""
     if scheduler is None:
-        return measure_chunks_pipelined(items)
+        return ((k, measure_chunk(item)) for k, item in enumerate(items))
     from crossval.distributed import run_tasks
     return run_tasks(scheduler, measure_chunk, items, name=f"map-{items[0][0]}",
                      identity=process_identity)

@@ -303,7 +303,7 @@ def _profile(n: int) -> dict:
             return numba_kernel(ExactModel, params[:k], states[:k], grid, RT[:k], AT[:k],
                                 threads=1, specialize=True)
         kernel_run(1)
-        kernel[name] = min(_timed(kernel_run)[1] for _ in range(REPEAT)) / n
+        kernel[name] = _best_of(kernel_run)[1] / n
         out = kernel_run()
         if name == "steps":
             nfev_steps = out[4]
@@ -313,9 +313,9 @@ def _profile(n: int) -> dict:
     per_sample = (kernel["fine"] - kernel["out"]) / (m_fine - m_out)
     dense = kernel["out"] - kernel["steps"] - per_sample * m_out
     libm = _libm_per_eval()
-    total = min(_timed(lambda: integrate_batch("exact", params, states, grids["out"], rtol=RTOL,
-                                               atol=ATOL, backend="numba", workers=1,
-                                               specialize=True))[1] for _ in range(REPEAT)) / n
+    total = _best_of(lambda: integrate_batch("exact", params, states, grids["out"], rtol=RTOL,
+                                             atol=ATOL, backend="numba", workers=1,
+                                             specialize=True))[1] / n
     return {"available": True, "n": n, "mean_steps": steps, "mean_nfev_fine": nfev,
             "samples": m_out, "per_member_s": total, "steps_s": kernel["steps"],
             "dense_s": dense, "sampling_s": per_sample * m_out, "per_sample_s": per_sample,
@@ -339,7 +339,7 @@ def _libm_per_eval(n: int = 2_000_000) -> float:
             x += 1e-7
         return acc
     loop(10)
-    return min(_timed(lambda: loop(n))[1] for _ in range(REPEAT)) / n
+    return _best_of(lambda: loop(n))[1] / n
 
 
 def _scaling(sizes, workers: int | None = None) -> dict:

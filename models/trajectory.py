@@ -17,6 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
+from models.settings import Budget
+
 #: status values
 OK = "ok"                # reached t_end
 DIVERGED = "diverged"    # non-finite state or angle beyond the stated bound; stopped at t_fail
@@ -149,7 +151,6 @@ class FixedStepRecorder:
     """
 
     def __init__(self, name: str, grid: np.ndarray, n_links: int, settings):
-        from models.settings import Budget
         self.name, self.grid, self.n_links, self.settings = name, grid, n_links, settings
         self.Y = np.empty((len(grid), 2 * n_links))
         self.filled, self.status, self.message, self.t_fail = 0, OK, "", None

@@ -87,25 +87,16 @@ def measure_cell(t, y: np.ndarray, n_samples: int, status: str, t_fail) -> dict:
     return rec
 
 
-def integrate_chunk(item):
-    """The batch run of one chunk of cells: ``item`` as ``measure_chunk``'s."""
-    from reference.batch import integrate_batch
-    model, params, states, t_eval, rtol, atol, workers = item
-    return integrate_batch(model, params, states, t_eval, rtol=rtol, atol=atol,
-                           max_angle=SWING_OVER, workers=workers)
-
-
-def measure_batch(t_eval, res) -> list[dict]:
-    """One ``measure_cell`` record per member of the batch result ``res``, in order."""
-    y_all = np.ma.getdata(res.y)
-    return [measure_cell(t_eval, y_all[m], int(res.n_samples[m]), res.status[m],
-                         float(res.t_fail[m])) for m in range(len(res.status))]
-
-
 def measure_chunk(item) -> list[dict]:
     """The records of one chunk of cells (the task of a map, run here or on a Dask worker):
     ``item`` = (model, ColumnParams list, initial states (n, 4), grid (``late_grid``), rtol,
     atol, numba threads or None for all) -> one ``measure_cell`` record per cell, in order.
     The cells are integrated member by member (``reference.batch.integrate_batch``), so a
     record does not depend on the chunk it was computed in."""
-    return measure_batch(item[3], integrate_chunk(item))
+    from reference.batch import integrate_batch
+    model, params, states, t_eval, rtol, atol, workers = item
+    res = integrate_batch(model, params, states, t_eval, rtol=rtol, atol=atol,
+                          max_angle=SWING_OVER, workers=workers)
+    y_all = np.ma.getdata(res.y)
+    return [measure_cell(t_eval, y_all[m], int(res.n_samples[m]), res.status[m],
+                         float(res.t_fail[m])) for m in range(len(params))]

@@ -265,9 +265,9 @@ def run_map(spec: MapSpec, out_dir: str | Path, *, force: bool = False,
     for i, x in enumerate(xs):
         for j, y in enumerate(ys):
             params, y0 = spec.cell_inputs(float(x), float(y))
-            cells.append((i, j, params, y0, cell_key(spec.model, params, y0, spec.t_end,
-                                                     spec.dt_out, spec.rtol,
-                                          spec.atol, identity)))
+            key = cell_key(spec.model, params, y0, spec.t_end, spec.dt_out, spec.rtol,
+                           spec.atol, identity)
+            cells.append((i, j, params, y0, key))
     todo = [c for c in cells if c[4] not in stored]
     t_eval = spec.t_eval()
     parts = [todo[k:k + chunk] for k in range(0, len(todo), chunk)]
@@ -276,9 +276,9 @@ def run_map(spec: MapSpec, out_dir: str | Path, *, force: bool = False,
     t0, storing = time.perf_counter(), 0.0
     for k, records in (_chunk_results(items, scheduler) if items else ()):
         t1 = time.perf_counter()
-        for c, rec in zip(parts[k], records):
-            stored[c[4]] = rec
-        cache.store(f"chunk-{time.time_ns()}", [(c[4], rec) for c, rec in zip(parts[k], records)])
+        pairs = [(c[4], rec) for c, rec in zip(parts[k], records)]
+        stored.update(pairs)
+        cache.store(f"chunk-{time.time_ns()}", pairs)
         storing += time.perf_counter() - t1
     compute = time.perf_counter() - t0 - storing
     if todo:

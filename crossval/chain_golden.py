@@ -24,8 +24,9 @@ TOL = {
     "fem": (1e-8, "as the chain, but K of 2 n_el Hermite dofs has cond ~(2 n_el)^4 ~ 3e8 at 64 "
                   "elements: eig's backward error eps cond ~3e-9 relative (measured: QZ vs "
                   "K^-1 M paths differ by 4e-10 at n = 64)"),
-    "law": (1e-6, "least-squares slope/intercept in log-log over the fitted points: inherits "
-                  "the coefficients' 1e-10 amplified by 1/|error| ~ 10 at N = 160"),
+    "law": (1e-6, "least-squares slope/intercept in log-log over the fitted points: the "
+                  "coefficients' and Beck's tolerances propagated through the fit (see "
+                  "law_tolerance); 1e-6 where that bound is smaller"),
     "richardson": (1e-8, "nested differences amplify the inputs' errors by ~(2^r + 1)/(2^r - 1) "
                          "per column: < 10 x the coefficients' tolerance"),
     "engine": (0.1, "deterministic engine integration at its floor setting on the canonical "
@@ -50,6 +51,31 @@ def _fig(kind, value, slow=False):
                                 if kind == "engine" else ""), "slow": slow}
 
 
+def law_tolerance(series, beck: float) -> tuple[float, float]:
+    """(rel tol of the order, rel tol of the constant) of ``series.law``, propagated.
+
+    The law is fitted as log|c_n - beck| = log|C| - p log n (least squares over ``law.ns``).
+    A coefficient known to rel tolerance t_c, and Beck's value to t_b, shift log|c_n - beck|
+    by at most d_n = (t_c |c_n| + t_b |beck|) / |c_n - beck|: the error c_n - beck is a small
+    difference of large numbers, so d_n grows as the error falls (FEM: ~0.24 at n = 64, where
+    the error is 8e-7 of a coefficient of 20). The fit is linear in the logs, theta = P y with
+    P the pseudo-inverse of [log n, 1], so |d theta_j| <= sum_n |P_jn| d_n (worst case)."""
+    import numpy as np
+    t_c, t_b = TOL[series.name][0], TOL["beck"][0]
+    ns = np.asarray(series.law.ns, dtype=float)
+    c = np.array([series.coefficient(int(n)) for n in series.law.ns])
+    d = (t_c * np.abs(c) + t_b * abs(beck)) / np.abs(c - beck)
+    p = np.linalg.pinv(np.column_stack([np.log(ns), np.ones_like(ns)]))
+    d_slope, d_intercept = np.abs(p) @ d
+    return float(d_slope / abs(series.law.order)), float(d_intercept)
+
+
+def _law_fig(value, rel_propagated):
+    rel, reason = TOL["law"]
+    return {"value": float(value), "rel": max(rel, rel_propagated), "abs": 0.0,
+            "reason": f"{reason}: propagated bound {rel_propagated:.2g}", "slow": False}
+
+
 def golden_figures(slow: bool = False) -> dict:
     """id -> figure dict (value, rel, abs, reason, slow); the slow ones only with ``slow``."""
     from reference.continuum.study import continuum_study
@@ -59,8 +85,9 @@ def golden_figures(slow: bool = False) -> dict:
         kind = s.name
         for n, c in zip(s.ns, s.coefficients):
             out[f"{kind}/n{n}/coefficient"] = _fig(kind, c)
-        out[f"{kind}/law/order"] = _fig("law", s.law.order)
-        out[f"{kind}/law/constant"] = _fig("law", s.law.constant)
+        rel_order, rel_constant = law_tolerance(s, st.beck)
+        out[f"{kind}/law/order"] = _law_fig(s.law.order, rel_order)
+        out[f"{kind}/law/constant"] = _law_fig(s.law.constant, rel_constant)
         out[f"{kind}/richardson"] = _fig("richardson", s.extrapolated)
     if slow:
         from crossval.chain_study import onset, run_against_exact

@@ -114,3 +114,15 @@ def test_a_chain_suite_runs_stores_and_reports(tmp_path, run_suite_in):
     assert f"{flutter_coefficient():.12f}" in html and ">n4<" in html
     md = "\n".join(report_chain.summary_md(res))
     assert "| 160 |" in md and "| 64 |" in md
+
+
+def test_law_tolerances_are_the_propagated_bounds():
+    """The error-law figures' tolerances are not chosen: each is the coefficients' and Beck's
+    tolerances propagated through the log-log fit (chain_golden.law_tolerance), floored at
+    1e-6. Recomputed from this build's coefficients, the bound must match the stored one to
+    the propagation's own first-order accuracy (the coefficients move by ~1e-11 relative
+    between builds, so the bound moves by far less than 10 %)."""
+    golden = json.loads(chain_golden.GOLDEN.read_text())["figures"]
+    fresh = chain_golden.golden_figures(slow=False)
+    for key in [k for k in fresh if "/law/" in k]:
+        assert golden[key]["rel"] == pytest.approx(fresh[key]["rel"], rel=0.1), key

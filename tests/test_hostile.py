@@ -163,7 +163,7 @@ row("stability-F-inf", A, ["stability", "--param", "F=inf"], 2, r"F = inf is out
 row("run-suite-is-directory", A, ["run", "notes"], 2, r"notes: suite: field 'SUITE': no such file")
 row("simulate-missing-q0", A, ["simulate", "--engine", "exact", "--t-end", "1"], 2,
     r"the following arguments are required: --q0")
-row("unknown-command", A, ["fly"], 2, r"argument command: invalid choice: 'fly'")
+row("unknown-command", A, ["fly"], 2, r"unknown command 'fly'; commands: run, ")
 row("run-jobs-zero", A, ["run", "smoke", "--jobs", "0"], 2, r"--jobs 0: must be an integer >= 1")
 row("run-unknown-suite", A, ["run", "nosuchsuite"], 2, r"nosuchsuite: suite: field 'SUITE': no "
     r"such file and no shipped suite of that name; shipped: .*default")

@@ -310,5 +310,5 @@ def test_cli_golden_missing_file_is_bad_input(tmp_path, capsys):
 def test_cli_default_golden_file_is_the_tests_one(golden_file):
     """The library takes the golden file's path as an argument; the CLI's default, relative to
     the project root (where the commands run), is the file these tests read."""
-    from crossval.cli import DEFAULT_GOLDEN_FILE
+    from crossval.cli.golden import DEFAULT_GOLDEN_FILE
     assert (golden_file.parents[2] / DEFAULT_GOLDEN_FILE).resolve() == golden_file

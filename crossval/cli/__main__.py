@@ -1,0 +1,7 @@
+"""``python -m crossval.cli`` is ``crossval``."""
+
+import sys
+
+from crossval.cli import main
+
+sys.exit(main())

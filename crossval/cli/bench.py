@@ -1,0 +1,35 @@
+"""``crossval bench``: throughput of the analytic paths, engine costs, suite time split."""
+
+from __future__ import annotations
+
+import json
+
+from crossval.cli.common import UsageError
+from crossval.errors import EXIT_OK
+
+HELP = ("benchmark: analytic paths (traj/s, x baseline), engine cost per simulated second, "
+        "suite wall-time split")
+
+
+def add_arguments(s) -> None:
+    s.add_argument("--n", type=int, metavar="N", help="batch members (default 1000; --quick 100)")
+    s.add_argument("--quick", action="store_true", help="small sizes (about a minute)")
+    s.add_argument("--run-json", default="reports/default/run.json", metavar="FILE",
+                   help="run.json of the suite to split (default: reports/default/run.json)")
+    s.add_argument("--json", action="store_true", help="print the measurements as JSON")
+    s.add_argument("--no-dask", action="store_true", help="skip the Dask LocalCluster row")
+    s.add_argument("--workers", type=int, metavar="N",
+                   help="threads of the all-core batch rows (default: all cores)")
+
+
+def run(args) -> int:
+    from crossval.bench import format_benchmark, run_benchmark
+
+    if args.n is not None and args.n < 1:
+        raise UsageError(f"--n {args.n}: must be an integer >= 1")
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers {args.workers}: must be an integer >= 1")
+    result = run_benchmark(n=args.n, quick=args.quick, run_json=args.run_json,
+                           dask=not args.no_dask, workers=args.workers)
+    print(json.dumps(result, indent=2) if args.json else format_benchmark(result))
+    return EXIT_OK

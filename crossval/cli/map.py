@@ -1,0 +1,70 @@
+"""``crossval map``: dynamic stability maps of analytic models -> tidy tables + map.json."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from crossval.cli.common import add_scheduler_argument, scheduler_client
+from crossval.errors import EXIT_OK
+
+HELP = ("dynamic stability maps (long runs on a grid, each cell classified) of analytic "
+        "models -> tidy tables")
+
+
+def _bad(flag: str, value, allowed: str):
+    from models.column import ParameterError
+    return ParameterError(flag, value, allowed)
+
+
+def add_arguments(s) -> None:
+    from crossval.postflutter.maps import PLANES
+    from reference.models import MODELS
+
+    s.add_argument("--plane", choices=PLANES, default=PLANES[0],
+                   help="load-amplitude: F/F_fl x a0; load-gamma: f x gamma at a0 = 0.05 rad")
+    s.add_argument("--model", action="append", choices=list(MODELS),
+                   help="analytic model (repeatable; default exact, paper, consistent)")
+    s.add_argument("--n", type=int, default=100, help="cells per axis (default 100)")
+    s.add_argument("--t-end", type=float, default=200.0, metavar="T",
+                   help="run length per cell (s, default 200)")
+    s.add_argument("--out", metavar="DIR", help="results folder (default reports/maps/PLANE)")
+    s.add_argument("--force", action="store_true", help="ignore cached cells")
+    s.add_argument("--json", action="store_true", help="print the summary as JSON")
+    add_scheduler_argument(s, "chunks of cells")
+
+
+def run(args) -> int:
+    """Dynamic stability maps of analytic models -> tidy tables + map.json in --out."""
+    from crossval.postflutter.maps import DEFAULT_MODELS, MapSpec, map_study
+    from models.column import ParameterError
+
+    models = args.model or list(DEFAULT_MODELS)
+    if args.out is not None and Path(args.out).exists() and not Path(args.out).is_dir():
+        raise _bad("--out", args.out, "exists and is not a directory")
+    out = Path(args.out) if args.out else Path("reports") / "maps" / args.plane
+    try:
+        specs = [MapSpec(args.plane, m, n=args.n, t_end=args.t_end) for m in models]
+    except ParameterError as exc:
+        flag = {"model": "--model", "n": "--n", "t_end": "--t-end"}.get(exc.field, exc.field)
+        raise _bad(flag, exc.value, exc.allowed) from None
+    client = scheduler_client(args.scheduler)
+    try:
+        summary = map_study(specs, out, force=args.force, scheduler=client)
+    finally:
+        if client is not None:
+            client.close()
+    print(json.dumps(summary, indent=2) if args.json else format_map_summary(summary))
+    return EXIT_OK
+
+
+def format_map_summary(summary: dict) -> str:
+    lines = [f"maps of the {summary['plane']} plane in {summary['out']}"]
+    for name, m in summary["maps"].items():
+        fr = ", ".join(f"{k} {v:.1%}" for k, v in m["fractions"].items())
+        lines.append(f"  {name:<11} {m['n']}x{m['n']} cells ({m['computed']} computed, "
+                     f"{m['cached']} cached) in {m['wall_time']:.1f} s: {fr}")
+    for pair, d in summary.get("disagreement", {}).items():
+        lines.append(f"  disagreement {pair}: {d['cells']} cells = {d['fraction']:.2%} of the "
+                     f"map, area {d['area']:.4g} ({d['area_units']})")
+    return "\n".join(lines)

@@ -1,0 +1,40 @@
+"""``crossval report``: one self-contained HTML file (+ summary.md) from stored results."""
+
+from __future__ import annotations
+
+import contextlib
+from pathlib import Path
+
+from crossval.cli.common import UsageError, writable
+from crossval.errors import EXIT_OK
+
+HELP = "render a results directory as one self-contained HTML file plus summary.md"
+
+
+def add_arguments(s) -> None:
+    s.add_argument("results_dir", nargs="?", default="reports/default", metavar="RESULTS_DIR",
+                   help="directory written by `crossval run` (default: reports/default)")
+    s.add_argument("--out", metavar="FILE.html", help="HTML file to write (default: "
+                   "RESULTS_DIR/report.html); summary.md is written beside it")
+
+
+def run(args) -> int:
+    from crossval.records import RecordError
+    from crossval.report import SUMMARY_NAME, build_report
+
+    html = Path(args.out) if args.out else Path(args.results_dir) / "report.html"
+    writable("file", "--out" if args.out else "report", html)
+    writable("file", "summary", html.with_name(SUMMARY_NAME))
+    from crossval.integrity import FolderError, folder_lock
+    from crossval.validate import StoredFileError
+    lock = (folder_lock(args.results_dir, "crossval report")
+            if (Path(args.results_dir) / "run.json").is_file() else contextlib.nullcontext())
+    try:
+        with lock:  # not while a run is writing the folder
+            path = build_report(args.results_dir, out=args.out)
+    except (StoredFileError, FolderError) as exc:  # a corrupt stored file, a folder in use
+        raise UsageError(str(exc)) from None
+    except RecordError as exc:  # a stored study file without its declared shape: bad input
+        raise UsageError(f"{args.results_dir}: {exc}") from None
+    print(f"crossval: report written to {path} (summary: {path.with_name('summary.md')})")
+    return EXIT_OK

@@ -1,0 +1,74 @@
+"""``crossval simulate``: one column, one model or engine -> CSV (t, q1..qN, q1dot..qNdot)."""
+
+from __future__ import annotations
+
+import sys
+
+from crossval.cli.common import UsageError, add_param_argument, parse_params, parse_vector, writable
+from crossval.errors import EXIT_CHECK_FAILED, EXIT_OK
+
+HELP = "simulate one column with one model or engine -> CSV"
+
+
+def add_arguments(s) -> None:
+    from crossval.simulators import SIMULATORS
+    s.add_argument("--engine", required=True, help=", ".join(SIMULATORS))
+    s.add_argument("--integrator", help="an engine's integrator, where it offers several "
+                   "(e.g. mujoco: RK4, Euler, implicit, implicitfast; pinocchio: DOP853, RK45, "
+                   "RK4); default: the engine's own")
+    add_param_argument(s)
+    s.add_argument("--q0", required=True, metavar="Q1,Q2", help="initial angles (rad), one "
+                   "per link (N of them with --param N=...)")
+    s.add_argument("--qdot0", metavar="W1,W2", help="initial rates (rad/s), one per link; "
+                   "default 0")
+    s.add_argument("--t-end", type=float, required=True, metavar="T", help="duration (s)")
+    s.add_argument("--dt", type=float, help="output grid and step of fixed-step engines (s)")
+    s.add_argument("--rtol", type=float, help="relative tolerance of adaptive integrators")
+    s.add_argument("--max-steps", type=int, metavar="N", help="step budget of an adaptive "
+                   "run (default 1e6 accepted steps); beyond it the run ends with status budget")
+    s.add_argument("--max-wall-time", type=float, metavar="S", help="wall-clock budget of "
+                   "the run (s); beyond it the run ends with status budget")
+    s.add_argument("--out", metavar="FILE.csv", help="write the CSV here (default: stdout)")
+
+
+def run(args) -> int:
+    from crossval.simulators import check_simulator, simulate
+    from models.column import ColumnState, ParameterError
+    from models.settings import RunSettings
+
+    check_simulator(args.engine)
+    params = parse_params(args.param)
+    n = params.N
+    state0 = ColumnState(q=parse_vector("--q0", args.q0, n=n),
+                         qdot=parse_vector("--qdot0", args.qdot0, default=(0.0,) * n, n=n))
+    from reference.models import MODELS
+    is_model = args.engine in MODELS
+    extra = {"method": args.integrator} if is_model and args.integrator else {}
+    try:
+        settings = RunSettings(t_end=args.t_end, dt=args.dt, rtol=args.rtol,
+                               max_steps=args.max_steps, max_wall_time=args.max_wall_time,
+                               **extra)
+    except ParameterError as exc:  # name the flag the user typed
+        flag = "integrator" if exc.field == "method" else exc.field.replace("_", "-")
+        raise UsageError(f"--{flag}: {exc}") from None
+    options = {"integrator": args.integrator} if args.integrator and not is_model else {}
+    if options:  # a bad integrator is refused before anything runs
+        from models.engines import get_engine
+        try:
+            get_engine(args.engine)(**options)
+        except ParameterError as exc:
+            raise UsageError(f"--integrator: {exc}") from None
+    if args.out:
+        writable("file", "--out", args.out)
+    traj = simulate(args.engine, params, state0, settings, **options)
+    if args.out:
+        traj.to_csv(args.out)
+    else:
+        import numpy as np
+        np.savetxt(sys.stdout, np.column_stack([traj.t, traj.y]), delimiter=",",
+                   header=traj.csv_header(), comments="", fmt="%.17g")
+    if not traj.ok:
+        print(f"crossval: {args.engine}: {traj.status} at t = {traj.t_fail:.6g} s: "
+              f"{traj.message}", file=sys.stderr)
+        return EXIT_CHECK_FAILED
+    return EXIT_OK

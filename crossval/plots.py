@@ -135,15 +135,18 @@ def _tau_axis(ax, time_scale: float | None):
 
 
 def time_series(series: dict[str, tuple], title: str, time_scale: float | None = None) -> Figure:
-    """q1 and q2 (rad) vs t (s) for every simulator; ``series``: name -> (t, q (n, 2))."""
-    fig, axes = _new((6.4, 4.6), 2, 1, sharex=True)
+    """q1 .. qN (rad) vs t (s) for every simulator, one panel per link; ``series``: name ->
+    (t (n,), q (n, N)), N the same for every simulator."""
+    n_links = max((np.shape(q)[1] for _, q in series.values()), default=2)
+    fig, axes = _new((6.4, 4.6 if n_links <= 2 else 1.6 + 1.5 * n_links), n_links, 1,
+                     sharex=True)
     for name, (t, q) in series.items():
         for j, ax in enumerate(axes[:, 0]):
             ax.plot(t, q[:, j], **_line_kw(name))
     for j, ax in enumerate(axes[:, 0]):
-        ax.set_ylabel(f"$q_{j + 1}$ (rad)")
+        ax.set_ylabel(f"$q_{{{j + 1}}}$ (rad)")
         ax.grid(alpha=0.3)
-    axes[1, 0].set_xlabel("t (s)")
+    axes[-1, 0].set_xlabel("t (s)")
     _tau_axis(axes[0, 0], time_scale)
     axes[0, 0].set_title(title, fontsize=9)
     _fig_legend(fig, axes[0, 0])
@@ -152,7 +155,7 @@ def time_series(series: dict[str, tuple], title: str, time_scale: float | None =
 
 def error_vs_time(errors: dict[str, tuple], reference: str, title: str,
                   time_scale: float | None = None) -> Figure:
-    """max(|q1 - q1_ref|, |q2 - q2_ref|) (rad) vs t (s), log axis; name -> (t, err)."""
+    """max_j |q_j - q_j,ref| over the links (rad) vs t (s), log axis; name -> (t, err)."""
     fig, axes = _new()
     ax = axes[0, 0]
     positive = [np.asarray(e)[np.asarray(e) > 0] for _, e in errors.values()]
@@ -174,15 +177,23 @@ def error_vs_time(errors: dict[str, tuple], reference: str, title: str,
 
 
 def phase_portrait(series: dict[str, tuple], title: str) -> Figure:
-    """q_j' (rad/s) vs q_j (rad), j = 1, 2; ``series``: name -> (q (n, 2), qdot (n, 2))."""
-    fig, axes = _new((6.4, 3.4), 1, 2)
+    """q_j' (rad/s) vs q_j (rad), one panel per link j = 1 .. N (up to 4 in a row);
+    ``series``: name -> (q (n, N), qdot (n, N))."""
+    n_links = max((np.shape(q)[1] for q, _ in series.values()), default=2)
+    ncols = min(n_links, 4)
+    nrows = -(-n_links // ncols)
+    fig, axes = _new((6.4, 3.4 * nrows) if n_links <= 2 else (8.0, 2.6 * nrows + 0.8),
+                     nrows, ncols)
     for name, (q, qd) in series.items():
-        for j in range(2):
-            axes[0, j].plot(q[:, j], qd[:, j], **_line_kw(name, lw=1.0))
-    for j in range(2):
-        ax = axes[0, j]
-        ax.set_xlabel(f"$q_{j + 1}$ (rad)")
-        ax.set_ylabel(rf"$\dot q_{j + 1}$ (rad/s)")
+        for j in range(n_links):
+            axes[j // ncols, j % ncols].plot(q[:, j], qd[:, j], **_line_kw(name, lw=1.0))
+    for j in range(nrows * ncols):
+        ax = axes[j // ncols, j % ncols]
+        if j >= n_links:
+            ax.set_visible(False)
+            continue
+        ax.set_xlabel(f"$q_{{{j + 1}}}$ (rad)")
+        ax.set_ylabel(rf"$\dot q_{{{j + 1}}}$ (rad/s)")
         ax.grid(alpha=0.3)
     fig.suptitle(title, fontsize=9)
     _fig_legend(fig, axes)

@@ -6,8 +6,9 @@ Layout (relative to the results directory)::
     cases.csv                     one row per case (CASES_CSV_COLUMNS)
     metrics.csv                   one row per (case, a, b, metric) (METRICS_CSV_COLUMNS)
     metrics.parquet               the same rows, when pyarrow is installed
-    trajectories/<case>.npz       per simulator s: s__t (n,), s__y (n, 4) [q1, q2, q1dot,
-                                  q2dot], s__status, s__message, s__t_fail (0-d arrays)
+    trajectories/<case>.npz       per simulator s: s__t (n,), s__y (n, 2N) [q1..qN,
+                                  q1dot..qNdot] (N: the case's links, run.json), s__status,
+                                  s__message, s__t_fail (0-d arrays)
     <kind>.json                   a study's result (``truncation.json``, ``workprecision.json``)
     cache/cases/<case>.json       {"key": cache key, "record": the case record, its sha256,
                                   the sha256 and array shapes of trajectories/<case>.npz}
@@ -235,8 +236,9 @@ def case_statuses(npz) -> dict[str, tuple[str, str, float | None]]:
 @dataclass
 class Results:
     """A finished results folder as stored: run.json, the rows of cases.csv and metrics.csv
-    (``value`` as float, NaN where stored empty), the studies as typed records (None when
-    the file is absent: its name is then in ``missing``)."""
+    (``value`` as float, NaN where stored empty), the studies the suite asked for as typed
+    records (None when the file is absent: its name is then in ``missing``; a study the
+    suite did not ask for is neither in ``studies`` nor missing)."""
 
     root: Path
     run: dict
@@ -244,6 +246,16 @@ class Results:
     metrics: list[dict]
     studies: dict[str, object] = field(default_factory=dict)
     missing: list[str] = field(default_factory=list)
+
+    @property
+    def requested(self) -> list[str]:
+        """The study kinds the suite asked for (run.json ``studies``), in stored order."""
+        studies = self.run.get("studies")
+        return list(studies) if isinstance(studies, dict) else []
+
+    def asked(self, kind: str) -> bool:
+        """Whether the suite asked for study ``kind``."""
+        return kind in self.requested
 
     @property
     def truncation(self):
@@ -284,12 +296,25 @@ class Results:
         with z:
             return case_statuses(z)
 
+    def n_links(self, case: str) -> int:
+        """The number of links N of ``case`` as resolved in run.json (2 when not recorded)."""
+        for c in self.run.get("cases", ()):
+            if isinstance(c, dict) and c.get("case") == case:
+                n = ((c.get("resolved") or {}).get("params") or {}).get("N", 2)
+                return n if isinstance(n, int) and not isinstance(n, bool) and n >= 1 else 2
+        return 2
+
     def trajectories(self, case: str) -> dict[str, Trajectory]:
         """name -> Trajectory from ``trajectories/<case>.npz`` for every simulator that stored
-        at least two samples (a simulator that raised stores none)."""
+        at least two samples (a simulator that raised stores none): ``q`` and ``qdot`` of
+        shape (n, N), N the case's number of links (``n_links``). A stored ``y`` whose shape
+        is not (n, 2N) raises ``StoredFileError`` naming the file."""
+        from crossval.validate import StoredFileError
         z = self._npz(case)
         if z is None:
             return {}
+        n_links = self.n_links(case)
+        path = self.root / TRAJECTORIES_DIR / f"{case}.npz"
         out = {}
         with z:
             for s, (status, msg, tf) in case_statuses(z).items():
@@ -298,8 +323,11 @@ class Results:
                 t = np.asarray(z[f"{s}__t"], dtype=float)
                 if len(t) < 2:
                     continue
-                y = np.asarray(z[f"{s}__y"], dtype=float).reshape(-1, 4)
-                out[s] = Trajectory(t=t, q=y[:, :2], qdot=y[:, 2:], source=s,
+                y = np.asarray(z[f"{s}__y"], dtype=float)
+                if y.shape != (len(t), 2 * n_links):
+                    raise StoredFileError(path, f"'{s}__y' has shape {y.shape}; expected "
+                                          f"({len(t)}, {2 * n_links}) for N = {n_links} links")
+                out[s] = Trajectory(t=t, q=y[:, :n_links], qdot=y[:, n_links:], source=s,
                                     status=status if status in STATUSES else "failed",
                                     message=msg, t_fail=tf)
         return out
@@ -328,11 +356,15 @@ def load_results(results_dir) -> Results:
                                  f"must hold {name} (written by `crossval run`)")
     from crossval.validate import check_results_dir
     check_results_dir(root)  # every file parses, with its keys, columns and array shapes
+    run = read_json(root / RUN_JSON)
+    asked = run.get("studies") if isinstance(run.get("studies"), dict) else {}
     missing, studies = [], {}
     for kind in STUDIES:
+        if kind not in asked:
+            continue
         p = root / f"{kind}.json"
         studies[kind] = study_result(kind, read_json(p)) if p.is_file() else None
         if studies[kind] is None:
             missing.append(p.name)
-    return Results(root=root, run=read_json(root / RUN_JSON), cases=read_csv(root / CASES_CSV),
+    return Results(root=root, run=run, cases=read_csv(root / CASES_CSV),
                    metrics=read_metrics(root), studies=studies, missing=missing)

@@ -385,17 +385,20 @@ def test_bad_results_dir_and_out_are_refused(tmp_path, capsys):
 
 def test_cli_report_of_results_without_studies_or_errata(one_case, tmp_path, monkeypatch,
                                                           capsys):
-    """``crossval report DIR --out FILE``: written where asked, summary.md beside it, and the
-    parts the results lack (studies, checks, the errata file) are said to be missing."""
+    """``crossval report DIR --out FILE``: written where asked, summary.md beside it; the
+    parts the results lack (checks, the errata file) are said to be missing, and the studies
+    the suite never asked for get no section and are not called missing."""
     monkeypatch.setattr(errata_section, "ERRATA_PATH", tmp_path / "no_such_ERRATA.md")
     out = tmp_path / "cli" / "report.html"
     assert main(["report", str(one_case), "--out", str(out)]) == 0
     assert str(out) in capsys.readouterr().out
     assert (out.parent / "summary.md").is_file()
     text = out.read_text(encoding="utf-8")
-    for needle in ("truncation.json is missing", "workprecision.json is missing",
-                   "ERRATA.md is missing", "No checks are declared", "case-flutter_f120"):
+    for needle in ("ERRATA.md is missing", "No checks are declared", "case-flutter_f120"):
         assert needle in text, needle
+    for needle in ("truncation.json", "workprecision.json", "Missing from the results",
+                   'id="truncation"', 'id="engines"'):
+        assert needle not in text, needle
     assert main(["report", str(one_case), "--out", str(tmp_path / "r.txt")]) == 2
     assert not (tmp_path / "r.txt").exists()
 

@@ -95,6 +95,9 @@ def test_report_refuses_a_study_file_without_its_fields(tmp_path, run_suite_in, 
         pytest.skip("no committed truncation.json to corrupt")
     del study["variants"][0]["error_budget"]["remainder_share"]
     (results / "truncation.json").write_text(json.dumps(study))
+    run = json.loads((results / RUN_JSON).read_text())   # as if the suite had asked for it
+    run["studies"] = {"truncation": {"status": "ok", "message": "", "file": "truncation.json"}}
+    (results / RUN_JSON).write_text(json.dumps(run))
     assert cli_main(["report", str(results)]) == 2
     err = capsys.readouterr().err
     assert "truncation.json.variants[0].error_budget: missing field 'remainder_share'" in err
@@ -120,4 +123,5 @@ def test_run_suite_uses_the_given_executor(tmp_path):
     assert outcome.passed and (tmp_path / "out" / RUN_JSON).is_file()
     res = load_results(tmp_path / "out")
     assert res.case_names == ["a", "b"] and res.simulators() == ["exact", "paper"]
-    assert res.missing == ["truncation.json", "workprecision.json"]
+    # the suite asked for no study: none is missing, none is shown
+    assert res.missing == [] and res.requested == [] and res.studies == {}

@@ -1,4 +1,4 @@
-"""Report section "Beyond flutter" (issue 10): reads stored results, renders HTML + Markdown.
+"""Report section "Beyond flutter": reads stored results, renders HTML + Markdown.
 
 Inputs, in the reports folder (each optional; a missing one is named, never invented):
   postflutter/study.json, runs.csv, portraits.npz  (``crossval.postflutter.study``)
@@ -7,8 +7,8 @@ Inputs, in the reports folder (each optional; a missing one is named, never inve
   postflutter/ladder_*.json, maps/<plane>/ladder_*.json  (``crossval.postflutter.study --ladder``)
 
 ``render(reports_dir)`` -> (html, markdown); ``TITLE``, ``applies``, ``body``, ``markdown``
-for the report's section list (the reports folder is the parent of the suite's results
-folder; the section is shown only when it holds post-flutter results);
+for the report's section list (shown only when the suite asked for the ``postflutter`` or
+``map`` study, from files inside the suite's own results folder, never from elsewhere);
 ``python -m crossval.postflutter.section [--reports DIR] [--out FILE.html]`` writes the
 section as a standalone page.
 """
@@ -103,14 +103,15 @@ def _linear_boundaries(x, y) -> dict[str, tuple]:
 
 
 def _maps_part(root: Path, md: list[str], figures: bool = True) -> list[str]:
+    """``root``: the folder holding one sub-folder per plane."""
     from crossval.postflutter import plots
 
     parts = []
     for plane in PLANES:
-        d = root / MAPS_DIR / plane
+        d = root / plane
         summ = d / "map.json"
         if not summ.is_file():
-            parts.append(f'<p class="note">No {plane} map in {html.escape(str(d))} '
+            parts.append(f'<p class="note">No {plane} map in {html.escape("/".join(d.parts[-2:]))} '
                          f"(run <code>crossval map --plane {plane}</code>).</p>")
             continue
         s = json.loads(summ.read_text())
@@ -353,12 +354,12 @@ def _engines_vs_exact(s: dict, rows: list[dict], md: list[str]) -> list[str]:
             + f"</tr></thead><tbody>{''.join(grid)}</tbody></table>"]
 
 
-def _study_part(root: Path, md: list[str], figures: bool = True) -> list[str]:
+def _study_part(d: Path, md: list[str], figures: bool = True) -> list[str]:
+    """``d``: the folder holding study.json, runs.csv and portraits.npz."""
     from crossval.postflutter import plots
 
-    d = root / STUDY_DIR
     if not (d / "study.json").is_file():
-        return [f'<p class="note">No post-flutter study in {html.escape(str(d))} (run '
+        return [f'<p class="note">No post-flutter study in {html.escape("/".join(d.parts[-2:]))} (run '
                 "<code>python -m crossval.postflutter.study</code>).</p>"]
     s = json.loads((d / "study.json").read_text())
     rows = _rows(d / "runs.csv")
@@ -431,11 +432,12 @@ def _study_part(root: Path, md: list[str], figures: bool = True) -> list[str]:
     return parts
 
 
-def _ladders_part(root: Path, md: list[str]) -> list[str]:
+def _ladders_part(study_dir: Path | None, maps_dir: Path | None, md: list[str]) -> list[str]:
     """Every stored step ladder (``python -m crossval.postflutter.study --ladder``): how one
     engine's amplitude, band and outcome converge with its step at one load or map cell."""
-    paths = sorted((root / STUDY_DIR).glob("ladder_*.json")) + sorted(
-        p for plane in PLANES for p in (root / MAPS_DIR / plane).glob("ladder_*.json"))
+    paths = (sorted(study_dir.glob("ladder_*.json")) if study_dir is not None else []) + (sorted(
+        p for plane in PLANES for p in (maps_dir / plane).glob("ladder_*.json"))
+        if maps_dir is not None else [])
     parts = []
     for path in paths:
         d = json.loads(path.read_text())
@@ -463,42 +465,57 @@ TITLE = "Beyond flutter: long runs and dynamic stability maps"
 
 
 def render(root: str | Path = "reports", figures: bool = True) -> tuple[str, str]:
-    """(HTML body, Markdown lines) of the section from the reports folder ``root``."""
+    """(HTML body, Markdown lines) of the section from the reports folder ``root`` (its
+    ``postflutter/`` and ``maps/<plane>/`` sub-folders)."""
     root = Path(root)
+    return render_parts(root / STUDY_DIR, root / MAPS_DIR, figures)
+
+
+def render_parts(study_dir: Path | None, maps_dir: Path | None,
+                 figures: bool = True) -> tuple[str, str]:
+    """(HTML body, Markdown lines) from the post-flutter study's folder ``study_dir`` and the
+    maps' folder ``maps_dir`` (one sub-folder per plane); a part whose folder is None is left
+    out (its study was not asked for)."""
     md: list[str] = []
     parts = ["<p>Theory: the column is undamped and the follower force depends on the angles "
              "only, so every model is reversible and preserves phase volume (tested in "
              "tests/test_postflutter_runs.py); such a flow has no attractor. Beyond flutter the "
              "motion is bounded, amplitude-modulated and recurrent: it keeps returning near its "
              "initial state.</p>"]
-    parts += _study_part(root, md, figures)
-    parts += _maps_part(root, md, figures)
-    parts += _ladders_part(root, md)
+    if study_dir is not None:
+        parts += _study_part(Path(study_dir), md, figures)
+    if maps_dir is not None:
+        parts += _maps_part(Path(maps_dir), md, figures)
+    parts += _ladders_part(study_dir and Path(study_dir), maps_dir and Path(maps_dir), md)
     return "\n".join(parts), "\n".join(md)
 
 
-def _has_results(reports: Path) -> bool:
-    return (reports / STUDY_DIR / "study.json").is_file() or any(
-        (reports / MAPS_DIR / p / "map.json").is_file() for p in PLANES)
+#: the study kinds of a suite whose results this section shows (files in the results folder)
+STUDY_KINDS = ("postflutter", "map")
 
 
-def _reports(res) -> Path:
-    return Path(res.root).resolve().parent
+def _dirs(res) -> tuple[Path | None, Path | None]:
+    """The folders of the suite's own results folder this section reads: the post-flutter
+    study's files in ``res.root/postflutter``, the maps in ``res.root/maps/<plane>``, each
+    only when the suite asked for that study. Nothing outside the results folder is read."""
+    root = Path(res.root)
+    return (root / STUDY_DIR if res.asked("postflutter") else None,
+            root / MAPS_DIR if res.asked("map") else None)
 
 
 def applies(res) -> bool:
-    """Shown when the reports folder beside the suite's results holds post-flutter results."""
-    return _has_results(_reports(res))
+    """Shown when the suite asked for the post-flutter study or the maps."""
+    return any(res.asked(k) for k in STUDY_KINDS)
 
 
 def body(res) -> str:
     """The section's body (``crossval.report.sections`` wraps it with its id and title)."""
-    return render(_reports(res))[0]
+    return render_parts(*_dirs(res))[0]
 
 
 def markdown(res) -> list[str]:
     """The section's lines in summary.md, below its heading."""
-    return render(_reports(res), figures=False)[1].splitlines()
+    return render_parts(*_dirs(res), figures=False)[1].splitlines()
 
 
 def main(argv=None) -> int:

@@ -104,7 +104,7 @@ def summary_columns(res: Results) -> tuple[list[str], list[str]]:
 
 
 def error_series(trajs: dict[str, Trajectory], ref: str) -> dict[str, tuple]:
-    """name -> (t, max(|q1 - q1_ref|, |q2 - q2_ref|)) on the reference's samples (Hermite
+    """name -> (t (n,), max_j |q_j - q_j,ref| over the N links (n,)) on the reference's samples (Hermite
     resampling of ``crossval.metrics.resample``, exact at shared samples)."""
     from crossval.metrics import resample
     out = {}
@@ -322,7 +322,7 @@ def findings(res: Results) -> list[tuple[str, str]]:
     """The headline: (sentence, css class) pairs, the findings first, then the checks."""
     trunc = res.truncation
     out = []
-    if trunc is None:
+    if trunc is None and res.asked("truncation"):
         out.append(("truncation.json is missing from the results: no statement about the "
                     "truncation error of Eq. (41) can be made.", "warn"))
     for sentence in (_truncation_finding(trunc), _size_finding(trunc),

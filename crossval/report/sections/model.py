@@ -21,7 +21,9 @@ def render(res: Results) -> str:
     def amplitude(c):
         return max(abs(to_float(c.get("q1_0"))), abs(to_float(c.get("q2_0"))))
 
-    finished = [c for c in res.cases if c.get("status") == "ok" and math.isfinite(amplitude(c))]
+    # the drawing is of the two-bar column: chains (N != 2) are not drawn from their motion
+    finished = [c for c in res.cases if c.get("status") == "ok" and math.isfinite(amplitude(c))
+                and res.n_links(c["case"]) == 2]
     loaded = [c for c in finished if to_float(c.get("F")) > 0]
     best = max(loaded or finished, key=amplitude, default=None)
     L = DEFAULT_COLUMN.L

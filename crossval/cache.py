@@ -39,7 +39,9 @@ def suite_keys(suite: Suite, studies: dict[str, StudySpec], versions: dict
     """({case name: key}, {study kind: key}) of every case and study of ``suite``."""
     fp_cases = code_fingerprint()
     keys = {c.name: case_key(c, versions, fp_cases) for c in suite.cases}
-    skeys = {k: study_key(s, versions, code_fingerprint((k,))) for k, s in studies.items()}
+    from crossval.studies.registry import REGISTRY
+    skeys = {k: study_key(s, versions, code_fingerprint(REGISTRY[k].sources))
+             for k, s in studies.items()}
     return keys, skeys
 
 

@@ -31,13 +31,12 @@ Executor = Callable[[list, int], Iterable[tuple]]
 
 
 def run_study(spec: StudySpec) -> dict:
-    """Run a ``[truncation]`` / ``[workprecision]`` study; its result as JSON-able data (the
-    ``as_dict()`` of a typed study result)."""
-    module, fn_name, _ = STUDIES[spec.kind]
-    mod = importlib.import_module(module)
+    """Run a study table of the suite (``crossval.studies.registry``); its result as JSON-able
+    data (the ``as_dict()`` of a typed study result)."""
     cfg_cls = study_config_class(spec.kind)
     config = cfg_cls(**spec.config) if cfg_cls is not None else dict(spec.config)
-    return jsonable(getattr(mod, fn_name)(spec.params, config))
+    result = STUDIES[spec.kind].run_function()(spec.params, config)
+    return jsonable(result.as_dict() if hasattr(result, "as_dict") else result)
 
 
 def _execute_case(spec) -> dict:

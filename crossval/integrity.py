@@ -31,13 +31,17 @@ from pathlib import Path
 
 import numpy as np
 
+from crossval.studies.registry import REGISTRY as _STUDY_REGISTRY
+
 OWNER_FILE = "owner.json"
 LOCK_FILE = ".crossval.lock"
 #: version of the stored cache records (a record of another version is recomputed)
 RECORD_SCHEMA = 2
 #: the files a run of ``crossval run`` writes at the top of its folder (and may replace)
-RESULT_FILES = ("run.json", "cases.csv", "metrics.csv", "metrics.parquet", "truncation.json",
-                "workprecision.json", "report.html", "summary.md", OWNER_FILE)
+#: (the study files: one ``<name>.json`` per registered study, ``crossval.studies.registry``)
+RESULT_FILES = (("run.json", "cases.csv", "metrics.csv", "metrics.parquet")
+                + tuple(t.result_file for t in _STUDY_REGISTRY.values())
+                + ("report.html", "summary.md", OWNER_FILE))
 #: its folders of per-case files
 RESULT_DIRS = ("trajectories", "cache")
 

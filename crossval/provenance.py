@@ -40,6 +40,17 @@ def project_root() -> Path:
     return Path(__file__).resolve().parents[1]
 
 
+def portable_path(path) -> str:
+    """``path`` as stored in provenance: relative to the project when inside it (a shipped
+    suite: ``crossval/suites/default.toml``), else its file name only -- never an absolute
+    machine path."""
+    p = Path(path).resolve()
+    try:
+        return p.relative_to(project_root()).as_posix()
+    except ValueError:
+        return p.name
+
+
 def git_commit() -> str | None:
     """``git rev-parse HEAD`` of the project, or None (no git, not a repository, timeout)."""
     try:

@@ -1,7 +1,7 @@
 """Running a cross-validation suite: tasks, stored results, checks, outcome.
 
 ``run_suite(suite, out_dir, jobs, force)`` runs every case of a validated ``Suite``
-(``crossval.suite``) and the ``[truncation]`` / ``[workprecision]`` studies as tasks of one
+(``crossval.suite``) and its study tables (``crossval.studies.registry``) as tasks of one
 executor (``crossval.executor``: joblib's loky processes by default, each case running all
 its simulators inside one worker; any function ``executor(tasks, jobs)`` plugs in). The
 modules it drives, one job each:
@@ -33,7 +33,7 @@ from crossval.cache import reuse_cached, suite_keys
 from crossval.cases import CASE_ERROR, SIM_ERROR, case_failure_record
 from crossval.executor import DEFAULT_EXECUTOR, EXECUTORS, Executor, executor_provenance
 from crossval.integrity import check_claim, claim, clean_leftovers, folder_lock
-from crossval.provenance import package_versions
+from crossval.provenance import package_versions, portable_path
 from crossval.results import ResultsDir
 from crossval.suite import STUDIES, Check, Suite, metric_pairs
 from crossval.summary import case_rows, format_summary, metric_rows, run_document
@@ -150,8 +150,8 @@ def default_jobs() -> int:
 
 
 def _suite_studies(suite: Suite) -> dict:
-    return {k: s for k, s in (("truncation", suite.truncation),
-                              ("workprecision", suite.workprecision)) if s is not None}
+    """kind -> StudySpec of every study table of the suite (``crossval.studies.registry``)."""
+    return dict(suite.studies)
 
 
 def _collect(results, suite: Suite, out: ResultsDir, keys: dict, skeys: dict, records: dict,
@@ -195,7 +195,7 @@ def run_suite(suite: Suite, out_dir: str | Path | None = None, jobs: int | None 
         if left:
             print(f"crossval: {suite.name}: removed {len(left)} temporary file(s) left by an "
                   f"interrupted run in {root}", file=sys.stderr, flush=True)
-        action = claim(root, suite.name, {"suite_path": str(suite.path.resolve()),
+        action = claim(root, suite.name, {"suite_path": portable_path(suite.path),
                                           "suite_sha256": suite.sha256}, replace)
         if action.startswith("replaced"):
             print(f"crossval: {suite.name}: --replace: {root} held suite "

@@ -69,7 +69,10 @@ SIMULATOR_NAMES: tuple[str, ...] = tuple(MODELS) + tuple(ENGINES)
 _CASE_KEYS = {"name", "description", "simulators", "t_end", "dt_out", "max_angle", "params",
               "q0", "qdot0", "settings", "growth_window", "expect_error"}
 _DEFAULT_KEYS = _CASE_KEYS - {"name", "description"}
-_TOP_KEYS = {"name", "description", "defaults", "case", "checks", "truncation", "workprecision"}
+from crossval.studies.registry import REGISTRY as STUDY_REGISTRY  # noqa: E402
+
+#: the top-level keys besides the study tables (every registered study, ``crossval.studies``)
+_TOP_KEYS = {"name", "description", "defaults", "case", "checks"}
 _PARAM_KEYS = set(ColumnParams.field_names()) | {"load_ratio"}
 _MODEL_SETTING_KEYS = {"dt", "rtol", "atol", "method", "max_steps", "max_wall_time"}
 _ENGINE_SETTING_KEYS = {"dt", "rtol", "atol", "max_steps", "max_wall_time"}
@@ -167,7 +170,8 @@ class Check:
 
 @dataclass(frozen=True)
 class StudySpec:
-    """A ``[truncation]`` / ``[workprecision]`` section: the column and the study's own config."""
+    """A study table of the suite (``[truncation]``, ``[chain]``, ... : every study of
+    ``crossval.studies.registry``): the column and the study's own config (as written)."""
 
     kind: str
     params: ColumnParams
@@ -182,8 +186,16 @@ class Suite:
     sha256: str
     cases: tuple[CaseSpec, ...]
     checks: tuple[Check, ...]
-    truncation: StudySpec | None = None
-    workprecision: StudySpec | None = None
+    #: kind -> StudySpec of every study table the suite declares, in registry order
+    studies: dict = field(default_factory=dict, hash=False)
+
+    @property
+    def truncation(self) -> StudySpec | None:
+        return self.studies.get("truncation")
+
+    @property
+    def workprecision(self) -> StudySpec | None:
+        return self.studies.get("workprecision")
 
     def case(self, name: str) -> CaseSpec:
         return next(c for c in self.cases if c.name == name)
@@ -514,41 +526,26 @@ def _build_check(file, raw, index: int, cases: tuple[CaseSpec, ...]) -> Check:
     return check
 
 
-#: the study sections: module, run function, name of the config dataclass or None (a study
-#: configured by a plain dict checked against the module's DEFAULT_CONFIG, as the truncation
-#: study is: ``crossval.truncation.resolve_config``)
-STUDIES = {
-    "truncation": ("crossval.truncation", "run_truncation_study", None),
-    "workprecision": ("crossval.workprecision", "run_workprecision", "WorkPrecisionConfig"),
-}
+#: the study tables: name -> ``crossval.studies.registry.StudyType`` (module, run function,
+#: config dataclass or None for a dict-configured study checked against the module's
+#: DEFAULT_CONFIG, as the truncation study is: ``crossval.truncation.resolve_config``)
+STUDIES = STUDY_REGISTRY
 
 
 def study_config_class(kind: str):
     """The study's config dataclass, or None (a dict-configured study, module not importable,
     or no such class)."""
-    import importlib
-    module, _, cls_name = STUDIES[kind]
-    if cls_name is None:
-        return None
-    try:
-        mod = importlib.import_module(module)
-    except ImportError:
-        return None
-    return getattr(mod, cls_name, None)
+    return STUDIES[kind].config_class()
 
 
 def study_result_class(kind: str):
-    """The study's typed result class (the module's ``RESULT_CLASS``, a
-    ``crossval.records.Record``), or None (module not importable or no such class)."""
-    return _study_attr(kind, "RESULT_CLASS")
+    """The study's typed result class (a ``crossval.records.Record``), or None (module not
+    importable or no such class)."""
+    return STUDIES[kind].result_class()
 
 
 def _study_attr(kind: str, attr: str):
-    import importlib
-    try:
-        return getattr(importlib.import_module(STUDIES[kind][0]), attr, None)
-    except ImportError:
-        return None
+    return STUDIES[kind].module_attr(attr)
 
 
 def _build_study(file, kind: str, raw, defaults: dict) -> StudySpec:
@@ -620,7 +617,7 @@ def load_suite(suite: str | Path | None = None) -> Suite:
 def build_suite(raw: dict, path: Path, sha256: str = "") -> Suite:
     """Validate a parsed suite; see the module docstring for the schema."""
     file = path
-    _check_keys(file, "suite", raw, _TOP_KEYS)
+    _check_keys(file, "suite", raw, _TOP_KEYS | set(STUDIES))
     name = raw.get("name", Path(path).stem)
     if not is_plain_name(name):
         raise SuiteError(file, "suite", "name", f"{name!r}: {NAME_RULE} (it names the results "
@@ -648,7 +645,6 @@ def build_suite(raw: dict, path: Path, sha256: str = "") -> Suite:
     if not isinstance(raw_checks, list):
         raise _type_error(file, "suite", "checks", raw_checks, "an array of tables [[checks]]")
     checks = tuple(_build_check(file, rc, i, cases) for i, rc in enumerate(raw_checks))
-    studies = {k: _build_study(file, k, raw[k], defaults) for k in ("truncation", "workprecision")
-               if k in raw}
+    studies = {k: _build_study(file, k, raw[k], defaults) for k in STUDIES if k in raw}
     return Suite(name=name, description=desc, path=Path(path), sha256=sha256, cases=cases,
-                 checks=checks, **studies)
+                 checks=checks, studies=studies)

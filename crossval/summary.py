@@ -11,7 +11,7 @@ from __future__ import annotations
 from datetime import datetime, timezone
 
 from crossval.cases import SIM_ERROR
-from crossval.provenance import code_fingerprint, git_commit
+from crossval.provenance import code_fingerprint, git_commit, portable_path
 from models.engines import ENGINES
 from models.trajectory import BUDGET, DIVERGED, FAILED, FAILURES
 from reference.models import MODELS
@@ -61,7 +61,7 @@ def run_document(outcome, keys: dict, versions: dict, started: datetime, jobs: i
     suite = outcome.suite
     return {
         "suite": {"name": suite.name, "description": suite.description,
-                  "path": str(suite.path.resolve()), "sha256": suite.sha256},
+                  "path": portable_path(suite.path), "sha256": suite.sha256},
         "versions": versions,
         "git_commit": git_commit(),
         "code_fingerprint": code_fingerprint(),

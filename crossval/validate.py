@@ -202,9 +202,10 @@ def check_results_dir(root) -> None:
         raise StoredFileError(root / RUN_JSON, "suite lacks its 'name'")
     cases = read_csv(root / CASES_CSV, CASES_CSV_COLUMNS)
     read_csv(root / METRICS_CSV, METRICS_CSV_COLUMNS, numeric=("value",))
-    for name in ("truncation.json", "workprecision.json"):
-        if (root / name).is_file():
-            read_json(root / name)
+    from crossval.studies.registry import REGISTRY
+    for study in REGISTRY.values():
+        if (root / study.result_file).is_file():
+            read_json(root / study.result_file)
     links = {c["case"]: ((c.get("resolved") or {}).get("params") or {}).get("N", 2)
              for c in run["cases"]}
     for r in cases:

@@ -1,4 +1,4 @@
-"""The chain report section, the chain golden figures and the chain suite file (issue #12)."""
+"""The chain report section, the chain golden figures and the chain suite file."""
 
 from __future__ import annotations
 
@@ -11,17 +11,13 @@ from crossval import chain_golden
 from crossval.report.sections import chain as report_chain
 
 
-def _results(tmp_path, n_links, cost=False):
+def _results(tmp_path, n_links):
     params = {"m": 1.0, "L": 1.0, "k": 100.0, "g": 0.0, "F": 43.0, "c1": 0.0, "c2": 0.0,
               "N": n_links}
     metrics = [{"case": "c", "a": "mujoco", "b": "exact", "metric": "max_err", "value": 1e-9}]
-    if cost:
-        (tmp_path / "engine_cost.json").write_text(json.dumps(
-            {"ns": [2, 4], "load_average_before": [1.0], "engines": {"mujoco": {
-                "exponent": 0.5, "rows": [{"N": 2, "cpu_per_s": 0.1, "ratio": 1.0},
-                                          {"N": 4, "cpu_per_s": 0.14, "ratio": 1.4}]}}}))
     res = SimpleNamespace(root=tmp_path, run={"cases": [{"case": "c", "resolved": {"params": params}}]},
-                          metrics=metrics)
+                          metrics=metrics, studies={})
+    res.asked = lambda kind: kind in res.studies
     res.metric = lambda case, a, b, m: next(
         (r["value"] for r in metrics if (r["case"], r["a"], r["b"], r["metric"]) == (case, a, b, m)),
         None)
@@ -29,7 +25,8 @@ def _results(tmp_path, n_links, cost=False):
 
 
 def test_section_is_empty_for_the_two_bar_column(tmp_path):
-    """The default (N = 2) report is unchanged: no chain section, no chain summary lines."""
+    """A suite without the [chain] study (the default one) has no chain section and no chain
+    summary lines."""
     res = _results(tmp_path, 2)
     assert report_chain.section(res) == "" and report_chain.summary_md(res) == []
 
@@ -89,8 +86,9 @@ def test_stored_chain_trajectories_validate_with_their_link_count(tmp_path):
 
 
 def test_a_chain_suite_runs_stores_and_reports(tmp_path, run_suite_in):
-    """End to end for N = 4: the runner stores 2N-column trajectories, the results folder
-    validates, metrics compare all links, and the chain section reads them."""
+    """End to end for N = 4 with the [chain] study: the runner stores 2N-column
+    trajectories and the typed study, the results folder validates, metrics compare all
+    links, and the chain section renders the stored study (convergence and cost figures)."""
     from crossval.results import load_results
     out = run_suite_in(tmp_path, """
         name = "mini_chain"
@@ -102,9 +100,14 @@ def test_a_chain_suite_runs_stores_and_reports(tmp_path, run_suite_in):
         q0 = [0.05, 0.0, 0.0, 0.0]
         [[case]]
         name = "n4"
+        [chain]
+        cost_engines = ["mujoco"]
+        cost_ns = [4, 8]
+        cost_t_end = 0.05
+        cost_repeats = 1
         """)
-    _results(out, 4, cost=True)            # writes a small engine_cost.json into the folder
     res = load_results(out)
+    assert res.asked("chain") and res.studies["chain"].cost["ns"] == [4, 8]
     err = res.metric("n4", "mujoco", "exact", "max_err")
     # MuJoCo RK4 at dt = 1e-3 over 0.3 s: ~1e-11 rad; the floor 1e-8 bounds it
     assert err is not None and 0 <= err < 1e-8

@@ -1,19 +1,16 @@
-"""Report section of the N-link chain and Beck's continuum (issue #12).
+"""Report section of the N-link chain and Beck's continuum.
 
-Shown when the results hold a chain case (ColumnParams.N != 2 in run.json's resolved
-parameters), so the two-bar report stays what it was. Holds: the convergence figure (chain,
-Hermite FEM and Beck's continuum on one axis, ``reference.continuum.study``, computed here in
-~1.5 s), the table of flutter coefficients and error laws, the engines' errors against the
-exact N-link equations per chain case (from metrics.csv), and the engine-cost-vs-N figure
-when ``engine_cost.json`` (``python -m crossval.chain_study --out DIR/engine_cost.json``) is
-in the results directory.
+Shown when the suite asked for the ``[chain]`` study (``crossval.studies.chain``); renders
+its stored, typed result (``res.studies["chain"]``): the convergence figure (chain, Hermite
+FEM and Beck's continuum on one axis), the table of flutter coefficients and error laws, the
+engine-cost-vs-N figure when the study timed engines; and the simulators' errors against the
+exact N-link equations per chain case (from metrics.csv). Nothing is computed here.
 """
 
 from __future__ import annotations
 
 import base64
 import html
-import json
 
 from models.column import ColumnParams
 
@@ -35,9 +32,9 @@ def chain_cases(res) -> list[tuple[str, ColumnParams]]:
     return out
 
 
-def _cost(res) -> dict | None:
-    path = res.root / "engine_cost.json"
-    return json.loads(path.read_text()) if path.is_file() else None
+def _study(res):
+    """The stored ``[chain]`` study result (a ``crossval.studies.chain.ChainStudy``) or None."""
+    return (getattr(res, "studies", None) or {}).get("chain")
 
 
 def coefficient_rows(study) -> list[tuple[str, str, str]]:
@@ -51,8 +48,8 @@ TITLE = "N-link chains and Beck's continuous column"
 
 
 def applies(res) -> bool:
-    """Whether the results hold a chain case (the section is shown only then)."""
-    return bool(chain_cases(res))
+    """Whether the suite asked for the ``[chain]`` study (the section is shown only then)."""
+    return res.asked("chain")
 
 
 def section(res) -> str:
@@ -66,8 +63,9 @@ def body(res) -> str:
     """The section's body (``crossval.report.sections`` wraps it with its id and title)."""
     cases = chain_cases(res)
     from crossval import plots_chain
-    from reference.continuum.study import continuum_study
-    st = continuum_study()
+    st = _study(res)
+    if st is None:
+        return '<p class="warn">chain.json is missing: the [chain] study did not finish.</p>'
     ch, fe = st.chain, st.fem
     parts = ["<p class=\"note\">Chain of N bars (l = L_total/N, EI = k l, mass per length 2m/l), "
              "loads as P L_total²/EI; Beck's column from its characteristic equation (B3 of "
@@ -100,13 +98,12 @@ def body(res) -> str:
         parts.append(f"<tr><td>{html.escape(name)}</td><td>{p.N}</td>"
                      + "".join("<td>-</td>" if v is None else f"<td>{v:.2e}</td>" for v in vals) + "</tr>")
     parts.append("</table><p class=\"note\">max |q - q_exact| (rad) over all links and the run.</p>")
-    cost = _cost(res)
-    if cost is not None:
-        parts.append(_img(plots_chain.engine_cost(cost), "CPU time per simulated second vs "
+    if st.cost is not None:
+        parts.append(_img(plots_chain.engine_cost(st.cost), "CPU time per simulated second vs "
                           "number of links (benchmark, load average in the title)."))
     else:
-        parts.append('<p class="note">Engine cost vs N: run <code>python -m crossval.chain_study '
-                     '--out RESULTS_DIR/engine_cost.json</code> and rebuild the report.</p>')
+        parts.append('<p class="note">Engine cost vs N: not measured (the [chain] study\'s '
+                     '<code>cost_engines</code> is empty).</p>')
     return "\n".join(parts)
 
 
@@ -119,8 +116,9 @@ def summary_md(res) -> list[str]:
 
 def markdown(res) -> list[str]:
     """The section's lines in summary.md, below its heading."""
-    from reference.continuum.study import continuum_study
-    st = continuum_study()
+    st = _study(res)
+    if st is None:
+        return ["chain.json is missing: the [chain] study did not finish.", ""]
     md = [f"Beck (characteristic equation): {st.beck:.10f}; chain Richardson "
           f"{st.chain.extrapolated:.8f}; FEM Richardson {st.fem.extrapolated:.10f}.", "",
           "| n | chain | FEM |", "|---|---|---|"]

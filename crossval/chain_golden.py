@@ -113,6 +113,18 @@ def compare(fresh: dict, golden: dict) -> list[str]:
     return moved
 
 
+def write_golden(path, slow: bool = True) -> dict:
+    """Recompute every figure (``slow``: the long ones too) and write the golden file at
+    ``path`` atomically; returns the figures."""
+    from models.trajectory import atomic_write
+    fresh = golden_figures(slow=slow)
+    doc = {"schema": 1, "title": "Golden figures of the N-link chain and Beck's continuum",
+           "comparison_rule": "passed when |new - golden| <= abs + rel * |golden|",
+           "command": "crossval golden chain --update", "figures": fresh}
+    atomic_write(Path(path), lambda fh: json.dump(doc, fh, indent=1, sort_keys=True))
+    return fresh
+
+
 def main(argv=None) -> int:
     import argparse
     from models.trajectory import atomic_write

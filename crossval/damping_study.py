@@ -1,4 +1,4 @@
-"""Damped column (issue 11): free decay, the destabilization paradox and the post-flutter
+"""Damped column: free decay, the destabilization paradox and the post-flutter
 limit cycle, measured from any simulator (analytic model or engine).
 
 Measurements (all from a trajectory on a uniform grid):
@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -365,14 +366,28 @@ def refined_settings(simulator: str) -> tuple[dict, float]:
     if simulator in ENGINES:
         eng = get_engine(simulator)()          # an instance: order and step kind per integrator
         if eng.step_kind == "fixed":
-            return {"dt": eng.default_dt / 2.0}, 1.0 / (2.0 ** eng.order - 1.0)
-        return {"rtol": (eng.default_rtol if simulator != "exudyn-tree" else 1e-12) / 10.0}, 1.0
+            return {"dt": eng.small_amplitude_settings.get("dt", eng.default_dt) / 2.0}, \
+                1.0 / (2.0 ** eng.order - 1.0)
+        return {"rtol": eng.small_amplitude_settings.get("rtol", eng.default_rtol) / 10.0}, 1.0
     return {"rtol": ANALYTIC_SETTINGS["rtol"] / 10.0, "atol": ANALYTIC_SETTINGS["atol"] / 10.0}, 1.0
 
 
-#: settings of the paradox runs (None: the simulator's defaults); exudyn-tree's default
-#: atol = 100 rtol = 1e-8 is 1e-5 of the 1e-3 rad amplitude, so it runs at rtol 1e-12
-PARADOX_SETTINGS = {"exudyn-tree": {"rtol": 1e-12}}
+class _SmallAmplitudeSettings:
+    """``.get(simulator, default)``: an engine's ``small_amplitude_settings`` (engine class
+    data; only that engine's module is imported), or ``default`` for an engine that declares
+    none and for the analytic models. The paradox and decay runs start at 1e-3 rad."""
+
+    def get(self, simulator: str, default=None):
+        from models.engines import ENGINES, get_engine
+        if simulator in ENGINES:
+            settings = get_engine(simulator).small_amplitude_settings
+            if settings:
+                return dict(settings)
+        return default
+
+
+#: settings of the paradox runs (absent: the simulator's defaults), from the engines' class data
+PARADOX_SETTINGS = _SmallAmplitudeSettings()
 
 
 def paradox_table(simulators, error_bars: bool = True) -> list[dict]:
@@ -438,7 +453,7 @@ def main(argv=None) -> int:
     from reference.models import MODELS
 
     ap = argparse.ArgumentParser(prog="python -m crossval.damping_study",
-                                 description="damped column tables (issue 11)")
+                                 description="damped column tables")
     ap.add_argument("what", choices=["decay", "paradox", "cycles", "hopf", "all", "golden"])
     ap.add_argument("--update", action="store_true", help="golden: rewrite the golden file")
     ap.add_argument("--simulators", default=None, help="comma-separated (default: exact, paper "
@@ -451,10 +466,15 @@ def main(argv=None) -> int:
     sims = [s for s in sims if s in MODELS or s in ENGINES]
     out = {}
     if args.what == "golden":
+        # the same check as `crossval golden damped --slow` (a check comparing nothing fails)
+        from crossval.golden_groups import check, format_rows, update
+        golden_dir = Path(GOLDEN_FILE).parent
         if args.update:
-            write_golden()
-            print(f"wrote {GOLDEN_FILE}")
-        return 0
+            print("\n".join(f"wrote {p}" for p in update(["damped"], golden_dir)))
+            return 0
+        rows = check(["damped"], golden_dir, slow=True)
+        print(format_rows(rows))
+        return 0 if all(r.passed for r in rows) else 1
     if args.what in ("decay", "all"):
         out["decay"] = [free_decay(s, settings=PARADOX_SETTINGS.get(s)) for s in sims]
         print(format_decay(out["decay"]))
@@ -487,7 +507,9 @@ def main(argv=None) -> int:
 
 
 # -- golden figures of the damped column --------------------------------------------------------
-GOLDEN_FILE = "tests/golden/damped_golden.json"
+#: the default golden file of ``python -m crossval.damping_study golden`` (the library takes
+#: the path as an argument: ``write_golden(path)``, ``crossval.golden_groups``)
+GOLDEN_FILE = str(Path(__file__).resolve().parents[1] / "tests" / "golden" / "damped_golden.json")
 
 
 def golden_figures(slow: bool = False) -> dict[str, dict]:
@@ -540,14 +562,13 @@ def golden_figures(slow: bool = False) -> dict[str, dict]:
     return out
 
 
-def write_golden(path: str = GOLDEN_FILE) -> None:
+def write_golden(path) -> None:
     import json
-    from pathlib import Path
 
     from models.trajectory import atomic_write
-    doc = {"schema": 1, "title": "Golden figures of the damped column (issue 11)",
+    doc = {"schema": 1, "title": "Golden figures of the damped column",
            "comparison_rule": "passed when |new - golden| <= abs + rel * |golden|",
-           "command": "python -m crossval.damping_study golden --update",
+           "command": "crossval golden damped --update",
            "figures": golden_figures(slow=True)}
     text = json.dumps(doc, indent=1, sort_keys=True) + "\n"
     atomic_write(Path(path), lambda fh: fh.write(text.encode()), mode="wb")

@@ -94,6 +94,9 @@ class Engine(abc.ABC):
     tip_load: str = "follower"
     #: the largest chain the engine builds (2: the two-bar column only)
     max_links: ClassVar[int] = 2
+    #: settings for runs of small amplitude (~1e-3 rad: the damping study's paradox and decay
+    #: runs) where the defaults are too coarse for the amplitude; {}: the defaults are fine
+    small_amplitude_settings: ClassVar[dict] = {}
 
     def check_links(self, params: ColumnParams) -> None:
         """ParameterError naming N before anything is built if the engine cannot build it."""

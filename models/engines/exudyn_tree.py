@@ -194,6 +194,8 @@ class ExudynTreeColumn(Engine):
                   "measured 7.3e-10 rad at rtol 1e-12; the issue-3 floor is 1e-8 rad")
     ladder = (1e-6, 1e-7, 1e-8, 1e-9)
     study_ladder = (1e-4, 1e-6, 1e-8, 1e-10, 1e-12)
+    #: the default atol = 100 rtol = 1e-8 is 1e-5 of a 1e-3 rad amplitude: rtol 1e-12 there
+    small_amplitude_settings = {"rtol": 1e-12}
     #: default atol = ATOL_PER_RTOL * rtol (Exudyn's signed error weight, see the docstring)
     ATOL_PER_RTOL = 100.0
     #: below this, DOPRI5 steps hit round-off before the tolerance

@@ -154,9 +154,14 @@ def _maps_part(root: Path, md: list[str], figures: bool = True) -> list[str]:
                       f"{dis['fraction']:.2%}, area {dis['area']:.4g} ({dis['area_units']})")
         if cells:
             parts += _engine_cells_part(plane, cells, md)
-        if s.get("timings"):
-            parts.append("<p class='note'>Map timings: " + html.escape(json.dumps(s["timings"]))
-                         + "</p>")
+        timed = [(m, d) for m, d in s["maps"].items() if "wall_time" in d]
+        if timed:  # as stored in map.json by the run (wall times beside the load average)
+            text = "; ".join(f"{m}: {d['computed']} cells computed, {d['cached']} cached, "
+                             f"{_f(d['wall_time'], 3)} s, load average "
+                             + ", ".join(_f(x, 3) for x in d["load_average"])
+                             for m, d in timed)
+            parts.append("<p class='note'>Map timings (wall time of the run that computed the "
+                         f"cells; compare within one map): {html.escape(text)}</p>")
     return parts
 
 

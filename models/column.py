@@ -151,6 +151,17 @@ class ColumnParams:
         has springs k at A and at every interior joint (on the relative angles), 2m at
         every interior joint, m at the tip, and the follower at the tip along the last
         bar (``reference.models.chain``); N = 2 is the two-bar column, bit for bit.
+    mu: mass at B over mass at C (default 2: the paper's 2m at B, m at C)
+    kappa: stiffness of the spring at B over that of the spring at A (default 1: k at both)
+    J : kg m^2, rotary inertia of the tip body about C, turning with bar BC (default 0:
+        a point mass at C)
+
+    The general column (mu, kappa, J) enters the Lagrangian of
+    ``reference/derivation_general.py``: T = L^2/2 (mu m q1'^2 + m |v_C|^2/L^2) + J/2 q2'^2,
+    U = k/2 (q1^2 + kappa (q2 - q1)^2), V_g = m g L ((mu + 1) cos q1 + cos q2). At the
+    defaults every model, engine and result is the paper's column bit for bit, and
+    ``as_dict`` leaves the three out (so stored records and cache keys are unchanged). The
+    chain (N != 2) keeps the paper's ratios.
 
     The dampers enter through the Rayleigh dissipation function
     D = c1/2 q1'^2 + c2/2 (q2' - q1')^2 (``reference/derivation_damping.py``); with
@@ -168,6 +179,12 @@ class ColumnParams:
     c1: float = 0.0
     c2: float = 0.0
     N: int = 2
+    mu: float = 2.0
+    kappa: float = 1.0
+    J: float = 0.0
+
+    #: the paper's column: the general fields at these values are left out of ``as_dict``
+    PAPER_COLUMN = {"mu": 2.0, "kappa": 1.0, "J": 0.0}
 
     #: largest chain accepted: the general-N models solve an N x N system per step
     MAX_LINKS = 1024
@@ -180,6 +197,11 @@ class ColumnParams:
         "F": dict(lower=0.0, strict=False, unit="N"),
         "c1": dict(lower=0.0, strict=False, unit="N m s/rad"),
         "c2": dict(lower=0.0, strict=False, unit="N m s/rad"),
+        # the general column: ratios of O(1) near the paper's; 1e3 either way keeps the two
+        # frequencies within ~30x of each other (an adaptive run stays affordable)
+        "mu": dict(lower=1e-3, strict=False, upper=1e3, unit="(mass at B / mass at C)"),
+        "kappa": dict(lower=1e-3, strict=False, upper=1e3, unit="(spring at B / spring at A)"),
+        "J": dict(lower=0.0, strict=False, unit="kg m^2"),
     }
 
     #: Derived groups and products, checked after the fields (same style as ``_RANGES``):
@@ -221,6 +243,9 @@ class ColumnParams:
                        "damper coefficient of the equations of motion"),
         "c2/(m*L^2)": (("c2",), ("m", "L", "L"), 1.0, 0.0, 1e305, "1/s",
                        "damper coefficient of the equations of motion"),
+        # the tip's rotary inertia in units of the bar inertia m L^2 (same bound as mu)
+        "J/(m*L^2)": (("J",), ("m", "L", "L"), 1.0, 0.0, 1e3, "",
+                      "the tip's rotary inertia over m L^2"),
     }
 
     def __post_init__(self):
@@ -232,6 +257,11 @@ class ColumnParams:
                                                          **self._RANGES[f.name]))
         for name, (num, den, power, lo, hi, unit, reason) in self._GROUP_RANGES.items():
             _check_group(self, name, num, den, power, lo, hi, unit, reason)
+        if self.N != 2:
+            for name, paper in self.PAPER_COLUMN.items():
+                if getattr(self, name) != paper:
+                    raise ParameterError(name, getattr(self, name), f"must be {paper:g} for a "
+                                         f"chain (N = {self.N}): the general column is two-bar")
 
     # -- dimensionless groups -------------------------------------------------
     @property
@@ -267,6 +297,16 @@ class ColumnParams:
         return self.c2 / self.damping_scale
 
     @property
+    def j(self) -> float:
+        """Dimensionless tip rotary inertia J / (m L^2)."""
+        return scaled_ratio((self.J,), (self.m, self.L, self.L))
+
+    @property
+    def general(self) -> bool:
+        """True if mu, kappa or J differ from the paper's column (2, 1, 0)."""
+        return any(getattr(self, n) != v for n, v in self.PAPER_COLUMN.items())
+
+    @property
     def damped(self) -> bool:
         """True if any joint damper is non-zero."""
         return self.c1 > 0.0 or self.c2 > 0.0
@@ -282,7 +322,11 @@ class ColumnParams:
         return ColumnParams(**d)
 
     def as_dict(self) -> dict[str, float]:
-        return {f.name: getattr(self, f.name) for f in fields(self)}
+        """The fields; mu, kappa, J only where they differ from the paper's column, so that
+        the records and cache keys of the paper's column are what they always were."""
+        return {f.name: getattr(self, f.name) for f in fields(self)
+                if not (f.name in self.PAPER_COLUMN
+                        and getattr(self, f.name) == self.PAPER_COLUMN[f.name])}
 
     @classmethod
     def field_names(cls) -> tuple[str, ...]:
@@ -400,9 +444,10 @@ def follower_direction(q2):
 def mechanical_energy(params: ColumnParams, y) -> np.ndarray:
     """Exact total mechanical energy T + U + V_g (J) of state(s) y = [q1, q2, q1dot, q2dot].
 
-    T = m L^2/2 [3 q1d^2 + q2d^2 + 2 q1d q2d cos(q1 - q2)]   (exact form of Eq. 8)
-    U = k/2 [q1^2 + (q2 - q1)^2]                              (Eq. 12, spring part)
-    V_g = m g L (3 cos q1 + cos q2)                            (exact self-weight)
+    T = m L^2/2 [(mu+1) q1d^2 + (1+j) q2d^2 + 2 q1d q2d cos(q1 - q2)]  (exact Eq. 8; mu = 2,
+                                                                     j = J/(m L^2) = 0)
+    U = k/2 [q1^2 + kappa (q2 - q1)^2]                        (Eq. 12, spring part; kappa = 1)
+    V_g = m g L ((mu+1) cos q1 + cos q2)                       (exact self-weight)
     Conserved when F = 0. For a chain (params.N != 2) the same energy of N links
     (``reference.models.chain.ChainDynamics.energy``), y of shape (..., 2N).
     """
@@ -412,9 +457,11 @@ def mechanical_energy(params: ColumnParams, y) -> np.ndarray:
     y = np.asarray(y, dtype=float)
     q1, q2, w1, w2 = y[..., 0], y[..., 1], y[..., 2], y[..., 3]
     p = params
-    T = 0.5 * p.m * p.L**2 * (3 * w1**2 + w2**2 + 2 * w1 * w2 * np.cos(q1 - q2))
-    U = 0.5 * p.k * (q1**2 + (q2 - q1) ** 2)
-    Vg = p.m * p.g * p.L * (3 * np.cos(q1) + np.cos(q2))
+    # the general column (mu, kappa, J): the factors are exactly 3, 1, 1 at the defaults
+    T = 0.5 * p.m * p.L**2 * ((p.mu + 1.0) * w1**2 + (1.0 + p.j) * w2**2
+                              + 2 * w1 * w2 * np.cos(q1 - q2))
+    U = 0.5 * p.k * (q1**2 + p.kappa * (q2 - q1) ** 2)
+    Vg = p.m * p.g * p.L * ((p.mu + 1.0) * np.cos(q1) + np.cos(q2))
     return T + U + Vg
 
 

@@ -543,6 +543,11 @@ def batch_members(models, params, states):
             raise ParameterError("N", p.N, "must be 2 for the batch integrator (it integrates "
                                  "the two-bar column; an N-link chain runs through "
                                  "reference.integrate.integrate or integrate_jobs)")
+        if p.general:  # the kernels carry the paper column's constants 3, 1, 2
+            field = next(f for f, v in p.PAPER_COLUMN.items() if getattr(p, f) != v)
+            raise ParameterError(field, getattr(p, field), f"must be {p.PAPER_COLUMN[field]:g} "
+                                 "for the batch integrator (the paper's column); the general "
+                                 "column runs through reference.integrate.integrate")
     states_l = _as_list(states, "states", ColumnState)
     if (len(states_l) == 4 and not isinstance(states_l[0], ColumnState)
             and np.ndim(states_l[0]) == 0):

@@ -44,7 +44,7 @@ import numpy as np
 from numpy.polynomial import Polynomial
 from scipy.optimize import brentq
 
-from models.column import ColumnParams
+from models.column import ColumnParams, ParameterError
 from reference import stability as undamped
 from reference.stability import DIVERGENCE, FLUTTER, STABLE, ModalSummary
 
@@ -172,6 +172,8 @@ def flutter_load_closed_form(params: ColumnParams) -> float | None:
     denominator vanishes or the root is negative; the undamped (S2) at c1 = c2 = 0."""
     if not params.damped:
         return undamped.flutter_load_closed_form(params)
+    if params.general:  # D1 is the paper's column's
+        return None
     gam, z1, z2 = params.gamma, params.zeta1, params.zeta2
     a3 = z1 + 6.0 * z2
     a1 = z1 + z2 - gam * (z1 + 4.0 * z2)
@@ -251,6 +253,11 @@ def report_fields(params: ColumnParams, beta: float | None = None) -> dict:
         })
         out["damping"]["beta"] = params.c2 / params.c1 if params.c1 > 0 else math.inf
     if beta is not None:
+        if params.general:
+            field = next(f for f, v in params.PAPER_COLUMN.items() if getattr(params, f) != v)
+            raise ParameterError(field, getattr(params, field), f"must be "
+                                 f"{params.PAPER_COLUMN[field]:g} with --damping-limit (Eq. D2 "
+                                 "is derived for the paper's column)")
         f0 = vanishing_damping_limit(beta, params.gamma)
         out["damping_limit"] = {"beta": beta, "gamma": params.gamma, "f": f0,
                                 "F": f0 * params.k / params.L,

@@ -48,25 +48,38 @@ from models.column import ColumnParams, scaled_ratio
 STABLE, FLUTTER, DIVERGENCE = "stable", "flutter", "divergence"
 
 
-def dimensionless_matrices(f: float, gamma: float):
+#: (mu, kappa, j) of the paper's column: mass ratio B/C, spring ratio B/A, J/(m L^2)
+PAPER_COLUMN = (2.0, 1.0, 0.0)
+
+
+def column_shape(params: ColumnParams) -> tuple[float, float, float]:
+    """(mu, kappa, j = J/(m L^2)) of ``params``: the dimensionless shape of the column."""
+    return (params.mu, params.kappa, params.j)
+
+
+def dimensionless_matrices(f: float, gamma: float, col: tuple = PAPER_COLUMN):
     """(M^, K^) with M = m L^2 M^ and K = k K^: the linearization in the groups f = F L/k and
     gamma = m g L/k (Eqs. 34, 37 and the linear part of Eq. 29 divided by m L^2 and k).
     Time in units of T = sqrt(m L^2/k): every function below works on these, so that
-    extreme but valid parameters (m = 1e-300, k = 1e300) give the same answer as m = 1."""
-    M = np.array([[3.0, 1.0], [1.0, 1.0]])
-    K = np.array([[2.0 - 3.0 * gamma - f, -1.0 + f], [-1.0, 1.0 - gamma]])
+    extreme but valid parameters (m = 1e-300, k = 1e300) give the same answer as m = 1.
+    ``col`` = (mu, kappa, j) of the general column (Eq. G5 of reference/derivation_general.py):
+    M^ = [[mu + 1, 1], [1, 1 + j]], K^ = [[1 + kappa - (mu + 1) gamma - f, -kappa + f],
+    [-kappa, kappa - gamma]]; at the paper's (2, 1, 0) exactly the numbers of Eqs. 34, 37."""
+    mu, kappa, j = col
+    M = np.array([[mu + 1.0, 1.0], [1.0, 1.0 + j]])
+    K = np.array([[(1.0 + kappa) - (mu + 1.0) * gamma - f, -kappa + f], [-kappa, kappa - gamma]])
     return M, K
 
 
 def linear_matrices(params: ColumnParams):
     """(M, K) of the linearization, SI units (Eqs. 34, 37 and the linear part of Eq. 29)."""
-    M, K = dimensionless_matrices(params.f, params.gamma)
+    M, K = dimensionless_matrices(params.f, params.gamma, column_shape(params))
     return scaled_ratio((params.m, params.L, params.L), ()) * M, params.k * K
 
 
-def _dimensionless_state_matrix(f: float, gamma: float) -> np.ndarray:
+def _dimensionless_state_matrix(f: float, gamma: float, col: tuple = PAPER_COLUMN) -> np.ndarray:
     """A^ of dy/dtau = A^ y, tau = t / T, y = [q1, q2, dq1/dtau, dq2/dtau]."""
-    M, K = dimensionless_matrices(f, gamma)
+    M, K = dimensionless_matrices(f, gamma, col)
     A = np.zeros((4, 4))
     A[:2, 2:] = np.eye(2)
     A[2:, :2] = -np.linalg.solve(M, K)
@@ -76,26 +89,26 @@ def _dimensionless_state_matrix(f: float, gamma: float) -> np.ndarray:
 def state_matrix(params: ColumnParams) -> np.ndarray:
     """A of y' = A y with y = [q1, q2, q1', q2'] (SI: the lower left block is 1/T^2 times the
     dimensionless one)."""
-    A = _dimensionless_state_matrix(params.f, params.gamma)
+    A = _dimensionless_state_matrix(params.f, params.gamma, column_shape(params))
     A[2:, :2] *= scaled_ratio((params.k,), (params.m, params.L, params.L))
     return A
 
 
-def _dimensionless_eigenvalues(f: float, gamma: float) -> np.ndarray:
+def _dimensionless_eigenvalues(f: float, gamma: float, col: tuple = PAPER_COLUMN) -> np.ndarray:
     """Eigenvalues sigma = s T of A^, sorted by imaginary then real part."""
-    s = np.linalg.eigvals(_dimensionless_state_matrix(f, gamma))
+    s = np.linalg.eigvals(_dimensionless_state_matrix(f, gamma, col))
     return s[np.lexsort((s.real, s.imag))]
 
 
 def eigenvalues(params: ColumnParams) -> np.ndarray:
     """Eigenvalues s of the state matrix (1/s), sorted by imaginary then real part."""
-    return _dimensionless_eigenvalues(params.f, params.gamma) / params.time_scale
+    return _dimensionless_eigenvalues(params.f, params.gamma, column_shape(params)) / params.time_scale
 
 
-def dimensionless_coefficients(f: float, gamma: float):
+def dimensionless_coefficients(f: float, gamma: float, col: tuple = PAPER_COLUMN):
     """(a2, a1, a0) of det(K^ - Lambda M^) = a2 Lambda^2 + a1 Lambda + a0 (S1),
     Lambda = omega^2 T^2, from the matrices."""
-    M, K = dimensionless_matrices(f, gamma)
+    M, K = dimensionless_matrices(f, gamma, col)
     a2 = np.linalg.det(M)
     a1 = -(K[0, 0] * M[1, 1] + K[1, 1] * M[0, 0] - K[0, 1] * M[1, 0] - K[1, 0] * M[0, 1])
     a0 = np.linalg.det(K)
@@ -106,18 +119,18 @@ def characteristic_coefficients(params: ColumnParams):
     """(a2, a1, a0) of det(K - lambda M) = a2 lambda^2 + a1 lambda + a0, lambda = omega^2
     (SI: the dimensionless ones times (m L^2)^2, k m L^2 and k^2; these products may
     overflow for extreme columns -- the analysis here uses ``dimensionless_coefficients``)."""
-    a2, a1, a0 = dimensionless_coefficients(params.f, params.gamma)
+    a2, a1, a0 = dimensionless_coefficients(params.f, params.gamma, column_shape(params))
     mL2 = scaled_ratio((params.m, params.L, params.L), ())
     return a2 * mL2 * mL2, a1 * params.k * mL2, a0 * params.k * params.k
 
 
-def _discriminant(gamma: float, f: float) -> float:
-    a2, a1, a0 = dimensionless_coefficients(f, gamma)
+def _discriminant(gamma: float, f: float, col: tuple = PAPER_COLUMN) -> float:
+    a2, a1, a0 = dimensionless_coefficients(f, gamma, col)
     return a1 * a1 - 4.0 * a2 * a0
 
 
-def _classify(f: float, gamma: float) -> str:
-    a2, a1, a0 = dimensionless_coefficients(f, gamma)
+def _classify(f: float, gamma: float, col: tuple = PAPER_COLUMN) -> str:
+    a2, a1, a0 = dimensionless_coefficients(f, gamma, col)
     disc = a1 * a1 - 4 * a2 * a0
     if disc < 0:
         return FLUTTER
@@ -127,7 +140,7 @@ def _classify(f: float, gamma: float) -> str:
 
 def classify(params: ColumnParams) -> str:
     """"stable", "flutter" (complex omega^2) or "divergence" (a real omega^2 <= 0)."""
-    return _classify(params.f, params.gamma)
+    return _classify(params.f, params.gamma, column_shape(params))
 
 
 def _loads_where_quadratic_vanishes(fun) -> list[float]:
@@ -155,29 +168,29 @@ def _load_scale(params: ColumnParams) -> float:
     return scaled_ratio((params.k,), (params.L,))
 
 
-def _flutter_boundaries_f(gamma: float) -> list[float]:
-    return _loads_where_quadratic_vanishes(lambda f: _discriminant(gamma, f))
+def _flutter_boundaries_f(gamma: float, col: tuple = PAPER_COLUMN) -> list[float]:
+    return _loads_where_quadratic_vanishes(lambda f: _discriminant(gamma, f, col))
 
 
-def _divergence_boundaries_f(gamma: float) -> list[float]:
-    return _loads_where_quadratic_vanishes(lambda f: dimensionless_coefficients(f, gamma)[2])
+def _divergence_boundaries_f(gamma: float, col: tuple = PAPER_COLUMN) -> list[float]:
+    return _loads_where_quadratic_vanishes(lambda f: dimensionless_coefficients(f, gamma, col)[2])
 
 
 def flutter_boundaries(params: ColumnParams) -> list[float]:
     """Loads F >= 0 (N) where the two squared frequencies coalesce (discriminant of S1 = 0)."""
-    return [f * _load_scale(params) for f in _flutter_boundaries_f(params.gamma)]
+    return [f * _load_scale(params) for f in _flutter_boundaries_f(params.gamma, column_shape(params))]
 
 
 def divergence_boundaries(params: ColumnParams) -> list[float]:
     """Loads F >= 0 (N) where a squared frequency is zero (det K(F) = 0, constant term of S1)."""
-    return [f * _load_scale(params) for f in _divergence_boundaries_f(params.gamma)]
+    return [f * _load_scale(params) for f in _divergence_boundaries_f(params.gamma, column_shape(params))]
 
 
-def _flutter_f(gamma: float) -> float | None:
-    for f in _flutter_boundaries_f(gamma):
-        a2, a1, _ = dimensionless_coefficients(f, gamma)
+def _flutter_f(gamma: float, col: tuple = PAPER_COLUMN) -> float | None:
+    for f in _flutter_boundaries_f(gamma, col):
+        a2, a1, _ = dimensionless_coefficients(f, gamma, col)
         if -a1 / (2 * a2) > 0:  # coalescence at a positive omega^2: flutter, not divergence
-            if f == 0.0 or _classify(max(f * (1 - 1e-7), 0.0), gamma) == STABLE:
+            if f == 0.0 or _classify(max(f * (1 - 1e-7), 0.0), gamma, col) == STABLE:
                 return f
     return None
 
@@ -186,7 +199,7 @@ def flutter_load(params: ColumnParams) -> float | None:
     """Lowest F >= 0 (N) at which the straight column loses stability by flutter (frequency
     coalescence with omega^2 > 0); None if there is none. Numerical, from the (dimensionless)
     matrices: it depends on gamma only, F = f(gamma) k / L."""
-    f = _flutter_f(params.gamma)
+    f = _flutter_f(params.gamma, column_shape(params))
     return None if f is None else f * _load_scale(params)
 
 
@@ -195,9 +208,9 @@ def static_buckling_load(params: ColumnParams) -> float | None:
     zero (det K(F) = 0) with the column stable just below; None if there is none. For the
     follower load det K grows with F, so this is None for every g >= 0 (Ziegler's paradox:
     the static method finds no critical follower load)."""
-    gam = params.gamma
-    for f in _divergence_boundaries_f(gam):
-        if f > 0 and _classify(f * (1 - 1e-7), gam) == STABLE:
+    gam, col = params.gamma, column_shape(params)
+    for f in _divergence_boundaries_f(gam, col):
+        if f > 0 and _classify(f * (1 - 1e-7), gam, col) == STABLE:
             return f * _load_scale(params)
     return None
 
@@ -208,12 +221,12 @@ def divergence_load(params: ColumnParams) -> float | None:
     (``static_buckling_load``) or, after the flutter interval, through the second coalescence
     of the squared frequencies onto the negative real axis (upper boundary of S2). 0 if the
     column already diverges at F = 0 (buckling under self-weight); None if never."""
-    gam = params.gamma
-    if _classify(0.0, gam) == DIVERGENCE:
+    gam, col = params.gamma, column_shape(params)
+    if _classify(0.0, gam, col) == DIVERGENCE:
         return 0.0
-    candidates = sorted(set(_flutter_boundaries_f(gam)) | set(_divergence_boundaries_f(gam)))
+    candidates = sorted(set(_flutter_boundaries_f(gam, col)) | set(_divergence_boundaries_f(gam, col)))
     for f in candidates:
-        if _classify(f * (1 + 1e-7) + 1e-12, gam) == DIVERGENCE:
+        if _classify(f * (1 + 1e-7) + 1e-12, gam, col) == DIVERGENCE:
             return f * _load_scale(params)
     return None
 
@@ -223,6 +236,8 @@ def divergence_load_closed_form(params: ColumnParams) -> float | None:
     boundary of (S2), F = (k/L) [7/2 - 2 gamma + sqrt((1 - gamma)(2 - gamma))], where the two
     squared frequencies re-coalesce at Lambda = -(gamma + sqrt(...))/2 < 0 (divergence).
     At gamma = 0: (7/2 + sqrt 2) k/L. None outside that range of gamma."""
+    if params.general:  # the closed form is the paper's column's
+        return None
     gam = params.gamma
     if gam >= (5.0 - math.sqrt(13.0)) / 6.0:
         return None
@@ -232,6 +247,8 @@ def divergence_load_closed_form(params: ColumnParams) -> float | None:
 def flutter_load_closed_form(params: ColumnParams) -> float | None:
     """Closed form (S2): F = (k/L) [7/2 - 2 gamma - sqrt((1 - gamma)(2 - gamma))], valid for
     gamma < 2/3 (coalescence at positive omega^2); None otherwise."""
+    if params.general:  # the closed form is the paper's column's
+        return None
     gam = params.gamma
     if gam >= 2.0 / 3.0:
         return None
@@ -259,7 +276,7 @@ def modal_summary(params: ColumnParams) -> ModalSummary:
     real eigenvalues (divergence) the frequency is 0 and the growth rate the largest s."""
     # sorted and split in units of 1/T (the thresholds are relative to O(1) eigenvalues),
     # then scaled to 1/s
-    sig = _dimensionless_eigenvalues(params.f, params.gamma)
+    sig = _dimensionless_eigenvalues(params.f, params.gamma, column_shape(params))
     T = params.time_scale
     osc = sorted((z for z in sig if z.imag > 1e-12 * max(1.0, abs(z))), key=lambda z: z.imag)
     real = sorted((z.real for z in sig if abs(z.imag) <= 1e-12 * max(1.0, abs(z))), reverse=True)

@@ -7,6 +7,11 @@ Every model has the same structure, Eq. (31) divided by m L^2:
     R1 = -s(q) q2'^2 - w_k (2 q1 - q2) + w_g G1(q) + w_F P(q) - w_c1 q1' + w_c2 (q2' - q1')
     R2 = +s(q) q1'^2 - w_k (q2 - q1)   + w_g G2(q)            - w_c2 (q2' - q1')
 
+The general column (mu = mass at B / mass at C, kappa = spring at B / spring at A, J the
+tip's rotary inertia; Eq. G3 of ``reference/derivation_general.py``) changes only the
+constants: [[mu + 1, c], [c, 1 + J/(m L^2)]] q'' = R with w_k ((1 + kappa) q1 - kappa q2),
+w_k kappa (q2 - q1) and (mu + 1)/3 w_g G1; the four terms stay the paper column's.
+
 with w_k = k/(m L^2), w_g = g/L, w_F = F/(m L), w_c1 = c1/(m L^2), w_c2 = c2/(m L^2).
 The damper terms are -dD/dq' of the Rayleigh dissipation function
 D = c1/2 q1'^2 + c2/2 (q2' - q1')^2 (Eq. R2 of ``reference/derivation_damping.py``):
@@ -53,6 +58,15 @@ class AnalyticModel(abc.ABC):
 
     def __init__(self, params: ColumnParams):
         self.params = params
+        # the general column (mu, kappa, J; reference/derivation_general.py, Eq. G3): inertia
+        # diagonal (mu + 1, 1 + j) per m L^2, spring factors (1 + kappa, kappa), bar-1 weight
+        # factor (mu + 1)/3 on the four terms' G1; at the paper's column these are exactly
+        # 3, 1, 2, 1, 1 and every product below is the one computed before they existed
+        self.m11 = params.mu + 1.0
+        self.m22 = 1.0 + params.j
+        self.k11 = 1.0 + params.kappa
+        self.kappa = params.kappa
+        self.g1_factor = (params.mu + 1.0) / 3.0
         self.w_k = params.k / (params.m * params.L**2)
         self.w_g = params.g / params.L
         self.w_F = params.F / (params.m * params.L)
@@ -131,28 +145,30 @@ class TwoBarColumnModel(AnalyticModel):
         s = self.gyroscopic(q1, q2)
         g1, g2 = self.gravity(q1, q2)
         d2 = self.w_c2 * (w2 - w1)
-        r1 = (-s * w2 * w2 - self.w_k * (2.0 * q1 - q2) + self.w_g * g1
-              + self.w_F * self.follower(q1, q2) - self.w_c1 * w1 + d2)
-        r2 = s * w1 * w1 - self.w_k * (q2 - q1) + self.w_g * g2 - d2
+        r1 = (-s * w2 * w2 - self.w_k * (self.k11 * q1 - self.kappa * q2)
+              + self.w_g * (self.g1_factor * g1) + self.w_F * self.follower(q1, q2)
+              - self.w_c1 * w1 + d2)
+        r2 = s * w1 * w1 - self.w_k * (self.kappa * (q2 - q1)) + self.w_g * g2 - d2
         return r1, r2
 
     def mass_matrix(self, y) -> np.ndarray:
-        """M(q) / (m L^2) = [[3, c], [c, 1]] for a single state (Eq. 32 form)."""
+        """M(q) / (m L^2) = [[mu + 1, c], [c, 1 + j]] for a single state (Eq. 32 form)."""
         if self.chain is not None:
             return self.chain.mass_matrix(np.asarray(y, dtype=float)[: self.params.N])
         c = float(self.coupling(y[0], y[1]))
-        return np.array([[3.0, c], [c, 1.0]])
+        return np.array([[self.m11, c], [c, self.m22]])
 
     def rhs(self, t, y):
-        """Closed form: q1'' = (R1 - c R2)/(3 - c^2), q2'' = (3 R2 - c R1)/(3 - c^2)."""
+        """Closed form: q1'' = (M22 R1 - c R2)/(M11 M22 - c^2), q2'' = (M11 R2 - c R1)/(...)
+        with M11 = mu + 1, M22 = 1 + J/(m L^2) (3 and 1 for the paper's column)."""
         if self.chain is not None:
             return self.chain.rhs(t, y)
         y = np.asarray(y, dtype=float)
         c = self.coupling(y[0], y[1])
         r1, r2 = self.residual(y)
-        inv_det = 1.0 / (3.0 - c * c)
-        a1 = (r1 - c * r2) * inv_det
-        a2 = (3.0 * r2 - c * r1) * inv_det
+        inv_det = 1.0 / (self.m11 * self.m22 - c * c)
+        a1 = (self.m22 * r1 - c * r2) * inv_det
+        a2 = (self.m11 * r2 - c * r1) * inv_det
         if y.ndim == 1:  # single state: np.array of four scalars is ~5x cheaper than np.stack
             return np.array((y[2], y[3], a1, a2))
         return np.stack([y[2], y[3], a1, a2])

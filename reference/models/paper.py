@@ -14,6 +14,7 @@ Joint damping (issue 11) is an ADDED term: the printed Eq. (41) has no dissipati
 Eq. (41) + [[c1 + c2, -c2], [-c2, c2]] q', the Rayleigh damping of every other model.
 """
 
+from models.column import ParameterError
 from reference.models.base import TwoBarColumnModel
 
 #: the printed coefficients of Eq. (41), module-level so that tests can mutate them
@@ -30,6 +31,13 @@ class PaperModel(TwoBarColumnModel):
     truncation_order = 3
     damping_source = ("ADDED to the printed Eq. (41), which has none: Rayleigh dissipation "
                       "D = c1/2 q1'^2 + c2/2 (q2' - q1')^2 (derivation_damping.py, Eq. R2)")
+
+    def __init__(self, params):
+        for field, paper in params.PAPER_COLUMN.items():
+            if getattr(params, field) != paper:
+                raise ParameterError(field, getattr(params, field), f"must be {paper:g}: the "
+                                     "'paper' model is Eq. (41) as printed, for the paper's column")
+        super().__init__(params)
 
     def error_order(self):
         """3 with self-weight (the cubic gravity terms are missing), else 5 (as consistent)."""

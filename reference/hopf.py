@@ -62,7 +62,8 @@ class HopfPoint:
     F_c: N; omega: rad/s; dsigma_dF: Re s'(F_c), 1/(s N); l1, l1_q1: 1/(rad^2 s) in the
     amplitude of q2, q1 (H3); l1_kuznetsov: (H2) with |q| = 1 in y = (q, q') (units mixed,
     for comparison with the literature's formula only); amplitude_q1, amplitude_q2: c_i of
-    (H4), rad; mode_ratio: |q_1|/|q_2| and its phase (rad); quadratic_residual: max |B| /
+    (H4), rad; mode_ratio: |q_1|/|q_2| and its phase (rad) (l1_kuznetsov, mode data: of
+    the dimensionless column m = L = k = 1, time in T); quadratic_residual: max |B| /
     max |C| over the terms of (H2) (round-off: the column is odd).
     """
 
@@ -130,10 +131,30 @@ def hopf_point(params: ColumnParams, model: str = "exact", F_c: float | None = N
         f = _first_general_field(params)
         raise ParameterError(f, getattr(params, f), f"must be {params.PAPER_COLUMN[f]:g}: the "
                              "'paper' model is Eq. (41) as printed, for the paper's column")
+    # computed on the dimensionless column (m = L = k = 1: f, gamma, zeta, J/(m L^2)) and
+    # scaled back (time by T = sqrt(m L^2/k), loads by k/L), so that extreme but valid SI
+    # parameters give the same numbers as the unit column
+    unit = dimensionless_column(params)
+    T, load = params.time_scale, params.k / params.L
     if F_c is None:
-        F_c = ds.flutter_load(params.with_(F=0.0))
-        if F_c is None:
+        f_c = ds.flutter_load(unit)
+        if f_c is None:
             raise ParameterError("params", params.as_dict(), "the damped column has no flutter load")
+    else:
+        f_c = F_c / load
+    h = _hopf_unit(unit, model, f_c)
+    return HopfPoint(**{**h.as_dict(), "F_c": f_c * load, "omega": h.omega / T,
+                        "dsigma_dF": h.dsigma_dF / (T * load), "l1": h.l1 / T,
+                        "l1_q1": h.l1_q1 / T})
+
+
+def dimensionless_column(params: ColumnParams) -> ColumnParams:
+    """The column of the same f, gamma, zeta, mu, kappa, J/(m L^2) with m = L = k = 1."""
+    return ColumnParams(m=1.0, L=1.0, k=1.0, g=params.gamma, F=params.f, c1=params.zeta1,
+                        c2=params.zeta2, mu=params.mu, kappa=params.kappa, J=params.j)
+
+
+def _hopf_unit(params: ColumnParams, model: str, F_c: float) -> HopfPoint:
     pc = params.with_(F=F_c)
     A = state_matrix(pc)
     omega, q, p, s_c = critical_eigenvectors(A)
@@ -172,9 +193,9 @@ def paper_self_weight_shift(params: ColumnParams, F_c: float | None = None) -> f
         l1(paper) - l1(exact) = Re <p, delta C> / (8 |q_2|^2)        (H5, 1/(rad^2 s))
 
     linear in g at fixed eigen-data (and 0 at g = 0), from the exact column's q, p at F_c."""
-    if F_c is None:
-        F_c = ds.flutter_load(params.with_(F=0.0))
-    pc = params.with_(F=F_c)
+    unit = dimensionless_column(params)
+    f_c = ds.flutter_load(unit) if F_c is None else F_c * params.L / params.k
+    pc = unit.with_(F=f_c)
     omega, q, p, _ = critical_eigenvectors(state_matrix(pc))
     vf = VectorField("exact", pc)
     mgL = pc.m * pc.g * pc.L
@@ -182,7 +203,7 @@ def paper_self_weight_shift(params: ColumnParams, F_c: float | None = None) -> f
     # d^3/dy^3 of a q^3/6 is a; C(q, q, qb) of a q^3/6 is a |q|^2 q
     dC[2:] = vf.M0inv @ (mgL * np.array([(pc.mu + 1.0) * abs(q[0]) ** 2 * q[0],
                                          abs(q[1]) ** 2 * q[1]]))
-    return float(np.vdot(p, dC).real / (8.0 * abs(q[1]) ** 2))
+    return float(np.vdot(p, dC).real / (8.0 * abs(q[1]) ** 2)) / params.time_scale
 
 
 def report_fields(params: ColumnParams, model: str = "exact") -> dict:

@@ -53,7 +53,7 @@ from models.trajectory import FixedStepRecorder, Trajectory
 from pydrake.all import (AbstractValue, DiagramBuilder, ExternallyAppliedSpatialForce,
                          FixedOffsetFrame, LeafSystem, MultibodyPlant, ResetIntegratorFromFlags,
                          RevoluteJoint, RevoluteSpring, RigidTransform, Simulator, SpatialForce,
-                         SpatialInertia, UnitInertia)
+                         RotationalInertia, SpatialInertia, UnitInertia)
 
 #: integrator -> (Drake scheme name, step kind, order: in dt (fixed) or rtol (adaptive))
 INTEGRATORS = {"RK5": ("runge_kutta5", "fixed", 5.0), "RK3": ("runge_kutta3", "fixed", 3.0),
@@ -102,7 +102,13 @@ class DrakeColumnBuild:
         parent_frame, self.bodies = plant.world_frame(), []
         for i, link in enumerate(link_table(params), start=1):
             p = [0.0, 0.0, link.length]
-            body = plant.AddRigidBody(f"link{i}", SpatialInertia(link.tip_mass, p, UnitInertia.PointMass(p)))
+            if link.tip_inertia > 0.0:   # the tip's rotary inertia J about y, a lamina in x-z
+                J = link.tip_inertia
+                inertia = SpatialInertia.MakeFromCentralInertia(
+                    link.tip_mass, p, RotationalInertia(0.5 * J, J, 0.5 * J))
+            else:
+                inertia = SpatialInertia(link.tip_mass, p, UnitInertia.PointMass(p))
+            body = plant.AddRigidBody(f"link{i}", inertia)
             joint = plant.AddJoint(RevoluteJoint(f"j{i}", parent_frame, body.body_frame(),
                                                  [0.0, 1.0, 0.0], damping=link.damping))
             plant.AddForceElement(RevoluteSpring(joint, 0.0, link.stiffness))

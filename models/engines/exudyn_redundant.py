@@ -125,9 +125,10 @@ class RedundantModel:
             referenceCoordinates=[0.0, 0.0, 0.0], initialCoordinates=[r[0], r[1], -qa],
             initialVelocities=[v[0], v[1], -wa]))
             for r, v, qa, wa in zip(pos, vel, state.q, state.qdot)]
-        masses = [2.0 * p.m] * (n - 1) + [p.m]
-        bodies = [mbs.AddObject(ObjectRigidBody2D(mass=mass, inertia=0.0, nodeNumber=node))
-                  for mass, node in zip(masses, self.nodes)]
+        masses = [p.mu * p.m] * (n - 1) + [p.m]            # mu m inside (2m), m at C
+        inertias = [0.0] * (n - 1) + [p.J]                  # the tip's rotary inertia at C
+        bodies = [mbs.AddObject(ObjectRigidBody2D(mass=mass, inertia=inertia, nodeNumber=node))
+                  for mass, inertia, node in zip(masses, inertias, self.nodes)]
         self.node_AB, self.node_BC = self.nodes[-2], self.nodes[-1]   # two-bar names: the last two
 
         # revolute joints at A (ground - AB), at B (AB - BC), ...: markers of each joint
@@ -152,7 +153,8 @@ class RedundantModel:
         # theta = -q: the Rayleigh D of the models); implicit, inside the Newmark step
         for a in range(n):
             mbs.AddObject(ObjectConnectorCoordinateSpringDamper(
-                markerNumbers=[coords[a], coords[a + 1]], stiffness=p.k,
+                markerNumbers=[coords[a], coords[a + 1]],
+                stiffness=p.k if a == 0 else p.kappa * p.k,
                 damping=p.c1 if a == 0 else p.c2, offset=0.0))
 
         # self-weight, y up

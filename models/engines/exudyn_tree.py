@@ -139,13 +139,15 @@ class TreeModel:
             jointTransformations=exu.Matrix3DList([np.eye(3)] * n),
             # A, then every joint at the tip of its parent link (B on AB, ...)
             jointOffsets=exu.Vector3DList([[0.0, 0.0, 0.0]] + [[0.0, p.L, 0.0]] * (n - 1)),
-            linkInertiasCOM=exu.Matrix3DList([zero_inertia] * n),
+            # point masses; the tip body's rotary inertia J about z (the joint axis) at C
+            linkInertiasCOM=exu.Matrix3DList([zero_inertia] * (n - 1)
+                                             + [np.diag([0.0, 0.0, p.J])]),
             linkCOMs=exu.Vector3DList([[0.0, p.L, 0.0]] * n),                   # masses at the tips
-            linkMasses=[2.0 * p.m] * (n - 1) + [p.m],                           # 2m inside, m at C
+            linkMasses=[p.mu * p.m] * (n - 1) + [p.m],                          # mu m (2m), m at C
             jointForceVector=[0.0] * n,
             jointPositionOffsetVector=[0.0] * n,
             jointVelocityOffsetVector=[0.0] * n,
-            jointPControlVector=[p.k] * n,                                       # springs k
+            jointPControlVector=[p.k] + [p.kappa * p.k] * (n - 1),               # k, kappa k
             jointDControlVector=[p.c1] + [p.c2] * (n - 1)))                      # dampers
         self.marker_B = mbs.AddMarker(MarkerKinematicTreeRigid(
             objectNumber=self.tree, linkNumber=n - 2, localPosition=[0.0, p.L, 0.0]))

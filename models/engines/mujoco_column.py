@@ -137,8 +137,12 @@ def mjcf(params: ColumnParams, dt: float, integrator: str = "RK4", *, inertia: f
                     f'<geom type="sphere" pos="0 0 {link.length!r}" size="0.01" '
                     f'mass="{link.tip_mass!r}"/>')
         else:
+            # the tip body's rotary inertia J about the hinge axis (y) added to the
+            # placeholder; x and z get J/2 each, a lamina in the x-z plane (I_y = I_x + I_z,
+            # MuJoCo's triangle inequality holds), and never turn (planar motion)
+            ixz, iy = inertia + 0.5 * link.tip_inertia, inertia + link.tip_inertia
             mass = (f'<inertial pos="0 0 {link.length!r}" mass="{link.tip_mass!r}" '
-                    f'diaginertia="{inertia!r} {inertia!r} {inertia!r}"/>')
+                    f'diaginertia="{ixz!r} {iy!r} {ixz!r}"/>')
         if ov.get("tip_geom"):
             extra = ov["tip_geom"] if isinstance(ov["tip_geom"], str) else ""
             mass += f'<geom type="sphere" pos="0 0 {link.length!r}" size="0.01" {extra}/>'

@@ -73,8 +73,11 @@ class PinocchioColumnBuild:
         for i, link in enumerate(self.links, start=1):
             placement = pin.SE3(np.eye(3), np.array([0.0, 0.0, offset]))
             jid = model.addJoint(parent, pin.JointModelRY(), placement, f"j{i}")
+            # point mass at the tip plus the tip body's rotary inertia J about the y axis
+            # (0 but at C of the general column)
+            rot = np.diag([0.0, link.tip_inertia, 0.0])
             model.appendBodyToJoint(jid, pin.Inertia(link.tip_mass, np.array([0.0, 0.0, link.length]),
-                                                     np.zeros((3, 3))), pin.SE3.Identity())
+                                                     rot), pin.SE3.Identity())
             parent, offset = jid, link.length
         self.model, self.data = model, model.createData()
         self.tip_joint = parent

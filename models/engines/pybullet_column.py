@@ -226,7 +226,7 @@ class PyBulletColumnBuild:
         body = p.createMultiBody(
             baseMass=0.0, baseCollisionShapeIndex=-1, baseVisualShapeIndex=-1,
             basePosition=[0.0, 0.0, 0.0], baseOrientation=[0.0, 0.0, 0.0, 1.0],
-            linkMasses=[2.0 * P.m] * (n - 1) + [P.m],
+            linkMasses=[P.mu * P.m] * (n - 1) + [P.m],   # mu m at B (2m), m at C
             linkCollisionShapeIndices=[-1] * n, linkVisualShapeIndices=[-1] * n,
             linkPositions=[[0.0, 0.0, 0.0]] + [[0.0, 0.0, P.L]] * (n - 1),
             linkOrientations=[[0.0, 0.0, 0.0, 1.0]] * n,
@@ -244,6 +244,9 @@ class PyBulletColumnBuild:
                          maxJointVelocity=MAX_JOINT_VELOCITY,
                          activationState=p.ACTIVATION_STATE_DISABLE_SLEEPING,
                          physicsClientId=cid)
+        if P.J > 0.0:   # the tip body's rotary inertia J about the hinge axis y (at C)
+            p.changeDynamics(body, self.link_C, localInertiaDiagonal=[0.5 * P.J, P.J, 0.5 * P.J],
+                             physicsClientId=cid)
         dampers = (P.c1,) + (P.c2,) * (n - 1)
         for j, c in zip(self.joints, dampers):   # joint dampers (0 unless the column has them)
             p.changeDynamics(body, j, jointDamping=c, physicsClientId=cid)
@@ -325,7 +328,9 @@ class PyBulletColumnBuild:
     def spring_torques(self, theta) -> list[float]:
         """tau_A = -k theta1 (spring to ground), tau_B = -k theta2 = -k (q2 - q1) (Eq. 10);
         every joint of a chain likewise on its relative angle."""
-        return [-self.params.k * th for th in theta]
+        k = self.params.k
+        stiff = (k,) + (self.params.kappa * k,) * (len(theta) - 1)   # k at A, kappa k at B
+        return [-kj * th for kj, th in zip(stiff, theta)]
 
     def apply_loads(self, theta) -> None:
         """Spring torques and tip load for the next step (PyBullet clears both after it)."""

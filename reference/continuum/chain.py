@@ -190,39 +190,7 @@ def classify(params) -> str:
 
 
 def stability_report(params, damping_limit: float | None = None) -> dict:
-    """``crossval stability`` for any N.
-
-    N = 2: the two-bar report (``reference.stability``, with the damped fields of
-    ``reference.damped_stability`` merged over it), itself, unchanged. N != 2: the chain's
-    (eigenvalues of the 2N x 2N state matrix, ``flutter_load_si``). Both then get the
-    chain/continuum keys: n_links, load_coefficient (P L_total^2/EI at the given F) and
-    flutter_load_coefficient (at the flutter load).
-    """
-    from models.column import ParameterError
-    from reference import stability
-    from reference.damped_stability import report_fields
-    if params.N == 2:
-        out = stability.stability_report(params)
-        out.update(report_fields(params, damping_limit))
-    else:
-        if damping_limit is not None:
-            raise ParameterError("damping_limit", damping_limit, "is derived for the two-bar "
-                                 "column only (N = 2)")
-        s = eigenvalues_si(params)
-        osc = sorted((z for z in s if z.imag > 1e-12 * max(1.0, abs(z))), key=lambda z: z.imag)
-        out = {
-            "params": params.as_dict(),
-            "dimensionless": {"f": params.f, "gamma": params.gamma, "time_scale": params.time_scale},
-            "classification": classify(params),
-            "flutter_load": flutter_load_si(params),
-            "frequencies": [float(z.imag) for z in osc],
-            "growth_rates": [float(z.real) for z in osc],
-            "eigenvalues": [[float(z.real), float(z.imag)] for z in s],
-            "units": {"loads": "N", "frequencies": "rad/s", "growth_rates": "1/s"},
-        }
-    fl = out["flutter_load"]
-    out["n_links"] = params.N
-    out["load_coefficient"] = params.load_coefficient
-    out["flutter_load_coefficient"] = None if fl is None else params.with_(F=fl).load_coefficient
-    out["units"] = {**out["units"], "load_coefficient": "P L_total^2 / EI, L_total = N L, EI = k L"}
-    return out
+    """``crossval stability`` for any N: ``reference.linear_stability.report`` (kept here
+    for callers of the chain module)."""
+    from reference.linear_stability import report
+    return report(params, damping_limit)

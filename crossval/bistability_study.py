@@ -1,0 +1,208 @@
+"""The unstable limit cycle below the flutter load, where the Hopf bifurcation is subcritical.
+
+One column inside the subcritical region of the (kappa, beta) maps (``crossval.hopf_study``):
+``SUBCRITICAL_COLUMN`` (gamma = 0.15, mu = 4, kappa = 20, J = 5 m L^2, zeta1 = 0.3,
+zeta2 = 3). Below its damped flutter load F_c the upright column is linearly stable, yet the
+normal form (``reference.hopf``, H4) predicts an unstable cycle of q2-amplitude
+A* = c2 sqrt(1 - F/F_c): starts along the flutter mode below A* decay, starts above grow.
+
+* ``mode_start(params, a)``: the state a Re(q / q_2) of the critical eigenvector q at F_c
+  (q2 = a at a peak of q2, the other components in the mode's proportions);
+* ``envelope_rate(t, q2)``: the growth rate (1/s) of the half-period peaks of q2, a straight-
+  line fit of ln(peak) over the run's second half (decay < 0 < growth);
+* ``bracket(simulator, params, ...)``: bisection on a between a decaying and a growing start
+  (``Bracket``: lo, hi and every run's rate);
+* ``two_starts(simulator, params, a_small, a_large, ...)``: a small start and a large one at
+  the same load, each rate with an error bar from a refined run (fixed-step engines at half
+  the step, order p: |r(h) - r(h/2)| / (2^p - 1) x 2^p ... conservatively |r(h) - r(h/2)|;
+  adaptive at a tenth of the tolerance: |r - r_fine|).
+
+    python -m crossval.bistability_study --out DIR [--simulators exact,consistent,...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from models.column import ColumnParams, ColumnState, ParameterError
+
+#: inside the subcritical region (l1 T = +0.0113, c2 = 6.3 rad; hopf_maps at gamma = 0.15)
+SUBCRITICAL_COLUMN = ColumnParams(m=1.0, L=1.0, k=100.0, g=15.0, mu=4.0, kappa=20.0, J=5.0,
+                                  c1=3.0, c2=30.0)
+#: loads below F_c: the engines' load and two closer ones for the normal-form comparison
+ENGINE_RATIO = 0.99
+ANALYTIC_RATIOS = (0.99, 0.995)
+ANALYTIC = ("exact", "consistent")
+#: fixed-step engines' steps for these runs (their default 1e-4 would take 1e6+ steps)
+ENGINE_SETTINGS = {"pybullet": {"dt": 1e-3}, "exudyn": {"dt": 1e-3}, "mujoco": {"dt": 1e-3}}
+
+
+def flutter_data(params: ColumnParams = SUBCRITICAL_COLUMN):
+    from reference import damped_stability as ds
+    from reference.hopf import hopf_point
+    Fc = ds.flutter_load(params.with_(F=0.0))
+    return Fc, hopf_point(params, "exact", Fc)
+
+
+def mode_start(params: ColumnParams, a: float) -> ColumnState:
+    """a Re(q / q_2): q2 = a, q2' = 0 (a peak of q2), q1 and the rates in the mode's ratios."""
+    from reference.derivation_general import state_matrix
+    from reference.hopf import critical_eigenvectors
+    from reference import damped_stability as ds
+    Fc = ds.flutter_load(params.with_(F=0.0))
+    _, q, _, _ = critical_eigenvectors(state_matrix(params.with_(F=Fc)))
+    y = a * (q / q[1]).real
+    return ColumnState(q=(float(y[0]), float(y[1])), qdot=(float(y[2]), float(y[3])))
+
+
+def envelope_rate(t, q2) -> float | None:
+    """d ln(peak |q2|)/dt over the second half of the run (1/s); None with < 4 peaks."""
+    from crossval.metrics import half_period_peaks
+    tp, pk = half_period_peaks(np.asarray(t), np.asarray(q2))
+    m = tp >= tp[-1] / 2 if len(tp) else np.zeros(0, bool)
+    if m.sum() < 4:
+        return None
+    return float(np.polyfit(tp[m], np.log(pk[m]), 1)[0])
+
+
+def run(simulator: str, params: ColumnParams, a: float, t_end: float,
+        settings: dict | None = None) -> dict:
+    from crossval.simulators import simulate
+    from models.engines import ENGINES
+    from models.settings import RunSettings
+    kw = dict(settings or {})
+    if simulator not in ENGINES:
+        kw = {"rtol": 1e-10, "atol": 1e-12, "dt": 0.02, **kw}
+    kw.setdefault("dt", 0.02)
+    traj = simulate(simulator, params, mode_start(params, a), RunSettings(t_end=t_end, **kw))
+    t, q2 = np.asarray(traj.t), np.asarray(traj.q)[:, 1]
+    if simulator in ENGINES and len(t) > 1 and t[1] - t[0] < 0.02 * 0.999:
+        stride = max(1, int(round(0.02 / (t[1] - t[0]))))
+        t, q2 = t[::stride], q2[::stride]
+    rate = envelope_rate(t, q2) if traj.status == "ok" else None
+    return {"simulator": simulator, "a0": a, "status": traj.status, "rate": rate,
+            "t_end": t_end, "settings": kw,
+            "max_q2_late": float(np.max(np.abs(q2[t >= t[-1] / 2]))) if len(t) else None,
+            "t_fail": None if traj.status == "ok" else float(t[-1]) if len(t) else 0.0}
+
+
+@dataclass(frozen=True)
+class Bracket:
+    """lo (decays) < A* < hi (grows), rad in the q2 amplitude; runs: every bisection run."""
+
+    simulator: str
+    load_ratio: float
+    lo: float
+    hi: float
+    predicted: float
+    runs: tuple = field(default_factory=tuple)
+
+    def as_dict(self) -> dict:
+        return {**asdict(self), "runs": list(self.runs)}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Bracket":
+        return cls(**{**d, "runs": tuple(d["runs"])})
+
+
+def grows(r: dict) -> bool:
+    """A run grows if its envelope rate is > 0, or it left the angle bound (swung over)."""
+    return r["status"] == "diverged" or (r["rate"] is not None and r["rate"] > 0)
+
+
+def bracket(simulator: str, ratio: float, params: ColumnParams = SUBCRITICAL_COLUMN,
+            t_end: float | None = None, rel_width: float = 0.01, settings=None) -> Bracket:
+    """Bisection on the start amplitude between 0.5 and 2 x the normal-form A*, to a relative
+    width ``rel_width``; t_end defaults to 6 / (2 |sigma|) (the unstable cycle repels at
+    2 |sigma| in the normal form: 6 e-folds separate the two sides)."""
+    Fc, h = flutter_data(params)
+    p = params.with_(F=ratio * Fc)
+    pred = h.amplitude_q2 * math.sqrt(1.0 - ratio)
+    sigma = h.dsigma_dF * (p.F - Fc)
+    t_end = t_end or math.ceil(6.0 / (2.0 * abs(sigma)))
+    lo, hi, runs = 0.5 * pred, 2.0 * pred, []
+    for a in (lo, hi):
+        r = run(simulator, p, a, t_end, settings)
+        runs.append(r)
+    if grows(runs[0]) or not grows(runs[1]):
+        raise RuntimeError(f"{simulator}: no bracket in [{lo:.3g}, {hi:.3g}] rad: "
+                           f"{runs[0]['rate']}, {runs[1]['rate']}")
+    while (hi - lo) > rel_width * lo:
+        a = 0.5 * (lo + hi)
+        r = run(simulator, p, a, t_end, settings)
+        runs.append(r)
+        if grows(r):
+            hi = a
+        else:
+            lo = a
+    return Bracket(simulator, ratio, lo, hi, pred, tuple(runs))
+
+
+def two_starts(simulator: str, ratio: float, a_small: float, a_large: float,
+               params: ColumnParams = SUBCRITICAL_COLUMN, t_end: float = 150.0) -> dict:
+    """A small and a large start at one load, each envelope rate with its error bar."""
+    from crossval.damping_study import refined_settings
+    from models.engines import ENGINES
+    Fc, _ = flutter_data(params)
+    p = params.with_(F=ratio * Fc)
+    base = ENGINE_SETTINGS.get(simulator, {})
+    out = {"simulator": simulator, "load_ratio": ratio, "F": p.F}
+    for name, a in (("small", a_small), ("large", a_large)):
+        r = run(simulator, p, a, t_end, base)
+        if simulator in ENGINES and "dt" in base:
+            from models.engines import get_engine
+            order = get_engine(simulator)().order
+            fine = {"dt": base["dt"] / 2.0}
+            factor = 1.0 / (2.0 ** order - 1.0)
+        else:
+            fine, factor = refined_settings(simulator)
+            fine = {**base, **fine}
+        r2 = run(simulator, p, a, t_end, fine)
+        bar = (abs(r["rate"] - r2["rate"]) * (1.0 + factor) if r["rate"] is not None
+               and r2["rate"] is not None else None)
+        out[name] = {**r, "error_bar": bar, "refined": fine, "rate_refined": r2["rate"]}
+    return out
+
+
+def main(argv=None) -> int:
+    from models.engines import ENGINES, unavailable_engines
+    ap = argparse.ArgumentParser(prog="python -m crossval.bistability_study")
+    ap.add_argument("--out", required=True, type=Path)
+    ap.add_argument("--simulators", default=None)
+    args = ap.parse_args(argv)
+    sims = (args.simulators.split(",") if args.simulators else
+            list(ANALYTIC) + [e for e in ENGINES if e not in unavailable_engines()])
+    Fc, h = flutter_data()
+    doc = {"column": SUBCRITICAL_COLUMN.as_dict(), "F_c": Fc, "hopf": h.as_dict(),
+           "brackets": [], "two_starts": []}
+    for sim in sims:
+        if sim in ANALYTIC:
+            for ratio in ANALYTIC_RATIOS:
+                b = bracket(sim, ratio)
+                doc["brackets"].append(b.as_dict())
+                print(f"{sim:<12} F/F_c = {ratio}: A* in [{b.lo:.5f}, {b.hi:.5f}] rad, "
+                      f"normal form {b.predicted:.5f}", flush=True)
+    ex = next(b for b in doc["brackets"] if b["simulator"] == "exact"
+              and b["load_ratio"] == ENGINE_RATIO)
+    a_small, a_large = 0.7 * ex["lo"], 1.3 * ex["hi"]
+    for sim in sims:
+        r = two_starts(sim, ENGINE_RATIO, a_small, a_large)
+        doc["two_starts"].append(r)
+        print(f"{sim:<12} small {a_small:.3f}: rate {r['small']['rate']} +- "
+              f"{r['small']['error_bar']}; large {a_large:.3f}: rate {r['large']['rate']} +- "
+              f"{r['large']['error_bar']} ({r['large']['status']})", flush=True)
+    args.out.mkdir(parents=True, exist_ok=True)
+    from crossval.results import write_json
+    write_json(args.out / "bistability.json", doc)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

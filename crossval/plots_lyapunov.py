@@ -1,0 +1,61 @@
+"""Figures of the Lyapunov study (``crossval.lyapunov_study``); plotting only."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+def plot_exponents(res, out: Path) -> list[Path]:
+    """lambda_max vs load with error bars, and lambda(t) convergence curves."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for m in res.config.models:
+        es = [e for e in res.estimates if e.model == m and e.lambda_max is not None]
+        ax.errorbar([e.load_ratio for e in es], [e.lambda_max for e in es],
+                    yerr=[e.error for e in es], marker="o", capsize=3, label=m)
+    ax.axhline(0.0, color="k", lw=0.6)
+    ax.set_xlabel("F / F_fl")
+    ax.set_ylabel("largest Lyapunov exponent (1/s)")
+    ax.set_title(f"undamped column, q0 = ({res.config.a0:g}, {res.config.a0:g}) rad, "
+                 f"t_end = {res.config.t_end:g} s", fontsize=9)
+    ax.legend()
+    fig.tight_layout()
+    p1 = Path(out) / "lyapunov_vs_load.png"
+    fig.savefig(p1, dpi=110)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for e in res.estimates:
+        if e.model == "exact" and e.lambda_max is not None:
+            ax.plot(e.curve_t, e.curve_lambda, label=f"{e.load_ratio:g} F_fl")
+    ax.set_xscale("log")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("lambda(t) (1/s), exact")
+    ax.legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    p2 = Path(out) / "lyapunov_convergence.png"
+    fig.savefig(p2, dpi=110)
+    plt.close(fig)
+    return [p1, p2]
+
+
+def plot_sections(secs: dict, out: Path) -> list[Path]:
+    """Poincare sections (q2, q2') at q1 = 0 upwards, one panel per load."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(secs), figsize=(4.5 * len(secs), 4), squeeze=False)
+    for ax, (r, pts) in zip(axes[0], secs.items()):
+        ax.plot(pts[:, 0], pts[:, 1], ".", ms=1.5)
+        ax.set_xlabel("q2 (rad)")
+        ax.set_ylabel("q2' (rad/s)")
+        ax.set_title(f"exact, {r:g} F_fl: {len(pts)} crossings q1 = 0, q1' > 0", fontsize=9)
+    fig.tight_layout()
+    p = Path(out) / "poincare.png"
+    fig.savefig(p, dpi=110)
+    plt.close(fig)
+    return [p]

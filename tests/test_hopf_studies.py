@@ -1,0 +1,67 @@
+"""The Hopf studies: sign(l1) maps, the unstable cycle below F_c, the Lyapunov exponent.
+
+Predictions stated before measuring:
+* maps: at the paper's damped column l1 < 0 (the measured supercritical Hopf); in the
+  subcritical cell of the (kappa, beta) plane (a stiff spring and a strong damper at B,
+  gamma = 0.2) l1 > 0;
+* where l1 > 0, at 0.99 F_c (linearly stable: both pairs Re s < 0) a start along the flutter
+  mode below the normal form's A* = c2 sqrt(1 - F/F_c) decays at about the linear rate sigma,
+  one above A* grows (here: swings over, the angle leaves +-pi);
+* Lyapunov: on a chaotic orbit (1.2 F_fl) lambda(t) settles at a positive value; on a torus
+  (1.03 F_fl) it falls like ln(t)/t.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from models.column import ColumnParams
+
+
+def test_map_cells_signs_and_round_trip():
+    from crossval.hopf_study import HopfMaps, hopf_cell, run_maps
+    l1_paper, fc = hopf_cell("mu_j", 2.0, 0.0, 0.0981)
+    assert l1_paper < 0
+    # the paper column's cell is the default damped column in units of T = 0.1 s
+    from reference.hopf import hopf_point
+    from crossval.damping_study import cycle_column
+    assert math.isclose(l1_paper / 0.1, hopf_point(cycle_column()).l1, rel_tol=1e-9)
+    l1_sub, _ = hopf_cell("kappa_beta", 30.0, 30.0, 0.2)
+    assert l1_sub > 0
+    res = run_maps(n=2, gammas=(0.2,), planes=("kappa_beta",))
+    assert HopfMaps.from_dict(res.as_dict()) == res
+    assert res.maps[0].counts()["cells"] == 4
+
+
+def test_subcritical_column_small_start_decays_large_grows():
+    """The short case: exact at 0.99 F_c of the subcritical column."""
+    from crossval.bistability_study import SUBCRITICAL_COLUMN, flutter_data, run
+    from reference import damped_stability as ds
+    Fc, h = flutter_data()
+    assert h.criticality == "subcritical"
+    p = SUBCRITICAL_COLUMN.with_(F=0.99 * Fc)
+    assert ds.classify(p) == "stable"
+    pred = h.amplitude_q2 * math.sqrt(0.01)
+    small = run("exact", p, 0.5 * pred, 40.0)
+    large = run("exact", p, 2.0 * pred, 40.0)
+    sigma = h.dsigma_dF * (p.F - Fc)
+    assert small["status"] == "ok" and small["rate"] < 0
+    # near the origin the decay is linear: the rate within 30 % of sigma (the start at
+    # 0.5 A* carries a cubic correction l1 a^2 / |sigma| ~ 25 %)
+    assert abs(small["rate"] - sigma) < 0.3 * abs(sigma)
+    assert large["status"] == "diverged"     # grows and swings over
+
+
+def test_lyapunov_positive_on_chaos_and_falling_on_a_torus():
+    from reference.lyapunov import estimate, largest_exponents
+    from crossval.postflutter.study import column
+    runs = largest_exponents(["exact", "exact"], [column(9.81, 1.2), column(9.81, 1.03)],
+                             [[0.01, 0.01, 0.0, 0.0]] * 2, t_end=30.0, renorm=1.0)
+    chaos, torus = (estimate("exact", r, run, 30.0, 1.0) for r, run in zip((1.2, 1.03), runs))
+    assert chaos.status == torus.status == "ok"
+    assert chaos.lambda_max > 3 * chaos.error        # positive beyond its convergence spread
+    lam_t = np.array(torus.curve_lambda)
+    t = np.array(torus.curve_t)
+    # ln(t)/t: lambda at 30 s below half its value at 5 s (ln 30/30 over ln 5/5: 0.35)
+    assert lam_t[-1] < 0.5 * lam_t[np.searchsorted(t, 5.0)]

@@ -52,6 +52,7 @@ def test_paper_model_refuses_the_general_column():
     PaperModel(ColumnParams())   # the paper's column is accepted
 
 
+@pytest.mark.slow    # the paper column's derivation (D9 by series expansion) takes minutes
 def test_general_derivation_reduces_to_the_paper_column():
     from reference.derivation_damping import damped_equations
     gen, paper = dg.general_equations(), damped_equations()
@@ -88,10 +89,14 @@ def test_general_equations_against_sympys_lagranges_method():
     assert (eqs - ours).applyfunc(lambda e: sp.simplify(sp.expand_trig(sp.expand(e)))) == sp.zeros(2, 1)
 
 
+@pytest.mark.parametrize("column", [GENERAL, ColumnParams(c1=0.4, c2=0.6, F=60.0)],
+                         ids=["general", "paper-column"])
 @pytest.mark.parametrize("cls, key", [(ExactModel, "exact"), (ConsistentModel, "consistent")])
-def test_models_match_the_derivation_on_the_general_column(cls, key):
+def test_models_match_the_derivation_on_the_general_column(cls, key, column):
+    """On the general column and on the paper's (there reference/models are the derivation
+    D7/D9 of tests/test_derivation.py: G3, G4 reduce to them)."""
     rng = np.random.default_rng(3)
-    model, rhs = cls(GENERAL), dg.numeric_rhs(key, GENERAL)
+    model, rhs = cls(column), dg.numeric_rhs(key, column)
     for y in rng.uniform(-0.8, 0.8, size=(20, 4)):
         a, b = model.rhs(0.0, y), rhs(0.0, y)
         # two evaluations of the same closed form: round-off of O(10) operations on O(10) terms

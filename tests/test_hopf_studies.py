@@ -57,11 +57,11 @@ def test_lyapunov_positive_on_chaos_and_falling_on_a_torus():
     from reference.lyapunov import estimate, largest_exponents
     from crossval.postflutter.study import column
     runs = largest_exponents(["exact", "exact"], [column(9.81, 1.2), column(9.81, 1.03)],
-                             [[0.01, 0.01, 0.0, 0.0]] * 2, t_end=30.0, renorm=1.0)
-    chaos, torus = (estimate("exact", r, run, 30.0, 1.0) for r, run in zip((1.2, 1.03), runs))
+                             [[0.01, 0.01, 0.0, 0.0]] * 2, t_end=60.0, renorm=1.0)
+    chaos, torus = (estimate("exact", r, run, 60.0, 1.0) for r, run in zip((1.2, 1.03), runs))
     assert chaos.status == torus.status == "ok"
     assert chaos.lambda_max > 3 * chaos.error        # positive beyond its convergence spread
     lam_t = np.array(torus.curve_lambda)
     t = np.array(torus.curve_t)
-    # ln(t)/t: lambda at 30 s below half its value at 5 s (ln 30/30 over ln 5/5: 0.35)
-    assert lam_t[-1] < 0.5 * lam_t[np.searchsorted(t, 5.0)]
+    # ln(t)/t: lambda at 60 s below half its value at 10 s (ln 60/60 over ln 10/10: 0.30)
+    assert lam_t[-1] < 0.5 * lam_t[np.searchsorted(t, 10.0)]

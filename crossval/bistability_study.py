@@ -14,8 +14,8 @@ A* = c2 sqrt(1 - F/F_c): starts along the flutter mode below A* decay, starts ab
   (``Bracket``: lo, hi and every run's rate);
 * ``two_starts(simulator, params, a_small, a_large, ...)``: a small start and a large one at
   the same load, each rate with an error bar from a refined run (fixed-step engines at half
-  the step, order p: |r(h) - r(h/2)| / (2^p - 1) x 2^p ... conservatively |r(h) - r(h/2)|;
-  adaptive at a tenth of the tolerance: |r - r_fine|).
+  the step, order p: the Richardson estimate |r(h) - r(h/2)| 2^p / (2^p - 1), and the
+  extrapolated rate; adaptive at a tenth of the tolerance: |r - r_fine|).
 
     python -m crossval.bistability_study --out DIR [--simulators exact,consistent,...]
 """
@@ -165,9 +165,16 @@ def two_starts(simulator: str, ratio: float, a_small: float, a_large: float,
             fine, factor = refined_settings(simulator)
             fine = {**base, **fine}
         r2 = run(simulator, p, a, t_end, fine)
-        bar = (abs(r["rate"] - r2["rate"]) * (1.0 + factor) if r["rate"] is not None
-               and r2["rate"] is not None else None)
-        out[name] = {**r, "error_bar": bar, "refined": fine, "rate_refined": r2["rate"]}
+        both = r["rate"] is not None and r2["rate"] is not None
+        # error bar of r: the Richardson estimate |r(h) - r(h/2)| 2^p / (2^p - 1) of a fixed
+        # step, |r - r_fine| of an adaptive run; the extrapolated rate (fixed step) carries
+        # only the next order
+        bar = abs(r["rate"] - r2["rate"]) * (1.0 + factor) if both else None
+        extrap = (r2["rate"] + (r2["rate"] - r["rate"]) * factor
+                  if both and simulator in ENGINES and "dt" in base else None)
+        out[name] = {**r, "error_bar": bar, "refined": fine, "rate_refined": r2["rate"],
+                     "rate_extrapolated": extrap,
+                     "status_refined": r2["status"], "t_fail_refined": r2["t_fail"]}
     return out
 
 
@@ -176,31 +183,40 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m crossval.bistability_study")
     ap.add_argument("--out", required=True, type=Path)
     ap.add_argument("--simulators", default=None)
+    ap.add_argument("--starts", default=None, help="A_SMALL,A_LARGE (rad): skip the brackets "
+                    "and run only the two starts (default 0.7 x and 1.3 x exact's bracket)")
     args = ap.parse_args(argv)
     sims = (args.simulators.split(",") if args.simulators else
             list(ANALYTIC) + [e for e in ENGINES if e not in unavailable_engines()])
     Fc, h = flutter_data()
     doc = {"column": SUBCRITICAL_COLUMN.as_dict(), "F_c": Fc, "hopf": h.as_dict(),
            "brackets": [], "two_starts": []}
-    for sim in sims:
+    for sim in sims if args.starts is None else ():
         if sim in ANALYTIC:
             for ratio in ANALYTIC_RATIOS:
                 b = bracket(sim, ratio)
                 doc["brackets"].append(b.as_dict())
                 print(f"{sim:<12} F/F_c = {ratio}: A* in [{b.lo:.5f}, {b.hi:.5f}] rad, "
                       f"normal form {b.predicted:.5f}", flush=True)
-    ex = next(b for b in doc["brackets"] if b["simulator"] == "exact"
-              and b["load_ratio"] == ENGINE_RATIO)
-    a_small, a_large = 0.7 * ex["lo"], 1.3 * ex["hi"]
+    if args.starts is not None:
+        a_small, a_large = (float(v) for v in args.starts.split(","))
+    else:
+        ex = next(b for b in doc["brackets"] if b["simulator"] == "exact"
+                  and b["load_ratio"] == ENGINE_RATIO)
+        a_small, a_large = 0.7 * ex["lo"], 1.3 * ex["hi"]
+    doc["starts"] = [a_small, a_large]
     for sim in sims:
         r = two_starts(sim, ENGINE_RATIO, a_small, a_large)
         doc["two_starts"].append(r)
         print(f"{sim:<12} small {a_small:.3f}: rate {r['small']['rate']} +- "
               f"{r['small']['error_bar']}; large {a_large:.3f}: rate {r['large']['rate']} +- "
-              f"{r['large']['error_bar']} ({r['large']['status']})", flush=True)
+              f"{r['large']['error_bar']} ({r['large']['status']} at {r['large']['t_fail']} s, "
+              f"refined {r['large']['status_refined']} at {r['large']['t_fail_refined']} s)",
+              flush=True)
     args.out.mkdir(parents=True, exist_ok=True)
     from crossval.results import write_json
-    write_json(args.out / "bistability.json", doc)
+    write_json(args.out / ("bistability.json" if args.starts is None else
+                           "bistability_starts.json"), doc)
     return 0
 
 

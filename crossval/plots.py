@@ -85,12 +85,6 @@ def _new(figsize=PANEL, nrows=1, ncols=1, **kw):
     return fig, axes
 
 
-def _legend(ax, **kw):
-    handles, labels = ax.get_legend_handles_labels()
-    if handles:
-        ax.legend(fontsize=7.5, framealpha=0.85, **kw)
-
-
 def _fig_legend(fig: Figure, axes, ncols: int = 3):
     """One legend below the axes (outside them, so it never hides data)."""
     seen, handles = {}, []
@@ -241,11 +235,16 @@ def column_drawing(L: float, snapshots: list[tuple[float, tuple, tuple, tuple]],
     _spiral(ax, B, 0.1 * L, "#444444")
     side = -1.0 if C[0] > 0 else 1.0  # labels on the side away from the deflection
     lab = dict(textcoords="offset points", fontsize=8, ha="left" if side > 0 else "right",
-               va="center")
-    ax.annotate("k", A, xytext=(side * 14, 8), **lab)
-    ax.annotate(f"A ({masses[0]:g}m, fixed)", A, xytext=(side * 14, -14), **lab)
-    ax.annotate(f"k,  B ({masses[1]:g}m)", B, xytext=(side * 14, 0), **lab)
-    ax.annotate(f"C ({masses[2]:g}m)", C, xytext=(side * 10, -4), **lab)
+               va="center", zorder=6,
+               bbox=dict(boxstyle="round,pad=0.2", fc="white", ec="#bbbbbb", lw=0.5, alpha=0.9),
+               arrowprops=dict(arrowstyle="-", color="#888888", lw=0.6))
+
+    def mass(v):
+        return "m" if v == 1 else f"{v:g}m"
+    ax.annotate("A: pinned base,\nspring k to ground", A, xytext=(side * 34, 10), **lab)
+    ax.annotate(f"B: mass {mass(masses[1])},\nspring k between bars", B,
+                xytext=(side * 40, 0), **lab)
+    ax.annotate(f"C: mass {mass(masses[2])}, free tip", C, xytext=(side * 34, 14), **lab)
     # follower force: pushes at C along C -> B
     d = np.asarray(follower_dir, dtype=float)
     tail = C - 0.5 * L * d
@@ -276,15 +275,23 @@ def column_drawing(L: float, snapshots: list[tuple[float, tuple, tuple, tuple]],
 
 # -- truncation study --------------------------------------------------------------
 def truncation_vs_amplitude(curves: dict[str, dict], error_bars: dict[str, tuple] | None,
-                            ylabel: str, title: str) -> Figure:
+                            ylabel: str, title: str, size=(6.4, 4.2),
+                            reference_lines: dict[str, float] | None = None) -> Figure:
     """Truncation error vs initial amplitude (log-log) with the fitted slope of each model.
 
     ``curves``: name -> {"amplitude": [...], "error": [...], "order": fitted or None,
     "predicted": predicted or None}; ``error_bars``: engine -> (amplitude, error), the
-    engines' own errors against ``exact`` drawn beside them.
+    engines' own errors against ``exact`` drawn beside them; ``reference_lines``: label ->
+    fraction c, the line error = c·a drawn thin grey and labelled at its right end.
     """
-    fig, axes = _new((6.4, 4.2))
+    fig, axes = _new(size)
     ax = axes[0, 0]
+    a_all = np.concatenate([np.asarray(c["amplitude"], dtype=float) for c in curves.values()])
+    for lab, c in (reference_lines or {}).items():
+        a = np.array([a_all.min(), a_all.max()])
+        ax.loglog(a, c * a, color="#aaaaaa", lw=0.8, ls="-", zorder=1)
+        ax.annotate(lab, (a[-1], c * a[-1]), xytext=(-2, 3), textcoords="offset points",
+                    ha="right", va="bottom", fontsize=7, color="#777777")
     for name, c in curves.items():
         a = np.asarray(c["amplitude"], dtype=float)
         e = np.asarray(c["error"], dtype=float)
@@ -444,7 +451,7 @@ def frequency_paths(F, frequency, growth_rate, flutter_load: float | None, k_ove
                                                        lambda f: f * k_over_L))
     top.set_xlabel("f = FL/k", fontsize=8)
     axes[0, 0].set_title(title, fontsize=9)
-    _legend(axes[0, 0], loc="lower left")
+    _fig_legend(fig, axes, ncols=3)
     return fig
 
 
@@ -464,7 +471,7 @@ def stability_map(f_values, gamma_values, codes, boundaries: dict[str, tuple],
         ax.plot(*marker[:2], "o", color="#d62728", ms=6, label=marker[2])
     handles, labels = ax.get_legend_handles_labels()
     handles += [Patch(color=c, label=n) for c, n in zip(colors, ("stable", "flutter", "divergence"))]
-    ax.legend(handles=handles, fontsize=7.5, loc="upper right", framealpha=0.9)
+    fig.legend(handles=handles, loc="outside lower center", ncols=3, fontsize=7.5, frameon=False)
     ax.set_xlabel("f = FL/k (-)")
     ax.set_ylabel(r"$\gamma$ = mgL/k (-)")
     ax.set_xlim(np.min(f_values), np.max(f_values))

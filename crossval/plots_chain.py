@@ -14,7 +14,7 @@ def convergence(study) -> Figure:
     """(a) flutter coefficient P L_total^2/EI vs n: chain (n = links), Hermite FEM (n =
     elements), Beck's continuum and the two Richardson limits, on one axis; (b) |error| vs n
     with the fitted error laws."""
-    fig = Figure(figsize=(PANEL[0] * 2, PANEL[1] * 1.15))
+    fig = Figure(figsize=(PANEL[0] * 2, PANEL[1] * 1.55), layout="constrained")
     ax, bx = fig.subplots(1, 2)
     ch, fe = study.chain, study.fem
     ax.axhline(study.beck, color="k", lw=1.6, label=f"Beck (continuum): {study.beck:.7f}")
@@ -26,7 +26,7 @@ def convergence(study) -> Figure:
     ax.set_xlabel("n (links or elements)")
     ax.set_ylabel("flutter load P L_total² / EI")
     ax.set_title("(a) flutter coefficient vs discretization")
-    ax.legend(fontsize=7, loc="lower right")
+    _below(ax)
     for s, c, m in ((ch, "C0", "o"), (fe, "C3", "s")):
         err = np.abs(np.array(s.coefficients) - study.beck)
         bx.loglog(s.ns, err, m, color=c, label=f"{s.name}: |p_n - p*|")
@@ -36,14 +36,19 @@ def convergence(study) -> Figure:
     bx.set_xlabel("n")
     bx.set_ylabel("|error| of P L_total² / EI")
     bx.set_title("(b) error and fitted laws")
-    bx.legend(fontsize=7)
-    fig.tight_layout()
+    _below(bx)
     return fig
+
+
+def _below(ax, ncols: int = 1):
+    """The axes' legend below it, outside the data."""
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncols=ncols,
+              frameon=False)
 
 
 def engine_cost(cost: dict) -> Figure:
     """CPU seconds per simulated second vs N for every engine (log-log), with N and N^2 guides."""
-    fig = Figure(figsize=PANEL)
+    fig = Figure(figsize=(PANEL[0], PANEL[1] * 1.3), layout="constrained")
     ax = fig.subplots()
     ns = np.array(cost["ns"], dtype=float)
     for eng, d in cost["engines"].items():
@@ -61,6 +66,5 @@ def engine_cost(cost: dict) -> Figure:
     ax.set_ylabel("CPU s per simulated s")
     la = cost.get("load_average_before", [float("nan")])[0]
     ax.set_title(f"engine cost vs chain length (load average {la:.1f})")
-    ax.legend(fontsize=7)
-    fig.tight_layout()
+    _below(ax, ncols=2)
     return fig

@@ -14,9 +14,12 @@ def _axes(figsize):
     return fig, fig.subplots()
 
 
-def _legend(ax, **kw):
-    if ax.get_legend_handles_labels()[0]:
-        ax.legend(fontsize=7, framealpha=0.85, **kw)
+def _legend(ax, ncols: int = 2, **_):
+    """The legend below the axes, outside the data."""
+    handles, labels = ax.get_legend_handles_labels()
+    if handles:
+        ax.figure.legend(handles, labels, loc="outside lower center", ncols=ncols, fontsize=7,
+                         frameon=False)
 
 
 def flutter_load_over_damping(betas, zetas, fmap, limit, f_ziegler: float,

@@ -92,3 +92,21 @@ def local_cluster():
                                   silence_logs=logging.CRITICAL) as cluster:
         with distributed.Client(cluster) as client:
             yield client
+
+
+@pytest.fixture(scope="session")
+def chromium():
+    """The Chromium executable for the browser tests (``crossval.report.browser``). Absent
+    outside CI: the test is skipped with the reason; in CI (``CI=true``) it must run, so a
+    missing browser fails it (``.ci/run`` installs chromium and playwright)."""
+    import os
+
+    from crossval.report.browser import find_chromium
+    exe = find_chromium()
+    if exe is None:
+        reason = ("chromium or playwright is not installed (apt-get install chromium; "
+                  "pip install playwright)")
+        if os.environ.get("CI", "").lower() == "true":
+            pytest.fail("CI=true but " + reason + ": .ci/run installs them")
+        pytest.skip(reason)
+    return exe

@@ -202,7 +202,11 @@ def test_no_network_reference_in_any_attribute_or_style(built):
     css = "".join(page.styles)
     assert "@import" not in css and "url(" not in css, "the style sheet loads something"
     tags = {t for t, _, _ in page.attrs}
-    assert "link" not in tags and "script" not in tags and "iframe" not in tags
+    assert "link" not in tags and "iframe" not in tags
+    # the player's few lines of script and its data are inline: no script has a source
+    assert not [v for t, k, v in page.attrs if t == "script" and k == "src"]
+    text = path.read_text(encoding="utf-8")
+    assert "fetch(" not in text and "XMLHttpRequest" not in text and "import(" not in text
 
 
 def test_every_image_is_an_embedded_png_or_inline_svg(built):
@@ -419,27 +423,65 @@ def test_contents_and_body_come_from_one_section_list(built):
         assert f'<section id="{s.id}"><h2>{s.title}</h2>' in text, s.id
 
 
-def test_headline_states_the_findings_with_the_stored_numbers(built):
-    """The headline says in sentences what is wrong with Eq. (41), how big, up to which
-    amplitude it holds and how trustworthy each engine is; each number in it is the stored
-    one as ``fmt`` prints it."""
+def test_first_screen_answers_with_the_stored_numbers(built):
+    """The summary says in plain sentences what is wrong with Eq. (41), how big, up to which
+    amplitude it holds and how trustworthy each engine is; each number in a sentence is the
+    stored one to two digits (``answer.sig``), and the table below gives it to four (``fmt``)."""
+    from crossval import plots
+    from crossval.report.sections import answer
     from crossval.results import load_results
     results, path = built
     res = load_results(results)
     md = (path.parent / "summary.md").read_text(encoding="utf-8")
-    head = md[md.index("## Headline"):md.index("## Summary of all cases")]
+    head = md[md.index("## In short"):md.index("## Summary of all cases")]
     (v,) = [v for v in res.truncation.variants if v.gravity]
     paper = v.amplitude_sweep.models["paper"]
-    assert "What is wrong with Eq. (41): with self-weight its error" in head
-    assert f"a^{paper.fitted_order:.2f}" in head
-    assert f"off the exact motion by up to {report.fmt(v.error_budget.paper_max_err)} rad" in head
+    assert "**What is wrong with Eq. (41).**" in head
+    assert f"grows like a^{paper.fitted_order:.2f}" in head
+    assert f"Eq. (41) is {answer.sig(v.error_budget.paper_max_err)} rad off" in head
     found = [r for r in v.validity.results if r.amplitude is not None]
     for r in found:
-        assert f"{100 * r.threshold:g} % at a = {report.fmt(r.amplitude)} rad" in head
-    assert "How far each engine can be trusted" in head
+        assert f"up to a = {answer.sig(r.amplitude)} rad" in head
+    assert "**How far each engine can be trusted.**" in head
     for engine in ("pybullet", "exudyn-tree"):
         worst = max((x["value"] for x in res.metrics if x["a"] == engine and x["b"] == "exact"
                      and x["metric"] == "max_err"
                      and next(c["status"] for c in res.cases if c["case"] == x["case"]) == "ok"),
                     default=None)
-        assert f"{report.fmt(worst)} rad for {engine}" in head, engine
+        assert f"{answer.sig(worst)} rad {plots.label(engine)}" in head, engine
+        assert f"| {plots.label(engine)}: worst error vs exact below flutter | {report.fmt(worst)} rad" \
+            in head, engine
+    # names explain themselves: no case id in the sentences
+    sentences = head.split("\n\n")[0]
+    for c in res.cases:
+        assert c["case"] not in sentences.replace("large_g0_v: max_err", ""), c["case"]
+
+
+def test_details_are_closed_and_long_tables_collapsed(built):
+    _, path = built
+    text = path.read_text(encoding="utf-8")
+    assert "<details" in text and "<details open" not in text
+    assert text.count("<details") == text.count("<summary>")
+    # a table of more than COLLAPSE_ROWS rows is never outside a details block
+    from crossval.report.markup import COLLAPSE_ROWS, count_rows
+    depth = 0
+    for m in re.finditer(r"<details\b|</details>|<table\b.*?</table>", text, flags=re.S):
+        tok = m.group(0)
+        if tok.startswith("<details"):
+            depth += 1
+        elif tok == "</details>":
+            depth -= 1
+        elif depth == 0:
+            assert count_rows(tok) <= COLLAPSE_ROWS + 1, tok[:120]
+
+
+def test_fresh_report_reads_well_in_a_real_browser(built, chromium):
+    """The report of the small suite, as Chromium renders it (see test_report_browser.py for
+    the committed reports): no console error, images loaded, no sideways scroll, the player
+    advances, the summary on the first screen; screenshots under the results folder."""
+    from crossval.report import browser
+    results, path = built
+    checks = browser.check_page(path, screenshot_dir=results, executable=chromium)
+    for c in checks:
+        assert not c.problems(), (c.width, c.problems())
+        assert (results / f"first-screen-{c.width}.png").is_file()

@@ -28,7 +28,7 @@ def stability_map(x, y, klass, amp, labels, class_names, title: str, log_y: bool
     drawn on both (the linear flutter/divergence boundaries); ``marks``: engine name ->
     (x (k,), y (k,), edge colours (k,)) of that engine's cells, drawn with the engine's marker
     (``style``) and coloured by agreement; ``mark_legend``: colour -> meaning."""
-    fig, axes = _fig((10.0, 4.0), 1, 2)
+    fig, axes = _fig((10.0, 4.8), 1, 2)
     a, b = axes[0]
     a.pcolormesh(x, y, klass.T, cmap=ListedColormap(CLASS_COLORS), vmin=-0.5, vmax=3.5,
                  shading="nearest", rasterized=True)
@@ -53,14 +53,14 @@ def stability_map(x, y, klass, amp, labels, class_names, title: str, log_y: bool
         ax.set_ylim(np.min(y), np.max(y))
     handles, _ = a.get_legend_handles_labels()
     handles += [Patch(color=c, label=n) for c, n in zip(CLASS_COLORS, class_names)]
-    a.legend(handles=handles, fontsize=7, loc="upper left", framealpha=0.9)
     if marks:
         from matplotlib.lines import Line2D
-        keys = [Line2D([], [], ls="none", marker=style(n)["marker"], mfc="none", mec="#000000",
-                       label=style(n)["label"]) for n in marks]
-        keys += [Line2D([], [], ls="none", marker="o", mfc="none", mec=c, label=m)
-                 for c, m in (mark_legend or {}).items()]
-        b.legend(handles=keys, fontsize=6, loc="upper left", framealpha=0.8, ncol=2)
+        handles += [Line2D([], [], ls="none", marker=style(n)["marker"], mfc="none",
+                           mec="#000000", label=style(n)["label"]) for n in marks]
+        handles += [Line2D([], [], ls="none", marker="o", mfc="none", mec=c, label=m)
+                    for c, m in (mark_legend or {}).items()]
+    # below the panels, outside the data (the boundary lines are white on the right panel)
+    fig.legend(handles=handles, loc="outside lower center", ncols=3, fontsize=7.5, frameon=False)
     a.set_title(title, fontsize=9)
     b.set_title("late-window amplitude", fontsize=9)
     return fig
@@ -85,7 +85,7 @@ def amplitude_vs_load(curves: dict[str, tuple], title: str, slope_ref: float = 0
     ax.set_xlabel("dF = F / F_fl - 1")
     ax.set_ylabel("late-window max |q1| (rad)")
     ax.set_title(title, fontsize=9)
-    ax.legend(fontsize=7, framealpha=0.85)
+    fig.legend(loc="outside right center", fontsize=7.5, frameon=False)
     return fig
 
 
@@ -105,5 +105,7 @@ def portraits(runs: dict[str, tuple], title: str) -> Figure:
     b.set_xlabel("q2 (rad) at q1 = 0, q1' > 0")
     b.set_ylabel("q2' (rad/s)")
     b.set_title("Poincare section", fontsize=9)
-    b.legend(fontsize=7, framealpha=0.85)
+    handles, labels = b.get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncols=len(labels), fontsize=7.5,
+               frameon=False, markerscale=2.5)
     return fig

@@ -104,6 +104,7 @@ def _linear_boundaries(x, y) -> dict[str, tuple]:
 
 def _maps_part(root: Path, md: list[str], figures: bool = True) -> list[str]:
     """``root``: the folder holding one sub-folder per plane."""
+    from crossval.report.markup import counts_text, details
     from crossval.postflutter import plots
 
     parts = []
@@ -118,7 +119,7 @@ def _maps_part(root: Path, md: list[str], figures: bool = True) -> list[str]:
         cells = None
         if (d / "engine_cells.json").is_file():
             cells = json.loads((d / "engine_cells.json").read_text())
-        parts.append(f"<h3>Dynamic stability map: {plane}</h3>")
+        start = len(parts)
         for model, m in s["maps"].items():
             if not (d / f"{model}.csv").is_file():
                 continue
@@ -144,8 +145,8 @@ def _maps_part(root: Path, md: list[str], figures: bool = True) -> list[str]:
         for pair, dis in s.get("disagreement", {}).items():
             parts.append(f"<p><b>Disagreement {html.escape(pair)}</b>: {dis['cells']} cells = "
                          f"{dis['fraction']:.2%} of the map, area {dis['area']:.4g} "
-                         f"({html.escape(dis['area_units'])}); by class: "
-                         f"{html.escape(json.dumps(dis['by_class']))}." + (
+                         f"({html.escape(dis['area_units'])}); by class (model → exact): "
+                         f"{html.escape(counts_text(dis['by_class'], 'cells'))}." + (
                              f" Where both are bounded ({amp['cells_both_bounded']} cells) the "
                              f"amplitude of q1 differs by {_f(amp['median_rel_diff_q1'], 3)} "
                              f"(median) and {_f(amp['max_rel_diff_q1'], 3)} (max), relative."
@@ -162,6 +163,11 @@ def _maps_part(root: Path, md: list[str], figures: bool = True) -> list[str]:
                              for m, d in timed)
             parts.append("<p class='note'>Map timings (wall time of the run that computed the "
                          f"cells; compare within one map): {html.escape(text)}</p>")
+        dis = s.get("disagreement", {}).get("paper vs exact")
+        head = (f"<strong>Dynamic stability map, {plane} plane</strong>"
+                + (f": Eq. (41) and exact disagree on {dis['fraction']:.1%} of the cells"
+                   if dis else ""))
+        parts[start:] = [details(head, "".join(parts[start:]))]
     return parts
 
 
@@ -224,6 +230,7 @@ def _spread(sens: dict, r: dict) -> str:
 def _engine_cells_part(plane: str, cells: dict, md: list[str]) -> list[str]:
     """Per engine: class and amplitude agreement with exact on the map cells, the numerical
     dissipation indicator, and every cell where an engine disagrees."""
+    from crossval.report.markup import details, settings_text
     exact = {(r["i"], r["j"]): r for r in cells["rows"] if r["engine"] == "exact"}
     head = ("<tr><th>engine</th><th>integrator</th><th>steps (fine / coarse)</th><th>cells</th>"
             "<th>class agrees</th><th>both bounded</th><th>amplitude within the engine's bar"
@@ -240,7 +247,7 @@ def _engine_cells_part(plane: str, cells: dict, md: list[str]) -> list[str]:
         low = float(np.median(lows)) if lows else None
         body.append(
             f"<tr><td>{html.escape(n)}</td><td>{html.escape(_engine_meta(n))}</td>"
-            f"<td>{html.escape(json.dumps(c['settings']))}</td><td>{c['cells']}</td>"
+            f"<td>{html.escape(settings_text(c['settings']))}</td><td>{c['cells']}</td>"
             f"<td>{c['class_agrees']}</td><td>{c['both_bounded']}</td>"
             f"<td>{c['amplitude_within_error_bar']}</td>"
             f"<td>{c.get('amplitude_within_combined_bar', '–')}</td>"
@@ -290,12 +297,17 @@ def _engine_cells_part(plane: str, cells: dict, md: list[str]) -> list[str]:
         md.append(f"- {plane}: exact's class moves with its own rtol at "
                   f"{sens['cells_where_exact_class_moves']} of {len(sens['cells'])} engine cells")
     if notes:
-        parts.append("<p>Every cell where an engine disagrees with exact:</p><table><thead><tr>"
+        n_cells = len({(r["i"], r["j"]) for r in cells["rows"] if r["engine"] != "exact"
+                       and not (r.get("class_agrees") and r.get("amp_within_bar") is not False)})
+        parts.append(f"<p>{len(notes)} engine runs on {n_cells} cells disagree with exact (class "
+                     "or amplitude outside the engine's bar).</p>")
+        parts.append(details(f"Every engine run that disagrees with exact ({len(notes)} rows)",
+                     "<table><thead><tr>"
                      "<th>engine</th><th>x</th><th>y</th><th>what</th><th>A_q1 engine</th>"
                      "<th>A_q1 exact</th><th>|difference|</th><th>engine bar</th><th>exact bar"
                      "</th><th>engine t_fail</th><th>exact t_fail</th><th>exact over its rtol "
                      "spread: classes, max |q1|</th></tr></thead><tbody>"
-                     + "".join(notes) + "</tbody></table>")
+                     + "".join(notes) + "</tbody></table>", cls="table"))
     else:
         parts.append("<p>No engine disagrees with exact on any cell.</p>")
     return parts
@@ -303,6 +315,7 @@ def _engine_cells_part(plane: str, cells: dict, md: list[str]) -> list[str]:
 
 def _engines_vs_exact(s: dict, rows: list[dict], md: list[str]) -> list[str]:
     """The study's engines against exact at every load, g on and off (study.json, runs.csv)."""
+    from crossval.report.markup import settings_text
     eb = s.get("engine_error_bars") or {}
     if not eb:
         return []
@@ -311,7 +324,7 @@ def _engines_vs_exact(s: dict, rows: list[dict], md: list[str]) -> list[str]:
             "bar / A</th><th>max bar / A</th><th>median |error| / A</th><th>max |error| / A"
             "</th></tr>")
     body = "".join(
-        f"<tr><td>{html.escape(n)}</td><td>{html.escape(json.dumps(c['settings']))}</td>"
+        f"<tr><td>{html.escape(n)}</td><td>{html.escape(settings_text(c['settings']))}</td>"
         f"<td>{c['runs']}</td><td>{c['compared']}</td><td>{c['within_bar']}</td>"
         f"<td>{c.get('within_combined_bar', '–')}</td>"
         f"<td>{_f(c['rel_error_bar_q1']['median'], 2)}</td>"
@@ -481,6 +494,7 @@ def render_parts(study_dir: Path | None, maps_dir: Path | None,
     """(HTML body, Markdown lines) from the post-flutter study's folder ``study_dir`` and the
     maps' folder ``maps_dir`` (one sub-folder per plane); a part whose folder is None is left
     out (its study was not asked for)."""
+    from crossval.report.markup import details
     md: list[str] = []
     parts = ["<p>Theory: the column is undamped and the follower force depends on the angles "
              "only, so every model is reversible and preserves phase volume (tested in "
@@ -488,10 +502,16 @@ def render_parts(study_dir: Path | None, maps_dir: Path | None,
              "motion is bounded, amplitude-modulated and recurrent: it keeps returning near its "
              "initial state.</p>"]
     if study_dir is not None:
-        parts += _study_part(Path(study_dir), md, figures)
+        study = _study_part(Path(study_dir), md, figures)
+        parts.append(details("<strong>Long runs beyond flutter</strong>: amplitude against load, "
+                             "every engine against exact, fitted exponents, phase portraits",
+                             "".join(study)) if len(study) > 1 else "".join(study))
     if maps_dir is not None:
         parts += _maps_part(Path(maps_dir), md, figures)
-    parts += _ladders_part(study_dir and Path(study_dir), maps_dir and Path(maps_dir), md)
+    ladders = _ladders_part(study_dir and Path(study_dir), maps_dir and Path(maps_dir), md)
+    if ladders:
+        parts.append(details(f"<strong>Step ladders</strong> ({len(ladders)}): how an engine's "
+                             "amplitude and outcome converge with its step", "".join(ladders)))
     return "\n".join(parts), "\n".join(md)
 
 

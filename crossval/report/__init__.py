@@ -17,9 +17,15 @@ One job per module:
 Adding a report section = its own module in ``crossval/report/sections/`` + one line in
 ``crossval.report.sections.SECTIONS`` (see that module's docstring).
 
+The page opens with the answer (``sections/answer.py``: four plain statements, one figure,
+the headline figures) and the column's motion (``crossval.report.player``); everything
+longer sits in closed ``<details>`` blocks with a one-line summary, every table in its own
+scroll box and every table of more than ``markup.COLLAPSE_ROWS`` rows collapsed
+(``markup.tidy_tables``).
+
 The HTML has no external reference of any kind (images are base64 PNG data URIs, the
-style sheet is inline), reads offline, reflows from phone to desktop width (wide tables
-scroll inside their own box) and has a print style sheet.
+style sheet and the few lines of script are inline, equations are MathML), reads offline,
+reflows from phone to desktop width and has a print style sheet.
 """
 
 from __future__ import annotations
@@ -27,7 +33,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from crossval.report.data import NOT_RUN
-from crossval.report.markup import esc, fmt, inline_html, markdown_to_html
+from crossval.report.markup import esc, fmt, inline_html, markdown_to_html, tidy_tables
 from crossval.report.sections import SECTIONS, Section
 from crossval.report.style import CSS
 from crossval.results import Results, load_results
@@ -47,24 +53,46 @@ def _suite_name(res: Results) -> str:
 
 
 def _intro(res: Results, suite: str) -> str:
-    sims = res.simulators()
-    nav = ("<nav><ul>" + "".join(f'<li><a href="#{s.id}">{esc(s.title)}</a></li>'
-                                 for s in SECTIONS if s.shown(res)) + "</ul></nav>")
     missing = (f'<p class="warn">Missing from the results: {esc(", ".join(res.missing))}.</p>'
                if res.missing else "")
-    return (f"<h1>Beck's column under a follower force: cross-validation report — {esc(suite)}</h1>"
-            f'<p class="note">{len(res.cases)} cases; simulators: {esc(", ".join(sims))}. '
-            "Angles are the paper's absolute angles q1, q2 of the bars from the vertical (rad); "
-            "f = FL/k, γ = mgL/k, τ = t·sqrt(k/(mL²)). Errors are maximum angle differences "
-            "(rad) over the run unless stated.</p>\n" + nav + "\n" + missing)
+    return ("<h1>Beck's column under a follower force: is the paper's Eq. (41) right?</h1>"
+            f'<p class="note sub">Cross-validation report, suite {esc(suite)}, '
+            f"{len(res.cases)} cases. F_fl: the flutter load; a: the initial amplitude.</p>\n"
+            + missing)
+
+
+def _conventions(res: Results) -> str:
+    return ('<p class="note">Models and engines: ' + esc(", ".join(res.simulators()))
+            + ". Angles are the paper's absolute angles q1, q2 of the bars from the vertical "
+            "(rad); f = FL/k, γ = mgL/k, τ = t·sqrt(k/(mL²)). Errors are maximum angle "
+            "differences (rad) over the run unless stated. Every block below opens with a "
+            "click.</p>")
+
+
+def _nav(res: Results) -> str:
+    return ('<nav><h2 class="contents">Contents</h2><ul>'
+            + "".join(f'<li><a href="#{s.id}">{esc(s.title)}</a></li>'
+                      for s in SECTIONS if s.shown(res)) + "</ul></nav>")
+
+
+#: opens the closed blocks around the target of an in-page link (#case-…)
+OPEN_TARGET_JS = ("(function(){function o(){var e=location.hash&&document.getElementById("
+                  "decodeURIComponent(location.hash.slice(1)));for(;e;e=e.parentElement)"
+                  "if(e.tagName==='DETAILS')e.open=true;}window.addEventListener('hashchange',o);"
+                  "o();})();")
 
 
 def render(res: Results) -> tuple[str, str]:
     """(HTML page, Markdown summary) of the results."""
     suite = _suite_name(res)
     body = [_intro(res, suite)]
-    body += [f'<section id="{s.id}"><h2>{esc(s.title)}</h2>{s.render(res)}</section>'
-             for s in SECTIONS if s.shown(res)]
+    shown = [s for s in SECTIONS if s.shown(res)]
+    for i, s in enumerate(shown):
+        body.append(f'<section id="{s.id}"><h2>{esc(s.title)}</h2>'
+                    f"{tidy_tables(s.render(res))}</section>")
+        if i == 1 or (i == 0 and len(shown) == 1):
+            body.append(_nav(res) + _conventions(res))
+    body.append(f"<script>{OPEN_TARGET_JS}</script>")
     page = ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
             '<meta name="viewport" content="width=device-width, initial-scale=1">'
             f"<title>Cross-validation report: {esc(suite)}</title><style>{CSS}</style></head>"

@@ -1,5 +1,6 @@
 """HTML building blocks of the report: the one number formatter, escaping, table cells,
-embedded figures (base64 PNG), and a small Markdown subset (what ERRATA.md uses) to HTML."""
+embedded figures (base64 PNG), collapsible blocks and tables, settings and counts in words,
+and a small Markdown subset (what ERRATA.md uses) to HTML."""
 
 from __future__ import annotations
 
@@ -43,13 +44,18 @@ _INLINE = [
 ]
 
 
-def inline_html(text: str) -> str:
-    """Escape, then code spans, bold, italics; links keep their text only (no href)."""
+def inline_html(text: str, math: bool = False) -> str:
+    """Escape, then code spans, bold, italics; links keep their text only (no href).
+    ``math``: a code span that is a formula (``crossval.report.mathml.formula``) is typeset."""
     parts = re.split(r"(`[^`]*`)", text)
     out = []
     for p in parts:
         if len(p) >= 2 and p.startswith("`") and p.endswith("`"):
-            out.append(f"<code>{html.escape(p[1:-1])}</code>")
+            ml = None
+            if math:
+                from crossval.report.mathml import formula
+                ml = formula(p[1:-1])
+            out.append(ml if ml is not None else f"<code>{html.escape(p[1:-1])}</code>")
             continue
         p = re.sub(r"\[([^\]]+)\]\(([^)]*)\)", r"\1", p)
         p = html.escape(p, quote=False)
@@ -80,21 +86,21 @@ def _code_block(lines: list[str], i: int) -> tuple[str, int]:
     return f"<pre>{html.escape(chr(10).join(code))}</pre>", j + 1
 
 
-def _table_block(lines: list[str], i: int) -> tuple[str, int]:
+def _table_block(lines: list[str], i: int, math: bool = False) -> tuple[str, int]:
     head = _table_row(lines[i].strip())
     rows = []
     j = i + 2
     while j < len(lines) and lines[j].strip().startswith("|"):
         rows.append(_table_row(lines[j]))
         j += 1
-    th = "".join(f"<th>{inline_html(c)}</th>" for c in head)
-    body = "".join("<tr>" + "".join(f"<td>{inline_html(c)}</td>" for c in r) + "</tr>"
+    th = "".join(f"<th>{inline_html(c, math)}</th>" for c in head)
+    body = "".join("<tr>" + "".join(f"<td>{inline_html(c, math)}</td>" for c in r) + "</tr>"
                    for r in rows)
     return (f'<div class="scroll" style="overflow-x:auto"><table class="md">'
             f"<thead><tr>{th}</tr></thead><tbody>{body}</tbody></table></div>", j)
 
 
-def _list_block(lines: list[str], i: int) -> tuple[str, int]:
+def _list_block(lines: list[str], i: int, math: bool = False) -> tuple[str, int]:
     tag = "ol" if _LIST_ITEM.match(lines[i]).group(2)[0].isdigit() else "ul"
     items = []
     j = i
@@ -107,10 +113,11 @@ def _list_block(lines: list[str], i: int) -> tuple[str, int]:
         else:
             break
         j += 1
-    return f"<{tag}>" + "".join(f"<li>{inline_html(it)}</li>" for it in items) + f"</{tag}>", j
+    return f"<{tag}>" + "".join(f"<li>{inline_html(it, math)}</li>" for it in items) + f"</{tag}>", j
 
 
-def _block(lines: list[str], i: int, heading_offset: int) -> tuple[str, int] | None:
+def _block(lines: list[str], i: int, heading_offset: int,
+           math: bool = False) -> tuple[str, int] | None:
     """(HTML, next line) of the block starting at line ``i``, or None for paragraph text."""
     s = lines[i].strip()
     if s.startswith("```"):
@@ -120,26 +127,27 @@ def _block(lines: list[str], i: int, heading_offset: int) -> tuple[str, int] | N
         level = min(len(m.group(1)) + heading_offset, 6)
         return f"<h{level}>{inline_html(m.group(2))}</h{level}>", i + 1
     if s.startswith("|") and i + 1 < len(lines) and re.match(r"^\|?\s*:?-{2,}", lines[i + 1].strip()):
-        return _table_block(lines, i)
+        return _table_block(lines, i, math)
     if _LIST_ITEM.match(lines[i]):
-        return _list_block(lines, i)
+        return _list_block(lines, i, math)
     if s.startswith(">"):
         return f"<blockquote>{inline_html(s.lstrip('> '))}</blockquote>", i + 1
     return None
 
 
-def markdown_to_html(md: str, heading_offset: int = 2) -> str:
-    """A small Markdown subset (what ERRATA.md uses) to HTML; tables get scroll wrappers."""
+def markdown_to_html(md: str, heading_offset: int = 2, math: bool = False) -> str:
+    """A small Markdown subset (what ERRATA.md uses) to HTML; tables get scroll wrappers;
+    ``math``: formulas in code spans typeset as MathML."""
     md = re.sub(r"<!--.*?-->", "", md, flags=re.S)  # HTML comments (markers for tools)
     lines = md.splitlines()
     out: list[str] = []
     para: list[str] = []
     i = 0
     while i < len(lines):
-        block = _block(lines, i, heading_offset)
+        block = _block(lines, i, heading_offset, math)
         if block is not None or not lines[i].strip():
             if para:
-                out.append(f"<p>{inline_html(' '.join(para))}</p>")
+                out.append(f"<p>{inline_html(' '.join(para), math)}</p>")
                 para.clear()
         if block is not None:
             html_text, i = block
@@ -149,7 +157,7 @@ def markdown_to_html(md: str, heading_offset: int = 2) -> str:
             para.append(lines[i].strip())
         i += 1
     if para:
-        out.append(f"<p>{inline_html(' '.join(para))}</p>")
+        out.append(f"<p>{inline_html(' '.join(para), math)}</p>")
     return "\n".join(out)
 
 
@@ -181,3 +189,97 @@ def num_td(value, case=None, a=None, b=None, metric=None, cls="") -> str:
     return f"<td{attrs}{c}>{fmt(value)}</td>"
 
 
+
+
+# -- collapsible blocks and tables -------------------------------------------------------------
+#: a table with more body rows than this is shown collapsed (a closed ``<details>``)
+COLLAPSE_ROWS = 15
+
+
+def details(summary: str, body: str, cls: str = "") -> str:
+    """A block closed by default: ``summary`` (HTML, one line) is what the reader sees."""
+    c = f' class="{cls}"' if cls else ""
+    return f"<details{c}><summary>{summary}</summary>{body}</details>"
+
+
+def count_rows(table_html: str) -> int:
+    """Body rows of a table (rows of ``<tbody>``; every ``<tr>`` if it has none)."""
+    body = table_html.split("<tbody>", 1)[1] if "<tbody>" in table_html else table_html
+    return body.count("<tr")
+
+
+def table_block(table_html: str, what: str, limit: int = COLLAPSE_ROWS) -> str:
+    """A table in its own horizontal scroll box; collapsed behind "``what`` (N rows)" when it
+    has more than ``limit`` body rows."""
+    n = count_rows(table_html)
+    box = scroll(table_html)
+    if n <= limit:
+        return box
+    return details(f"{esc(what)} ({n} rows)", box, cls="table")
+
+
+# -- settings and counts written as words (never JSON or dict text) -----------------------------
+_UNITS = {"dt": " s", "dt_out": " s", "t_end": " s", "atol": "", "rtol": ""}
+
+
+def _setting_value(key: str, v) -> str:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        return str(v)
+    return f"{v:g}{_UNITS.get(key, '')}"
+
+
+def settings_text(settings) -> str:
+    """Run settings in words: ``{"fine": {"dt": 1e-3}, "coarse": {"dt": 2e-3}}`` ->
+    ``dt 0.001 s / 0.002 s``; a flat ``{"rtol": 1e-8}`` -> ``rtol 1e-08``."""
+    if not isinstance(settings, dict) or not settings:
+        return "–" if not settings else str(settings)
+    if all(isinstance(v, dict) for v in settings.values()):
+        levels = list(settings.values())
+        keys = list(dict.fromkeys(k for lv in levels for k in lv))
+        return ", ".join(f"{k} " + " / ".join(_setting_value(k, lv.get(k, "–")) for lv in levels)
+                         for k in keys)
+    return ", ".join(f"{k} {_setting_value(k, v)}" for k, v in settings.items())
+
+
+def counts_text(counts: dict, unit: str = "") -> str:
+    """``{"a -> b": 3, "c -> d": 1}`` -> ``3 a → b, 1 c → d`` (largest first)."""
+    items = sorted(counts.items(), key=lambda kv: -kv[1])
+    u = f" {unit}" if unit else ""
+    return ", ".join(f"{v}{u} {str(k).replace('->', '→')}" for k, v in items)
+
+
+_TABLE = re.compile(r"<table\b.*?</table>", re.S)
+_SCROLL_OPEN = '<div class="scroll" style="overflow-x:auto">'
+_HEAD_CELL = re.compile(r"<th\b[^>]*>(.*?)</th>", re.S)
+
+
+def _table_what(table_html: str) -> str:
+    """'a table of case, ζ1, ζ2, …' from the first header cells (tags stripped)."""
+    heads = [re.sub(r"<[^>]+>", "", h).strip() for h in _HEAD_CELL.findall(table_html)[:4]]
+    heads = [html.unescape(h) for h in heads if h]
+    return "Table of " + ", ".join(heads) + (" …" if len(heads) == 4 else "") if heads else "Table"
+
+
+def tidy_tables(page: str, limit: int = COLLAPSE_ROWS) -> str:
+    """Every table in its own scroll box, and every table of more than ``limit`` rows that is
+    not already inside a ``<details>`` collapsed behind a one-line summary."""
+    out, pos = [], 0
+    for m in _TABLE.finditer(page):
+        start, end = m.start(), m.end()
+        if start < pos:
+            continue
+        before = page[:start]
+        wrapped = before.endswith(_SCROLL_OPEN) and page.startswith("</div>", end)
+        if wrapped:
+            start, end = start - len(_SCROLL_OPEN), end + len("</div>")
+        block = page[start:end] if wrapped else scroll(m.group(0))
+        depth = before.count("<details") - before.count("</details>")
+        tbl = m.group(0)
+        n = count_rows(tbl) - (0 if "<tbody>" in tbl else 1)
+        if depth == 0 and n > limit:
+            block = details(f"{esc(_table_what(tbl))} ({n} rows)", block, cls="table")
+        out.append(page[pos:start])
+        out.append(block)
+        pos = end
+    out.append(page[pos:])
+    return "".join(out)

@@ -19,7 +19,7 @@ from __future__ import annotations
 from typing import Callable, NamedTuple
 
 from crossval.postflutter import section as postflutter_section
-from crossval.report.sections import (cases, checks, engines, errata, headline, model,
+from crossval.report.sections import (answer, cases, checks, engines, errata, model, motion,
                                       provenance, stability, summary, truncation)
 from crossval.report.sections import chain as report_chain
 from crossval.report.sections import damped as report_damped
@@ -37,7 +37,8 @@ class Section(NamedTuple):
 
 
 SECTIONS: list[Section] = [
-    Section("headline", "Headline", headline.render, headline.markdown),
+    Section("answer", "In short", answer.render, answer.markdown),
+    Section("motion", "The motion", motion.render, None, motion.applies),
     Section("summary", "Summary of all cases", summary.render, summary.markdown),
     Section("model", "The model", model.render),
     Section("truncation", "Truncation study", truncation.render,

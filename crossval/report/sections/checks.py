@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from crossval.report.data import checks
-from crossval.report.markup import esc, num_td, scroll
+from crossval.report.markup import details, esc, num_td, scroll
 from crossval.results import Results
 
 
@@ -17,6 +17,10 @@ def render(res: Results) -> str:
         f'<td class="{"pass" if c.get("passed") else "fail"}">'
         f'{"pass" if c.get("passed") else "FAIL"}</td>'
         f'<td style="text-align:left">{esc(c.get("reason", ""))}</td></tr>' for c in cs)
-    return scroll('<table class="checks"><thead><tr><th>case</th><th>metric</th><th>pair</th>'
+    n_fail = sum(1 for c in cs if not c.get("passed"))
+    verdict = (f'<span class="pass">all {len(cs)} passed</span>' if not n_fail else
+               f'<span class="fail">{n_fail} of {len(cs)} failed</span>')
+    table = scroll('<table class="checks"><thead><tr><th>case</th><th>metric</th><th>pair</th>'
                    "<th>value</th><th>limit</th><th>result</th><th>reason</th></tr></thead>"
                    f"<tbody>{rows}</tbody></table>")
+    return details(f"Every check of the suite on every case: {verdict}", table, cls="table")

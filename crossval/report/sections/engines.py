@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from crossval import plots
-from crossval.report.markup import esc, figure, fmt, num_td, order_text, scroll
+from crossval.report.markup import details, esc, figure, fmt, num_td, order_text, scroll
 from crossval.results import Results
 
 
@@ -52,4 +52,10 @@ def render(res: Results) -> str:
             f"Wall times are single runs (best of {wp.config['repeats']}) "
             "on the machine that ran the suite, possibly beside other tasks: compare them "
             f"within one report. Study wall time {fmt(wp.wall_time)} s.")
-    return f'<p class="note">{esc(note)}</p><div class="figs">{"".join(figs)}</div>{table}'
+    n_pts = sum(len(s.points) for s in wp.series if s.available)
+    return (f'<p class="note">{len(wp.series)} engine and integrator series, {n_pts} runs on '
+            f"one case ({esc(case.description)}).</p>"
+            + details("Convergence and work-precision figures, with how they were measured",
+                      f'<p class="note">{esc(note)}</p><div class="figs">{"".join(figs)}</div>')
+            + details(f"Every run: setting, mean step, error, wall time, orders ({n_pts} rows)",
+                      table, cls="table"))

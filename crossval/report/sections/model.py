@@ -1,4 +1,6 @@
-"""The model drawn: the column undeformed and in snapshots of one period."""
+"""The model: the column drawn undeformed and in snapshots of one period, and its equations of
+motion typeset (MathML): the exact ones of the derivation (D7) and the paper's Eq. (41) with
+the matrices it is built from, each with its number."""
 
 from __future__ import annotations
 
@@ -8,8 +10,48 @@ import numpy as np
 
 from crossval import plots
 from crossval.report.data import case_params
-from crossval.report.markup import figure, fmt
+from crossval.report.sections.cases import case_words
+from crossval.report.markup import details, figure, fmt
 from crossval.results import Results, to_float
+
+
+def _row_eqs(rows, number: str) -> str:
+    from crossval.report import mathml
+    return "".join(mathml.equation(mathml.body(r) + "<mo>=</mo><mn>0</mn>", f"{number}, row {i + 1}")
+                   for i, r in enumerate(rows))
+
+
+def equations_html() -> str:
+    """The exact equations (D7) and the paper's Eq. (41) with its matrices, typeset."""
+    import sympy as sp
+
+    from crossval.report import mathml
+    from reference.derivation import QD, QDD, Q, derive
+    from reference.paper_equations import printed_equations
+    d = derive()
+    pr = printed_equations()
+    vec = lambda syms: mathml.body(sp.Matrix(syms))  # noqa: E731
+    q, qd, qdd = vec(Q), vec(QD), vec(QDD)
+    eq41 = (f"<mi>M</mi>{qdd}<mo>+</mo><mi>C</mi>{qd}<mo>+</mo><mi>K</mi>{q}<mo>=</mo>"
+            f"{mathml.body(sp.Matrix([pr['(29)'], 0]))}")
+    parts = ['<p>The exact equations of motion, from Lagrange\'s equations of the '
+             "untruncated energies (DERIVATION.md, D7; E_i = 0):</p>",
+             _row_eqs(list(d.eom_exact), "(D7)"),
+             "<p>with the self-weight forces and the follower force's generalized forces "
+             "(D5, D6):</p>",
+             mathml.equation("<msub><mi>Q</mi><mi>g</mi></msub><mo>=</mo>"
+                             + mathml.body(d.Q_gravity), "(D5)"),
+             mathml.equation("<msub><mi>Q</mi><mi>F</mi></msub><mo>=</mo>"
+                             + mathml.body(d.Q_follower), "(D6)"),
+             "<p>The paper's model as printed, Eq. (41), with the matrices (32), (36), (37) "
+             "and the follower term (29):</p>",
+             mathml.equation(eq41, "(41)"),
+             mathml.equation("<mi>M</mi><mo>=</mo>" + mathml.body(pr["(32)"]), "(32)"),
+             mathml.equation("<mi>C</mi><mo>=</mo>" + mathml.body(pr["(36)"]), "(36)"),
+             mathml.equation("<mi>K</mi><mo>=</mo>" + mathml.body(pr["(37)"]), "(37)"),
+             "<p>K keeps the self-weight only linearly (3mgL q1, mgL q2 where the exact forces "
+             "(D5) have 3mgL sin q1, mgL sin q2): the errata below measure what that does.</p>"]
+    return "".join(parts)
 
 
 def render(res: Results) -> str:
@@ -45,12 +87,15 @@ def render(res: Results) -> str:
                 snaps.append((float(tr.t[i]), A, B, C))
             last_q2 = scale * tr.q[idx[-1], 1]
             cap = (f"the column undeformed (dashed) and at six instants over one period "
-                   f"({fmt(period)} s) of the lower linear mode in case {best['case']} "
+                   f"({fmt(period)} s) of the lower linear mode at {case_words(best)} "
                    f"(exact equations, F = {fmt(to_float(best.get('F')))} N)")
     if not snaps:
         A, B, C = node_positions(0.2, last_q2, L)
         snaps = [(0.0, A, B, C)]
     fig = plots.column_drawing(L, snaps, follower_direction(last_q2), scale,
                                "two-bar Beck's column")
-    return figure(fig, cap[0].upper() + cap[1:] + ". Masses 2m at B and m at C; torsional "
-                   "springs k at A and B; the follower force F acts at C along C→B.")
+    drawing = figure(fig, cap[0].upper() + cap[1:] + ". Masses 2m at B and m at C; torsional "
+                     "springs k at A and B; the follower force F acts at C along C→B.")
+    return (f'<div class="figs one">{drawing}</div>'
+            + details("The equations of motion, typeset: exact (D7) and the paper's Eq. (41)",
+                      equations_html()))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import datetime as _dt
 
 from crossval.report.data import flatten, wall_times
-from crossval.report.markup import esc, fmt, num_td, scroll
+from crossval.report.markup import details, esc, fmt, num_td, scroll
 from crossval.results import Results
 from crossval.simulators import ordered
 
@@ -22,14 +22,15 @@ def render(res: Results) -> str:
         kv.append(f"<tr><td>{esc(k)}</td><td>{esc(v)}</td></tr>")
     kv.append(f"<tr><td>report generated</td><td>"
               f"{esc(_dt.datetime.now(_dt.timezone.utc).isoformat(timespec='seconds'))}</td></tr>")
-    out = [scroll(f'<table class="kv"><tbody>{"".join(kv)}</tbody></table>')]
+    out = [details(f"The run: suite, versions, commit, settings ({len(kv)} entries)",
+                   scroll(f'<table class="kv"><tbody>{"".join(kv)}</tbody></table>'))]
     wall = wall_times(run)
     if wall:
         sims = ordered({s for per in wall.values() for s in per})
         head = "".join(f"<th>{esc(s)}</th>" for s in sims)
         body = "".join(f"<tr><td>{esc(c)}</td>" + "".join(num_td(per.get(s)) for s in sims)
                        + "</tr>" for c, per in wall.items())
-        out.append("<h3>Wall time per case and simulator (s)</h3>")
-        out.append(scroll(f"<table><thead><tr><th>case</th>{head}</tr></thead>"
-                           f"<tbody>{body}</tbody></table>"))
+        out.append(details(f"Wall time per case and simulator, s ({len(wall)} cases)",
+                           scroll(f"<table><thead><tr><th>case</th>{head}</tr></thead>"
+                                  f"<tbody>{body}</tbody></table>")))
     return "".join(out)

@@ -6,7 +6,7 @@ import numpy as np
 
 from crossval import plots
 from crossval.report.data import base_params
-from crossval.report.markup import esc, figure, fmt
+from crossval.report.markup import details, esc, figure, fmt
 from crossval.results import Results
 
 
@@ -48,4 +48,6 @@ def render(res: Results) -> str:
              f"{fmt(rep['divergence_load'])} N; Ziegler's load of the weightless column "
              f"{fmt(rep['ziegler_flutter_load_g0'])} N; linear frequencies at F = 0: "
              + ", ".join(fmt(w) for w in rep["frequencies"]) + " rad/s.")
-    return f'<p>{esc(facts)}</p><div class="figs">{"".join(figs)}</div>'
+    return (f"<p>{esc(facts)}</p>"
+            + details("Frequencies and growth rates vs the load, and the (f, γ) stability map",
+                      f'<div class="figs">{"".join(figs)}</div>'))

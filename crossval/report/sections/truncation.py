@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from crossval import plots
 from crossval.report.data import nan_list, suite_engine_errors, variant_label, variants
-from crossval.report.markup import esc, figure, fmt, num_td, scroll
+from crossval.report.markup import details, esc, figure, fmt, num_td, order_text, scroll
 from crossval.results import Results
 
 
@@ -115,7 +115,23 @@ def _render_study(trunc, res: Results) -> str:
                 f"{100 * r.threshold:g} %: "
                 + (f"a = {fmt(r.amplitude)} rad" if r.amplitude is not None
                    else f"not found ({r.reason or ''})") for r in v.validity.results) + ".")
-        parts.append(f"<h3>{esc(vlabel)}</h3>")
-        parts.append("".join(f'<p class="note">{esc(n)}</p>' for n in notes))
-        parts.append('<div class="figs">' + "".join(figs) + "</div>" + table)
-    return "".join(parts)
+        inner = ("".join(f'<p class="note">{esc(n)}</p>' for n in notes)
+                 + '<div class="figs">' + "".join(figs) + "</div>" + table)
+        parts.append(details(_variant_summary(v), inner))
+    return ('<p class="note">Per column variant: the error of each model against the exact '
+            "equations vs the initial amplitude, the backbone curves, the error budget by "
+            "truncated term and the validity amplitudes.</p>" + "".join(parts))
+
+
+def _variant_summary(v) -> str:
+    """One line: the variant by its parameters, the paper model's order and validity."""
+    from crossval.report.sections.answer import variant_words
+    bits = [f"<strong>{esc(variant_words(v))}</strong>"]
+    d = v.amplitude_sweep.models.get("paper")
+    if d is not None and d.fitted_order is not None:
+        bits.append(f"Eq. (41) error ∝ a^{order_text(d.fitted_order)}")
+    for r in v.validity.results:
+        bits.append(f"{100 * r.threshold:g} % of a at a = {fmt(r.amplitude)} rad"
+                    if r.amplitude is not None else
+                    f"below {100 * r.threshold:g} % for a ≤ {fmt(v.validity.a_max)} rad")
+    return " · ".join(bits)

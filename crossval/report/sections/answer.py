@@ -279,9 +279,9 @@ def figures_rows(res: Results) -> list[tuple[str, str]]:
     if div:
         rows.append(("divergence load", f"{fmt(div)} N"))
     cs = checks(res)
-    if cs:
-        n_pass = sum(1 for c in cs if c.get("passed"))
-        rows.append(("checks of the suite", f"{n_pass} of {len(cs)} passed"))
+    n_pass = sum(1 for c in cs if c.get("passed"))
+    rows.append(("checks of the suite", f"{n_pass} of {len(cs)} passed" if cs
+                 else _checks_finding(res)[0]))
     return rows
 
 

@@ -121,3 +121,25 @@ def animate(results_dir, case: str, out, max_seconds: float | None = None) -> Pa
         if tmp.exists():
             tmp.unlink()
     return out
+
+
+def cmd_animate(args) -> int:
+    """``crossval animate RESULTS CASE --out FILE.gif|.mp4``: exit 0 when written, 2 on bad
+    input or a writer that is not installed (one line on stderr)."""
+    import sys
+
+    from crossval.errors import EXIT_BAD_INPUT, EXIT_OK
+    if not Path(args.results_dir).is_dir():
+        raise ParameterError("results_dir", args.results_dir, "must be a folder written by "
+                             "`crossval run`")
+    if args.seconds is not None:
+        from models.column import check_real
+        check_real("--seconds", args.seconds, lower=0.0, unit="s")
+    try:
+        out = animate(args.results_dir, args.case, args.out, args.seconds)
+    except WriterUnavailable as exc:
+        print(f"crossval animate: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    print(f"crossval: animation written to {out} ({out.stat().st_size} bytes)")
+    return EXIT_OK
+

@@ -276,13 +276,15 @@ def column_drawing(L: float, snapshots: list[tuple[float, tuple, tuple, tuple]],
 # -- truncation study --------------------------------------------------------------
 def truncation_vs_amplitude(curves: dict[str, dict], error_bars: dict[str, tuple] | None,
                             ylabel: str, title: str, size=(6.4, 4.2),
-                            reference_lines: dict[str, float] | None = None) -> Figure:
+                            reference_lines: dict[str, float] | None = None,
+                            bar_suffix: str = " vs exact (error bar)") -> Figure:
     """Truncation error vs initial amplitude (log-log) with the fitted slope of each model.
 
     ``curves``: name -> {"amplitude": [...], "error": [...], "order": fitted or None,
     "predicted": predicted or None}; ``error_bars``: engine -> (amplitude, error), the
-    engines' own errors against ``exact`` drawn beside them; ``reference_lines``: label ->
-    fraction c, the line error = c·a drawn thin grey and labelled at its right end.
+    engines' own errors against ``exact`` drawn beside them (labelled with ``bar_suffix``);
+    ``reference_lines``: label -> fraction c, the line error = c·a drawn thin grey and
+    labelled at its left end (small amplitudes: where the errors are far below it).
     """
     fig, axes = _new(size)
     ax = axes[0, 0]
@@ -290,8 +292,8 @@ def truncation_vs_amplitude(curves: dict[str, dict], error_bars: dict[str, tuple
     for lab, c in (reference_lines or {}).items():
         a = np.array([a_all.min(), a_all.max()])
         ax.loglog(a, c * a, color="#aaaaaa", lw=0.8, ls="-", zorder=1)
-        ax.annotate(lab, (a[-1], c * a[-1]), xytext=(-2, 3), textcoords="offset points",
-                    ha="right", va="bottom", fontsize=7, color="#777777")
+        ax.annotate(lab, (a[0], c * a[0]), xytext=(2, 3), textcoords="offset points",
+                    ha="left", va="bottom", fontsize=7.5, color="#666666")
     for name, c in curves.items():
         a = np.asarray(c["amplitude"], dtype=float)
         e = np.asarray(c["error"], dtype=float)
@@ -306,7 +308,7 @@ def truncation_vs_amplitude(curves: dict[str, dict], error_bars: dict[str, tuple
         a, e = np.asarray(a, dtype=float), np.asarray(e, dtype=float)
         ok = e > 0
         ax.loglog(a[ok], e[ok], **_line_kw(name, marker=True, lw=1.0, alpha=0.8,
-                                          label=f"{label(name)} vs exact (error bar)"))
+                                          label=f"{label(name)}{bar_suffix}"))
     ax.set_xlabel("initial amplitude (rad)")
     ax.set_ylabel(ylabel)
     ax.grid(alpha=0.3, which="both")

@@ -114,6 +114,7 @@ class _Page(HTMLParser):
         self.rows = {}  # table id -> list of rows (list of (attrs, text))
         self._cell = None
         self._row = None
+        self._row_attrs = {}
         self._in_style = False
         self._svg_depth = 0
 
@@ -131,6 +132,20 @@ class _Page(HTMLParser):
             self.rows.setdefault(a.get("id", f"table{len(self.tables)}"), [])
         if tag == "tr":
             self._row = []
+            self._row_attrs = a
+        if tag == "thead":
+            self._head_metrics = []
+        if tag == "th" and getattr(self, "_head_metrics", None) is not None:
+            self._head_metrics.append(a.get("data-metric"))
+        if tag == "tbody" and getattr(self, "_head_metrics", None) is not None:
+            self._body_metrics, self._head_metrics = self._head_metrics, None
+        if tag == "td" and "data-metric" not in a and "data-case" in self._row_attrs:
+            # a per-case metric table keys its rows (case, a, b) and its columns (metric)
+            col = len(self._row or [])
+            metrics = getattr(self, "_body_metrics", [])
+            if col < len(metrics) and metrics[col]:
+                a = {**{k: v for k, v in self._row_attrs.items() if k.startswith("data-")},
+                     "data-metric": metrics[col]}
         if tag in ("td", "th"):
             self._cell = (a, [])
         if tag == "style":
@@ -144,7 +159,7 @@ class _Page(HTMLParser):
         if tag in ("td", "th") and self._cell is not None:
             a, parts = self._cell
             text = "".join(parts).strip()
-            if "data-metric" in a:
+            if "data-metric" in a and tag == "td":
                 self.cells.append((a, text))
             if self._row is not None:
                 self._row.append((a, text))
@@ -448,7 +463,7 @@ def test_first_screen_answers_with_the_stored_numbers(built):
                      and x["metric"] == "max_err"
                      and next(c["status"] for c in res.cases if c["case"] == x["case"]) == "ok"),
                     default=None)
-        assert f"{answer.sig(worst)} rad {plots.label(engine)}" in head, engine
+        assert f"{plots.label(engine)} {answer.sig(worst)} rad" in head, engine
         assert f"| {plots.label(engine)}: worst error vs exact below flutter | {report.fmt(worst)} rad" \
             in head, engine
     # names explain themselves: no case id in the sentences
@@ -485,3 +500,29 @@ def test_fresh_report_reads_well_in_a_real_browser(built, chromium):
     for c in checks:
         assert not c.problems(), (c.width, c.problems())
         assert (results / f"first-screen-{c.width}.png").is_file()
+
+
+def test_animate_writes_a_gif_of_a_stored_case_and_refuses_what_it_cannot(built, tmp_path, capsys,
+                                                                          monkeypatch):
+    """``crossval animate``: one GIF frame per FRAME_DT of the stored case (0.5 s -> 13
+    frames); a case that is not stored, and an .mp4 without ffmpeg, are refused with one line
+    and exit 2, leaving no file."""
+    from PIL import Image
+
+    from crossval import animate
+    from crossval.report import player
+    results, _ = built
+    gif = tmp_path / "small.gif"
+    assert main(["animate", str(results), "small_f050", "--out", str(gif)]) == 0
+    assert f"{gif.stat().st_size} bytes" in capsys.readouterr().out
+    with Image.open(gif) as im:
+        assert im.format == "GIF" and im.n_frames == round(0.5 / player.FRAME_DT) + 1
+    assert main(["animate", str(results), "no_such_case", "--out", str(tmp_path / "x.gif")]) == 2
+    err = capsys.readouterr().err
+    assert "case" in err and "small_f050" in err and len(err.strip().splitlines()) == 1
+    monkeypatch.setattr("matplotlib.animation.writers.is_available", lambda name: False)
+    assert main(["animate", str(results), "small_f050", "--out", str(tmp_path / "m.mp4")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "needs ffmpeg" in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "m.mp4").exists() and not (tmp_path / "x.gif").exists()
+    assert animate.WRITERS[".gif"] == "pillow"

@@ -25,6 +25,7 @@ from crossval.errors import (EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_INTERNAL, E
 COMMANDS: dict[str, str] = {
     "run": "crossval.cli.run",
     "report": "crossval.cli.report",
+    "animate": "crossval.cli.animate",
     "simulate": "crossval.cli.simulate",
     "stability": "crossval.cli.stability",
     "postflutter": "crossval.cli.postflutter",

@@ -162,9 +162,9 @@ def markdown_to_html(md: str, heading_offset: int = 2, math: bool = False) -> st
 
 
 # -- HTML helpers ------------------------------------------------------------------------------
-def png_img(fig, alt: str) -> str:
-    from crossval.plots import figure_to_png
-    data = base64.b64encode(figure_to_png(fig)).decode("ascii")
+def png_img(fig, alt: str, dpi: int | None = None) -> str:
+    from crossval.plots import DPI, figure_to_png
+    data = base64.b64encode(figure_to_png(fig, dpi or DPI)).decode("ascii")
     return f'<img src="data:image/png;base64,{data}" alt="{html.escape(alt)}">'
 
 

@@ -44,6 +44,7 @@ details.case>summary small.id{color:#777}
 .eq{display:flex;align-items:center;gap:12px;overflow-x:auto;max-width:100%;margin:8px 0}
 .eq math{flex:1 1 auto}.eqno{flex:0 0 auto;color:#333}
 math{font-size:1.05em}
+sup{line-height:0}
 mtable.bmat{border-left:1.4px solid #222;border-right:1.4px solid #222;padding:0 .25em;
  background:linear-gradient(#222,#222) left top/.3em 1.4px no-repeat,
  linear-gradient(#222,#222) left bottom/.3em 1.4px no-repeat,

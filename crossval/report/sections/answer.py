@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from pathlib import Path
 
 from crossval import plots
@@ -25,6 +26,8 @@ from crossval.report.data import (_checks_finding, _engine_setting, base_params,
 from crossval.report.markup import esc, fmt, order_text, png_img, table_block
 from crossval.results import Results
 
+#: dpi of the first screen's figure (sharper than the others: it is the one read first)
+FIGURE_DPI = 100
 #: an engine "resolves" the paper model's error when its own worst error is at least this
 #: many times smaller (two decimal digits of margin)
 RESOLVE_FACTOR = 100.0
@@ -52,7 +55,6 @@ def power(p) -> str:
 
 def plain(html_text: str) -> str:
     """The HTML of a statement as Markdown text: superscripts as ^, tags dropped."""
-    import re
     return re.sub(r"<[^>]+>", "", html_text.replace("<sup>", "^"))
 
 
@@ -84,8 +86,7 @@ def eq41_statement(res: Results) -> str:
     text = ""
     if shares:
         term, d = max(shares.items(), key=lambda kv: abs(kv[1].share))
-        text = (f"Its error comes from its {esc(term)} term: restoring the exact one "
-                f"({esc(d.description)}) removes {100 * d.share:.0f} % of it. ")
+        text = _blame(term, d.description, d.share)
     text += (f"With self-weight the error grows like {power(_order(vg, 'paper'))} with the "
              "initial amplitude a")
     if _order(vg, "consistent") is not None:
@@ -96,6 +97,25 @@ def eq41_statement(res: Results) -> str:
            else f", {100 * budget.paper_rel_err:.2g} % of the swing,")
     return (text + f"; at a = {sig(budget.amplitude)} rad ({deg(budget.amplitude)}) Eq. (41) is "
             f"{sig(budget.paper_max_err)} rad off{rel} within {fmt(budget.t_end)} s.")
+
+
+_INSTEAD = re.compile(r"^(?P<what>[^:]+):\s*(?P<exact>.+?) instead of (?P<printed>.+?)"
+                      r"(?:\s*\((?P<eq>Eq\.?[^)]*)\))?$")
+
+
+def _blame(term: str, description: str, share: float) -> str:
+    """'Its error comes from the self-weight torques: Eq. (40) has (3 q1, q2) where the exact
+    mechanics has (3 sin q1, sin q2); restoring them alone removes 100 % of it.' (HTML)"""
+    m = _INSTEAD.match(description.strip())
+    removes = f"removes {100 * share:.0f} % of the error"
+    if m is None:
+        return (f"Its error comes from its {esc(term)} term ({esc(description)}): restoring "
+                f"the exact one alone {removes}. ")
+    eq = m.group("eq")
+    where = f"{eq.replace('Eq. ', 'Eq. (')})" if eq and "(" not in eq else (eq or "it")
+    return (f"Its error comes from the {esc(m.group('what'))}: {esc(where)} has "
+            f"{esc(m.group('printed'))} where the exact mechanics has {esc(m.group('exact'))}; "
+            f"restoring them alone {removes}. ")
 
 
 def validity_statement(res: Results) -> str:
@@ -139,7 +159,7 @@ def engines_statement(res: Results) -> str:
     if not worst:
         return "No engine ran against the exact equations in these results."
     n_ok = sum(1 for c in res.cases if c.get("status") == "ok")
-    listed = ", ".join(f"{sig(v)} rad {esc(plots.label(e))}" for e, v, _ in worst)
+    listed = ", ".join(f"{esc(plots.label(e))} {sig(v)} rad" for e, v, _ in worst)
     text = (f"Worst angle error against the exact equations over the {n_ok} cases below "
             f"flutter: {listed}.")
     vg = _variant(res, True)
@@ -222,13 +242,13 @@ def _figure(res: Results) -> str:
               for m, d in sw.models.items()}
     fig = plots.truncation_vs_amplitude(
         curves, suite_engine_errors(res, v), "max angle error vs exact (rad)",
-        f"error vs initial amplitude, {variant_words(v)}", size=(6.0, 4.0),
-        reference_lines={"1 % of a": 0.01, "10 % of a": 0.1})
+        f"{variant_words(v)}, {fmt(sw.t_end)} s", size=(5.4, 4.1),
+        reference_lines={"1 % of a": 0.01, "10 % of a": 0.1}, bar_suffix="")
     cap = ("Error of each model against the exact mechanics vs the initial amplitude a "
-           "(log-log, slope = order); engines' own errors beside them; thin grey: 1 % and "
-           "10 % of a.")
-    return (f'<figure class="answer-fig">{png_img(fig, cap)}<figcaption>{esc(cap)}'
-            "</figcaption></figure>")
+           "(log-log; the slope is the order), and each engine's own error in the suite's "
+           "cases on this column; thin grey: 1 % and 10 % of a.")
+    return (f'<figure class="answer-fig">{png_img(fig, cap, dpi=FIGURE_DPI)}<figcaption>'
+            f"{esc(cap)}</figcaption></figure>")
 
 
 #: the models whose order the headline table gives, in this order
@@ -246,8 +266,7 @@ def model_rows(res: Results) -> tuple[list[str], list[list[str]]]:
         ds = [v.amplitude_sweep.models.get(m) for v in vs]
         if any(d is not None and d.fitted_order is not None for d in ds):
             rows.append([f"order of the {plots.label(m)} error in a"]
-                        + [f"a^{order_text(d.fitted_order)}" if d is not None else "–"
-                           for d in ds])
+                        + [power(d.fitted_order) if d is not None else "–" for d in ds])
     budgets = [v.error_budget for v in vs]
     if len({b.amplitude for b in budgets}) == 1:
         rows.append([f"Eq. (41) error at a = {fmt(budgets[0].amplitude)} rad"]
@@ -285,9 +304,15 @@ def figures_rows(res: Results) -> list[tuple[str, str]]:
     return rows
 
 
+def _cell(text: str) -> str:
+    """A table cell: escaped, but an order written by ``power`` keeps its superscript."""
+    m = re.fullmatch(r"a<sup>([\d.na/]+)</sup>", text)
+    return f"a<sup>{esc(m.group(1))}</sup>" if m else esc(text)
+
+
 def _table(head: list[str], rows: list[list[str]], tid: str, what: str) -> str:
     th = "".join(f"<th>{esc(h)}</th>" for h in head)
-    body = "".join("<tr>" + "".join(f"<td>{esc(c)}</td>" for c in r) + "</tr>" for r in rows)
+    body = "".join("<tr>" + "".join(f"<td>{_cell(c)}</td>" for c in r) + "</tr>" for r in rows)
     return table_block(f'<table class="kv" id="{tid}"><thead><tr>{th}</tr></thead>'
                        f"<tbody>{body}</tbody></table>", what)
 
@@ -309,7 +334,7 @@ def markdown(res: Results) -> list[str]:
     head, rows = model_rows(res)
     if rows:
         lines += ["", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-        lines += ["| " + " | ".join(r) + " |" for r in rows]
+        lines += ["| " + " | ".join(plain(c) for c in r) + " |" for r in rows]
     lines += ["", "| figure | value |", "|---|---|"]
     lines += [f"| {k} | {v} |" for k, v in figures_rows(res)]
     return lines

@@ -62,12 +62,15 @@ def _case_metric_table(res: Results, case: str) -> str:
         if (r["a"], r["b"]) not in pairs:
             pairs.append((r["a"], r["b"]))
     val = {(r["a"], r["b"], r["metric"]): r["value"] for r in rows}
-    head = "".join(f"<th>{esc(m)}<br><small>({esc(units.get(m, ''))})</small></th>" for m in metrics)
+    # the keys of a shown number: (case, a, b) on its row, the metric on its column
+    head = "".join(f'<th data-metric="{esc(m)}">{esc(m)}<br><small>({esc(units.get(m, ""))})'
+                   "</small></th>" for m in metrics)
     body = []
     for a, b in pairs:
-        cells = "".join(num_td(val[(a, b, m)], case, a, b, m) if (a, b, m) in val else "<td></td>"
+        cells = "".join(num_td(val[(a, b, m)]) if (a, b, m) in val else "<td></td>"
                         for m in metrics)
-        body.append(f"<tr><td>{esc(a)} vs {esc(b)}</td>{cells}</tr>")
+        body.append(f'<tr data-case="{esc(case)}" data-a="{esc(a)}" data-b="{esc(b)}">'
+                    f"<td>{esc(a)} vs {esc(b)}</td>{cells}</tr>")
     return scroll(f'<table class="case-metrics"><thead><tr><th>pair (a vs b)</th>{head}</tr></thead>'
                    f"<tbody>{''.join(body)}</tbody></table>")
 

@@ -7,7 +7,7 @@ import math
 from crossval import plots
 from crossval.report.data import (NOT_RUN, best_engine_error, case_check_status,
                                   summary_columns)
-from crossval.report.markup import esc, figure, fmt, num_td, scroll
+from crossval.report.markup import esc, figure, fmt, num_td, table_block
 from crossval.results import Results, to_float
 
 NOTE = ('<p class="note">Max angle error (rad) against the exact equations. Each engine\'s error '
@@ -59,14 +59,15 @@ def table(res: Results) -> tuple[str, list[str]]:
              + "</tr></thead><tbody>" + "".join(rows) + "</tbody></table>")
     md_lines = ["| " + " | ".join(md_head) + " |", "|" + "---|" * len(md_head)]
     md_lines += ["| " + " | ".join(r) + " |" for r in md_rows]
-    return scroll(table), md_lines
+    return table, md_lines
 
 
 def render(res: Results) -> str:
     sims = res.simulators()
     legend = figure(plots.legend_figure(sims), "One colour and line style per model and "
                     "engine, the same in every figure.") if sims else ""
-    return NOTE + table(res)[0] + legend
+    return NOTE + table_block(table(res)[0], "Every case: each engine's and model's max error "
+                              "against exact") + legend
 
 
 def markdown(res: Results) -> list[str]:

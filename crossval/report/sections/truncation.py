@@ -129,7 +129,7 @@ def _variant_summary(v) -> str:
     bits = [f"<strong>{esc(variant_words(v))}</strong>"]
     d = v.amplitude_sweep.models.get("paper")
     if d is not None and d.fitted_order is not None:
-        bits.append(f"Eq. (41) error ∝ a^{order_text(d.fitted_order)}")
+        bits.append(f"Eq. (41) error ∝ a<sup>{order_text(d.fitted_order)}</sup>")
     for r in v.validity.results:
         bits.append(f"{100 * r.threshold:g} % of a at a = {fmt(r.amplitude)} rad"
                     if r.amplitude is not None else

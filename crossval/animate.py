@@ -52,7 +52,8 @@ def frames_of(results_dir, case: str, max_seconds: float | None = None):
     if case not in names:
         raise ParameterError("case", case, "must be one of the stored cases: " + ", ".join(names))
     trajs = res.trajectories(case)
-    sims = [n for n in ("exact", "paper") if n in trajs]
+    sims = [n for n in ("exact", "paper") if n in trajs] or [
+        n for n in ("exact", "consistent") if n in trajs]
     engine = player.engine_of(trajs)
     sims += [engine] if engine else []
     if not sims:
@@ -68,7 +69,8 @@ def frames_of(results_dir, case: str, max_seconds: float | None = None):
 
 
 def figure_and_update(t: np.ndarray, q: dict[str, np.ndarray], title: str, L: float = 1.0):
-    """(Figure, update(i) -> artists) drawing the overlaid columns at frame i."""
+    """(Figure, update(i) -> artists) drawing the overlaid columns at frame i; ``q``: name ->
+    (n, N) link angles (the drawing keeps the two-bar column's height 2L for any N)."""
     from matplotlib.figure import Figure
 
     from crossval import plots
@@ -93,10 +95,11 @@ def figure_and_update(t: np.ndarray, q: dict[str, np.ndarray], title: str, L: fl
 
     def update(i: int):
         for n, ln in lines.items():
-            a, b = q[n][i]
-            B = (L * np.sin(a), L * np.cos(a))
-            C = (B[0] + L * np.sin(b), B[1] + L * np.cos(b))
-            ln.set_data([0.0, B[0], C[0]], [0.0, B[1], C[1]])
+            angles = q[n][i]                      # (N,) absolute link angles
+            link = 2 * L / len(angles)            # the column's height 2L in N links
+            x = np.concatenate([[0.0], np.cumsum(link * np.sin(angles))])
+            y = np.concatenate([[0.0], np.cumsum(link * np.cos(angles))])
+            ln.set_data(x, y)
         clock.set_text(f"t = {t[i]:.2f} s")
         return [*lines.values(), clock]
 

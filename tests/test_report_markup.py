@@ -67,7 +67,7 @@ def test_player_data_is_decimated_and_rounded():
     mc = player.MotionCase("subcritical", "title", "note", frames,
                            {"exact": player.resample(t, q, frames)})
     d = mc.as_dict()
-    q1 = np.array(d["sims"][0]["q1"]) * player.ANGLE_RES
+    q1 = np.array(d["sims"][0]["q"][0]) * player.ANGLE_RES
     # linear interpolation of 0.01 s samples of a 4 rad/s swing: error <= (0.01*4)^2/8 * 0.3
     assert np.max(np.abs(q1 - 0.3 * np.cos(4 * frames))) <= 0.3 * (0.04 ** 2) / 8 + player.ANGLE_RES
     html = player.render([mc])

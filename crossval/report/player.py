@@ -1,12 +1,13 @@
 """The column's motion, animated in the report: a self-contained offline player.
 
 Inline SVG and a few lines of JavaScript (no library, no network): the sampled angles of the
-exact model, the paper's Eq. (41) and one engine are embedded as JSON (decimated to
-``FRAME_DT`` and rounded to ``ANGLE_RES`` rad) and drawn overlaid, the column and the trace
-of q1(t) with a cursor, with play/pause, a time slider and one button per case (a
-subcritical, a flutter and a post-flutter case). Nothing is simulated: the angles are the
-stored trajectories of the suite (``Results.trajectories``) and, beyond flutter, the stored
-late-window runs of the post-flutter study (``postflutter/portraits.npz``).
+exact model, the paper's Eq. (41) (on a chain: the consistent cubic) and one engine are
+embedded as JSON (decimated to ``FRAME_DT`` and rounded to ``ANGLE_RES`` rad) and drawn
+overlaid, the column and the trace of q1(t) with a cursor, with play/pause, a time slider and
+one button per case: below flutter, flutter onset, further beyond flutter and, when the suite
+has the post-flutter study, its late window. Nothing is simulated: the angles are the stored
+trajectories of the suite (``Results.trajectories``) and the post-flutter study's stored
+late-window runs (``postflutter/portraits.npz`` in the results folder).
 """
 
 from __future__ import annotations
@@ -33,7 +34,8 @@ ENGINE_PREFERENCE = ("mujoco", "pinocchio", "exudyn-tree", "exudyn", "pybullet")
 
 @dataclass(frozen=True)
 class MotionCase:
-    """One animated case: ``t`` (n,) s and, per simulator, its angles ``q`` (n, 2) rad."""
+    """One animated case: ``t`` (n,) s and, per simulator, its absolute link angles ``q``
+    (n, N) rad (N = 2: the paper's column)."""
 
     key: str
     title: str
@@ -45,7 +47,7 @@ class MotionCase:
         return {"key": self.key, "title": self.title, "note": self.note,
                 "t0": round(float(self.t[0]), 6), "dt": FRAME_DT, "n": int(len(self.t)),
                 "sims": [{"name": n, "label": plots.label(n), "color": plots.style(n)["color"],
-                          "q1": _ints(q[:, 0]), "q2": _ints(q[:, 1])}
+                          "q": [_ints(q[:, j]) for j in range(q.shape[1])]}
                          for n, q in self.q.items()]}
 
 
@@ -54,38 +56,46 @@ def _ints(x: np.ndarray) -> list[int]:
 
 
 def resample(t: np.ndarray, q: np.ndarray, t_new: np.ndarray) -> np.ndarray:
-    """q (n, 2) sampled at t (n,), linearly interpolated at t_new (k,) -> (k, 2)."""
-    return np.column_stack([np.interp(t_new, t, q[:, j]) for j in range(2)])
+    """q (n, N) sampled at t (n,), linearly interpolated at t_new (k,) -> (k, N)."""
+    return np.column_stack([np.interp(t_new, t, q[:, j]) for j in range(q.shape[1])])
 
 
 def frame_times(t0: float, t1: float) -> np.ndarray:
+    """The frame times (k,) s: every FRAME_DT from t0 to t1, at most MAX_SECONDS of them."""
     t1 = min(t1, t0 + MAX_SECONDS)
     return t0 + FRAME_DT * np.arange(int(math.floor((t1 - t0) / FRAME_DT + 1e-9)) + 1)
 
 
 def engine_of(names) -> str | None:
+    """The engine shown beside the models: the first of ENGINE_PREFERENCE in ``names``."""
     return next((e for e in ENGINE_PREFERENCE if e in names), None)
 
 
 def _from_case(res, case: dict, key: str, what: str) -> MotionCase | None:
     trajs = res.trajectories(case["case"])
-    if "exact" not in trajs or "paper" not in trajs:
+    if "exact" not in trajs:
         return None
-    names = ["exact", "paper"] + [e for e in [engine_of(trajs)] if e]
+    model = "paper" if "paper" in trajs else next((m for m in ("consistent", "linear")
+                                                   if m in trajs), None)
+    names = ["exact"] + [m for m in (model, engine_of(trajs)) if m]
+    if len(names) < 2:
+        return None
     t_end = min(float(trajs[n].t[-1]) for n in names)
     frames = frame_times(float(trajs["exact"].t[0]), t_end)
     q = {n: resample(trajs[n].t, trajs[n].q, frames) for n in names}
     from crossval.report.sections.cases import case_words
-    return MotionCase(key, f"{what}: {case_words(case)}",
-                      "exact ODE, the paper's Eq. (41) and "
-                      + (plots.label(names[2]) if len(names) > 2 else "no engine"), frames, q)
+    n_links = trajs["exact"].q.shape[1]
+    links = "" if n_links == 2 else f"a chain of {n_links} links, "
+    return MotionCase(key, f"{what}: {links}{case_words(case)}",
+                      ", ".join(plots.label(n) for n in names), frames, q)
 
 
 def _postflutter(res) -> MotionCase | None:
-    """The first stored late window of the post-flutter study (exact, paper, consistent)."""
+    """The first stored late window of the post-flutter study (exact, paper, consistent),
+    when the suite asked for that study (its files in the results folder)."""
     from crossval.postflutter.section import STUDY_DIR
-    path = Path(res.root).resolve().parent / STUDY_DIR / "portraits.npz"
-    if not path.is_file():
+    path = Path(res.root) / STUDY_DIR / "portraits.npz"
+    if not res.asked("postflutter") or not path.is_file():
         return None
     with np.load(path) as z:
         tags = sorted({k.split("_", 1)[1] for k in z.files if k.startswith("exact_")
@@ -107,8 +117,9 @@ def _postflutter(res) -> MotionCase | None:
 
 
 def motion_cases(res) -> list[MotionCase]:
-    """A subcritical case (the finished case where Eq. (41) is furthest off), a flutter case
-    (the largest load beyond flutter) and a post-flutter window, where stored."""
+    """A subcritical case (the finished case where Eq. (41) is furthest off), the flutter
+    cases at the lowest and the highest load beyond flutter (self-weight first), and the
+    post-flutter study's late window when the suite has that study."""
     from crossval.results import to_float
     out = []
     ok = [c for c in res.cases if c.get("status") == "ok"]
@@ -122,9 +133,13 @@ def motion_cases(res) -> list[MotionCase]:
             out.append(mc)
     flut = [c for c in res.cases if c.get("status") == "flutter"
             and math.isfinite(to_float(c.get("load_ratio")))]
-    if flut:
-        c = max(flut, key=lambda c: (to_float(c.get("g")) > 0, to_float(c.get("load_ratio"))))
-        mc = _from_case(res, c, "flutter", "flutter")
+    # the lowest load beyond flutter (onset) and the highest, with self-weight if there is any
+    pool = sorted([c for c in flut if to_float(c.get("g")) > 0] or flut,
+                  key=lambda c: to_float(c.get("load_ratio")))
+    picked = pool[:1] + [c for c in pool[-1:] if len(pool) > 1 and
+                         to_float(c.get("load_ratio")) > to_float(pool[0].get("load_ratio"))]
+    for c, key, what in zip(picked, ("flutter", "beyond"), ("flutter onset", "beyond flutter")):
+        mc = _from_case(res, c, key, what)
         if mc is not None:
             out.append(mc)
     pf = _postflutter(res)
@@ -134,7 +149,8 @@ def motion_cases(res) -> list[MotionCase]:
 
 
 #: the case buttons' labels
-BUTTONS = {"subcritical": "below flutter", "flutter": "flutter onset", "postflutter": "past flutter"}
+BUTTONS = {"subcritical": "below flutter", "flutter": "flutter onset",
+           "beyond": "further beyond flutter", "postflutter": "past flutter, late window"}
 
 PLAYER_JS = """(function(){
 var root=document.getElementById('player');if(!root)return;
@@ -145,25 +161,26 @@ var col=root.querySelector('.pl-column'),tr=root.querySelector('.pl-trace'),sl=r
 function el(p,n,a){var e=document.createElementNS(NS,n);for(var k in a)e.setAttribute(k,a[k]);p.appendChild(e);return e;}
 function clear(s){while(s.lastChild&&!s.lastChild.hasAttribute('data-keep'))s.removeChild(s.lastChild);}
 function load(i){c=D.cases[i];f=0;sl.max=c.n-1;sl.value=0;ttl.textContent=c.title+' ('+c.note+')';
- clear(col);clear(tr);var m=0;c.sims.forEach(function(s){s.q1.forEach(function(v){m=Math.max(m,Math.abs(v));});});
- var h=110,w=400,sc=(h/2-6)/Math.max(m,1);c.sims.forEach(function(s,k){var p='';for(var j=0;j<c.n;j++)p+=(w*j/(c.n-1)).toFixed(1)+','+(h/2-s.q1[j]*sc).toFixed(1)+' ';
+ clear(col);clear(tr);var m=0,N=c.sims[0].q.length,l=2/N;c.l=l;
+ c.sims.forEach(function(s){s.q[0].forEach(function(v){m=Math.max(m,Math.abs(v));});});
+ var h=110,w=400,sc=(h/2-6)/Math.max(m,1);c.sims.forEach(function(s,k){var p='';for(var j=0;j<c.n;j++)p+=(w*j/(c.n-1)).toFixed(1)+','+(h/2-s.q[0][j]*sc).toFixed(1)+' ';
   el(tr,'polyline',{points:p,fill:'none',stroke:s.color,'stroke-width':k?1:1.6,'stroke-dasharray':k==1?'4 2':''});
-  s.g=el(col,'g',{});s.bar=el(s.g,'polyline',{fill:'none',stroke:s.color,'stroke-width':k?0.03:0.05,'stroke-linecap':'round','stroke-dasharray':k==1?'0.08 0.04':''});
-  s.B=el(s.g,'circle',{r:0.07,fill:s.color,'fill-opacity':0.55});s.C=el(s.g,'circle',{r:0.05,fill:s.color,'fill-opacity':0.55});});
- var s0=c.sims[0];s0.lB=el(col,'text',{'font-size':0.13});s0.lB.textContent='B (2m)';s0.lC=el(col,'text',{'font-size':0.13});s0.lC.textContent='C (m)';
+  s.g=el(col,'g',{});s.bar=el(s.g,'polyline',{fill:'none',stroke:s.color,'stroke-width':k?0.03:0.05,'stroke-linecap':'round','stroke-linejoin':'round','stroke-dasharray':k==1?'0.08 0.04':''});
+  s.dots=[];for(var j=0;j<N;j++)s.dots.push(el(s.g,'circle',{r:N==2?(j?0.05:0.07):0.04,fill:s.color,'fill-opacity':0.55}));});
+ var s0=c.sims[0];s0.lab=[];if(N==2){['B (2m)','C (m)'].forEach(function(t){var e=el(col,'text',{'font-size':0.13});e.textContent=t;s0.lab.push(e);});}
  var v=(m*R).toFixed(3);el(tr,'text',{x:3,y:10,'font-size':9,fill:'#555'}).textContent='q1 = +'+v+' rad';
  el(tr,'text',{x:3,y:h-3,'font-size':9,fill:'#555'}).textContent='q1 = -'+v+' rad';
  el(tr,'text',{x:w-3,y:h-3,'font-size':9,fill:'#555','text-anchor':'end'}).textContent='t = '+c.t0.toFixed(0)+' ... '+(c.t0+(c.n-1)*c.dt).toFixed(1)+' s';
  cur=el(tr,'line',{y1:0,y2:h,stroke:'#888','stroke-width':1});
  Array.prototype.forEach.call(root.querySelectorAll('.pl-case'),function(b,j){b.setAttribute('aria-pressed',j==i);});draw();}
-function draw(){root.setAttribute('data-frame',f);var t=c.t0+f*c.dt,txt=[];lab.textContent='t = '+t.toFixed(2)+' s';
- c.sims.forEach(function(s){var a=s.q1[f]*R,b=s.q2[f]*R,bx=Math.sin(a),by=-Math.cos(a),cx=bx+Math.sin(b),cy=by-Math.cos(b);
-  s.bar.setAttribute('points','0,0 '+bx.toFixed(4)+','+by.toFixed(4)+' '+cx.toFixed(4)+','+cy.toFixed(4));
-  s.B.setAttribute('cx',bx);s.B.setAttribute('cy',by);s.C.setAttribute('cx',cx);s.C.setAttribute('cy',cy);
-  if(s.lB){var d=bx>0?-1:1;s.lB.setAttribute('x',bx+d*0.12);s.lB.setAttribute('y',by);s.lB.setAttribute('text-anchor',d<0?'end':'start');
-   s.lC.setAttribute('x',cx+d*0.1);s.lC.setAttribute('y',cy-0.05);s.lC.setAttribute('text-anchor',d<0?'end':'start');}
-  txt.push(s.label+': q1 = '+a.toFixed(4)+', q2 = '+b.toFixed(4)+' rad');});
- var x=(400*f/(c.n-1)).toFixed(1);cur.setAttribute('x1',x);cur.setAttribute('x2',x);sl.value=f;rd.textContent=txt.join('; ');}
+function draw(){root.setAttribute('data-frame',f);var t=c.t0+f*c.dt,txt=[],l=c.l;lab.textContent='t = '+t.toFixed(2)+' s';
+ c.sims.forEach(function(s){var x=0,y=0,pts='0,0',N=s.q.length;
+  for(var j=0;j<N;j++){var a=s.q[j][f]*R;x+=l*Math.sin(a);y-=l*Math.cos(a);pts+=' '+x.toFixed(4)+','+y.toFixed(4);
+   s.dots[j].setAttribute('cx',x);s.dots[j].setAttribute('cy',y);
+   if(s.lab&&s.lab[j]){var d=x>0?-1:1;s.lab[j].setAttribute('x',x+d*0.12);s.lab[j].setAttribute('y',y);s.lab[j].setAttribute('text-anchor',d<0?'end':'start');}}
+  s.bar.setAttribute('points',pts);
+  txt.push(s.label+': q1 = '+(s.q[0][f]*R).toFixed(4)+', q'+N+' = '+(s.q[N-1][f]*R).toFixed(4)+' rad');});
+ var px=(400*f/(c.n-1)).toFixed(1);cur.setAttribute('x1',px);cur.setAttribute('x2',px);sl.value=f;rd.textContent=txt.join('; ');}
 function stop(){if(timer){clearInterval(timer);timer=null;}btn.textContent='Play';}
 btn.addEventListener('click',function(){if(timer){stop();return;}if(f>=c.n-1)f=0;btn.textContent='Pause';
  timer=setInterval(function(){if(f>=c.n-1){stop();return;}f++;draw();},1000*c.dt);});
@@ -200,8 +217,9 @@ def render(cases: list[MotionCase]) -> str:
             '<svg class="pl-trace" viewBox="0 0 400 110" preserveAspectRatio="none" role="img" '
             'aria-label="q1 against time, with the current time"><rect data-keep="1" '
             'width="400" height="110" fill="#fafafa"/></svg></div>'
-            f'<p class="note pl-legend">{legend}; right: q1(t) with the current time. Masses '
-            "2m at B (large dot) and m at C (small dot); true angles, no exaggeration.</p>"
+            f'<p class="note pl-legend">{legend}; right: q1(t) with the current time. On the '
+            "two-bar column the masses are 2m at B (large dot) and m at C (small dot); true "
+            "angles, no exaggeration.</p>"
             '<p class="note pl-readout"></p>'
             f'<script type="application/json" id="player-data">{data}</script>'
             f"<script>{PLAYER_JS}</script></div>")

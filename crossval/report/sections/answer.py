@@ -176,10 +176,11 @@ def engines_statement(res: Results) -> str:
 
 
 def postflutter_facts(res: Results) -> dict | None:
-    """The post-flutter study's headline numbers (None when the reports folder holds none)."""
+    """The post-flutter study's headline numbers, when the suite asked for it (its files in
+    the results folder, as the post-flutter section reads them); None otherwise."""
     from crossval.postflutter.section import STUDY_DIR
-    path = Path(res.root).resolve().parent / STUDY_DIR / "study.json"
-    if not path.is_file():
+    path = Path(res.root) / STUDY_DIR / "study.json"
+    if not res.asked("postflutter") or not path.is_file():
         return None
     s = json.loads(path.read_text())
     att = s.get("attracting") or {}
@@ -191,7 +192,21 @@ def postflutter_facts(res: Results) -> dict | None:
             "exponents": exps, "paper_rel_err": paper}
 
 
+def growth_rates(res: Results) -> list[tuple[float, float, float]]:
+    """(F/F_fl, measured, linear growth rate (1/s)) of the suite's flutter cases."""
+    from crossval.results import to_float
+    out = []
+    for c in res.cases:
+        lr, gm, gl = (to_float(c.get(k)) for k in ("load_ratio", "growth_rate_measured",
+                                                    "growth_rate_linear"))
+        if c.get("status") == "flutter" and all(math.isfinite(v) for v in (lr, gm, gl)) and gl:
+            out.append((lr, gm, gl))
+    return sorted(out)
+
+
 def postflutter_statement(res: Results) -> str:
+    """What happens past flutter: the long runs of the post-flutter study when the suite has
+    it, else the growth of the suite's flutter cases against the linear eigenvalue."""
     from reference import stability as st
     p = base_params(res)
     fl = st.flutter_load(p)
@@ -199,8 +214,16 @@ def postflutter_statement(res: Results) -> str:
             if fl else "Past the flutter load")
     facts = postflutter_facts(res)
     if facts is None:
-        return (head + " the straight column is unstable; the long runs beyond flutter are not "
-                "in this reports folder.")
+        rates = growth_rates(res)
+        if not rates:
+            return head + " this suite has no case; its long runs are the post-flutter study's."
+        worst = max(abs(gm / gl - 1) for _, gm, gl in rates)
+        lr, gm, gl = rates[-1]
+        return (head + f" the straight column flutters: in the suite's {len(rates)} flutter "
+                f"cases the oscillation grows at the linear eigenvalue's rate to within "
+                f"{100 * worst:.2g} % ({sig(gm)} /s measured, {sig(gl)} /s linear at "
+                f"F = {fmt(lr)} F_fl). This suite follows only that growth; the bounded motion "
+                "it ends in is the post-flutter study's.")
     text = (head + " the undamped column has no limit cycle: it swings with a bounded, modulated "
             f"amplitude that keeps coming back to its start ({facts['attracting']} of "
             f"{facts['sets']} load and amplitude sets attracting)")
@@ -218,12 +241,35 @@ def postflutter_statement(res: Results) -> str:
     return text
 
 
+def chain_statement(res: Results) -> str | None:
+    """How far the two-bar column is from Beck's continuous one (the ``[chain]`` study)."""
+    st = (res.studies or {}).get("chain")
+    if st is None:
+        return None
+    ch = st.chain
+    p2 = ch.coefficient(2) if 2 in ch.ns else None
+    text = (f"The N-link chain's flutter load P L²/EI rises with the number of links N towards "
+            f"Beck's continuous column, {sig(st.beck)}: {fmt(ch.coefficients[0])} at "
+            f"N = {ch.ns[0]}, {fmt(ch.coefficients[-1])} at N = {ch.ns[-1]}, extrapolated "
+            f"{fmt(ch.extrapolated)}")
+    if p2 is not None:
+        text += (f"; the paper's two-bar column (N = 2) sits {100 * (1 - p2 / st.beck):.0f} % "
+                 "below the continuous column's flutter load")
+    return text + "."
+
+
 def statements(res: Results) -> list[tuple[str, str]]:
-    """(question, answer) of the first screen; failed checks, when there are any, last."""
-    out = [("What is wrong with Eq. (41)", eq41_statement(res)),
-           ("Up to which amplitude it holds", validity_statement(res)),
-           ("How far each engine can be trusted", engines_statement(res)),
-           ("Past flutter", postflutter_statement(res))]
+    """(question, answer) of the first screen, each only when the suite has what it rests on;
+    failed checks, when there are any, last."""
+    out = []
+    if res.asked("truncation") or res.truncation is not None:
+        out += [("What is wrong with Eq. (41)", eq41_statement(res)),
+                ("Up to which amplitude it holds", validity_statement(res))]
+    chain = chain_statement(res)
+    if chain:
+        out.append(("The column as a chain of N links", chain))
+    out += [("How far each engine can be trusted", engines_statement(res)),
+            ("Past flutter", postflutter_statement(res))]
     sentence, cls = _checks_finding(res)
     if cls == "fail":
         out.append(("Failed checks", f'<span class="fail">{esc(sentence)}</span>'))
@@ -235,7 +281,7 @@ def _figure(res: Results) -> str:
     self-weight), beside the consistent cubic, the linear model and the engines' own errors."""
     v = _variant(res, True) or next(iter(variants(res.truncation)), None)
     if v is None or not v.amplitude_sweep.models:
-        return ""
+        return _chain_figure(res)
     sw = v.amplitude_sweep
     curves = {m: {"amplitude": sw.amplitudes, "error": nan_list(d.max_err),
                   "order": d.fitted_order, "predicted": None}
@@ -283,6 +329,18 @@ def model_rows(res: Results) -> tuple[list[str], list[list[str]]]:
                                                  f"not for a ≤ {fmt(v.validity.a_max)} rad"))
         rows.append([f"Eq. (41) error first reaches {100 * thr:g} % of a"] + cells)
     return head, rows
+
+
+def _chain_figure(res: Results) -> str:
+    """The chain study's convergence figure (a suite without the truncation study), or ''."""
+    st = (res.studies or {}).get("chain")
+    if st is None:
+        return ""
+    from crossval import plots_chain
+    cap = ("Flutter coefficient P L²/EI of the N-link chain and of the beam FEM against Beck's "
+           "continuous column (left); their errors and fitted laws (right).")
+    return (f'<figure class="answer-fig">{png_img(plots_chain.convergence(st), cap)}'
+            f"<figcaption>{esc(cap)}</figcaption></figure>")
 
 
 def figures_rows(res: Results) -> list[tuple[str, str]]:

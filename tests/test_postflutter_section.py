@@ -113,7 +113,9 @@ def test_cells_part_lists_every_disagreement(tmp_path, captured):
     html, md = section.render(tmp_path, figures=False)
     assert "load-gamma engine cells, e1: class agrees 2/2" in md
     assert "load-gamma engine cells, e2: class agrees 1/2" in md
-    table = html[html.index("Every cell where an engine disagrees"):]
+    # the disagreements as a count, the list in a closed block
+    assert "3 engine runs on 2 cells disagree with exact" in html
+    table = html[html.index("Every engine run that disagrees with exact (3 rows)"):]
     # e1, e2 at cell 0 (amplitude outside the bar), e2 at cell 1 (class)
     assert table.count("<tr><td>e1") == 1 and table.count("<tr><td>e2") == 2
     assert "class bounded post-flutter motion vs exact's bounded near the equilibrium" in table

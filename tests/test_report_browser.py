@@ -43,8 +43,7 @@ def test_committed_report_reads_well_at_desktop_and_phone_width(checked, folder)
     checks = checked[folder]
     assert [c.width for c in checks] == [w for w, _ in browser.VIEWPORTS]
     for c in checks:
-        # the N-link suite has no paper-model trajectory to animate: no player is expected
-        assert not c.problems(require_player=folder == "default"), (folder, c.width, c.problems())
+        assert not c.problems(), (folder, c.width, c.problems())
         assert c.images > 0, (folder, c.width)
         # the first screen shows the whole summary at desktop width; on a phone it starts there
         if c.width >= 1000:

@@ -216,7 +216,8 @@ def postflutter_statement(res: Results) -> str:
     if facts is None:
         rates = growth_rates(res)
         if not rates:
-            return head + " this suite has no case; its long runs are the post-flutter study's."
+            return (head + ": this suite has no case beyond it; the long runs past flutter are "
+                    "the post-flutter study's.")
         worst = max(abs(gm / gl - 1) for _, gm, gl in rates)
         lr, gm, gl = rates[-1]
         return (head + f" the straight column flutters: in the suite's {len(rates)} flutter "
@@ -249,7 +250,7 @@ def chain_statement(res: Results) -> str | None:
     ch = st.chain
     p2 = ch.coefficient(2) if 2 in ch.ns else None
     text = (f"The N-link chain's flutter load P L²/EI rises with the number of links N towards "
-            f"Beck's continuous column, {sig(st.beck)}: {fmt(ch.coefficients[0])} at "
+            f"Beck's continuous column, {fmt(st.beck)}: {fmt(ch.coefficients[0])} at "
             f"N = {ch.ns[0]}, {fmt(ch.coefficients[-1])} at N = {ch.ns[-1]}, extrapolated "
             f"{fmt(ch.extrapolated)}")
     if p2 is not None:

@@ -11,25 +11,25 @@ with eps_j = eps (angles, rad) and eps / T (rates, rad/s), T = sqrt(m L^2 / k), 
 halves of the state are perturbed alike. Only ``Engine.simulate`` is called: the engine is
 never given an equation.
 
-Choice of eps (round-off / truncation balance). Phi is odd up to round-off (the column is
-symmetric about the vertical: Phi(-y) = -Phi(y) exactly for the exact flow), so the central
-difference cancels every even term and its truncation error is the cubic term, relative
-c3 eps^2 with c3 ~ 1/6 (sin q = q - q^3/6, the follower direction likewise). Round-off: the
-engines carry positions of size L (body origins, site positions) and the follower direction
-from their differences, so a state perturbation eps is resolved to ~u L/eps relative,
-u = 1.1e-16, times sqrt(K) for K steps of independent round-off. The sum c3 eps^2 +
-sqrt(K) u / eps is smallest at eps* = (3 sqrt(K) u)^(1/3) ~ 1e-5 for K ~ 100-1000, where it is
-~ 3e-11: ``DEFAULT_EPS`` = 1e-5. ``tests/test_boundaries_fast.py`` shows the eigenvalues
-converge in eps (their change from eps to eps/10 falls as eps^2 above eps* and rises as
-1/eps below it).
+Choice of eps (round-off / truncation balance). Phi is odd (the column is symmetric about
+the vertical: Phi(-y) = -Phi(y)), so the central difference cancels every even term and its
+truncation error is the cubic term, relative c3 eps^2 with c3 ~ 1/6 (sin q = q - q^3/6, the
+follower direction likewise). Richardson in eps, S = (4 S(eps/2) - S(eps)) / 3, removes it
+too, leaving c5 eps^4 (c5 ~ 1/120). Round-off: the engines carry positions of size L (body
+origins, site positions) and the follower direction from their differences, so a
+perturbation eps is resolved to ~eta / eps relative, eta = u = 1.1e-16 for a step computed
+to round-off. Engines whose step solves a nonlinear system to a tolerance (Exudyn's Newton:
+absolute residual ``NEWTON_ATOL`` = 1e-10, read from the engine class) resolve it only to
+eta = that tolerance: their map stops being linear below ~1e-4 rad (measured: Exudyn's growth
+rates at F = 150 N move by 2e-5 1/s between eps = 1e-4 and 1e-5 without Richardson, and by
+4e-10 with its Newton tolerance set to 1e-14). The sum c5 eps^4 + eta / eps is smallest at
 
-Engines whose step solves a nonlinear system to a tolerance (Exudyn's Newton: absolute
-residual ``NEWTON_ATOL`` = 1e-10, read from the engine class) resolve a perturbation eps only to
-~eta / eps with eta that tolerance, not u: their map stops being linear below ~1e-4 rad
-(measured: Exudyn's growth rates at F = 150 N move by 2e-5 1/s between eps = 1e-4 and 1e-5, and
-by 4e-10 with its Newton tolerance at 1e-14). For them the cubic term is removed by Richardson
-in eps, S = (4 S(eps/2) - S(eps)) / 3 (error c5 eps^4, c5 ~ 1/120), and eps is the optimum of
-c5 eps^4 + eta / eps: eps* = (30 eta)^(1/5) ~ 0.02 rad for eta = 1e-10 (``default_eps``).
+    eps* = (eta / (4 c5))^(1/5) = (30 eta)^(1/5):  1.3e-3 rad (eta = u), 0.020 rad (1e-10),
+
+with an error ~ 1e-13 (eta = u) and ~ 6e-9 (1e-10) in the map's entries (``default_eps``).
+Without Richardson the optimum would be eps = (3 u)^(1/3) ~ 7e-6 with an error ~ 3e-11,
+measured as a common bias of +7e-12 on every engine's flutter load: Richardson is worth its
+second set of runs. ``tests/test_boundaries_fast.py`` shows the eigenvalues converge in eps.
 
 Choice of K (the window w = K h). The growth rate is sigma = ln|mu| / w, so an error delta in
 the map's entries gives an error ~ delta / w in sigma: a long window is better, as long as
@@ -52,8 +52,6 @@ import numpy as np
 from models.column import ColumnParams, ColumnState
 from models.settings import RunSettings
 
-#: perturbation of the angles (rad), the round-off / truncation optimum (module docstring)
-DEFAULT_EPS = 1.0e-5
 #: smallest atol handed to an adaptive engine (Exudyn's DOPRI5 refuses less: its steps
 #: hit round-off first)
 ATOL_MIN = 1.0e-14
@@ -135,12 +133,8 @@ class Stepper:
         return max(UNIT_ROUNDOFF, tol or 0.0)
 
     def default_eps(self) -> tuple[float, bool]:
-        """(eps, richardson): DEFAULT_EPS at round-off; (30 eta)^(1/5) with Richardson in eps
-        for a step resolved only to a Newton tolerance eta (module docstring)."""
-        eta = self.noise_floor()
-        if eta <= 10 * UNIT_ROUNDOFF:
-            return DEFAULT_EPS, False
-        return (30.0 * eta) ** 0.2, True
+        """(eps, richardson): eps* = (30 eta)^(1/5) with Richardson in eps (module docstring)."""
+        return (30.0 * self.noise_floor()) ** 0.2, True
 
     def sigma_resolution(self, params: ColumnParams) -> float:
         """The error (1/s) of a growth rate from the map, x 10: (eta / eps + truncation) / w,

@@ -1,0 +1,57 @@
+"""The boundaries figure: |dF/F_fl| against dt per engine and integrator, log axes, with the
+predicted leading law c dt^p drawn (plotting only; the numbers come from the study)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+#: marker per engine, colour per integrator (a ladder is engine x integrator)
+MARKERS = {"mujoco": "D", "pybullet": "o", "exudyn": "^", "pinocchio": "s"}
+COLOURS = {"RK4": "#7b4173", "Euler": "#e6550d", "implicit": "#31a354",
+           "implicitfast": "#3182bd", None: "#636363"}
+
+
+def shift_figure(study, path: Path) -> Path:
+    """Two panels (undamped default column; damped zeta = 0.01, g = 0): measured |shift| as
+    markers (hollow at the resolution floor where the shift is below it), predicted law as a
+    line. Returns ``path``."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.4), sharey=False)
+    for ax, case in zip(axes, ("undamped", "damped")):
+        for L in (x for x in study.ladders if x.case == case):
+            dts = np.array([r.dt for r in L.rungs])
+            sh = np.array([r.shift for r in L.rungs])
+            col = COLOURS.get(L.integrator, "#636363")
+            mk = MARKERS.get(L.engine, "x")
+            lab = f"{L.engine} {L.integrator or ''}".strip()
+            ok = np.abs(sh) > L.resolution
+            order = "none" if L.fitted_order is None else f"{L.fitted_order:.2f}"
+            if ok.any():
+                ax.plot(dts[ok], np.abs(sh[ok]), mk, color=col, ms=6, mfc=col,
+                        label=f"{lab}: order {order}" + (" (sign %+d)" % L.sign if L.sign else ""))
+            if (~ok).any():
+                ax.plot(dts[~ok], np.full((~ok).sum(), L.resolution), mk, color=col, ms=6,
+                        mfc="none", label=f"{lab}: below {L.resolution:.0e} (predicted 0)")
+            if L.predicted_order and L.predicted_coefficient:
+                h = np.geomspace(dts.min() * 0.8, dts.max() * 1.2, 20)
+                ax.plot(h, abs(L.predicted_coefficient) * h**L.predicted_order, "-", color=col,
+                        lw=0.9, alpha=0.7)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("step dt (s)")
+        ax.set_ylabel("|F_num - F_fl| / F_fl")
+        ax.set_title({"undamped": "undamped (g = 9.81): lines = predicted c dt^p",
+                      "damped": "zeta = 0.01 at A and B, g = 0"}[case], fontsize=9)
+        ax.grid(True, which="both", alpha=0.25)
+        ax.legend(fontsize=6.5, loc="best")
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -69,8 +69,10 @@ def late_grid(t_end: float, dt_out: float) -> np.ndarray:
 
 
 def measure_cell(t, y: np.ndarray, n_samples: int, status: str, t_fail) -> dict:
-    """The stored record of one cell from its samples on ``late_grid``: status, t_fail and
-    the late-window amplitude of q1, q2 and band of q1 (rad)."""
+    """The stored record of one cell from its samples on ``late_grid``: status, t_fail, the
+    late-window amplitude of q1, q2 and band of q1 (rad), and the signed extremes of q1 over
+    the late window, ``min_q1`` / ``max_q1`` (rad): of one sign when the motion never passes
+    the upright there (settled about a buckled equilibrium, ``maps.classify``)."""
     from crossval.postflutter.measures import Window, amplitude_band, window_amplitude
 
     rec = {"status": status, "t_fail": None if t_fail is None or not math.isfinite(t_fail)
@@ -82,6 +84,7 @@ def measure_cell(t, y: np.ndarray, n_samples: int, status: str, t_fail) -> dict:
     amp = window_amplitude(t, y[:, :2], w)
     band = amplitude_band(t, y[:, 0], w)
     rec.update(amp_q1=float(amp[0]), amp_q2=float(amp[1]),
+               min_q1=float(np.min(y[:, 0])), max_q1=float(np.max(y[:, 0])),
                low_q1=None if band.n_peaks == 0 else band.low,
                high_q1=None if band.n_peaks == 0 else band.high)
     return rec

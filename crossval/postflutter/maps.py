@@ -24,8 +24,20 @@ Classes (thresholds stated, ``classify``)
   motion from rest at (a0, a0) stays within 1.0 a0 (q1) up to 0.95 F_fl and 1.87 a0 at
   0.99 F_fl (modal superposition, ``reference.stability``); only within ~0.5 % below the
   flutter load does the linear transient alone exceed 3 a0 (5.7 a0 at 0.999 F_fl);
-* ``POST`` (1) -- "bounded post-flutter motion": reached t_end with a late-window amplitude
-  of q1 above 3 a0 (the motion grew away from its start and stayed bounded).
+* ``BUCKLED`` (4) -- "post-buckling": reached t_end and q1 kept ONE SIGN over the whole late
+  window (``min_q1 * max_q1 > 0``): the motion settled about a buckled equilibrium instead of
+  oscillating through the upright. Checked before NEAR/POST: a small oscillation about a
+  buckled state is post-buckling, not "near the equilibrium". Where the straight column is
+  statically unstable (det K < 0, ``region`` "divergence") the upright is a saddle and this is
+  what bounded motion does;
+* ``POST`` (1) -- "bounded post-flutter motion": reached t_end, passes the upright, with a
+  late-window amplitude of q1 above 3 a0 (the motion grew away from its start and stayed
+  bounded).
+
+Every cell also carries its linear ``region`` (``reference.stability.classify`` of its
+column: "stable", "flutter" or "divergence"), and ``disagreement`` reports the disagreement
+of two maps per class of the reference map and per region; ``linear_boundaries`` gives the
+flutter and divergence boundaries drawn on every map.
 
 Cache
 -----
@@ -56,9 +68,12 @@ from models.column import DEFAULT_COLUMN, ColumnParams, ParameterError
 from models.trajectory import BUDGET, OK, atomic_write
 
 PLANES = ("load-amplitude", "load-gamma")
-NEAR, POST, ESCAPED, UNFINISHED = 0, 1, 2, 3
+NEAR, POST, ESCAPED, UNFINISHED, BUCKLED = 0, 1, 2, 3, 4
 CLASS_NAMES = {NEAR: "bounded near the equilibrium", POST: "bounded post-flutter motion",
-               ESCAPED: "swing-over or blow-up", UNFINISHED: "not finished (step budget)"}
+               ESCAPED: "swing-over or blow-up", UNFINISHED: "not finished (step budget)",
+               BUCKLED: "post-buckling (settled about a buckled equilibrium)"}
+#: linear regions of the straight column (``reference.stability.classify``)
+REGIONS = ("stable", "flutter", "divergence")
 #: late-window amplitude of q1 over a0 above which a bounded motion is "post-flutter"
 NEAR_RATIO = 3.0
 #: rad, the fixed initial amplitude of the load-gamma plane
@@ -156,7 +171,45 @@ def classify(rec: dict, a0: float) -> int:
         return UNFINISHED
     if rec["status"] != OK:
         return ESCAPED
+    lo, hi = rec.get("min_q1"), rec.get("max_q1")
+    if lo is not None and hi is not None and lo * hi > 0:
+        return BUCKLED
     return NEAR if rec["amp_q1"] <= NEAR_RATIO * a0 else POST
+
+
+def region(params: ColumnParams) -> str:
+    """The linear region of the cell's straight column: "stable", "flutter", "divergence"."""
+    from reference.stability import classify as linear_class
+    return linear_class(params)
+
+
+def linear_boundaries(spec: "MapSpec") -> dict[str, list]:
+    """The linear boundaries on the plane of ``spec``, in its axis units: name -> [[x...],
+    [y...]]. load-gamma: the lower and upper flutter boundaries f(gamma) and the divergence
+    boundary det K = 0 (f = 5 - 3 gamma - 1/gamma) sampled on the map's gamma grid;
+    load-amplitude: the flutter and divergence loads over F_fl (vertical lines; the
+    divergence one is outside the default x range, 2.31)."""
+    from reference.stability import divergence_boundaries, divergence_load, flutter_boundaries
+    b = spec.base
+    if spec.plane == PLANES[0]:
+        ys = [float(spec.y.min()), float(spec.y.max())]
+        out = {"flutter": [[1.0, 1.0], ys]}
+        Fd = divergence_load(b)
+        if Fd is not None:
+            out["divergence"] = [[Fd / spec.flutter_load] * 2, ys]
+        return out
+    curves: dict[str, list] = {"flutter (lower)": [[], []], "flutter (upper)": [[], []],
+                               "divergence (det K = 0)": [[], []]}
+    for gam in spec.y:
+        p = b.with_(g=float(gam) * b.k / (b.m * b.L))
+        fl = sorted(F * b.L / b.k for F in flutter_boundaries(p))
+        for name, f in zip(("flutter (lower)", "flutter (upper)"), fl):
+            curves[name][0].append(f)
+            curves[name][1].append(float(gam))
+        for F in divergence_boundaries(p):
+            curves["divergence (det K = 0)"][0].append(F * b.L / b.k)
+            curves["divergence (det K = 0)"][1].append(float(gam))
+    return {k: v for k, v in curves.items() if v[0]}
 
 
 class CellCache:
@@ -229,6 +282,8 @@ class MapResult:
     t_fail: np.ndarray
     a0: np.ndarray
     rows: list[dict] = field(default_factory=list)
+    #: (n, n) int, index into REGIONS of each cell's linear region (None: not computed)
+    regions: np.ndarray | None = None
     n_computed: int = 0
     n_cached: int = 0
     wall_time: float = 0.0
@@ -301,8 +356,12 @@ def run_map(spec: MapSpec, out_dir: str | Path, *, force: bool = False,
         rows.append({"model": spec.model, "plane": spec.plane, "i": i, "j": j,
                      "x": float(xs[i]), "y": float(ys[j]), "F": params.F, "g": params.g,
                      "f": params.f, "gamma": params.gamma, "a0": a, **rec,
+                     "region": region(params),
                      "class": int(klass[i, j]), "class_name": CLASS_NAMES[int(klass[i, j])]})
-    return MapResult(spec, xs, ys, klass, amp, t_fail, a0, rows, n_computed=len(todo),
+    regions = np.array([[REGIONS.index(rows[i * n + j]["region"]) for j in range(n)]
+                        for i in range(n)])
+    return MapResult(spec, xs, ys, klass, amp, t_fail, a0, rows, regions=regions,
+                     n_computed=len(todo),
                      n_cached=len(cells) - len(todo), wall_time=time.perf_counter() - start,
                      compute_time=compute)
 
@@ -331,14 +390,26 @@ def disagreement(a: MapResult, b: MapResult) -> dict:
            "median_rel_diff_q1": float(np.median(rel)) if rel.size else None,
            "max_rel_diff_q1": float(np.max(rel)) if rel.size else None,
            "fraction_rel_diff_q1_above_5pct": float(np.mean(rel > 0.05)) if rel.size else None}
+    # per class of the reference map b (usually exact) and per linear region: how many of
+    # its cells there are, and in how many the two maps differ
+    per_class = {CLASS_NAMES[c]: {"cells": int(np.sum(b.klass == c)),
+                                  "disagree": int(np.sum(differ & (b.klass == c)))}
+                 for c in CLASS_NAMES if np.any(b.klass == c)}
+    per_region = None
+    if b.regions is not None:
+        per_region = {name: {"cells": int(np.sum(b.regions == k)),
+                             "disagree": int(np.sum(differ & (b.regions == k)))}
+                      for k, name in enumerate(REGIONS) if np.any(b.regions == k)}
     return {"cells": int(differ.sum()), "fraction": frac,
             "area": frac * (xr[1] - xr[0]) * height, "amplitude": amp,
+            "by_reference_class": per_class, "by_region": per_region,
             "area_units": "F/F_fl x decades of a0" if a.spec.plane == PLANES[0] else "f x gamma",
             "by_class": {k: v for k, v in pairs.items() if v}}
 
 
 TABLE_COLUMNS = ("model", "plane", "i", "j", "x", "y", "F", "g", "f", "gamma", "a0", "status",
-                 "t_fail", "amp_q1", "amp_q2", "low_q1", "high_q1", "class", "class_name")
+                 "t_fail", "amp_q1", "amp_q2", "low_q1", "high_q1", "min_q1", "max_q1",
+                 "region", "class", "class_name")
 
 
 def write_table(result: MapResult, path: str | Path) -> Path:
@@ -393,6 +464,8 @@ def map_study(specs: list[MapSpec], out_dir: str | Path, *, force: bool = False,
                "near_ratio": NEAR_RATIO, "swing_over": SWING_OVER, "maps": {},
                "disagreement": {}, "load_average_start": load_average()}
     summary["executor"] = executor_provenance(scheduler)
+    summary["regions"] = list(REGIONS)
+    summary["linear_boundaries"] = linear_boundaries(specs[0])
     for spec in specs:
         r = run_map(spec, out, force=force, scheduler=scheduler)
         results[spec.model] = r

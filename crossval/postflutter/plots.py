@@ -12,7 +12,8 @@ from matplotlib.patches import Patch
 
 from crossval.plots import style
 
-CLASS_COLORS = ("#e8f4e8", "#fdae6b", "#9e9ac8", "#bdbdbd")  # near, post, escaped, unfinished
+#: near, post-flutter, escaped, unfinished, post-buckling (the class codes of maps.py)
+CLASS_COLORS = ("#e8f4e8", "#fdae6b", "#9e9ac8", "#bdbdbd", "#6baed6")
 
 
 def _fig(size=(6.4, 3.6), nrows=1, ncols=1, **kw):
@@ -30,7 +31,8 @@ def stability_map(x, y, klass, amp, labels, class_names, title: str, log_y: bool
     (``style``) and coloured by agreement; ``mark_legend``: colour -> meaning."""
     fig, axes = _fig((10.0, 4.8), 1, 2)
     a, b = axes[0]
-    a.pcolormesh(x, y, klass.T, cmap=ListedColormap(CLASS_COLORS), vmin=-0.5, vmax=3.5,
+    a.pcolormesh(x, y, klass.T, cmap=ListedColormap(CLASS_COLORS), vmin=-0.5,
+                 vmax=len(CLASS_COLORS) - 0.5,
                  shading="nearest", rasterized=True)
     top = np.full(klass.shape, np.nan)
     bounded = np.isfinite(amp).all(axis=2)

@@ -16,7 +16,9 @@
   N = 4 and N = 8 chains (g = 0) against the linear chain.
 
 ``python -m crossval.boundaries.study [--out DIR] [--parts a,b]`` writes ``boundaries.json``
-(atomically), ``shift_vs_dt.png`` and ``table.md`` into DIR (default reports/boundaries).
+(atomically), ``shift_vs_dt.png`` and ``table.md`` into DIR (default reports/boundaries);
+``--merge DIR1 DIR2 --out DIR`` joins studies of disjoint parts run apart (two processes on
+two cores); ``--replot`` redraws the figure and table from DIR's json.
 """
 
 from __future__ import annotations
@@ -163,10 +165,11 @@ def defaults(ladder_results, only=None) -> tuple[DefaultRow, ...]:
     for eng, integ in DEFAULTS:
         if only and eng not in only:
             continue
-        pu = point(eng, integ, UNDAMPED)
-        pd = point(eng, integ, DAMPED)
-        pv = point(eng, integ, UNDAMPED, DIVERGENCE)
         lu, ld = by.get((eng, integ, "undamped")), by.get((eng, integ, "damped"))
+        # the default step's loads: its ladder rung where the ladder has it, else measured
+        pu = _rung_point(lu, eng, integ) or point(eng, integ, UNDAMPED)
+        pd = _rung_point(ld, eng, integ) or point(eng, integ, DAMPED)
+        pv = point(eng, integ, UNDAMPED, DIVERGENCE)
         scheme = claimed_scheme(eng, integ)
         rows.append(DefaultRow(
             engine=eng, integrator=integ, setting="dt" if pu.dt is not None else "rtol",
@@ -178,6 +181,31 @@ def defaults(ladder_results, only=None) -> tuple[DefaultRow, ...]:
             predicted_order=scheme.predicted_order(False),
             damped_predicted_order=scheme.predicted_order(True)))
     return tuple(rows)
+
+
+def _rung_point(ladder, engine, integrator) -> Point | None:
+    """The ladder's rung at the engine's default step as a Point (None if it has none)."""
+    if ladder is None or ladder.default_dt is None:
+        return None
+    for r in ladder.rungs:
+        if abs(r.dt - ladder.default_dt) <= 1e-12 * ladder.default_dt:
+            return Point(engine=engine, integrator=integrator, dt=r.dt, rtol=None,
+                         kind=FLUTTER, params=ladder.params, load=r.load,
+                         exact_load=ladder.exact_load, shift=r.shift, criterion=r.criterion,
+                         evaluations=r.evaluations)
+    return None
+
+
+def merge(studies) -> BoundariesStudy:
+    """One study from studies of disjoint parts (``--parts``): their tuples concatenated,
+    provenance per part."""
+    fields = ("validation", "ladders", "defaults", "paradox", "chains")
+    out = {f: tuple(x for st in studies for x in getattr(st, f)) for f in fields}
+    skipped = {}
+    for st in studies:
+        skipped.update(st.skipped)
+    prov = {"parts": [st.provenance for st in studies]}
+    return BoundariesStudy(**out, skipped=skipped, provenance=prov)
 
 
 def paradox(only=None) -> tuple[ParadoxRow, ...]:
@@ -272,9 +300,14 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default="reports/boundaries")
     ap.add_argument("--parts", default=",".join(PARTS))
     ap.add_argument("--engines", default=None, help="comma list (default: all)")
+    ap.add_argument("--merge", nargs="+", default=None, metavar="DIR",
+                    help="merge the studies in DIR/boundaries.json (disjoint parts) into OUT")
     ap.add_argument("--replot", action="store_true",
                     help="redraw the figure and table from OUT/boundaries.json (no runs)")
     a = ap.parse_args(argv)
+    if a.merge:
+        print(write(merge([load(Path(d) / "boundaries.json") for d in a.merge]), Path(a.out)))
+        return 0
     if a.replot:
         study = load(Path(a.out) / "boundaries.json")
         from crossval.boundaries.plots import shift_figure

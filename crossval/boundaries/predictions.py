@@ -264,3 +264,21 @@ def rk4_leading_shift(params: ColumnParams, F_c: float, h: float) -> float:
     if params.damped:
         return d / hopf_slope(params, F_c) / F_c
     return d * d / collision_kappa(params, F_c) / F_c
+
+
+class Spectrum:
+    """Numerical eigenvalues (``rates``, (2N,), 1/s) without a map: what ``loads`` reads."""
+
+    def __init__(self, rates):
+        self.rates = np.asarray(rates, dtype=complex)
+
+
+def stability_function_at(R, params: ColumnParams, h: float):
+    """F -> Spectrum of ln R(h lambda) / h over the EXACT eigenvalues lambda of A at F: the
+    prediction of a method whose step map is R(hA), from its stability function alone."""
+    from reference.continuum.chain import eigenvalues_si
+
+    def at(F):
+        lam = eigenvalues_si(params.with_(F=F))
+        return Spectrum(np.log(R(h * lam).astype(complex)) / h)
+    return at

@@ -18,6 +18,8 @@ def add_arguments(s) -> None:
     s.add_argument("--json", action="store_true", help="print a JSON object")
     s.add_argument("--continuum", action="store_true",
                    help="Beck's continuous column instead: flutter coefficient P L^2/EI")
+    from crossval.boundaries.cli import add_engine_arguments
+    add_engine_arguments(s)
 
 
 def run(args) -> int:
@@ -37,6 +39,12 @@ def run(args) -> int:
     if beta is not None and not beta >= 0.0:
         raise UsageError(f"--damping-limit {beta!r}: must be a number >= 0 (c2/c1, or inf)")
     params = parse_params(args.param)
+    if args.engine is not None:                 # one engine's own numerical loads
+        from crossval.boundaries.cli import engine_stability
+        return engine_stability(args, params)
+    for flag in ("dt", "rtol", "integrator"):
+        if getattr(args, flag) is not None:
+            raise UsageError(f"--{flag}: only with --engine")
     report = stability_report(params, beta)  # damped loads and eigenvalues if c1, c2 > 0
     if args.json:
         print(json.dumps(report, indent=2))

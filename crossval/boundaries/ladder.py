@@ -15,15 +15,15 @@ import numpy as np
 
 from crossval.boundaries import predictions
 from crossval.boundaries.measured import FLUTTER, boundary, boundary_of, exact_load
-from crossval.boundaries.step_map import Stepper
+from crossval.boundaries.step_map import Stepper, window
 from crossval.records import Record, optional
 from models.column import ColumnParams
 
 #: relative load below which a shift is not resolved, for maps measured to round-off: the
 #: measured loads of the methods that keep the boundary (exact, PyBullet) land within
-#: 4e-15 of it, the predicted maps' own round-off (K-th matrix powers) reaches 4e-13 (RK4
-#: at dt = 0.01 s): 1e-12 leaves a margin of 2.5 over that
-RESOLUTION_ROUNDOFF = 1.0e-12
+#: 2e-15 of it, the predicted maps' own round-off (K-th matrix powers, RK4 at dt = 0.01 s)
+#: reaches 5e-14: 2e-13 leaves a margin of 4 over that
+RESOLUTION_ROUNDOFF = 2.0e-13
 #: the same for an engine resolved to a Newton tolerance eta (step_map): the map's error
 #: ~ 6e-9 (eta = 1e-10 at eps* = 0.02) moves a load by ~ that over the boundary function's
 #: slope, measured up to ~2e-8 on Exudyn; x 5
@@ -106,10 +106,9 @@ def run_ladder(engine: str, integrator: str | None, params: ColumnParams, steps,
     for h in steps:
         st = Stepper(engine, integrator, h)
         b = boundary(st, params, FLUTTER)
-        pb = boundary_of(predictions.map_at(scheme, params, h), params, FLUTTER, F0,
-                         st.sigma_resolution(params))
-        from crossval.boundaries.step_map import window
-        _, K = window(params, h)
+        pb = boundary_of(predictions.map_at(scheme, params, h, st.window_kind), params,
+                         FLUTTER, F0, st.sigma_resolution(params))
+        _, K = window(params, h, st.window_kind)
         rungs.append(Rung(dt=h, steps_per_window=K, load=b.load, shift=b.load / F0 - 1.0,
                           criterion=b.criterion, evaluations=b.evaluations,
                           predicted_load=pb.load, predicted_shift=pb.load / F0 - 1.0,

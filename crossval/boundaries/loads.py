@@ -39,8 +39,9 @@ from typing import Callable
 import numpy as np
 from scipy.optimize import brentq
 
-#: relative load tolerance of every root (brentq xtol / F): below the maps' error (~1e-10)
-XTOL_REL = 1.0e-12
+#: relative load tolerance of every root (brentq xtol / F): below the maps' own error
+#: (~1e-14 .. 1e-13 with Richardson in eps, step_map) and above float64's 2.2e-16 spacing
+XTOL_REL = 1.0e-14
 #: |sigma_num| (1/s) at the collision below which a method counts as marginal there: the
 #: error of sigma from the map, ~ delta / w with delta ~ 3e-11 and w ~ 0.05 s (step_map),
 #: times a margin of 10
@@ -126,9 +127,21 @@ def undamped_flutter(map_at: Callable, lo: float, hi: float,
     s = sigma_max(rates(below))
     if abs(s) <= resolution:
         return Boundary(Fc, "collision", n + 1, s)
-    # dissipative (s < 0): the boundary lies above the collision; anti-dissipative: below
-    a, b = (below, hi) if s < 0 else (lo, Fc)
-    F, m = _root(lambda F: sigma_max(rates(F)), a, b, "sigma_max = 0")
+    if s < 0:
+        # dissipative: the boundary lies above the collision, where sigma_max = -d0 +
+        # sqrt(kappa (F - F_c)) rises like a square root from the flat -d0 of the stable
+        # side; (max(sigma_max + d0, 0))^2 - d0^2 is linear there (brentq converges in a
+        # few steps instead of ~50) and vanishes exactly where sigma_max does
+        # from the collision on (the flat stable side would reduce brentq to bisection),
+        # unless the root's own tolerance already puts sigma_max >= 0 there (tiny d0)
+        d0 = -s
+
+        def fun(F):
+            return max(sigma_max(rates(F)) + d0, 0.0) ** 2 - d0 * d0
+        start = Fc if fun(Fc) < 0 else below
+        F, m = _root(fun, start, hi, "sigma_max = 0")
+    else:  # anti-dissipative: below the collision
+        F, m = _root(lambda F: sigma_max(rates(F)), lo, Fc, "sigma_max = 0")
     return Boundary(F, "sigma", n + m, s)
 
 

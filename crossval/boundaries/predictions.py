@@ -203,9 +203,10 @@ def claimed_scheme(engine: str, integrator: str | None) -> Scheme:
     return CLAIMED.get((engine, integrator)) or Exact()
 
 
-def map_at(scheme: Scheme, params: ColumnParams, h: float):
-    """F -> StepMap of the predicted map over the same window (K steps) the measurement uses."""
-    w, K = window(params, h)
+def map_at(scheme: Scheme, params: ColumnParams, h: float, kind: str = "roundoff"):
+    """F -> StepMap of the predicted map over the same window (K steps) the measurement uses
+    (kind: the measured engine's ``Stepper.window_kind``)."""
+    w, K = window(params, h, kind)
 
     def at(F):
         p = params.with_(F=F)

@@ -35,8 +35,11 @@ Choice of K (the window w = K h). The growth rate is sigma = ln|mu| / w, so an e
 the map's entries gives an error ~ delta / w in sigma: a long window is better, as long as
 the fastest mode's phase omega_max w stays below pi (the principal logarithm must not alias
 it onto a slower one) and the motion stays linear (it does: the map is of a linear
-perturbation). ``window`` takes omega_max w = 1 rad (``PHASE_PER_WINDOW``), omega_max from
-the column's linear frequencies (a choice of K only; the map itself is the engine's).
+perturbation). The cost of a map is 8N runs of K steps, so w is no longer than the error
+needs: with the map's error ~1e-13 (eta = u) a phase omega_max w = 0.25 rad gives sigma to
+~1e-13 / 0.014 s ~ 1e-11 1/s; an engine resolved to a Newton tolerance (~6e-9) takes 1 rad
+(``PHASE_PER_WINDOW``). omega_max comes from the column's linear frequencies (a choice of K
+only; the map itself is the engine's).
 
 Shapes: states y are (2N,) = [q1..qN, q1dot..qNdot] in the paper's absolute angles; S is
 (2N, 2N); eigenvalues (2N,).
@@ -57,8 +60,9 @@ from models.settings import RunSettings
 ATOL_MIN = 1.0e-14
 #: unit round-off of float64
 UNIT_ROUNDOFF = 1.1e-16
-#: phase of the fastest linear mode over one window (rad): < pi, so no aliasing
-PHASE_PER_WINDOW = 1.0
+#: phase of the fastest linear mode over one window (rad), for a step resolved to round-off
+#: and to a Newton tolerance: < pi, so no aliasing (module docstring)
+PHASE_PER_WINDOW = {"roundoff": 0.25, "newton": 1.0}
 #: analytic models are measured with this integrator and tolerance (adaptive flow map)
 MODEL_METHOD, MODEL_RTOL = "DOP853", 1.0e-12
 
@@ -75,9 +79,10 @@ def fastest_frequency(params: ColumnParams) -> float:
                      np.max(np.abs(eigenvalues_si(params).imag))))
 
 
-def window(params: ColumnParams, dt: float | None) -> tuple[float, int]:
-    """(w, K): the window length (s) and steps per window; K = 1 for adaptive runs (dt None)."""
-    w = PHASE_PER_WINDOW / fastest_frequency(params)
+def window(params: ColumnParams, dt: float | None, kind: str = "roundoff") -> tuple[float, int]:
+    """(w, K): the window length (s) and steps per window; K = 1 for adaptive runs (dt None);
+    kind: "roundoff" or "newton" (``Stepper.window_kind``)."""
+    w = PHASE_PER_WINDOW[kind] / fastest_frequency(params)
     if dt is None:
         return w, 1
     K = max(1, int(math.floor(w / dt)))
@@ -136,12 +141,16 @@ class Stepper:
         """(eps, richardson): eps* = (30 eta)^(1/5) with Richardson in eps (module docstring)."""
         return (30.0 * self.noise_floor()) ** 0.2, True
 
+    @property
+    def window_kind(self) -> str:
+        return "roundoff" if self.noise_floor() < 1e-15 else "newton"
+
     def sigma_resolution(self, params: ColumnParams) -> float:
         """The error (1/s) of a growth rate from the map, x 10: (eta / eps + truncation) / w,
         truncation eps^2 / 6 (or eps^4 / 120 with Richardson); at least 1e-8."""
         eps, rich = self.default_eps()
         trunc = eps**4 / 120 if rich else eps**2 / 6
-        w, _ = window(params, self.resolved_dt())
+        w, _ = window(params, self.resolved_dt(), self.window_kind)
         return max(1e-8, 10 * (self.noise_floor() / eps + trunc) / w)
 
     def label(self) -> str:
@@ -226,7 +235,7 @@ def measure(stepper: Stepper, params: ColumnParams, *, eps: float | None = None,
 def _measure(stepper, params, eps, window_steps) -> StepMap:
     n = params.N
     dt = stepper.resolved_dt()
-    w, K = window_steps or window(params, dt)
+    w, K = window_steps or window(params, dt, stepper.window_kind)
     T = params.time_scale
     S = np.empty((2 * n, 2 * n))
     for j in range(2 * n):

@@ -13,15 +13,14 @@ COLOURS = {"RK4": "#7b4173", "Euler": "#e6550d", "implicit": "#31a354",
            "implicitfast": "#3182bd", None: "#636363"}
 
 
-def shift_figure(study, path: Path) -> Path:
+def figure(study):
     """Two panels (undamped default column; damped zeta = 0.01, g = 0): measured |shift| as
     markers (hollow at the resolution floor where the shift is below it), predicted law as a
-    line. Returns ``path``."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    line. A matplotlib Figure (no pyplot state)."""
+    from matplotlib.figure import Figure
 
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.4), sharey=False)
+    fig = Figure(figsize=(11, 4.4), layout="constrained")
+    axes = fig.subplots(1, 2)
     for ax, case in zip(axes, ("undamped", "damped")):
         for L in (x for x in study.ladders if x.case == case):
             dts = np.array([r.dt for r in L.rungs])
@@ -49,9 +48,13 @@ def shift_figure(study, path: Path) -> Path:
                       "damped": "zeta = 0.01 at A and B, g = 0"}[case], fontsize=9)
         ax.grid(True, which="both", alpha=0.25)
         ax.legend(fontsize=6.5, loc="best")
-    fig.tight_layout()
+    return fig
+
+
+def shift_figure(study, path: Path) -> Path:
+    """``figure(study)`` saved as PNG at ``path``."""
+    fig = figure(study)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return path

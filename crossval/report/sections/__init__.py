@@ -21,6 +21,7 @@ from typing import Callable, NamedTuple
 from crossval.postflutter import section as postflutter_section
 from crossval.report.sections import (answer, cases, checks, engines, errata, model, motion,
                                       provenance, stability, summary, truncation)
+from crossval.report.sections import boundaries as report_boundaries
 from crossval.report.sections import chain as report_chain
 from crossval.report.sections import damped as report_damped
 
@@ -52,6 +53,8 @@ SECTIONS: list[Section] = [
             report_chain.applies),
     Section("postflutter", postflutter_section.TITLE, postflutter_section.body,
             postflutter_section.markdown, postflutter_section.applies),
+    Section("boundaries", report_boundaries.TITLE, report_boundaries.body,
+            report_boundaries.markdown, report_boundaries.applies),
     Section("cases", "Cases", cases.render),
     Section("checks", "Checks", checks.render),
     Section("errata", "Errata of the printed equations", errata.render),

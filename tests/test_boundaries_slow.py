@@ -105,19 +105,40 @@ def test_exudyn_newton_tolerance_makes_small_perturbations_nonlinear():
                                                ("mujoco", "RK4"), ("pinocchio", "DOP853")])
 def test_paradox_at_default_step(engine, integrator):
     # PREDICTION: the damped loads at zeta = 1e-2..1e-4 (beta = 1, g = 0) tend to 41/28 k/L
-    # (D2) with an O(zeta^2) error removed by Richardson; an engine's numerical damping adds
-    # its own shift: RK4 at 1e-3 O(h^5) ~ 5e-12, semi-implicit Euler with explicit damping at
-    # 1e-4 +1.4e-6 (P5, a ratio of two O(zeta) terms: it stays as zeta -> 0), trapezoidal 0
+    # (D2) with an O(zeta^2) error removed by Richardson; an engine adds the shift of its
+    # claimed scheme at its default step, from the predicted step map (predicted_paradox):
+    # semi-implicit Euler with damping at the start of the step (PyBullet, 1e-4 s):
+    # +(10/7) zeta h/s = +1.4e-6 at zeta = 0.01, falling WITH zeta (both the A1 term and
+    # sigma' are O(zeta)... the A1 term is O(zeta^2)): it leaves the paradox limit alone;
+    # RK4 at 1e-3 s: a dissipation d = h^5 w^6/144 ~ 2e-12 1/s independent of zeta, whose
+    # shift d / sigma'(F_c) grows like 1/zeta but is 5e-9 at zeta = 1e-4 (below the
+    # resolution); trapezoidal and adaptive: 0
     row = next(r for r in paradox(only=(engine,)) if r.engine == engine)
-    pred = {"pybullet": predictions.first_order_coefficient(
-        predictions.SymplecticEulerExplicitDamping(), DAMPED, exact_load(DAMPED, FLUTTER)) * 1e-4}
-    want = pred.get(engine, 0.0)
-    for z, s in zip(row.zetas, row.shifts):
-        check(f"{engine} paradox shift at zeta={z}", s, want, max(2e-8, 0.05 * abs(want)),
-              "FD error over sigma' F_c ~ 0.034 zeta/0.01 1/s (~3e-10 x 0.01/zeta); P5 "
-              "coefficient varies with zeta by < 5 %")
-    check(f"{engine} paradox limit / (41/28 k/L) - 1", row.limit_shift, want,
-          max(1e-6, 0.05 * abs(want)), "Richardson leaves O(zeta^4) ~ 1e-8 of D1; FD as above")
+    want = predicted_paradox(row)
+    for z, s, w in zip(row.zetas, row.shifts, want):
+        check(f"{engine} paradox shift at zeta={z}", s, w, 3e-12 / z + 1e-9,
+              "sigma error ~1e-11 1/s over sigma' F_c = 3.4 zeta 1/s, plus the Newton-resolved "
+              "maps' 1e-9 (Exudyn)")
+    check(f"{engine} paradox limit / (41/28 k/L) - 1", row.limit_shift, 0.0, 1e-6,
+          "Richardson in zeta^2 leaves O(zeta^4) ~ 1e-8 of D1; the FD error at zeta = 1e-4 "
+          "(3e-8) amplified x1.01; the engines' own shifts vanish with zeta (above)")
+
+
+def predicted_paradox(row) -> list[float]:
+    """The claimed scheme's shift at each zeta of ``row`` at the row's step (0 if adaptive)."""
+    from crossval.boundaries.measured import boundary_of
+    if row.dt is None:
+        return [0.0] * len(row.zetas)
+    scheme = predictions.claimed_scheme(row.engine, row.integrator)
+    out = []
+    base = ColumnParams(g=0.0)
+    for z in row.zetas:
+        p = base.with_(c1=z * base.damping_scale, c2=z * base.damping_scale)
+        F0 = exact_load(p, FLUTTER)
+        kind = Stepper(row.engine, row.integrator, row.dt).window_kind
+        b = boundary_of(predictions.map_at(scheme, p, row.dt, kind), p, FLUTTER, F0)
+        out.append(b.load / F0 - 1.0)
+    return out
 
 
 @pytest.mark.parametrize("n", CHAIN_LINKS)

@@ -8,8 +8,10 @@ the linear map is its Jacobian, measured by central differences of the engine's 
     S[:, j] = (Phi(+eps_j e_j) - Phi(-eps_j e_j)) / (2 eps_j)        (SM1)
 
 with eps_j = eps (angles, rad) and eps / T (rates, rad/s), T = sqrt(m L^2 / k), so both
-halves of the state are perturbed alike. Only ``Engine.simulate`` is called: the engine is
-never given an equation.
+halves of the state are perturbed alike. Only the engine's own stepping runs: its
+``simulate``, or for MuJoCo and PyBullet the step hook of their build classes (``_Hook``: one
+build per map, the same calls as ``simulate``, checked bit for bit). The engine is never
+given an equation.
 
 Choice of eps (round-off / truncation balance). Phi is odd (the column is symmetric about
 the vertical: Phi(-y) = -Phi(y)), so the central difference cancels every even term and its
@@ -188,6 +190,50 @@ class Stepper:
         return traj.y[-1].copy()
 
 
+class _Hook:
+    """The step hook of an engine build that offers one (MuJoCo's ``MujocoColumnBuild``,
+    PyBullet's ``PyBulletColumnBuild``: ``set_state``, the engine's own step, and the state
+    read back): one build per map instead of one per run. It steps exactly as the engine's
+    ``simulate`` does (same calls in the same order; ``tests/test_boundaries_fast.py``
+    checks the two give the same bits)."""
+
+    def __init__(self, stepper: "Stepper", params: ColumnParams, dt: float):
+        self.name, self.dt = stepper.name, dt
+        state = ColumnState.from_y(np.zeros(2 * params.N))
+        eng = stepper.engine()
+        if self.name == "mujoco":
+            from models.engines.mujoco_column import MujocoColumnBuild
+            self.build = MujocoColumnBuild(params, state, dt, eng.integrator, eng.tip_load,
+                                           follower_path=eng.follower_path)
+        else:
+            from models.engines.pybullet_column import PyBulletColumnBuild
+            self.build = PyBulletColumnBuild(params, state, dt, eng.tip_load)
+
+    def run(self, y0: np.ndarray, K: int) -> np.ndarray:
+        b = self.build
+        b.set_state(ColumnState.from_y(y0))
+        if self.name == "mujoco":
+            for _ in range(K):
+                b.step()
+            return np.asarray(b.absolute_state(), dtype=float)
+        n = len(y0) // 2
+        for i in range(K):
+            theta, _ = b.joint_state()
+            b.apply_loads(theta)
+            b.step(self.dt, self.dt)
+        return np.asarray(b.absolute_state() if n == 2 else
+                          np.concatenate([np.cumsum(b.joint_state()[0]),
+                                          np.cumsum(b.joint_state()[1])]), dtype=float)
+
+    def close(self):
+        if self.name == "pybullet":
+            self.build.close()
+
+
+#: engines whose build class offers a step hook (``_Hook``)
+HOOKED = ("mujoco", "pybullet")
+
+
 @dataclass(frozen=True)
 class StepMap:
     """The measured linear map of one window.
@@ -219,30 +265,41 @@ class StepMap:
 
 def measure(stepper: Stepper, params: ColumnParams, *, eps: float | None = None,
             richardson: bool | None = None,
-            window_steps: tuple[float, int] | None = None) -> StepMap:
+            window_steps: tuple[float, int] | None = None, hook: bool = True) -> StepMap:
     """The linear map (SM1) of ``stepper`` about y = 0 at ``params`` (its load F); eps and
-    richardson default to ``Stepper.default_eps``."""
+    richardson default to ``Stepper.default_eps``; hook=False runs every perturbation
+    through ``simulate`` even where the engine offers a step hook."""
     e0, r0 = stepper.default_eps()
     eps = e0 if eps is None else eps
     richardson = r0 if richardson is None else richardson
     if richardson:
-        a = _measure(stepper, params, eps, window_steps)
-        b = _measure(stepper, params, eps / 2, window_steps)
+        a = _measure(stepper, params, eps, window_steps, hook)
+        b = _measure(stepper, params, eps / 2, window_steps, hook)
         return StepMap((4 * b.matrix - a.matrix) / 3, a.window, a.steps, eps, a.source, a.load)
-    return _measure(stepper, params, eps, window_steps)
+    return _measure(stepper, params, eps, window_steps, hook)
 
 
-def _measure(stepper, params, eps, window_steps) -> StepMap:
+def _measure(stepper, params, eps, window_steps, hook: bool = True) -> StepMap:
     n = params.N
     dt = stepper.resolved_dt()
     w, K = window_steps or window(params, dt, stepper.window_kind)
     T = params.time_scale
     S = np.empty((2 * n, 2 * n))
-    for j in range(2 * n):
-        e = eps if j < n else eps / T
-        y = np.zeros(2 * n)
-        y[j] = e
-        plus = stepper.run(params, y, w, eps)
-        minus = stepper.run(params, -y, w, eps)
-        S[:, j] = (plus - minus) / (2.0 * e)
+    h = _Hook(stepper, params, dt) if hook and dt is not None and stepper.name in HOOKED else None
+    try:
+        for j in range(2 * n):
+            e = eps if j < n else eps / T
+            y = np.zeros(2 * n)
+            y[j] = e
+            if h is not None:
+                plus, minus = h.run(y, K), h.run(-y, K)
+                if not (np.all(np.isfinite(plus)) and np.all(np.isfinite(minus))):
+                    raise StepMapError(f"{stepper.label()}: non-finite state after {K} steps")
+            else:
+                plus = stepper.run(params, y, w, eps)
+                minus = stepper.run(params, -y, w, eps)
+            S[:, j] = (plus - minus) / (2.0 * e)
+    finally:
+        if h is not None:
+            h.close()
     return StepMap(S, w, K, eps, stepper.label(), params.F)

@@ -148,3 +148,16 @@ def test_cli_engine_stability_json_and_bad_input(capsys):
         err = capsys.readouterr().err
         assert rc == 2 and field in err and len(err.strip().splitlines()) == 1, err
     assert main(["stability", "--dt", "1e-3"]) == 2 and "--dt" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("engine,integrator,dt,params", [
+    ("mujoco", "RK4", 1e-3, DEFAULT.with_(F=150.0)),
+    ("mujoco", "implicit", 1e-3, DAMPED.with_(F=140.0)),
+    ("pybullet", None, 1e-3, DAMPED.with_(F=140.0)),
+    ("pybullet", None, 1e-3, ColumnParams(g=0.0, N=4, F=20.0))])
+def test_step_hook_gives_the_bits_of_simulate(engine, integrator, dt, params):
+    # the hook (one build per map) makes the same engine calls as simulate: same bits
+    st = Stepper(engine, integrator, dt)
+    a = measure(st, params, hook=True, window_steps=(10 * dt, 10))
+    b = measure(st, params, hook=False, window_steps=(10 * dt, 10))
+    assert np.array_equal(a.matrix, b.matrix), np.max(np.abs(a.matrix - b.matrix))

@@ -161,3 +161,23 @@ def test_step_hook_gives_the_bits_of_simulate(engine, integrator, dt, params):
     a = measure(st, params, hook=True, window_steps=(10 * dt, 10))
     b = measure(st, params, hook=False, window_steps=(10 * dt, 10))
     assert np.array_equal(a.matrix, b.matrix), np.max(np.abs(a.matrix - b.matrix))
+
+
+def test_exudyn_is_the_trapezoidal_rule_with_spectral_radius_one():
+    # Exudyn is set up as Newmark beta = 1/4, gamma = 1/2 (TrapezoidalIndex2), the
+    # generalized-alpha family member with spectral radius rho_inf = 1. PREDICTION (P1): its
+    # undamped step map has every |mu| = 1 at any h omega; a generalized-alpha step with
+    # rho_inf < 1 would damp the fast mode by a factor ~rho(h omega) per step. Read back from
+    # the solver and measured at a coarse step (h omega_max = 0.37).
+    from models.column import ColumnState
+    from models.engines import get_engine
+    from models.settings import RunSettings
+    traj = get_engine("exudyn")().simulate(DEFAULT, ColumnState(q=(1e-3, 0.0), qdot=(0.0, 0.0)),
+                                           RunSettings(t_end=0.04, dt=0.02))
+    assert (traj.settings["newmark_beta"], traj.settings["newmark_gamma"]) == (0.25, 0.5)
+    # one set of runs at eps = 1e-3 (no Richardson: cheap): map error eps^2/6 ~ 2e-7; a
+    # rho_inf = 0.9 step would move |mu| by ~(1 - rho_inf)(h omega)^3 ~ 5e-3 here
+    m = measure(Stepper("exudyn", None, 0.02), DEFAULT.with_(F=100.0), eps=1e-3, richardson=False)
+    mods = np.abs(m.multipliers)
+    check("Exudyn max ||mu| - 1| at dt = 0.02 s", float(np.max(np.abs(mods - 1))), 0.0, 2e-6,
+          "cubic term eps^2/6 ~ 2e-7 of the map entries at eps = 1e-3, x10")

@@ -17,10 +17,12 @@ repeated per case here before the measurement):
 
 from __future__ import annotations
 
+import contextlib
+
 import pytest
 
 from crossval.boundaries import predictions
-from crossval.boundaries.ladder import RESOLUTION_NEWTON, RESOLUTION_ROUNDOFF, run_ladder
+from crossval.boundaries.ladder import DEPARTURE_CAUSES, RESOLUTION_NEWTON, run_ladder
 from crossval.boundaries.measured import FLUTTER, boundary, exact_load
 from crossval.boundaries.step_map import Stepper, measure
 from crossval.boundaries.study import (CHAIN_LINKS, DAMPED, LADDERS, UNDAMPED, paradox,
@@ -67,12 +69,49 @@ def check_ladder(L):
         assert L.sign == want_sign, f"{tag}: sign {L.sign}, predicted {want_sign}"
 
 
+@contextlib.contextmanager
+def exudyn_newton_tolerance(tol):
+    """Exudyn's Newton tolerances set to ``tol`` (class data of the engine) for a block."""
+    import models.engines.exudyn_redundant as X
+    cls = X.ExudynRedundantColumn
+    old = cls.NEWTON_ATOL, cls.NEWTON_RTOL
+    cls.NEWTON_ATOL = cls.NEWTON_RTOL = tol
+    try:
+        yield
+    finally:
+        cls.NEWTON_ATOL, cls.NEWTON_RTOL = old
+
+
 @pytest.mark.parametrize("case", ["undamped", "damped"])
 @pytest.mark.parametrize("engine,integrator", list(LADDERS))
 def test_ladder_against_prediction(engine, integrator, case):
     steps = LADDERS[(engine, integrator)][0 if case == "undamped" else 1]
     params = UNDAMPED if case == "undamped" else DAMPED
+    if (engine, integrator, case) in DEPARTURE_CAUSES:
+        # the departure's cause removed (test_exudyn_damped_departure_is_its_newton_tolerance
+        # shows it is there at the engine's own setting): the claimed scheme's prediction holds
+        with exudyn_newton_tolerance(1e-13):
+            check_ladder(run_ladder(engine, integrator, params, steps, case))
+        return
     check_ladder(run_ladder(engine, integrator, params, steps, case))
+
+
+@pytest.mark.parametrize("dt", [1e-4, 1e-3])
+def test_exudyn_damped_departure_is_its_newton_tolerance(dt):
+    # MEASURED DEPARTURE (the study's Exudyn damped ladder): the damped load 0.7-1.3e-7 below
+    # exact, growing as dt falls, where the trapezoidal rule predicts no shift (P1).
+    # CAUSE: the Newton tolerance (absolute residual 1e-10). PREDICTION: at the exact damped
+    # load the trapezoidal map is marginal (sigma = 0); the engine at its own tolerance shows
+    # a growth ~1e-10 / eps* x K steps / w ~ 1e-9 1/s, and < 1e-10 with the tolerance at 1e-13
+    from crossval.boundaries import loads
+    F = exact_load(DAMPED, FLUTTER)
+    st = Stepper("exudyn", None, dt)
+    own = loads.sigma_max(measure(st, DAMPED.with_(F=F)).rates)
+    with exudyn_newton_tolerance(1e-13):
+        tight = loads.sigma_max(measure(st, DAMPED.with_(F=F)).rates)
+    assert own > 1e-9, f"sigma_max at F_c with Exudyn's own Newton tolerance: {own:.3e}"
+    check("sigma_max at F_c with Newton tolerance 1e-13", tight, 0.0, 1e-10,
+          "map error ~1e-13 / eps* ~ 5e-12 per entry over w ~ 0.055 s, x1")
 
 
 def test_exudyn_newton_tolerance_makes_small_perturbations_nonlinear():

@@ -30,6 +30,19 @@ RESOLUTION_ROUNDOFF = 2.0e-13
 RESOLUTION_NEWTON = 1.0e-7
 
 
+#: (engine, integrator, case) -> the cause of a measured departure from the claimed scheme's
+#: prediction, found and checked by tests/test_boundaries_slow.py
+DEPARTURE_CAUSES = {
+    ("exudyn", None, "damped"): (
+        "Exudyn's Newton stops at an absolute residual of 1e-10 (NEWTON_ATOL): at the "
+        "perturbations of the map (eps* = 0.02 rad) each implicit step keeps an error not "
+        "proportional to the state, which accumulates over the window's steps as a small "
+        "growth and lowers the damped load, the more the smaller dt (more steps); with the "
+        "Newton tolerance at 1e-13 the trapezoidal prediction (no shift) is recovered "
+        "(tests/test_boundaries_slow.py)"),
+}
+
+
 def resolution(stepper: Stepper) -> float:
     """Relative load resolution of ``stepper``'s measured loads (see the constants)."""
     return RESOLUTION_ROUNDOFF if stepper.noise_floor() < 1e-15 else RESOLUTION_NEWTON

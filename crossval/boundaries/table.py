@@ -30,9 +30,25 @@ def rows(study) -> list[tuple[str, ...]]:
     return out
 
 
+def departures(study) -> list[str]:
+    """One line per ladder whose measurement departs from its prediction, with its cause."""
+    from crossval.boundaries.ladder import DEPARTURE_CAUSES
+    out = []
+    for L in study.ladders:
+        cause = DEPARTURE_CAUSES.get((L.engine, L.integrator, L.case))
+        if cause:
+            worst = max(L.rungs, key=lambda r: abs(r.departure))
+            out.append(f"{L.engine} {L.integrator or ''} ({L.case}): departs from "
+                       f"{L.scheme} by {worst.departure:+.2e} at dt {worst.dt:g} s. Cause: {cause}")
+    return out
+
+
 def table_markdown(study) -> str:
     lines = ["| " + " | ".join(HEADER) + " |", "|" + "---|" * len(HEADER)]
     lines += ["| " + " | ".join(r) + " |" for r in rows(study)]
+    dep = departures(study)
+    if dep:
+        lines += [""] + [f"- {d}" for d in dep]
     if study.skipped:
         lines.append("")
         lines += [f"- {name}: skipped ({why})" for name, why in study.skipped.items()]

@@ -48,6 +48,8 @@ def body(res) -> str:
                             "resolution, predicted 0; lines: the predicted leading law c dt^p)"))
     if st.defaults:
         parts.append(_table(table.HEADER, table.rows(st)))
+    for line in table.departures(st):
+        parts.append(f'<p class="note">{esc(line)}</p>')
     if st.paradox:
         rows = [(p.engine, p.integrator or "-", "adaptive" if p.dt is None else f"dt {p.dt:g}",
                  ", ".join(f"{s:+.2e}" for s in p.shifts), f"{p.limit:.8g}",

@@ -7,6 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
+from crossval.boundaries.ladder import DEPARTURE_CAUSES, RESOLUTION_NEWTON, RESOLUTION_ROUNDOFF
+
 #: marker per engine, colour per integrator (a ladder is engine x integrator)
 MARKERS = {"mujoco": "D", "pybullet": "o", "exudyn": "^", "pinocchio": "s"}
 COLOURS = {"RK4": "#7b4173", "Euler": "#e6550d", "implicit": "#31a354",
@@ -30,16 +32,25 @@ def figure(study):
             lab = f"{L.engine} {L.integrator or ''}".strip()
             ok = np.abs(sh) > L.resolution
             order = "none" if L.fitted_order is None else f"{L.fitted_order:.2f}"
+            cause = DEPARTURE_CAUSES.get((L.engine, L.integrator, L.case))
             if ok.any():
+                what = (f"departs from {L.scheme} (Newton tolerance)" if cause else
+                        f"order {order} (predicted {L.predicted_order:g})"
+                        if L.predicted_order else f"order {order}")
                 ax.plot(dts[ok], np.abs(sh[ok]), mk, color=col, ms=6, mfc=col,
-                        label=f"{lab}: order {order}" + (" (sign %+d)" % L.sign if L.sign else ""))
+                        label=f"{lab}: {what}" + (" sign %+d" % L.sign if L.sign else ""))
             if (~ok).any():
-                ax.plot(dts[~ok], np.full((~ok).sum(), L.resolution), mk, color=col, ms=6,
-                        mfc="none", label=f"{lab}: below {L.resolution:.0e} (predicted 0)")
+                ax.plot(dts[~ok], np.maximum(np.abs(sh[~ok]), 1e-16), mk, color=col, ms=6,
+                        mfc="none", label=f"{lab}: |shift| < {L.resolution:.0e} (predicted 0)")
             if L.predicted_order and L.predicted_coefficient:
                 h = np.geomspace(dts.min() * 0.8, dts.max() * 1.2, 20)
                 ax.plot(h, abs(L.predicted_coefficient) * h**L.predicted_order, "-", color=col,
                         lw=0.9, alpha=0.7)
+        for res, txt in ((RESOLUTION_ROUNDOFF, "resolution (round-off)"),
+                         (RESOLUTION_NEWTON, "resolution (Newton-resolved step)")):
+            ax.axhline(res, color="#999999", lw=0.7, ls="--")
+            ax.annotate(txt, (0.01, res), xycoords=("axes fraction", "data"), fontsize=6,
+                        color="#777777", va="bottom")
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("step dt (s)")

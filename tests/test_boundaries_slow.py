@@ -11,8 +11,8 @@ repeated per case here before the measurement):
 * trapezoidal rule (Exudyn, Newmark 1/4, 1/2 with index-2 constraints): |R(iy)| = 1: no shift,
   undamped or damped (P1).
 * semi-implicit Euler (PyBullet; MuJoCo's Euler, implicit, implicitfast): undamped no shift
-  (P4); damped first order (P5): +0.01429 h /s (damping at the start of the step,
-  PyBullet: stabilising), -0.01429 h /s (damping implicit, MuJoCo: destabilising).
+  (P4); damped first order (P5): +1.43 zeta h/s (damping at the start of the step,
+  PyBullet: stabilising), -1.43 zeta h/s (damping implicit, MuJoCo: destabilising).
 """
 
 from __future__ import annotations
@@ -147,8 +147,8 @@ def test_paradox_at_default_step(engine, integrator):
     # (D2) with an O(zeta^2) error removed by Richardson; an engine adds the shift of its
     # claimed scheme at its default step, from the predicted step map (predicted_paradox):
     # semi-implicit Euler with damping at the start of the step (PyBullet, 1e-4 s):
-    # +(10/7) zeta h/s = +1.4e-6 at zeta = 0.01, falling WITH zeta (both the A1 term and
-    # sigma' are O(zeta)... the A1 term is O(zeta^2)): it leaves the paradox limit alone;
+    # +1.43 zeta h/s = +1.4e-6 at zeta = 0.01, falling WITH zeta (the A1 term is O(zeta^2),
+    # sigma'(F_c) is O(zeta)): it leaves the paradox limit alone;
     # RK4 at 1e-3 s: a dissipation d = h^5 w^6/144 ~ 2e-12 1/s independent of zeta, whose
     # shift d / sigma'(F_c) grows like 1/zeta but is 5e-9 at zeta = 1e-4 (below the
     # resolution); trapezoidal and adaptive: 0

@@ -275,14 +275,15 @@ def run_boundaries_study(parts=PARTS, engines=None) -> BoundariesStudy:
 
 
 def write(study: BoundariesStudy, out: Path) -> Path:
-    """boundaries.json (atomic), the figure and the table into ``out``."""
-    from crossval.boundaries.plots import shift_figure
-    from crossval.boundaries.table import table_markdown
+    """boundaries.json (atomic, first: the figure and table are redrawn from it with
+    ``--replot``), then the figure and the table into ``out``."""
     from models.trajectory import atomic_write
     out = Path(out)
     path = out / "boundaries.json"
     text = json.dumps(study.as_dict(), indent=1, sort_keys=False)
     atomic_write(path, lambda fh: fh.write(text + "\n"))
+    from crossval.boundaries.plots import shift_figure
+    from crossval.boundaries.table import table_markdown
     if study.ladders:
         shift_figure(study, out / "shift_vs_dt.png")
     atomic_write(out / "table.md", lambda fh: fh.write(table_markdown(study)))

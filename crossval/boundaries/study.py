@@ -27,6 +27,7 @@ import argparse
 import json
 import platform
 import time
+from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
 
@@ -330,3 +331,38 @@ def main(argv=None) -> int:
 
 if __name__ == "__main__":
     raise SystemExit(main())
+
+
+# -- the suite study ``[boundaries]`` (crossval.studies.registry) --------------------------
+@dataclass(frozen=True)
+class BoundariesConfig:
+    """The ``[boundaries]`` suite table (every key optional)::
+
+        [boundaries]
+        parts = ["validation", "ladders", "defaults", "paradox", "chains"]
+        engines = ["mujoco", "pybullet"]      # default: every engine
+
+    The study's columns are its own (the default column undamped, zeta = 0.01 at g = 0
+    damped, the N = 4, 8 chains at g = 0), so the suite's params are not used."""
+
+    parts: tuple = PARTS
+    engines: tuple | None = None
+
+    def __post_init__(self):
+        from models.column import ParameterError
+        from models.engines import ENGINES
+        parts = tuple(self.parts) if isinstance(self.parts, (list, tuple)) else None
+        if not parts or any(p not in PARTS for p in parts):
+            raise ParameterError("parts", self.parts, f"must be a non-empty list of {', '.join(PARTS)}")
+        object.__setattr__(self, "parts", parts)
+        if self.engines is not None:
+            eng = tuple(self.engines) if isinstance(self.engines, (list, tuple)) else None
+            if not eng or any(e not in ENGINES for e in eng):
+                raise ParameterError("engines", self.engines,
+                                     f"must be a non-empty list of {', '.join(ENGINES)}")
+            object.__setattr__(self, "engines", eng)
+
+
+def run(params: ColumnParams, config: BoundariesConfig) -> BoundariesStudy:
+    """The registry's entry: ``run_boundaries_study(config.parts, config.engines)``."""
+    return run_boundaries_study(config.parts, config.engines)

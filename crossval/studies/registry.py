@@ -93,6 +93,11 @@ REGISTRY: dict[str, StudyType] = {t.name: t for t in (
               config="WorkPrecisionConfig"),
     StudyType("chain", "crossval.studies.chain", config="ChainConfig", result="ChainStudy",
               depends=("crossval.chain_study", "crossval.records")),
+    StudyType("boundaries", "crossval.boundaries.study", config="BoundariesConfig",
+              result="BoundariesStudy",
+              depends=("crossval.boundaries.step_map", "crossval.boundaries.loads",
+                       "crossval.boundaries.measured", "crossval.boundaries.predictions",
+                       "crossval.boundaries.ladder", "crossval.records")),
 )}
 
 

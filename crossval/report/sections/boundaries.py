@@ -1,30 +1,26 @@
 """Report section: each engine's own stability boundary (render only).
 
-Shown when the results folder holds ``boundaries.json`` (the boundaries study,
-``crossval.boundaries.study``); read through its typed record (a malformed file is refused
-naming the field). Holds the figure |dF/F_fl| vs dt per engine and integrator with the
+Shown when the suite asked for the ``[boundaries]`` study (``crossval.boundaries.study``,
+registered in ``crossval.studies.registry``); renders its stored, typed result
+(``res.studies["boundaries"]``), computes nothing. Holds the figure |dF/F_fl| vs dt per engine and integrator with the
 predicted laws, and the table "engine, integrator, default step, flutter load, shift from
 exact, order, sign" (``crossval.boundaries.table``), plus the paradox and chain rows.
 """
 
 from __future__ import annotations
 
-import json
-
 from crossval.report.markup import esc, figure
 
 TITLE = "Each engine's own stability boundary"
-FILE = "boundaries.json"
 
 
 def _study(res):
-    from crossval.boundaries.study import BoundariesStudy
-    path = res.root / FILE
-    return BoundariesStudy.from_dict(json.loads(path.read_text()), where=FILE)
+    """The stored ``[boundaries]`` result (a ``BoundariesStudy``) or None."""
+    return (getattr(res, "studies", None) or {}).get("boundaries")
 
 
 def applies(res) -> bool:
-    return (res.root / FILE).is_file()
+    return res.asked("boundaries")
 
 
 def _table(header, rows) -> str:
@@ -34,10 +30,10 @@ def _table(header, rows) -> str:
 
 
 def body(res) -> str:
-    if not applies(res):
-        return ""
-    from crossval.boundaries import plots, table
     st = _study(res)
+    if st is None:
+        return '<p class="note">The [boundaries] study was asked for but has no stored result.</p>'
+    from crossval.boundaries import plots, table
     parts = ["<p>The numerical flutter load of every engine and integrator: where the linear "
              "map of its own steps about the upright column (central differences of its runs) "
              "loses stability, beside the prediction from the linear step map of the "
@@ -71,7 +67,8 @@ def body(res) -> str:
 
 
 def markdown(res) -> list[str]:
-    if not applies(res):
+    st = _study(res) if applies(res) else None
+    if st is None:
         return []
     from crossval.boundaries.table import table_markdown
-    return ["## " + TITLE, "", table_markdown(_study(res))]
+    return ["## " + TITLE, "", table_markdown(st)]

@@ -153,6 +153,19 @@ def test_paradox_at_default_step(engine, integrator):
     # shift d / sigma'(F_c) grows like 1/zeta but is 5e-9 at zeta = 1e-4 (below the
     # resolution); trapezoidal and adaptive: 0
     row = next(r for r in paradox(only=(engine,)) if r.engine == engine)
+    if engine == "exudyn":
+        # DEPARTURE (cause: its Newton tolerance, test_exudyn_damped_departure_is_its_newton_
+        # tolerance): the inexact Newton solve adds a growth sigma_N ~ +4e-9 1/s that does not
+        # depend on zeta, while sigma'(F_c) is O(zeta): the shift is -sigma_N/(sigma' F_c), so
+        # zeta x shift is the same at every zeta, and the paradox limit moves by it as zeta -> 0
+        prods = [z * s for z, s in zip(row.zetas, row.shifts)]
+        assert all(p < 0 for p in prods), prods
+        for p in prods:
+            check("Exudyn zeta x paradox shift / its value at zeta = 0.01", p / prods[0], 1.0, 0.05,
+                  "sigma'(F_c) is proportional to zeta to O(zeta^2); the Newton error's own "
+                  "scatter ~1 %")
+        assert row.limit_shift < -1e-6, row.limit_shift
+        return
     want = predicted_paradox(row)
     for z, s, w in zip(row.zetas, row.shifts, want):
         check(f"{engine} paradox shift at zeta={z}", s, w, 3e-12 / z + 1e-9,

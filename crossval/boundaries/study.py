@@ -205,7 +205,9 @@ def merge(studies) -> BoundariesStudy:
     skipped = {}
     for st in studies:
         skipped.update(st.skipped)
-    prov = {"parts": [st.provenance for st in studies]}
+    prov = {"parts": [st.provenance for st in studies],
+            "command": "python -m crossval.boundaries.study --parts P1 --out DIR1; ... ; "
+                       "python -m crossval.boundaries.study --merge DIR1 DIR2 --out OUT"}
     return BoundariesStudy(**out, skipped=skipped, provenance=prov)
 
 

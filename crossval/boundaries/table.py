@@ -19,12 +19,15 @@ def _sign(s: int) -> str:
 
 
 def rows(study) -> list[tuple[str, ...]]:
+    from crossval.boundaries.ladder import DEPARTURE_CAUSES
     out = []
     for r in study.defaults:
+        departs = (r.engine, r.integrator, "damped") in DEPARTURE_CAUSES
         step = f"dt {r.value:g} s" if r.setting == "dt" else f"rtol {r.value:g}"
         out.append((r.engine, r.integrator or "-", step, f"{r.flutter_load:.10g}",
                     f"{r.flutter_shift:+.2e}", _order(r.order, r.predicted_order), _sign(r.sign),
                     f"{r.damped_flutter_load:.10g}", f"{r.damped_flutter_shift:+.2e}",
+                    "departs (below)" if departs else
                     _order(r.damped_order, r.damped_predicted_order),
                     f"{r.divergence_load:.10g}"))
     return out

@@ -201,11 +201,21 @@ def test_chain_flutter_coefficient_at_default_step(engine, integrator, n):
     # PREDICTION: every engine's default scheme keeps the undamped collision (RK4: O(h^10)
     # ~ 1e-20 at 1e-3; semi-implicit Euler and trapezoidal: exactly, P1/P4; adaptive: to its
     # tolerance): the chain's flutter coefficient is the linear chain's
+    if engine == "exudyn":
+        # DEPARTURE at its own Newton tolerance (the stored study: -5e-8 at N = 4, -1.4e-6 at
+        # N = 8: more bodies, more residual left per step); CAUSE checked here: with the
+        # tolerance at 1e-13 the trapezoidal prediction holds (measured -5.5e-9 at N = 8 by
+        # interpolating the collision function over +-1e-5 F)
+        with exudyn_newton_tolerance(1e-13):
+            pt = point(engine, integrator, ColumnParams(g=0.0, N=n))
+        check(f"exudyn (Newton 1e-13) N={n} P L^2/EI / linear - 1",
+              pt.coefficient / pt.exact_coefficient - 1, 0.0, 3e-8,
+              "Newton 1e-13 / eps* 5e-3 ~ 2e-11 per entry of a 4N-state map over 370 steps")
+        return
     pt = point(engine, integrator, ColumnParams(g=0.0, N=n))
-    tol = 1e-6 if engine == "exudyn" else 1e-9
     check(f"{engine} N={n} P L^2/EI / linear - 1", pt.coefficient / pt.exact_coefficient - 1, 0.0,
-          tol, "FD error of a 4N-state map (1e-13 per entry, Newton 1e-10 / eps* for Exudyn) over "
-          "the collision function's slope")
+          1e-9, "FD error of a 4N-state map (1e-13 per entry) over the collision function's "
+          "slope; measured <= 1.5e-10 at N = 8")
 
 
 def test_map_classes_post_buckling_apart(tmp_path):

@@ -41,6 +41,10 @@ DEPARTURE_CAUSES = {
         "Newton tolerance at 1e-13 the trapezoidal prediction (no shift) is recovered "
         "(tests/test_boundaries_slow.py)"),
 }
+#: the same cause behind Exudyn's chain and paradox figures (its Newton tolerance): the
+#: chains' coefficient low by more the more bodies, the paradox shift ~ 1/zeta
+NEWTON_NOTE = ("Exudyn's figures below its ~1e-7 resolution carry its Newton tolerance (absolute "
+               "residual 1e-10), see the damped departure")
 
 
 def resolution(stepper: Stepper) -> float:

@@ -14,6 +14,7 @@ flutter load (it buckles under its own weight, or never flutters). sign(l1) > 0 
 subcritical Hopf point: an unstable cycle below f_c.
 
     python -m crossval.hopf_study maps --out DIR [--n 50]   # hopf_maps.json + figures
+    python -m crossval.hopf_study plot --out DIR            # redraw from DIR/hopf_maps.json
 
 Results are typed (``HopfMap``, ``HopfMaps``: frozen, as_dict/from_dict) so that a study
 registry can store and reload them.
@@ -173,16 +174,23 @@ def run_maps(n: int = 50, gammas=GAMMAS, planes=tuple(PLANES), zeta: float = ZET
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m crossval.hopf_study",
                                  description="maps of the first Lyapunov coefficient")
-    ap.add_argument("what", choices=["maps"])
+    ap.add_argument("what", choices=["maps", "plot"],
+                    help="maps: compute and plot; plot: redraw DIR/hopf_maps.json")
     ap.add_argument("--out", required=True, type=Path)
     ap.add_argument("--n", type=int, default=50)
     args = ap.parse_args(argv)
+    from crossval.plots_hopf import plot_maps
+    if args.what == "plot":
+        import json
+        res = HopfMaps.from_dict(json.loads((args.out / "hopf_maps.json").read_text()))
+        for path in plot_maps(res, args.out):
+            print(path)
+        return 0
     from crossval.results import write_json
     res = run_maps(args.n, progress=lambda i, n: print(f"  row {i}/{n}", file=sys.stderr)
                    if i % 10 == 0 else None)
     args.out.mkdir(parents=True, exist_ok=True)
     write_json(args.out / "hopf_maps.json", res.as_dict())
-    from crossval.plots_hopf import plot_maps
     for path in plot_maps(res, args.out):
         print(path)
     for row in res.summary():

@@ -13,35 +13,44 @@ def plot_maps(res, out: Path) -> list[Path]:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.colors import TwoSlopeNorm
+    from matplotlib.colors import ListedColormap, SymLogNorm
 
     paths = []
     for plane in dict.fromkeys(m.plane for m in res.maps):
         maps = [m for m in res.maps if m.plane == plane]
-        fig, axes = plt.subplots(1, len(maps), figsize=(4.2 * len(maps), 3.8), squeeze=False)
-        for ax, m in zip(axes[0], maps):
+        fig, axes = plt.subplots(2, len(maps), figsize=(4.2 * len(maps), 7.2), squeeze=False)
+        labels = {"mu": "mu = m_B / m_C", "j": "J / (m L^2)", "kappa": "kappa = k_B / k_A",
+                  "beta": "beta = c2 / c1"}
+        for col, m in enumerate(maps):
             a = m.array()
-            lo = np.nanmin(a) if np.any(np.isfinite(a)) else -1.0
-            hi = np.nanmax(a) if np.any(np.isfinite(a)) else 1.0
-            norm = TwoSlopeNorm(vcenter=0.0, vmin=min(lo, -1e-12), vmax=max(hi, 1e-12))
             X, Y = np.meshgrid(m.x, m.y)
-            pc = ax.pcolormesh(X, Y, a, cmap="RdBu_r", norm=norm, shading="nearest")
-            if np.nanmin(a) < 0 < np.nanmax(a):
-                ax.contour(X, Y, a, levels=[0.0], colors="k", linewidths=1.2)
-            ax.contourf(X, Y, np.isnan(a).astype(float), levels=[0.5, 1.5], colors="none",
-                        hatches=["//"])
-            if m.x_name in ("mu", "kappa"):
-                ax.set_xscale("log")
-            if m.y_name == "beta":
-                ax.set_yscale("log")
-            labels = {"mu": "mu = m_B / m_C", "j": "J / (m L^2)", "kappa": "kappa = k_B / k_A",
-                      "beta": "beta = c2 / c1"}
-            ax.set_xlabel(labels[m.x_name])
-            ax.set_ylabel(labels[m.y_name])
-            c = m.counts()
-            ax.set_title(f"gamma = {m.gamma:g}: {c['subcritical']} subcritical, "
-                         f"{c['supercritical']} supercritical", fontsize=9)
-            fig.colorbar(pc, ax=ax, label="l1 T (1/rad^2), < 0 supercritical")
+            big = float(np.nanmax(np.abs(a))) if np.any(np.isfinite(a)) else 1.0
+            norm = SymLogNorm(linthresh=1e-5, vmin=-big, vmax=big, base=10)
+            sign = np.sign(a)
+            for row, (data, kw) in enumerate((
+                    (a, dict(cmap="RdBu_r", norm=norm)),
+                    (sign, dict(cmap=ListedColormap(["tab:blue", "white", "tab:red"]),
+                                vmin=-1.5, vmax=1.5)))):
+                ax = axes[row][col]
+                pc = ax.pcolormesh(X, Y, data, shading="nearest", **kw)
+                if np.nanmin(a) < 0 < np.nanmax(a):
+                    ax.contour(X, Y, a, levels=[0.0], colors="k", linewidths=1.2)
+                if np.any(np.isnan(a)):
+                    ax.contourf(X, Y, np.isnan(a).astype(float), levels=[0.5, 1.5],
+                                colors="none", hatches=["//"])
+                if m.x_name in ("mu", "kappa"):
+                    ax.set_xscale("log")
+                if m.y_name == "beta":
+                    ax.set_yscale("log")
+                ax.set_xlabel(labels[m.x_name])
+                ax.set_ylabel(labels[m.y_name])
+                c = m.counts()
+                ax.set_title(f"gamma = {m.gamma:g}: " + (
+                    "l1 T (symlog)" if row == 0 else
+                    f"sign(l1): {c['subcritical']} subcritical (red), "
+                    f"{c['supercritical']} super"), fontsize=9)
+                if row == 0:
+                    fig.colorbar(pc, ax=ax, label="l1 T (1/rad^2)")
         fig.suptitle(f"first Lyapunov coefficient, zeta1 = {maps[0].zeta:g}"
                      + (" = zeta2" if plane == "mu_j" else ", zeta2 = beta zeta1")
                      + "; hatched: no flutter load", fontsize=10)

@@ -1,5 +1,5 @@
-"""Golden figures of the N-link chain and Beck's continuum (tests/golden/chain_golden.json,
-issue #12), each with its tolerance and the reason for it.
+"""Golden figures of the N-link chain and Beck's continuum (tests/golden/chain_golden.json),
+each with its tolerance and the reason for it.
 
 ``python -m crossval.chain_golden`` compares, ``--update`` rewrites the file deliberately
 (printing what moved). Fast figures (continuum, chain and FEM coefficients, error laws,
@@ -127,22 +127,18 @@ def write_golden(path, slow: bool = True) -> dict:
 
 def main(argv=None) -> int:
     import argparse
-    from models.trajectory import atomic_write
     ap = argparse.ArgumentParser(prog="python -m crossval.chain_golden")
     ap.add_argument("--update", action="store_true")
     ap.add_argument("--fast", action="store_true", help="only the fast figures")
     a = ap.parse_args(argv)
-    fresh = golden_figures(slow=not a.fast)
     if a.update:
         old = json.loads(GOLDEN.read_text())["figures"] if GOLDEN.is_file() else {}
+        fresh = write_golden(GOLDEN, slow=True)
         for line in compare(fresh, old):
             print("moved:", line)
-        doc = {"schema": 1, "title": "Golden figures of the N-link chain and Beck's continuum (issue 12)",
-               "comparison_rule": "passed when |new - golden| <= abs + rel * |golden|",
-               "command": "python -m crossval.chain_golden --update", "figures": fresh}
-        atomic_write(GOLDEN, lambda fh: json.dump(doc, fh, indent=1, sort_keys=True))
         print(f"written {GOLDEN} ({len(fresh)} figures)")
         return 0
+    fresh = golden_figures(slow=not a.fast)
     golden = json.loads(GOLDEN.read_text())["figures"]
     moved = compare(fresh, golden)
     print("\n".join(moved) if moved else f"{len(fresh)} figures, 0 moved; PASSED")

@@ -1,4 +1,4 @@
-"""Engines on the N-link chain (issue #12): trajectories against ``exact`` for that N, the
+"""Engines on the N-link chain: trajectories against ``exact`` for that N, the
 flutter onset (growth-rate sign at 0.97 and 1.03 x the N-link flutter load) and the cost per
 simulated second vs N. Numerics only; plots in ``crossval.plots_chain``.
 

@@ -11,7 +11,7 @@ Measurements (all from a trajectory on a uniform grid):
   engine's own discrete eigenvalue (its integration error). Sorted by frequency; only the
   upper half plane is returned.
 * ``logarithmic_decrement``: delta = -2 pi Re s / Im s (per period of the mode).
-* limit cycles: the post-flutter measures of ``crossval.postflutter`` (issue 10): window
+* limit cycles: the post-flutter measures of ``crossval.postflutter``: window
   amplitude, amplitude band, stationarity, attracting test, amplitude exponent; the period
   from ``crossval.metrics.frequency_estimate``.
 

@@ -17,7 +17,6 @@ backend (e.g. a Dask cluster) is a function of the same signature passed as
 
 from __future__ import annotations
 
-import importlib
 import os
 import time
 import traceback

@@ -106,7 +106,7 @@ def build_document(specs: Sequence[FigureSpec], fresh: Fresh, probe: Fresh) -> d
             "measured": t["measured"], "details": fresh.details.get(s.id, {})})
     return jsonable({
         "schema": SCHEMA_VERSION,
-        "title": "Golden figures of the truncation accuracy of Beck's column (issue 6)",
+        "title": "Golden figures of the truncation accuracy of Beck's column",
         "comparison_rule": COMPARISON_RULE,
         "provenance": {**provenance(), "compute_wall_time": fresh.wall_time,
                        "probe_wall_time": probe.wall_time},

@@ -13,7 +13,7 @@ from models.engines import BUILTIN_ENGINES, OPTIONAL_ENGINES
 
 #: the suite whose cases and truncation study the figures are taken from
 SUITE = "default"
-#: the canonical case of issue 3: q0 = (0.1, 0.1), F = 0.5 x flutter load, g on, 10 s
+#: the canonical case: q0 = (0.1, 0.1), F = 0.5 x flutter load, g on, 10 s
 CANONICAL_CASE = "a010_f050_g"
 #: cases of the default suite whose paper / consistent max_err vs exact are figures. Chosen to
 #: span amplitude (0.01..0.5 rad), load (0..0.95 x flutter), g on/off and initial rates; at

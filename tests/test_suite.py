@@ -182,3 +182,16 @@ def test_shipped_smoke_suite_is_small():
     suite = load_suite("smoke")
     engine_runs = [(c.name, s) for c in suite.cases for s in c.simulators if s in ENGINES]
     assert len(engine_runs) <= 1 and all(c.t_end <= 3.2 for c in suite.cases)
+
+
+def test_default_suite_runs_every_builtin_engine():
+    """A built-in engine (not optional) that the default suite does not run is caught here,
+    with what to do: the golden truncation figures take every such engine up by themselves
+    (crossval.golden_specs.ENGINES_CHECKED), the default suite lists its simulators."""
+    from crossval.golden_specs import ENGINES_CHECKED
+    suite = load_suite("default")
+    sims = set().union(*(c.simulators for c in suite.cases))
+    missing = [e for e in ENGINES_CHECKED if e not in sims]
+    assert not missing, (f"engines {missing} are not in crossval/suites/default.toml: add them "
+                         "to [defaults].simulators, then regenerate with `crossval run --report` "
+                         "and `crossval golden truncation --update`")

@@ -1,7 +1,7 @@
 """Long post-flutter runs of any model or engine, and their measures as one typed result.
 
 ``measure(traj, window)`` turns any ``Trajectory`` (an analytic model, an engine, a damped
-run of issue 11) into ``PostFlutterMeasures``. ``run_long`` simulates one long run and
+run) into ``PostFlutterMeasures``. ``run_long`` simulates one long run and
 measures it; ``run_long_batch`` does many analytic runs at once through the batch path
 (``reference.batch.integrate_batch``: one DOP853 step sequence per member, compiled).
 

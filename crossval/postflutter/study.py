@@ -1,4 +1,4 @@
-"""The post-flutter study (issue 10, item 1): long runs of every model and engine beyond flutter.
+"""The post-flutter study: long runs of every model and engine beyond flutter.
 
 Grid: F = LOAD_RATIOS x F_fl (of each column), self-weight on and off, initial state at
 rest at (a0, a0) with a0 in AMPLITUDES, T_END = 200 s, late window [100, 200] s

@@ -1,4 +1,4 @@
-"""Report section of the damped column (issue 11), from a results directory of ``crossval run``.
+"""Report section of the damped column, from a results directory of ``crossval run``.
 
 Reads the cases whose column has joint dampers (c1 or c2 > 0, from run.json's resolved
 parameters) and measures, from each simulator's stored trajectory (``crossval.damping_study``):

@@ -28,9 +28,24 @@ FOLDERS = sorted(p.name for p in (REPO / "reports").iterdir()
                  if (p / "run.json").is_file() and (SUITES / f"{p.name}.toml").is_file())
 
 
+#: committed folders that are not (yet) written by `crossval run NAME`: each with what writes it
+NOT_SUITE_FOLDERS = {
+    "postflutter": "python -m crossval.postflutter.study (not yet a suite study)",
+    "maps": "crossval map (not yet a suite study)",
+    "hopf": "python -m crossval.hopf_study (not a suite study)",
+    "boundaries": "boundaries.json without run.json: not written by `crossval run boundaries`",
+    "notes": "notes, no results",
+}
+
+
 def test_every_suite_folder_is_found():
-    """The folders this module checks: a committed folder that is not found is not checked."""
+    """The folders this module checks: a committed folder that is not found is not checked,
+    so every other folder under reports/ must be named, with what writes it."""
     assert {"default", "engines", "chain", "damped"} <= set(FOLDERS), FOLDERS
+    others = {p.name for p in (REPO / "reports").iterdir() if p.is_dir()} - set(FOLDERS)
+    unnamed = sorted(others - set(NOT_SUITE_FOLDERS))
+    assert not unnamed, (f"reports/{unnamed}: neither a results folder of the shipped suite of "
+                         "that name (run.json) nor named in NOT_SUITE_FOLDERS")
 
 
 #: folders written before the file manifest existed, whose suite file changed since: they are

@@ -109,7 +109,8 @@ def test_an_unregistered_study_table_is_an_unknown_key(tmp_path):
     ("[chain]\nchain_ns = [2, 3]\n", "chain_ns"),          # lacks the Richardson sequence
     ("[chain]\ncost_engines = [\"nope\"]\n", "cost_engines"),
     ("[chain]\ncost_t_end = 0\n", "cost_t_end"),
-    ("[chain]\ncost_repeats = 0\n", "cost_repeats")])
+    ("[chain]\ncost_repeats = 0\n", "cost_repeats"),
+    ("[chain]\ncost_engines = [\"mujoco\"]\ncost_ns = [2, 4]\n", "cost_ns")])
 def test_chain_table_is_validated(tmp_path, table, field):
     path = tmp_path / "s.toml"
     path.write_text(BASE + table)

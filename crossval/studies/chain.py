@@ -64,6 +64,10 @@ class ChainConfig:
             if e not in ENGINES:
                 raise ParameterError("cost_engines", e, f"must be one of {', '.join(ENGINES)}")
         cost_ns = _ints("cost_ns", self.cost_ns, 2)
+        if self.cost_engines and sum(n >= 4 for n in cost_ns) < 2:
+            # the cost exponent is fitted over N >= 4 (crossval.chain_study.engine_cost)
+            raise ParameterError("cost_ns", list(cost_ns), "must hold at least two N >= 4 when "
+                                 "cost_engines is set (the cost exponent is fitted over them)")
         t = self.cost_t_end
         if not isinstance(t, (int, float)) or isinstance(t, bool) or not (0 < t <= 100):
             raise ParameterError("cost_t_end", t, "must be a number in (0, 100] s")

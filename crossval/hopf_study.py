@@ -66,7 +66,7 @@ class HopfMap:
                 "l1": [list(r) for r in self.l1], "f_c": [list(r) for r in self.f_c]}
 
     @classmethod
-    def from_dict(cls, d: dict) -> "HopfMap":
+    def from_dict(cls, d: dict, where: str = "") -> "HopfMap":
         return cls(plane=d["plane"], x_name=d["x_name"], y_name=d["y_name"],
                    gamma=float(d["gamma"]), zeta=float(d["zeta"]), x=tuple(d["x"]),
                    y=tuple(d["y"]), l1=tuple(tuple(r) for r in d["l1"]),
@@ -106,7 +106,7 @@ class HopfMaps:
                           "beta": "c2 / c1"}}
 
     @classmethod
-    def from_dict(cls, d: dict) -> "HopfMaps":
+    def from_dict(cls, d: dict, where: str = "") -> "HopfMaps":
         return cls(n=int(d["n"]), maps=tuple(HopfMap.from_dict(m) for m in d["maps"]))
 
     def summary(self) -> list[dict]:

@@ -46,13 +46,20 @@ class LyapunovConfig:
             raise ParameterError("load_ratios", self.load_ratios, "must be positive ratios F/F_fl")
         if not (0 < self.a0 <= 1.0):
             raise ParameterError("a0", self.a0, "must be > 0 and <= 1 rad")
+        object.__setattr__(self, "load_ratios", tuple(self.load_ratios))
+        object.__setattr__(self, "models", tuple(self.models))
+        bad = [m for m in self.models if m not in MODELS]
+        if bad or not self.models:
+            raise ParameterError("models", list(self.models), f"must be some of {', '.join(MODELS)}")
+        if not (self.t_end > 0 and self.renorm > 0 and self.t_end / self.renorm >= 4):
+            raise ParameterError("t_end", self.t_end, f"must be >= 4 x renorm = {4 * self.renorm:g} s")
 
     def as_dict(self) -> dict:
         return {"load_ratios": list(self.load_ratios), "models": list(self.models), "g": self.g,
                 "a0": self.a0, "t_end": self.t_end, "renorm": self.renorm}
 
     @classmethod
-    def from_dict(cls, d: dict) -> "LyapunovConfig":
+    def from_dict(cls, d: dict, where: str = "") -> "LyapunovConfig":
         return cls(**{**d, "load_ratios": tuple(d["load_ratios"]), "models": tuple(d["models"])})
 
 
@@ -67,7 +74,7 @@ class LyapunovStudy:
                           "over t >= t_end/2"}}
 
     @classmethod
-    def from_dict(cls, d: dict) -> "LyapunovStudy":
+    def from_dict(cls, d: dict, where: str = "") -> "LyapunovStudy":
         return cls(config=LyapunovConfig.from_dict(d["config"]),
                    estimates=tuple(LyapunovEstimate.from_dict(e) for e in d["estimates"]))
 
@@ -83,15 +90,19 @@ class LyapunovStudy:
         return "\n".join(lines)
 
 
-def column_at(g: float, ratio: float):
-    from crossval.postflutter.study import column
-    return column(g, ratio)
+def column_at(g: float, ratio: float, base=None):
+    """``base`` (default: the project's default column) with self-weight g at F = ratio F_fl
+    (undamped flutter load)."""
+    from models.column import DEFAULT_COLUMN
+    from reference.stability import flutter_load
+    col = (DEFAULT_COLUMN if base is None else base).with_(g=g, F=0.0)
+    return col.with_(F=ratio * flutter_load(col))
 
 
-def run_lyapunov(config: LyapunovConfig = LyapunovConfig()) -> LyapunovStudy:
+def run_lyapunov(config: LyapunovConfig = LyapunovConfig(), base=None) -> LyapunovStudy:
     members = [(m, r) for r in config.load_ratios for m in config.models]
     runs = largest_exponents([m for m, _ in members],
-                             [column_at(config.g, r) for _, r in members],
+                             [column_at(config.g, r, base) for _, r in members],
                              [[config.a0, config.a0, 0.0, 0.0]] * len(members),
                              config.t_end, config.renorm)
     return LyapunovStudy(config, tuple(estimate(m, r, run, config.t_end, config.renorm)

@@ -65,3 +65,20 @@ def test_lyapunov_positive_on_chaos_and_falling_on_a_torus():
     t = np.array(torus.curve_t)
     # ln(t)/t: lambda at 60 s below half its value at 10 s (ln 60/60 over ln 10/10: 0.30)
     assert lam_t[-1] < 0.5 * lam_t[np.searchsorted(t, 10.0)]
+
+
+def test_registered_studies_and_their_configs():
+    from crossval.studies.registry import study_type
+    from models.column import ParameterError
+    from crossval.studies.hopf import HopfMapsConfig
+    from crossval.lyapunov_study import LyapunovConfig
+    assert study_type("hopf_maps").config_class() is HopfMapsConfig
+    assert study_type("lyapunov").config_class() is LyapunovConfig
+    for kw, field in (({"n": 1}, "n"), ({"planes": ["xy"]}, "planes"), ({"gammas": [-1.0]}, "gammas")):
+        with pytest.raises(ParameterError) as e:
+            HopfMapsConfig(**kw)
+        assert e.value.field == field
+    for kw, field in (({"models": ["fem"]}, "models"), ({"a0": 2.0}, "a0"), ({"t_end": 2.0}, "t_end")):
+        with pytest.raises(ParameterError) as e:
+            LyapunovConfig(**kw)
+        assert e.value.field == field

@@ -98,6 +98,11 @@ REGISTRY: dict[str, StudyType] = {t.name: t for t in (
               depends=("crossval.boundaries.step_map", "crossval.boundaries.loads",
                        "crossval.boundaries.measured", "crossval.boundaries.predictions",
                        "crossval.boundaries.ladder", "crossval.records")),
+    StudyType("hopf_maps", "crossval.studies.hopf", run="run_hopf_maps", config="HopfMapsConfig",
+              result="HopfMaps", depends=("crossval.hopf_study",)),
+    StudyType("lyapunov", "crossval.studies.hopf", run="run_lyapunov_study",
+              config="LyapunovConfig", result="LyapunovStudy",
+              depends=("crossval.lyapunov_study",)),
 )}
 
 

@@ -69,7 +69,9 @@ SIMULATOR_NAMES: tuple[str, ...] = tuple(MODELS) + tuple(ENGINES)
 _CASE_KEYS = {"name", "description", "simulators", "t_end", "dt_out", "max_angle", "params",
               "q0", "qdot0", "settings", "growth_window", "expect_error"}
 _DEFAULT_KEYS = _CASE_KEYS - {"name", "description"}
-from crossval.studies.registry import REGISTRY as STUDY_REGISTRY  # noqa: E402
+# the study tables (re-exported: STUDIES, study_config_class, study_result_class)
+from crossval.studies.tables import (STUDIES, build_study as _build_study,  # noqa: E402,F401
+                                     study_config_class, study_result_class)
 
 #: the top-level keys besides the study tables (every registered study, ``crossval.studies``)
 _TOP_KEYS = {"name", "description", "defaults", "case", "checks"}
@@ -524,76 +526,6 @@ def _build_check(file, raw, index: int, cases: tuple[CaseSpec, ...]) -> Check:
                          f"targets; compared pairs are each engine vs exact, engine vs engine, "
                          f"and paper/consistent/linear vs exact and vs each engine")
     return check
-
-
-#: the study tables: name -> ``crossval.studies.registry.StudyType`` (module, run function,
-#: config dataclass or None for a dict-configured study checked against the module's
-#: DEFAULT_CONFIG, as the truncation study is: ``crossval.truncation.resolve_config``)
-STUDIES = STUDY_REGISTRY
-
-
-def study_config_class(kind: str):
-    """The study's config dataclass, or None (a dict-configured study, module not importable,
-    or no such class)."""
-    return STUDIES[kind].config_class()
-
-
-def study_result_class(kind: str):
-    """The study's typed result class (a ``crossval.records.Record``), or None (module not
-    importable or no such class)."""
-    return STUDIES[kind].result_class()
-
-
-def _study_attr(kind: str, attr: str):
-    return STUDIES[kind].module_attr(attr)
-
-
-def _build_study(file, kind: str, raw, defaults: dict) -> StudySpec:
-    """A study section: an optional ``params`` table (merged over ``[defaults].params``) and
-    the study's own config, validated by its config dataclass when the module offers one."""
-    import dataclasses
-    where = f"[{kind}]"
-    if not isinstance(raw, dict):
-        raise _type_error(file, where, kind, raw, "a table")
-    config = {k: v for k, v in raw.items() if k != "params"}
-    table = dict(defaults.get("params", {}))
-    if "params" in raw:
-        if not isinstance(raw["params"], dict):
-            raise _type_error(file, where, "params", raw["params"], "a table")
-        table = _merge({"params": table}, {"params": raw["params"]})["params"]
-    params, _, _ = _resolve_params(file, where, table)
-    cls = study_config_class(kind)
-    defaults_table = _study_attr(kind, "DEFAULT_CONFIG")
-    if cls is None and isinstance(defaults_table, dict):
-        # a dict-configured study: the keys of its DEFAULT_CONFIG, and each value of the same
-        # kind (number, bool, list, string) as the default (None defaults accept anything)
-        _check_keys(file, where, config, set(defaults_table))
-        for key, val in config.items():
-            want = defaults_table[key]
-            if want is None:
-                continue
-            kinds = ((bool,) if isinstance(want, bool) else (int, float)
-                     if isinstance(want, (int, float)) else (list, tuple)
-                     if isinstance(want, (list, tuple)) else (type(want),))
-            if not isinstance(val, kinds) or (isinstance(val, bool) and bool not in kinds):
-                raise _type_error(file, where, key, val, f"of the same kind as the default "
-                                  f"{want!r}")
-    if cls is not None and dataclasses.is_dataclass(cls):
-        allowed = {f.name for f in dataclasses.fields(cls) if f.init} - {"params"}
-        _check_keys(file, where, config, allowed)
-        try:
-            cls(**config)
-        except ParameterError as exc:
-            raise SuiteError(file, where, exc.field, str(exc)) from None
-        except (TypeError, ValueError) as exc:
-            raise SuiteError(file, where, getattr(exc, "field", kind), str(exc)) from None
-    validator = _study_attr(kind, "validate_config")
-    if callable(validator):
-        try:
-            validator(config)
-        except ParameterError as exc:
-            raise SuiteError(file, where, exc.field, str(exc)) from None
-    return StudySpec(kind=kind, params=params, config=config)
 
 
 # -- loading --------------------------------------------------------------------------

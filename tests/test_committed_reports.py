@@ -32,7 +32,7 @@ FOLDERS = sorted(p.name for p in (REPO / "reports").iterdir()
 NOT_SUITE_FOLDERS = {
     "postflutter": "python -m crossval.postflutter.study (not yet a suite study)",
     "maps": "crossval map (not yet a suite study)",
-    "hopf": "python -m crossval.hopf_study (not a suite study)",
+    "hopf": "hopf_maps.json, lyapunov.json without run.json: not written by `crossval run hopf`",
     "boundaries": "boundaries.json without run.json: not written by `crossval run boundaries`",
     "notes": "notes, no results",
 }

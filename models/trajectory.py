@@ -177,6 +177,46 @@ class FixedStepRecorder:
                 return
             advance(i)
 
+    def run_chunks(self, advance_many, chunk: int) -> None:
+        """The record loop of an engine that steps many grid intervals in one native call.
+
+        ``advance_many(i, k)`` steps the engine from t_i over the next ``k`` grid intervals
+        and returns their end states, an array (k, 2N) of [q1..qN, q1dot..qNdot] at
+        t_(i+1) .. t_(i+k); the first state is ``self.first``-row, set by the caller with
+        ``start(y0)``. The bad-state check (``first_bad_sample``, the same reasons as
+        ``bad_state_reason``) runs on each returned chunk: a run that leaves the bounds is
+        cut at the first bad sample -- the same samples, status and t_fail as ``run``, which
+        checks every step -- and stops stepping within ``chunk`` steps of it. The
+        wall-clock budget is checked once per chunk (status "budget" at the last kept
+        sample's time)."""
+        grid, n = self.grid, len(self.grid)
+        i = self.filled - 1                      # the last kept sample
+        while i < n - 1:
+            if self.budget.spent(grid[i]):
+                self.status, self.t_fail = BUDGET, float(grid[i])
+                self.message = (f"{self.name}: {self.budget.exceeded} at t = {grid[i]:.6g} s "
+                                f"of {self.settings.t_end:g} s")
+                return
+            k = min(chunk, n - 1 - i)
+            y = advance_many(i, k)
+            if not self.keep(y):
+                return
+            i += k
+
+    def keep(self, y) -> bool:
+        """Append the samples y (k, 2N) after the kept ones, cut at the first bad one
+        (status "diverged" at its time); False when the run stopped there."""
+        j, reason = first_bad_sample(y, self.settings.max_angle)
+        good = len(y) if j is None else j
+        self.Y[self.filled:self.filled + good] = y[:good]
+        self.filled += good
+        if j is not None:
+            t = self.grid[self.filled]
+            self.status, self.t_fail = DIVERGED, float(t)
+            self.message = f"{reason} at t = {t:.6g} s"
+            return False
+        return True
+
     def failed(self, engine_label: str, exc: BaseException) -> None:
         self.status = FAILED
         self.t_fail = float(self.grid[self.filled - 1]) if self.filled else 0.0

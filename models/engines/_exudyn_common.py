@@ -23,7 +23,8 @@ import exudyn as exu
 
 from models.column import ParameterError
 from models.settings import RunSettings
-from models.trajectory import BUDGET, DIVERGED, FAILED, OK, Trajectory, bad_state_reason
+from models.trajectory import (BUDGET, DIVERGED, FAILED, OK, Trajectory, bad_state_reason,
+                               first_bad_sample)
 
 
 def quiet_exudyn() -> None:
@@ -158,6 +159,108 @@ class ChainStepRecorder(StepRecorder):
         self._raw[k] = np.concatenate([self._raw[k][:2 * self.n], a])
 
 
+class SensorRecorder:
+    """Records a fixed-step run with Exudyn's own sensors, in C++, without a Python call per
+    sample; the same samples, status and t_fail as ``StepRecorder``.
+
+    One ``SensorNode`` (``storeInternal``, written at every step: ``writePeriod`` 0) per
+    node and variable (coordinates, velocities) holding an angle; ``coords`` gives, per
+    paper angle's raw coordinate, (node number, index in that node's coordinates). q = T y
+    as in ``StepRecorder``, with the same arithmetic (the raw values, then one matrix
+    product at the end).
+
+    Stopping: a post-step function that only counts steps, and every ``check_every`` steps
+    reads the current state: a non-finite state or |q| > max_angle, or a spent wall-clock
+    budget, stops the solver there. After the run every stored sample is checked
+    (``first_bad_sample``) and the record cut at the first bad one, whose time is
+    ``t_fail``: the trajectory of a check after every step. A run that blows up therefore
+    stops stepping within ``check_every`` steps of the step where it left the bounds.
+    Call ``collect()`` after each ``SolveDynamic`` (a continued run restarts the sensors'
+    storage), then ``finish()``.
+    """
+
+    def __init__(self, mbs, coords, T, max_angle: float, budget=None, check_every: int = 1000):
+        from exudyn.itemInterface import SensorNode
+        self.mbs, self.max_angle, self.budget = mbs, max_angle, budget
+        self.check_every = int(check_every)
+        self.T = np.asarray(T, dtype=float)
+        nodes = list(dict.fromkeys(node for node, _ in coords))
+        self._cols = [(nodes.index(node), j) for node, j in coords]
+        kinds = (exu.OutputVariableType.Coordinates, exu.OutputVariableType.Coordinates_t)
+        self._sensors = [[mbs.AddSensor(SensorNode(nodeNumber=node, storeInternal=True,
+                                                   writeToFile=False, outputVariableType=kind))
+                          for node in nodes] for kind in kinds]
+        self._chunks: list[np.ndarray] = []
+        self.t: np.ndarray = np.empty(0)
+        self._raw = np.empty((0, 2 * len(coords)))
+        self.t_fail: float | None = None
+        self.reason = ""
+        self._seen_bad: tuple[float, str] | None = None
+        self._t_stop: float | None = None
+        self._calls = 0
+        mbs.SetPostStepUserFunction(self)
+
+    @staticmethod
+    def sensor_settings(ss) -> None:
+        """Sensors on, stored in memory at every step, never written to a file."""
+        ss.solution.sensors.active = True
+        ss.solution.sensors.writePeriod = 0.0
+
+    def __call__(self, mbs, t: float) -> bool:
+        self._calls += 1
+        if self._calls % self.check_every:
+            return True
+        d = mbs.systemData
+        y = [d.GetODE2Coordinates()[i] for i in self._ode2]
+        v = [d.GetODE2Coordinates_t()[i] for i in self._ode2]
+        q = self.T @ np.asarray(y, float)
+        reason = bad_state_reason(tuple(q) + tuple(v), self.max_angle)
+        if reason:
+            self._seen_bad, self._t_stop = (float(t), reason), float(t)
+            return False
+        if self.budget is not None and self.budget.spent(t):
+            self._t_stop = float(t)
+            return False
+        return True
+
+    def set_ode2_index(self, index) -> None:
+        """The raw coordinates' indices in the ODE2 vector (for the periodic check)."""
+        self._ode2 = [int(i) for i in index]
+
+    def collect(self) -> None:
+        """Append the samples the sensors stored during the last solver call."""
+        mbs = self.mbs
+        data = [[np.asarray(mbs.GetSensorStoredData(s)) for s in row] for row in self._sensors]
+        t = data[0][0][:, 0]
+        raw = np.column_stack([data[kind][k][:, 1 + j] for kind in (0, 1) for k, j in self._cols])
+        keep = t > self.t[-1] if len(self.t) else np.ones(len(t), bool)
+        if self._t_stop is not None:
+            keep &= t <= self._t_stop
+        self.t = np.concatenate([self.t, t[keep]])
+        self._raw = np.vstack([self._raw, raw[keep]])
+
+    def finish(self) -> None:
+        """Cut the record at its first bad sample (t_fail, reason)."""
+        n = len(self._cols)
+        y = np.hstack([self._raw[:, :n] @ self.T.T, self._raw[:, n:]])
+        i, reason = first_bad_sample(y, self.max_angle)
+        if i is not None:
+            self.t_fail, self.reason = float(self.t[i]), reason
+            self.t, self._raw = self.t[:i], self._raw[:i]
+        elif self._seen_bad is not None:
+            self.t_fail, self.reason = self._seen_bad
+
+    @property
+    def stopped(self) -> bool:
+        return self.t_fail is not None or self._seen_bad is not None
+
+    def arrays(self):
+        """(t, q, qdot, None) in the paper's angles."""
+        n = len(self._cols)
+        raw = self._raw
+        return self.t.copy(), raw[:, :n] @ self.T.T, raw[:, n:] @ self.T.T, None
+
+
 def step_recorder(mbs, index, T, max_angle: float, accelerations: bool = False,
                   budget=None) -> StepRecorder:
     """The two-bar ``StepRecorder`` for 2 coordinates, ``ChainStepRecorder`` otherwise."""
@@ -184,7 +287,7 @@ def finish_trajectory(source: str, rec: StepRecorder, t, q, qdot, settings: RunS
     ok      : t_end reached.
     """
     status, message, t_fail = OK, "", None
-    last = rec.t[-1] if rec.t else 0.0
+    last = rec.t[-1] if len(rec.t) else 0.0
     if rec.t_fail is not None:
         status, t_fail = DIVERGED, rec.t_fail
         message = f"{rec.reason} at t = {rec.t_fail:.6g} s"

@@ -81,9 +81,10 @@ from exudyn.itemInterface import (LoadForceVector, LoadMassProportional, MarkerB
                                   NodePointGround, NodeRigidBody2D, ObjectConnectorCoordinateSpringDamper,
                                   ObjectGround, ObjectJointRevolute2D, ObjectRigidBody2D)
 
-from models.column import (ColumnParams, ColumnState, chain_positions, chain_velocities,
+from models.column import (ColumnParams, ColumnState, ParameterError, chain_positions, chain_velocities,
                            follower_direction, node_positions, node_velocities)
-from models.engines._exudyn_common import (check_max_steps, finish_trajectory, step_recorder,
+from models.engines._exudyn_common import (SensorRecorder, check_max_steps, finish_trajectory,
+                                           step_recorder,
                                            quiet_exudyn, quiet_simulation_settings, run_exudyn)
 from models.engines.base import Engine, Floor
 from models.settings import Budget, RunSettings
@@ -91,6 +92,10 @@ from models.trajectory import Trajectory
 
 #: index of the rotation coordinate of each body in the system's ODE2 vector (x, y, theta)
 _THETA_AB, _THETA_BC = 2, 5
+#: steps between two checks of the state during a run (sensor recording): a run that leaves
+#: the bounds stops stepping within this many steps (0.1 s at the default step); its samples
+#: are cut at the first bad one after the run, as if every step were checked
+CHECK_EVERY = 1000
 
 
 class RedundantModel:
@@ -245,16 +250,30 @@ class ExudynRedundantColumn(Engine):
         return settings
 
     def simulate(self, params: ColumnParams, state0: ColumnState,
-                 settings: RunSettings) -> Trajectory:
+                 settings: RunSettings, *, recording: str = "sensors") -> Trajectory:
+        """``recording``: "sensors" (Exudyn's sensors store every step in C++; the state is
+        checked every CHECK_EVERY steps and every sample after the run, see
+        ``SensorRecorder``) or "callback" (a Python post-step function records and checks
+        every step: the reference the sensor path is tested against, bit for bit)."""
+        if recording not in ("sensors", "callback"):
+            raise ParameterError("recording", recording, "must be 'sensors' or 'callback'")
         settings = self.check_settings(settings)
         dt, t_end = settings.dt, settings.t_end
         model = RedundantModel(params, state0, self.tip_load)
         mbs = model.mbs
         # fixed step: the step count is known (check_max_steps); only the optional
         # wall-clock budget applies
-        rec = step_recorder(mbs, model.ANGLE_INDEX, model.TO_PAPER, settings.max_angle,
-                           budget=Budget.of(settings, max_steps=2**62))
-        mbs.SetPostStepUserFunction(rec)
+        budget = Budget.of(settings, max_steps=2**62)
+        if recording == "callback":
+            rec = step_recorder(mbs, model.ANGLE_INDEX, model.TO_PAPER, settings.max_angle,
+                                budget=budget)
+            mbs.SetPostStepUserFunction(rec)
+        else:
+            # the angle coordinates are the rotation (index 2) of each body's node
+            rec = SensorRecorder(mbs, [(node, 2) for node in model.nodes], model.TO_PAPER,
+                                 settings.max_angle, budget, CHECK_EVERY)
+            rec.set_ode2_index(model.ANGLE_INDEX)
+            mbs.Assemble()
 
         # whole steps of dt; a last shorter step if t_end is not a multiple of dt
         # (the restart is seamless: the Newmark rule carries only q, q', q'', and the
@@ -273,15 +292,23 @@ class ExudynRedundantColumn(Engine):
             ss = self.simulation_settings(t1 - t0, (t1 - t0) / n)
             ss.timeIntegration.startTime = t0
             ss.timeIntegration.endTime = t1
+            if recording == "sensors":
+                SensorRecorder.sensor_settings(ss)
             ok, message = run_exudyn(lambda: mbs.SolveDynamic(
                 ss, solverType=exu.DynamicSolverType.TrapezoidalIndex2,
                 updateInitialValues=i + 1 < len(segments), storeSolver=True))
+            if recording == "sensors":
+                rec.collect()
             solver = mbs.sys.get("dynamicSolver")
             if solver is not None:   # the scheme as Exudyn's solver used it (its own
                 # ``spectralRadius`` field reads 1 in Newmark mode whatever beta, gamma are)
                 info.update(newmark_beta=solver.newmarkBeta, newmark_gamma=solver.newmarkGamma)
-            if not ok or rec.t_fail is not None:
+            if not ok or rec.t_fail is not None or getattr(rec, "stopped", False):
                 break
+            if recording == "sensors" and budget.exceeded:
+                break
+        if recording == "sensors":
+            rec.finish()
         wall = time.perf_counter() - start
 
         t, q, qdot, _ = rec.arrays()

@@ -72,6 +72,7 @@ from models.settings import RunSettings
 from models.trajectory import FixedStepRecorder, Trajectory
 
 import mujoco
+from mujoco import rollout
 
 #: smallest diagonal inertia (kg m^2) MuJoCo's compiler accepts for a moving body (mjMINVAL)
 I_MIN = 1.0e-15
@@ -86,6 +87,11 @@ INTEGRATORS = {"RK4": ("RK4", 4), "Euler": ("Euler", 1), "implicit": ("implicit"
 MAX_DT_OVER_TIME_SCALE = 0.5
 #: the motor's control and force are not clamped (MuJoCo clamps when a range is given)
 LIMITS_OFF = 'ctrllimited="false" forcelimited="false"'
+#: steps per ``mujoco.rollout`` call: the bad-state and max-angle checks and the wall-clock
+#: budget run between calls, so a run that leaves the bounds stops stepping within this many
+#: steps of it (its samples are cut at the first bad one: the same trajectory as a check
+#: after every step); 1 s of the default step, ~1 % of a call's time is its Python around it
+CHECK_EVERY = 1000
 
 
 def joint_to_absolute(theta, theta_dot):
@@ -170,6 +176,7 @@ class MujocoColumnBuild:
         if follower_path not in ("actuator", "xfrc"):
             raise ParameterError("follower_path", follower_path, "must be 'actuator' or 'xfrc'")
         self.params = params
+        self.dt = float(dt)
         self.tip_load_kind = tip_load
         self.follower_path = follower_path
         use_motor = tip_load == "follower" and follower_path == "actuator"
@@ -215,6 +222,51 @@ class MujocoColumnBuild:
         if self.follower_path == "xfrc" and self.tip_load_kind == "follower":
             self.apply_world_load()
         mujoco.mj_step(self.model, self.data)
+
+    @property
+    def needs_python_step(self) -> bool:
+        """True when the load must be rewritten between steps (the xfrc follower path):
+        ``mujoco.rollout`` cannot run it. The site motor (constant control) and the dead
+        load (constant ``xfrc_applied``) need nothing between steps."""
+        return self.follower_path == "xfrc" and self.tip_load_kind == "follower"
+
+    def _step_length(self, grid, i) -> float:
+        """The step from grid[i] to grid[i + 1]: exactly the model's dt, except a last
+        partial step to t_end (shorter by more than round-off)."""
+        dt = self.dt
+        h = float(grid[i + 1] - grid[i])
+        return h if h < dt * (1.0 - 1e-9) else dt
+
+    def step_to(self, grid, i) -> None:
+        """One ``mj_step`` from grid[i] to grid[i + 1] (the Python reference loop)."""
+        self.model.opt.timestep = self._step_length(grid, i)
+        self.step()
+
+    def rollout_to(self, grid, i, k) -> np.ndarray:
+        """Step from grid[i] over the next k grid intervals in one ``mujoco.rollout`` call
+        (the site motor's control and a dead load's ``xfrc_applied`` are constant: they are
+        handed to every step as its control; whole steps of dt, a last partial step on
+        its own); the absolute states (k, 2N) at their ends."""
+        m, d, spec = self.model, self.data, mujoco.mjtState.mjSTATE_FULLPHYSICS
+        n_full = k if self._step_length(grid, i + k - 1) == self.dt else k - 1
+        out = []
+        if n_full:
+            m.opt.timestep = self.dt
+            x0 = np.empty(mujoco.mj_stateSize(m, spec))
+            mujoco.mj_getState(m, d, x0, spec)
+            cspec = mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_XFRC_APPLIED
+            u = np.empty(mujoco.mj_stateSize(m, cspec))
+            mujoco.mj_getState(m, d, u, cspec)        # the motor's control, the dead load
+            state, _ = rollout.rollout(m, d, x0, u.reshape(1, 1, -1), nstep=n_full,
+                                       control_spec=cspec)
+            state = state[0]
+            mujoco.mj_setState(m, d, state[-1], spec)
+            nq = m.nq
+            out.append(np.hstack(joint_to_absolute(state[:, 1:1 + nq], state[:, 1 + nq:1 + 2 * nq])))
+        if n_full < k:
+            self.step_to(grid, i + k - 1)
+            out.append(self.absolute_state()[None])
+        return np.vstack(out)
 
     def tip_force(self) -> tuple[np.ndarray, np.ndarray]:
         """(C, force) as world 3-vectors, read back from MuJoCo's own evaluation: the tip
@@ -269,7 +321,12 @@ class MujocoColumn(Engine):
 
     def simulate(self, params: ColumnParams, state0: ColumnState,
                  settings: RunSettings, *, inertia: float = I_MIN,
-                 overrides: dict | None = None) -> Trajectory:
+                 overrides: dict | None = None, stepping: str = "rollout") -> Trajectory:
+        """``stepping``: "rollout" (``mujoco.rollout``, CHECK_EVERY steps per call; the
+        default wherever the load needs no Python between steps) or "loop" (one ``mj_step``
+        per Python call: the reference the rollout path is tested against, bit for bit)."""
+        if stepping not in ("rollout", "loop"):
+            raise ParameterError("stepping", stepping, "must be 'rollout' or 'loop'")
         settings = self.validated(params, state0, settings)
         grid = settings.output_grid()
         info = {"engine": self.name, "integrator": self.integrator, "order": self.order,
@@ -280,15 +337,11 @@ class MujocoColumn(Engine):
             build = MujocoColumnBuild(params, state0, settings.dt, self.integrator,
                                       self.tip_load, inertia=inertia,
                                       follower_path=self.follower_path, overrides=overrides)
-            model = build.model
-
-            def advance(i):
-                h = float(grid[i + 1] - grid[i])
-                if abs(h - model.opt.timestep) > 1e-15:  # only a last partial step to t_end
-                    model.opt.timestep = h
-                build.step()
-
-            rec.run(build.absolute_state, advance)
+            if build.needs_python_step or stepping == "loop":
+                rec.run(build.absolute_state, lambda i: build.step_to(grid, i))
+            else:
+                rec.keep(build.absolute_state()[None])
+                rec.run_chunks(lambda i, k: build.rollout_to(grid, i, k), CHECK_EVERY)
         except (ValueError, mujoco.FatalError) as exc:
             rec.failed("MuJoCo", exc)
         return rec.trajectory(info)

@@ -90,6 +90,10 @@ class PinocchioColumnBuild:
             d = follower_direction(q0[-1])
             self.world_force = params.F * np.array([d[0], 0.0, d[1]])
         self.fext = [pin.Force.Zero() for _ in range(model.njoints)]
+        self._n = len(self.links)
+        self._k = np.array([lk.stiffness for lk in self.links])
+        self._c = np.array([lk.damping for lk in self.links])
+        self._kc = ((-self._k).tolist(), self._c.tolist())
         self._set_tip_force(self.local_force if tip_load == "follower" else None)
 
     def _set_tip_force(self, f_local: np.ndarray | None) -> None:
@@ -107,7 +111,38 @@ class PinocchioColumnBuild:
         return pin.aba(self.model, self.data, theta, omega, tau, self.fext)
 
     def rhs(self, t, y):
-        """y = [q1..qN, q1'..qN'] (absolute) -> y'."""
+        """y = [q1..qN, q1'..qN'] (absolute) -> y' (2N,).
+
+        Called at every stage of the integrator, so lean: the joint laws' arrays are made
+        once (``_k``, ``_c``, the same values as ``joint_torques``), the relative angles are
+        the differences np.diff(prepend=0) takes (q_i - q_(i-1), q_1 - 0 = q_1 exactly), and
+        the arithmetic is ``joint_torques``'s -k theta - c theta' to the bit (tested
+        against ``rhs_reference``)."""
+        if self._n == 2 and self.tip_load_kind != "dead":
+            # the two-bar column on Python floats: the same operations element by element
+            q1, q2, w1, w2 = y.tolist()
+            t2, o2 = q2 - q1, w2 - w1
+            (mk1, mk2), (c1, c2) = self._kc           # -k (as -k theta: (-k) * theta), c
+            a1, a2 = pin.aba(self.model, self.data, np.array((q1, t2)), np.array((w1, o2)),
+                             np.array((mk1 * q1 - c1 * w1, mk2 * t2 - c2 * o2)),
+                             self.fext).tolist()
+            return np.array((w1, w2, a1, a1 + a2))
+        y = np.asarray(y, dtype=float)
+        n = self._n
+        theta = y[:n].copy()
+        theta[1:] -= y[:n - 1]
+        omega = y[n:].copy()
+        omega[1:] -= y[n:-1]
+        if self.tip_load_kind == "dead":
+            self._set_tip_force(self._dead_local_force(theta))
+        tau = -self._k * theta - self._c * omega
+        out = np.empty(2 * n)
+        out[:n] = y[n:]
+        np.cumsum(pin.aba(self.model, self.data, theta, omega, tau, self.fext), out=out[n:])
+        return out
+
+    def rhs_reference(self, t, y):
+        """The plain form of ``rhs`` (np.diff, ``joint_torques``): what it is tested against."""
         y = np.asarray(y, dtype=float)
         n = len(self.links)
         theta, omega = np.diff(y[:n], prepend=0.0), np.diff(y[n:], prepend=0.0)

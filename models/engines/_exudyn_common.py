@@ -251,6 +251,11 @@ class SensorRecorder:
             self.t_fail, self.reason = self._seen_bad
 
     @property
+    def steps_taken(self) -> int:
+        """Calls of the post-step function so far (Exudyn calls it after every step)."""
+        return self._calls
+
+    @property
     def stopped(self) -> bool:
         return self.t_fail is not None or self._seen_bad is not None
 

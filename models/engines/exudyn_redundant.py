@@ -309,6 +309,7 @@ class ExudynRedundantColumn(Engine):
                 break
         if recording == "sensors":
             rec.finish()
+            info.update(check_every=CHECK_EVERY, steps_taken=rec.steps_taken)
         wall = time.perf_counter() - start
 
         t, q, qdot, _ = rec.arrays()

@@ -177,6 +177,7 @@ class MujocoColumnBuild:
             raise ParameterError("follower_path", follower_path, "must be 'actuator' or 'xfrc'")
         self.params = params
         self.dt = float(dt)
+        self.steps_taken = 0          # steps made by ``rollout_to``
         self.tip_load_kind = tip_load
         self.follower_path = follower_path
         use_motor = tip_load == "follower" and follower_path == "actuator"
@@ -263,8 +264,10 @@ class MujocoColumnBuild:
             mujoco.mj_setState(m, d, state[-1], spec)
             nq = m.nq
             out.append(np.hstack(joint_to_absolute(state[:, 1:1 + nq], state[:, 1 + nq:1 + 2 * nq])))
+            self.steps_taken += n_full
         if n_full < k:
             self.step_to(grid, i + k - 1)
+            self.steps_taken += 1
             out.append(self.absolute_state()[None])
         return np.vstack(out)
 
@@ -342,6 +345,7 @@ class MujocoColumn(Engine):
             else:
                 rec.keep(build.absolute_state()[None])
                 rec.run_chunks(lambda i, k: build.rollout_to(grid, i, k), CHECK_EVERY)
+                info.update(check_every=CHECK_EVERY, steps_taken=build.steps_taken)
         except (ValueError, mujoco.FatalError) as exc:
             rec.failed("MuJoCo", exc)
         return rec.trajectory(info)

@@ -1,0 +1,136 @@
+"""The engines' native stepping paths give the trajectories of the per-step Python loops.
+
+MuJoCo steps through ``mujoco.rollout`` (1000 steps per call), Exudyn's redundant build
+records with its own sensors (no Python call per step), Pinocchio's right-hand side works on
+floats for the two-bar column. Theory: each of them performs the same floating-point
+operations in the same order as the loop it replaces (the same ``mj_step``; the same Newmark
+steps, with the recorded values copied by C++ instead of Python; the same element-wise
+operations as ``np.diff`` / ``-k theta - c theta'`` / ``np.cumsum``), so the trajectories
+must agree BIT FOR BIT -- sha256 of t, q, qdot and the outcome -- and a run that leaves the
+bounds must stop with the same samples, status and t_fail.
+
+Two kinds of evidence: (1) digests recorded from the code before the native paths existed
+(``tests/golden/engine_trajectories_sha256.json``, written by
+``python -m tests.engine_identity_cases``), compared where the platform (CPU, OS, library
+versions) is the one they were recorded on -- bits depend on it; (2) the native path
+against the per-step reference path kept in each engine, on any platform.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from models.column import ColumnParams, ColumnState
+from models.settings import RunSettings
+from tests.conftest import TESTS_DIR
+from tests.engine_identity_cases import CASES, digest, platform_tag, run_case
+
+RECORDED = json.loads((TESTS_DIR / "golden" / "engine_trajectories_sha256.json").read_text())
+#: the slow cases (PyBullet's Python loop at dt = 1e-4: a few s each); its stepping is unchanged
+SLOW = {"pybullet"}
+HALF = ColumnParams(F=99.70)
+Q0 = ColumnState(q=(0.1, 0.1))
+
+
+def _assert_same(field: str, a, b) -> None:
+    assert digest(a) == digest(b), (
+        f"{field}: trajectories differ (status {a.status} vs {b.status}, {len(a.t)} vs "
+        f"{len(b.t)} samples, max |dq| = "
+        f"{np.max(np.abs(a.q[:min(len(a.q), len(b.q))] - b.q[:min(len(a.q), len(b.q))])):.3g})")
+
+
+@pytest.mark.parametrize("case", [pytest.param(c, id=c[0], marks=[pytest.mark.slow] if c[1] in SLOW
+                                               else []) for c in CASES])
+def test_digest_as_recorded_before_the_native_paths(case):
+    if RECORDED["platform"] != platform_tag():
+        pytest.skip(f"digests recorded on {RECORDED['platform']}; bits depend on the platform "
+                    f"(here {platform_tag()}); the path-against-path tests below still apply")
+    traj = run_case(case)
+    want = RECORDED["digests"][case[0]]
+    assert (traj.status, len(traj.t), traj.t_fail) == (want["status"], want["samples"], want["t_fail"]), case[0]
+    assert digest(traj) == want["sha256"], f"{case[0]}: sha256 of t, q, qdot differs from the recorded one"
+
+
+@pytest.mark.parametrize("params,settings", [
+    (HALF, RunSettings(t_end=10.0)),                                   # the canonical run
+    (HALF, RunSettings(t_end=3.0004)),                                 # last partial step
+    (ColumnParams(F=300.0), RunSettings(t_end=5.0, max_angle=0.6)),    # diverges at ~0.49 s
+    (ColumnParams(F=20.0, c1=0.3, N=3), RunSettings(t_end=2.0)),       # damped chain
+], ids=["canonical", "partial", "diverged", "chain3"])
+def test_mujoco_rollout_is_the_mj_step_loop(params, settings):
+    from models.engines.mujoco_column import MujocoColumn
+    q0 = ColumnState(q=(0.1,) * params.N)
+    fast = MujocoColumn().simulate(params, q0, settings)
+    loop = MujocoColumn().simulate(params, q0, settings, stepping="loop")
+    assert fast.settings["steps_taken"] > 0   # the rollout path did run
+    _assert_same("mujoco rollout vs loop", fast, loop)
+
+
+def test_mujoco_old_grid_step_wobble_is_round_off():
+    """Before the rollout path the loop set MuJoCo's step to grid[i+1] - grid[i] whenever it
+    differed from dt by more than 1e-15 s -- which the grid's own round-off does beyond
+    t ~ 8 s (1 ulp of 8 s is 1.8e-15 s) -- so those steps were dt(1 + ~2e-12). Now every
+    step is dt (a last partial step aside). Theory: a relative step change of 2e-12 on a
+    motion with |q'| < 1 rad/s moves q by ~2e-15 rad per affected step, at most ~2000 steps
+    of a 10-s run: bound 1e-11 rad (measured ~1.5e-15 rad: the changes alternate in sign)."""
+    import mujoco
+    from models.engines.mujoco_column import MujocoColumn, MujocoColumnBuild
+    settings = RunSettings(t_end=10.0, dt=1e-3)
+    new = MujocoColumn().simulate(HALF, Q0, settings)
+    grid = settings.output_grid()
+    build = MujocoColumnBuild(HALF, Q0, 1e-3)
+    old = np.empty((len(grid), 4))
+    old[0] = build.absolute_state()
+    for i in range(len(grid) - 1):
+        h = float(grid[i + 1] - grid[i])
+        if abs(h - build.model.opt.timestep) > 1e-15:
+            build.model.opt.timestep = h
+        mujoco.mj_step(build.model, build.data)
+        old[i + 1] = build.absolute_state()
+    wobbled = np.abs(np.diff(grid) - 1e-3) > 1e-15
+    assert wobbled.any() and not wobbled[:7000].any()   # the old loop's step did wobble, late
+    assert np.array_equal(new.q[:7000], old[:7000, :2])
+    assert np.max(np.abs(new.q - old[:, :2])) <= 1e-11
+
+
+@pytest.mark.parametrize("params,settings", [
+    (HALF, RunSettings(t_end=1.0)),
+    (HALF, RunSettings(t_end=0.50004)),                                # last partial step
+    (ColumnParams(F=300.0), RunSettings(t_end=5.0, dt=1e-3, max_angle=0.6)),
+    (ColumnParams(F=20.0, c2=0.2, N=3), RunSettings(t_end=0.5)),
+], ids=["canonical", "partial", "diverged", "chain3"])
+def test_exudyn_sensors_record_what_the_callback_did(params, settings):
+    from models.engines.exudyn_redundant import ExudynRedundantColumn
+    q0 = ColumnState(q=(0.1,) * params.N)
+    fast = ExudynRedundantColumn().simulate(params, q0, settings)
+    ref = ExudynRedundantColumn().simulate(params, q0, settings, recording="callback")
+    assert fast.settings["steps_taken"] > 0
+    _assert_same("exudyn sensors vs callback", fast, ref)
+
+
+@pytest.mark.parametrize("engine,dt", [("mujoco", 1e-3), ("exudyn", 1e-4)])
+def test_a_run_that_blows_up_stops_within_check_every_steps(engine, dt):
+    """F = 1.5 flutter loads: the motion leaves |q| <= 0.6 rad at t ~ 0.49 s. The state is
+    checked every ``check_every`` steps, so stepping stops at most that many steps after
+    the first bad sample (not at t_end = 10 s); the record ends before it."""
+    from models.engines import get_engine
+    traj = get_engine(engine)().simulate(ColumnParams(F=300.0), Q0,
+                                         RunSettings(t_end=10.0, dt=dt, max_angle=0.6))
+    assert traj.status == "diverged" and 0.3 < traj.t_fail < 0.7, traj.message
+    assert traj.t[-1] < traj.t_fail and np.max(np.abs(traj.q)) <= 0.6
+    bad_step = round(traj.t_fail / dt)
+    assert bad_step <= traj.settings["steps_taken"] <= bad_step + traj.settings["check_every"]
+
+
+@pytest.mark.parametrize("params,tip_load", [(HALF, "follower"), (ColumnParams(F=50.0, c1=0.3, c2=0.2), "follower"),
+                                             (ColumnParams(F=30.0, N=3, c2=0.1), "follower"),
+                                             (ColumnParams(F=20.0), "dead")])
+def test_pinocchio_rhs_is_its_reference_to_the_bit(params, tip_load):
+    from models.engines.pinocchio_column import PinocchioColumnBuild
+    build = PinocchioColumnBuild(params, tip_load, ColumnState(q=(0.1,) * params.N))
+    rng = np.random.default_rng(7)
+    for y in rng.uniform(-1.0, 1.0, size=(50, 2 * params.N)):
+        assert np.array_equal(build.rhs(0.0, y), build.rhs_reference(0.0, y)), y

@@ -22,7 +22,9 @@ The integrator is compiled once (and cached on disk by numba); the four term
 functions reach it as first-class function values (``numba.cfunc``), compiled per
 model and cached by the identity of those functions *and* the current values of the
 module-level numbers they read (e.g. ``paper.FOLLOWER_CUBE``), so that a
-monkeypatched coefficient is compiled in, never silently ignored.
+monkeypatched coefficient is compiled in, never silently ignored. The kernel specialized
+on a model's terms is written out as a file and cached on disk too
+(``reference.kernel_cache``).
 """
 
 from __future__ import annotations
@@ -78,8 +80,11 @@ def get_terms(model_cls) -> tuple:
 
 
 def is_specialized(model_cls) -> bool:
-    """Whether this process already holds the kernel specialized on the model's terms."""
-    return term_key(model_cls) in _JIT_TERMS and bool(_SPECIALIZED)
+    """Whether the kernel specialized on the model's terms costs no compile here: this
+    process holds it, or its generated file and numba's compiled code are in the on-disk
+    cache (``reference.kernel_cache``)."""
+    from reference import kernel_cache
+    return (term_key(model_cls) in _JIT_TERMS and bool(_SPECIALIZED)) or kernel_cache.is_cached(model_cls)
 
 
 def get_jit_terms(model_cls) -> tuple:
@@ -357,7 +362,8 @@ def first_bad_samples(y, n_samples, max_angle, out):
                 break
 
 
-_CHAIN = ("_rhs", "_rms", "_dense_eval", "_stages", "_integrate_one", "_kernel")
+#: the kernel and the functions it calls (also written out by ``reference.kernel_cache``)
+CHAIN = ("_rhs", "_rms", "_dense_eval", "_stages", "_integrate_one", "_kernel")
 _SPECIALIZED: list = []
 
 
@@ -369,12 +375,24 @@ def _specialized_kernel():
     if not _SPECIALIZED:
         import types
         namespace = dict(globals())
-        for name in _CHAIN:
+        for name in CHAIN:
             fn = globals()[name].py_func
             namespace[name] = numba.njit(parallel=name == "_kernel", nogil=name == "_kernel")(
                 types.FunctionType(fn.__code__, namespace, name, fn.__defaults__, fn.__closure__))
         _SPECIALIZED.append(namespace["_kernel"])
     return _SPECIALIZED[0]
+
+
+def specialized(model_cls):
+    """(kernel, term arguments) of the kernel specialized on the model's terms: the generated
+    file's, compiled once per machine (``reference.kernel_cache``; no term arguments), else
+    -- terms that cannot be written to a file, a cache folder that cannot be written -- the
+    in-process one (``_specialized_kernel`` with ``get_jit_terms``)."""
+    from reference import kernel_cache
+    kernel, _ = kernel_cache.kernel_for(model_cls)
+    if kernel is not None:
+        return kernel, ()
+    return _specialized_kernel(), get_jit_terms(model_cls)
 
 
 def max_threads() -> int:
@@ -401,8 +419,7 @@ def run(model_cls, Y0: np.ndarray, W: np.ndarray, t_eval: np.ndarray, rtol: np.n
     Returns (y (n, m, 4) NaN after a member stopped, n_samples, status code, t_fail,
     nfev, n_steps).
     """
-    kernel = _specialized_kernel() if specialize else _kernel
-    terms = get_jit_terms(model_cls) if specialize else get_terms(model_cls)
+    kernel, terms = (_kernel, get_terms(model_cls)) if not specialize else specialized(model_cls)
     n, m = Y0.shape[0], t_eval.shape[0]
     out_y = np.empty((n, m, 4))
     out_n = np.zeros(n, dtype=np.int64)

@@ -66,6 +66,7 @@ def test_mujoco_rollout_is_the_mj_step_loop(params, settings):
     fast = MujocoColumn().simulate(params, q0, settings)
     loop = MujocoColumn().simulate(params, q0, settings, stepping="loop")
     assert fast.settings["steps_taken"] > 0   # the rollout path did run
+    assert "steps_taken" not in loop.settings
     _assert_same("mujoco rollout vs loop", fast, loop)
 
 
@@ -77,11 +78,15 @@ def test_mujoco_old_grid_step_wobble_is_round_off():
     motion with |q'| < 1 rad/s moves q by ~2e-15 rad per affected step, at most ~2000 steps
     of a 10-s run: bound 1e-11 rad (measured ~1.5e-15 rad: the changes alternate in sign)."""
     import mujoco
-    from models.engines.mujoco_column import MujocoColumn, MujocoColumnBuild
+    from models.engines.mujoco_column import MujocoColumn, MujocoColumnBuild, mjcf
     settings = RunSettings(t_end=10.0, dt=1e-3)
     new = MujocoColumn().simulate(HALF, Q0, settings)
     grid = settings.output_grid()
     build = MujocoColumnBuild(HALF, Q0, 1e-3)
+    build.model = mujoco.MjModel.from_xml_string(mjcf(HALF, 1e-3))   # its own: it is mutated
+    build.data = mujoco.MjData(build.model)
+    build.data.ctrl[0] = HALF.F
+    build.set_state(Q0)
     old = np.empty((len(grid), 4))
     old[0] = build.absolute_state()
     for i in range(len(grid) - 1):

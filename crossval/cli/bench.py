@@ -1,4 +1,5 @@
-"""``crossval bench``: throughput of the analytic paths, engine costs, suite time split."""
+"""``crossval bench [engines|peers]``: throughput of the analytic paths, engine costs, suite
+time split; ``engines``: the engines' glue factors; ``peers``: the diffrax row."""
 
 from __future__ import annotations
 
@@ -12,6 +13,10 @@ HELP = ("benchmark: analytic paths (traj/s, x baseline), engine cost per simulat
 
 
 def add_arguments(s) -> None:
+    s.add_argument("section", nargs="?", choices=("all", "engines", "peers"), default="all",
+                   help="all (default): everything below; engines: each engine's glue factor "
+                   "(adapter vs native cost per step); peers: diffrax Dopri8 under jax.vmap on "
+                   "the batch workload (optional extra [peers])")
     s.add_argument("--n", type=int, metavar="N", help="batch members (default 1000; --quick 100)")
     s.add_argument("--quick", action="store_true", help="small sizes (about a minute)")
     s.add_argument("--run-json", default="reports/default/run.json", metavar="FILE",
@@ -27,6 +32,16 @@ def run(args) -> int:
 
     if args.n is not None and args.n < 1:
         raise UsageError(f"--n {args.n}: must be an integer >= 1")
+    if args.section == "engines":
+        from crossval.bench.engines import bench_engines, format_engines
+        result = bench_engines(quick=args.quick)
+        print(json.dumps(result, indent=2) if args.json else format_engines(result))
+        return EXIT_OK
+    if args.section == "peers":
+        from crossval.bench.peers import bench_peers, format_peers
+        result = bench_peers(quick=args.quick, n=args.n)
+        print(json.dumps(result, indent=2) if args.json else format_peers(result))
+        return EXIT_OK
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers {args.workers}: must be an integer >= 1")
     result = run_benchmark(n=args.n, quick=args.quick, run_json=args.run_json,

@@ -63,6 +63,8 @@ integrator on the canonical run (numbers in tests/test_engine_mujoco.py and note
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 
 from models.column import ColumnParams, ColumnState, ParameterError, follower_direction
@@ -167,6 +169,27 @@ def mjcf(params: ColumnParams, dt: float, integrator: str = "RK4", *, inertia: f
             f'<worldbody>{bodies}</worldbody>{actuator}</mujoco>')
 
 
+_COMPILED = threading.local()
+#: compiled models kept per thread (the MJCF text is the key)
+COMPILED_MODELS = 32
+
+
+def compiled_model(xml: str) -> "mujoco.MjModel":
+    """``MjModel.from_xml_string(xml)``, compiled once per thread and reused: a run's build
+    (~10 ms, most of it the compiler) is then a fraction of a short run's cost. Safe to share
+    between the runs of one thread because every stepping path sets ``opt.timestep`` before
+    it steps and nothing else of the model is written; another thread compiles its own."""
+    cache = getattr(_COMPILED, "models", None)
+    if cache is None:
+        cache = _COMPILED.models = {}
+    model = cache.get(xml)
+    if model is None:
+        if len(cache) >= COMPILED_MODELS:
+            cache.pop(next(iter(cache)))
+        model = cache[xml] = mujoco.MjModel.from_xml_string(xml)
+    return model
+
+
 class MujocoColumnBuild:
     """The compiled column (``model``, ``data``) set to ``state``; loads applied per step."""
 
@@ -181,7 +204,7 @@ class MujocoColumnBuild:
         self.tip_load_kind = tip_load
         self.follower_path = follower_path
         use_motor = tip_load == "follower" and follower_path == "actuator"
-        self.model = mujoco.MjModel.from_xml_string(
+        self.model = compiled_model(
             mjcf(params, dt, integrator, inertia=inertia, follower=use_motor, overrides=overrides))
         self.data = mujoco.MjData(self.model)
         self.tip_body = self.model.nbody - 1
@@ -240,8 +263,10 @@ class MujocoColumnBuild:
 
     def step_to(self, grid, i) -> None:
         """One ``mj_step`` from grid[i] to grid[i + 1] (the Python reference loop)."""
-        self.model.opt.timestep = self._step_length(grid, i)
+        h = self._step_length(grid, i)
+        self.model.opt.timestep = h
         self.step()
+        self.model.opt.timestep = self.dt     # the model as compiled (it is shared, see above)
 
     def rollout_to(self, grid, i, k) -> np.ndarray:
         """Step from grid[i] over the next k grid intervals in one ``mujoco.rollout`` call

@@ -15,11 +15,11 @@ Two interchangeable backends compute it:
 - ``"numba"`` (numba is a dependency of the project): a compiled scalar loop per member,
   ``reference/_batch_numba.py``, whose right-hand side is compiled from the model's
   own four term functions;
-- ``"numpy"``: the members advance in lock step, one step attempt per member per
-  pass with its own step size (stages vectorized over the batch through the
-  model's ``rhs`` on y of shape (4, n) with coefficients w_k, w_g, w_F, w_c1, w_c2 of
-  shape (n,));
-  finished, diverged and failed members leave the active set.
+- ``"numpy"`` (``reference/_batch_numpy.py``): the members advance in lock step, one
+  step attempt per member per pass with its own step size (stages vectorized over the
+  batch through the model's ``rhs``); finished, diverged and failed members leave the
+  active set. It is the fallback of "auto" for a model whose terms numba cannot compile,
+  and the second form of the loop the compiled one is tested against, bit for bit.
 
 ``"auto"`` takes numba when it is importable (and the model's terms compile), else numpy.
 The right-hand side of both is Eq. (31) / m L^2 in closed form (``TwoBarColumnModel.rhs``).
@@ -31,11 +31,14 @@ Public API (for sweeps, studies and the CLI):
   ``workers``: threads of the numba kernel (default: all this process may use,
   ``available_workers()``); the members are spread over the threads a few at a time
   (dynamic schedule). ``specialize``: compile the model's terms into the kernel (~1.5x
-  faster per member, ~3 s of compiling per model and process, not cached on disk); None
-  decides by batch size (``SPECIALIZE_MEMBER_SECONDS``). The result does not depend on
+  faster per member; a few seconds of compiling once per machine: the kernel is a
+  generated file in numba's on-disk cache, ``reference.kernel_cache``); None decides by
+  batch size (``SPECIALIZE_MEMBER_SECONDS``), or takes it whenever it is already compiled
+  (in this process or on disk). The result does not depend on
   either, bit for bit (``tests/test_batch_parallel.py``); ``settings`` records
   ``threads`` and ``specialized``.
-- ``integrate_batch_summary(..., window=(t0, t1), chunk=None) -> BatchSummary``: the same
+- ``integrate_batch_summary(..., window=(t0, t1), chunk=None) -> BatchSummary``
+  (``reference/batch_summary.py``, also importable from here): the same
   members in chunks, kept as per-member summaries (max |y_j| over the window, last sample,
   status, t_fail, step counts): memory O(n) instead of O(n m), the same bits as
   ``summarize(integrate_batch(...), window)``.
@@ -61,21 +64,13 @@ import numpy as np
 from models.column import ColumnParams, ColumnState, ParameterError, check_real
 from models.settings import DEFAULT_MAX_STEPS, check_output_size
 from models.trajectory import BUDGET, DIVERGED, FAILED, OK, Trajectory, first_bad_sample
-from reference.dop853 import (CODE_BUDGET, CODE_DIVERGED, CODE_FAILED, CODE_OK, ERROR_EXPONENT,
-                              INTERPOLATOR_POWER, MAX_FACTOR, MIN_FACTOR, N_STAGES,
-                              N_STAGES_EXTENDED, ROOT_XTOL, SAFETY)
-from reference.dop853 import A as _A
-from reference.dop853 import B as _B
-from reference.dop853 import D as _D
-from reference.dop853 import E3 as _E3
-from reference.dop853 import E5 as _E5
+from reference.dop853 import CODE_BUDGET, CODE_DIVERGED, CODE_FAILED, CODE_OK
 from reference.integrate import DEFAULT_ATOL, DEFAULT_RTOL, ORDER
 from reference.models import MODELS, TwoBarColumnModel, get_model
 from reference.models.base import COEFFICIENTS
 
 BACKENDS = ("auto", "numba", "numpy")
 _STATUS = {CODE_OK: OK, CODE_DIVERGED: DIVERGED, CODE_FAILED: FAILED, CODE_BUDGET: BUDGET}
-_NS, _NSE, _IP = N_STAGES, N_STAGES_EXTENDED, INTERPOLATOR_POWER
 #: batch size (members x t_end) from which ``specialize=None`` compiles the model's terms
 #: into the kernel: ~1.5x less time per member against ~3 s of compiling per model and
 #: process on this machine, which 1e5 member-seconds (~2 s of one core) about pay back
@@ -217,186 +212,7 @@ def _broadcast(name: str, items: list, n: int) -> list:
     raise ParameterError(name, f"{len(items)} items", f"must have 1 or {n} items (the batch size)")
 
 
-# -- the numpy backend ------------------------------------------------------------
-# the stage times c_i h of the tableau are not needed: every model is autonomous
-
-
-class _SubsetRHS:
-    """The model's vectorized ``rhs`` restricted to some members of the batch."""
-
-    def __init__(self, model_cls, params_list):
-        singles = [model_cls(p) for p in params_list]
-        self.model = model_cls(params_list[0])
-        self.model.params = tuple(params_list)  # array coefficients: many parameter sets
-        self.w = {name: np.array([getattr(s, name) for s in singles])
-                  for name in COEFFICIENTS}
-
-    def __call__(self, members: np.ndarray, y: np.ndarray) -> np.ndarray:
-        for name, values in self.w.items():
-            setattr(self.model, name, values[members])
-        return self.model.rhs(0.0, y)  # autonomous: t is not used
-
-
-def _rms(v):  # scipy.integrate._ivp.common.norm, per member (rows = components)
-    return np.sqrt(np.sum(v * v, axis=0) / v.shape[0])
-
-
-def _dense(F, y_old, x):
-    """Dop853DenseOutput: nested Horner in x and (1 - x) over F (7, 4, k), then + y_old."""
-    out = np.zeros_like(y_old)
-    for i in range(_IP):
-        out += F[_IP - 1 - i]
-        out *= x if i % 2 == 0 else (1.0 - x)
-    return out + y_old
-
-
-def _integrate_numpy(rhs: _SubsetRHS, Y0, t_eval, RT, AT, max_angle,
-                     max_steps=DEFAULT_MAX_STEPS, max_wall_time=None):
-    """Lock-step DOP853 over the members Y0 (n, 4) with tolerances RT, AT (n,)."""
-    n, m = Y0.shape[0], t_eval.shape[0]
-    t_end = t_eval[-1]
-    out_y = np.empty((n, m, 4))
-    out_n = np.zeros(n, dtype=np.int64)
-    code = np.zeros(n, dtype=np.int64)
-    t_fail = np.full(n, np.nan)
-    nfev = np.zeros(n, dtype=np.int64)
-    n_steps = np.zeros(n, dtype=np.int64)
-
-    idx = np.arange(n)                       # batch indices of the active members
-    y = Y0.T.copy()                          # (4, na)
-    f = rhs(idx, y)
-    rtol, atol = RT, AT
-    # select_initial_step (scipy.integrate._ivp.common), error estimator order 7
-    scale = atol + np.abs(y) * rtol
-    d0, d1 = _rms(y / scale), _rms(f / scale)
-    h0 = np.where((d0 < 1e-5) | (d1 < 1e-5), 1e-6, 0.01 * d0 / np.where(d1 > 0, d1, 1.0))
-    h0 = np.minimum(h0, t_end)
-    d2 = _rms((rhs(idx, y + h0 * f) - f) / scale) / h0
-    nfev += 2
-    with np.errstate(divide="ignore"):
-        h1 = np.where((d1 <= 1e-15) & (d2 <= 1e-15), np.maximum(1e-6, h0 * 1e-3),
-                      (0.01 / np.maximum(d1, d2)) ** (1.0 / 8.0))
-    h_abs = np.minimum(np.minimum(100 * h0, h1), t_end)
-    t = np.zeros(n)
-    i_out = np.zeros(n, dtype=np.int64)
-    g_old = max_angle - np.abs(y[:2])
-    rejected = np.zeros(n, dtype=bool)
-    wall0 = time.perf_counter()
-
-    with np.errstate(all="ignore"):
-        while idx.size:
-            na = idx.size
-            done = np.zeros(na, dtype=bool)
-            # RungeKutta._step_impl, one attempt per member
-            # the budgets: a member with max_steps accepted steps, or every member once
-            # max_wall_time has passed, stops with CODE_BUDGET
-            over = n_steps[idx] >= max_steps
-            if max_wall_time is not None and time.perf_counter() - wall0 > max_wall_time:
-                over[:] = True
-            if over.any():
-                code[idx[over]] = CODE_BUDGET
-                t_fail[idx[over]] = t[over]
-                done |= over
-            min_step = 10.0 * np.abs(np.nextafter(t, np.inf) - t)
-            fresh = ~rejected
-            h_abs[fresh] = np.maximum(h_abs[fresh], min_step[fresh])
-            too_small = h_abs < min_step
-            if too_small.any():
-                code[idx[too_small]] = CODE_FAILED
-                t_fail[idx[too_small]] = t[too_small]
-                done |= too_small
-            t_new = np.minimum(t + h_abs, t_end)
-            h = t_new - t
-            h_abs = np.abs(h)
-            K = np.empty((_NSE, 4, na))
-            K[0] = f
-            for s in range(1, _NS):
-                K[s] = rhs(idx, y + np.tensordot(_A[s, :s], K[:s], axes=1) * h)
-            y_new = y + h * np.tensordot(_B, K[:_NS], axes=1)
-            K[_NS] = rhs(idx, y_new)
-            nfev[idx] += _NS
-            scale = AT[idx] + np.maximum(np.abs(y), np.abs(y_new)) * RT[idx]
-            e5 = np.sum((np.tensordot(_E5, K[:_NS + 1], axes=1) / scale) ** 2, axis=0)
-            e3 = np.sum((np.tensordot(_E3, K[:_NS + 1], axes=1) / scale) ** 2, axis=0)
-            err = np.where((e5 == 0) & (e3 == 0), 0.0, h_abs * e5 / np.sqrt((e5 + 0.01 * e3) * 4))
-            accepted = (err < 1.0) & ~done
-            grow = np.where(err == 0.0, MAX_FACTOR,
-                            np.minimum(MAX_FACTOR, SAFETY * err ** ERROR_EXPONENT))
-            grow = np.where(rejected, np.minimum(1.0, grow), grow)
-            shrink = SAFETY * err ** ERROR_EXPONENT
-            shrink = np.where(shrink > MIN_FACTOR, shrink, MIN_FACTOR)   # NaN norm -> 0.2
-            h_abs = h_abs * np.where(accepted, grow, shrink)
-            rejected = ~accepted
-
-            a = np.flatnonzero(accepted)
-            if a.size:
-                t_old, y_old, h_a = t[a], y[:, a], h[a]
-                t[a], y[:, a], f[:, a] = t_new[a], y_new[:, a], K[_NS][:, a]
-                n_steps[idx[a]] += 1
-                g_new = max_angle - np.abs(y_new[:2, a])
-                hit = (g_old[:, a] >= 0.0) & (g_new <= 0.0)
-                g_old[:, a] = g_new
-                hit_any = hit.any(axis=0)
-                i_hi = np.searchsorted(t_eval, t_new[a], side="right")
-                need = np.flatnonzero((i_hi > i_out[a]) | hit_any)
-                if need.size:
-                    d = a[need]
-                    Kd = K[:, :, d]
-                    hd, yd, td = h_a[need], y_old[:, need], t_old[need]
-                    for s in range(_NS + 1, _NSE):
-                        Kd[s] = rhs(idx[d], yd + np.tensordot(_A[s, :s], Kd[:s], axes=1) * hd)
-                    nfev[idx[d]] += _NSE - _NS - 1
-                    dy = y[:, d] - yd
-                    F = np.empty((_IP, 4, d.size))
-                    F[0] = dy
-                    F[1] = hd * Kd[0] - dy
-                    F[2] = 2.0 * dy - hd * (Kd[_NS] + Kd[0])
-                    F[3:] = hd * np.tensordot(_D, Kd, axes=1)
-                    hit_d = hit[:, need]
-                    t_stop = np.where(hit_d.any(axis=0), np.inf, t_new[d])
-                    for jq in (0, 1):  # bisection on the dense output, as brentq to 4 eps
-                        sel = np.flatnonzero(hit_d[jq])
-                        if not sel.size:
-                            continue
-                        Fs, ys_, ts_, hs_ = F[:, :, sel], yd[:, sel], td[sel], hd[sel]
-                        lo, hi = ts_.copy(), t_new[d][sel]
-                        while True:
-                            open_ = hi - lo > ROOT_XTOL * (1.0 + np.abs(hi))
-                            if not open_.any():
-                                break
-                            mid = 0.5 * (lo + hi)
-                            q = _dense(Fs, ys_, (mid - ts_) / hs_)[jq]
-                            inside = max_angle - np.abs(q) > 0.0
-                            lo = np.where(open_ & inside, mid, lo)
-                            hi = np.where(open_ & ~inside, mid, hi)
-                        t_stop[sel] = np.minimum(t_stop[sel], 0.5 * (lo + hi))
-                    lo_i = i_out[d]
-                    hi_i = np.searchsorted(t_eval, t_stop, side="right")
-                    counts = hi_i - lo_i
-                    total = int(counts.sum())
-                    if total:
-                        rep = np.repeat(np.arange(d.size), counts)
-                        gi = (np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts)
-                              + np.repeat(lo_i, counts))
-                        x = (t_eval[gi] - td[rep]) / hd[rep]
-                        vals = _dense(F[:, :, rep], yd[:, rep], x)
-                        out_y[idx[d][rep], gi, :] = vals.T
-                    i_out[d] = hi_i
-                    div = hit_any[need]
-                    if div.any():
-                        code[idx[d[div]]] = CODE_DIVERGED
-                        t_fail[idx[d[div]]] = t_stop[div]
-                        done[d[div]] = True
-                done[a[t_new[a] >= t_end]] = True
-            if done.any():
-                out_n[idx[done]] = i_out[done]
-                keep = ~done
-                idx, y, f, t = idx[keep], y[:, keep], f[:, keep], t[keep]
-                h_abs, rejected = h_abs[keep], rejected[keep]
-                g_old, i_out = g_old[:, keep], i_out[keep]
-    for i in np.flatnonzero(out_n < m):
-        out_y[i, out_n[i]:] = np.nan
-    return out_y, out_n, code, t_fail, nfev, n_steps
+from reference._batch_numpy import _SubsetRHS, _integrate_numpy  # noqa: E402
 
 
 # -- the entry point --------------------------------------------------------------
@@ -726,121 +542,12 @@ def integrate_jobs(jobs) -> list[Trajectory]:
     return out
 
 
-# -- summaries instead of trajectories ------------------------------------------------
-#: samples (members x grid points) of one chunk of ``integrate_batch_summary``: ~32 MB of
-#: trajectories held at a time, whatever the batch size
-SUMMARY_CHUNK_SAMPLES = 1_000_000
+#: names served from ``reference.batch_summary`` (which imports this module)
+_SUMMARY_NAMES = ("SUMMARY_CHUNK_SAMPLES", "BatchSummary", "integrate_batch_summary", "summarize")
 
 
-@dataclass(frozen=True)
-class BatchSummary:
-    """What a sweep keeps of n members: O(n) memory, no trajectories.
-
-    window   : (t0, t1) s, the span the maxima are taken over
-    max_abs  : (n, 4) max |y_j| (q1, q2 rad; q1dot, q2dot rad/s) over the member's valid
-               samples with t0 <= t <= t1; NaN when it has none there (stopped before t0)
-    y_last   : (n, 4) the member's last valid sample; t_last (n,) s, its time (NaN if none)
-    n_samples, status, t_fail, message, nfev, n_steps, models, settings, wall_time: as
-               ``BatchResult`` (same values: the summary is computed from it, chunk by chunk)
-    """
-
-    window: tuple[float, float]
-    max_abs: np.ndarray
-    y_last: np.ndarray
-    t_last: np.ndarray
-    n_samples: np.ndarray
-    status: tuple[str, ...]
-    t_fail: np.ndarray
-    message: tuple[str, ...]
-    nfev: np.ndarray
-    n_steps: np.ndarray
-    models: tuple[str, ...]
-    settings: dict = field(default_factory=dict)
-    wall_time: float = 0.0
-
-    def __len__(self) -> int:
-        return len(self.status)
-
-    @property
-    def ok(self) -> np.ndarray:
-        """(n,) bool: member reached t_end."""
-        return np.array([s == OK for s in self.status])
-
-
-def summarize(res: BatchResult, window: tuple[float, float]) -> dict:
-    """The per-member arrays of ``BatchSummary`` from a ``BatchResult``."""
-    # the window is a contiguous run of grid points [lo, hi); a member's valid samples in it
-    # are [lo, min(hi, n_samples)) -- read in place, member by member (no batch-size copies)
-    lo = int(np.searchsorted(res.t, window[0], side="left"))
-    hi = int(np.searchsorted(res.t, window[1], side="right"))
-    data = np.ma.getdata(res.y)
-    max_abs = np.full((len(res), 4), np.nan)
-    for i, k in enumerate(np.minimum(np.asarray(res.n_samples), hi)):
-        if k > lo:
-            max_abs[i] = np.max(np.abs(data[i, lo:k]), axis=0)
-    last = np.asarray(res.n_samples) - 1
-    has = last >= 0
-    y_last = np.full((len(res), 4), np.nan)
-    y_last[has] = np.ma.getdata(res.y)[np.flatnonzero(has), last[has]]
-    t_last = np.where(has, res.t[np.maximum(last, 0)], np.nan)
-    return dict(max_abs=max_abs, y_last=y_last, t_last=t_last)
-
-
-def integrate_batch_summary(models, params, states, t_eval, *, window=None,
-                            rtol: float = DEFAULT_RTOL, atol: float = DEFAULT_ATOL,
-                            max_angle: float = math.pi, backend: str = "auto",
-                            workers: int | None = None, specialize: bool | None = None,
-                            chunk: int | None = None, max_steps: int = DEFAULT_MAX_STEPS,
-                            max_wall_time: float | None = None) -> BatchSummary:
-    """``integrate_batch`` for sweeps that need summaries, not trajectories.
-
-    The members run in chunks of ``chunk`` (default: ``SUMMARY_CHUNK_SAMPLES`` / grid
-    points, at least 64); each chunk's trajectories are reduced to ``BatchSummary`` rows
-    and dropped, so memory stays flat in n. window: (t0, t1) s inside [0, t_eval[-1]]
-    (default: the whole run). max_wall_time is the whole call's budget (each chunk gets
-    what is left). Other arguments as ``integrate_batch``; the statuses, step
-    counts and samples the summary is computed from are the same bits as one
-    ``integrate_batch`` call on all members.
-    """
-    models_l, params_l, Y0 = batch_members(models, params, states)
-    n = len(models_l)
-    t_eval = _check_t_eval(t_eval)
-    RT = member_tolerances("rtol", rtol, n)
-    AT = member_tolerances("atol", atol, n)
-    if window is None:
-        window = (0.0, float(t_eval[-1]))
-    try:
-        w0, w1 = (float(v) for v in window)
-    except (TypeError, ValueError):
-        raise ParameterError("window", window, "must be two times (t0, t1) in s") from None
-    if not (0.0 <= w0 < w1 <= t_eval[-1]):
-        raise ParameterError("window", window, f"must satisfy 0 <= t0 < t1 <= t_end = "
-                             f"{t_eval[-1]:g} s")
-    if chunk is None:
-        chunk = max(64, SUMMARY_CHUNK_SAMPLES // t_eval.size)
-    if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or chunk < 1:
-        raise ParameterError("chunk", chunk, "must be an integer >= 1 (members per chunk)")
-    if specialize is None and _resolve_backend(backend) == "numba":  # decided on the whole batch
-        specialize = _check_specialize(None, n, float(t_eval[-1]), set(models_l))
-    start = time.perf_counter()
-    parts, settings, used = [], {}, set()
-    for lo in range(0, n, chunk):
-        sl = slice(lo, min(n, lo + chunk))
-        left = (None if max_wall_time is None
-                else max(max_wall_time - (time.perf_counter() - start), 0.0))
-        res = integrate_batch(models_l[sl], params_l[sl], Y0[sl], t_eval, rtol=RT[sl],
-                              atol=AT[sl], max_angle=max_angle, backend=backend,
-                              workers=workers, specialize=specialize, max_steps=max_steps,
-                              max_wall_time=left)
-        parts.append({**summarize(res, (w0, w1)), "n_samples": res.n_samples,
-                      "status": res.status, "t_fail": res.t_fail, "message": res.message,
-                      "nfev": res.nfev, "n_steps": res.n_steps})
-        settings = res.settings
-        used.update(res.settings["backend"].split("+"))
-        del res      # the chunk's trajectories go before the next chunk is allocated
-    cat = {k: (tuple(x for p in parts for x in p[k]) if k in ("status", "message")
-               else np.concatenate([p[k] for p in parts])) for k in parts[0]}
-    settings = {**settings, "rtol": _scalar_or_list(RT), "atol": _scalar_or_list(AT),
-                "backend": "+".join(sorted(used)), "batch_size": n, "chunk": int(chunk)}
-    return BatchSummary(window=(w0, w1), models=tuple(cls.name for cls in models_l),
-                        settings=settings, wall_time=time.perf_counter() - start, **cat)
+def __getattr__(name):
+    if name in _SUMMARY_NAMES:
+        from reference import batch_summary
+        return getattr(batch_summary, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -49,9 +49,13 @@ from models.trajectory import DIVERGED, OK
 SEGMENT = 2000
 #: cells per chunk (one chunk of rollouts, stored as one cache file)
 CHUNK = 200
-#: the map's RK4 step (s), from the step ladder (module docstring; closing figures in
-#: ``step_ladder``'s output): at 1e-2 s no class moved on the ladder's cells and the
-#: late-window amplitudes moved by < 1e-4 relative, 30x below the map's sampling bar
+#: the map's RK4 step (s), from the step ladder (``step_ladder``, 8 cells x 200 s at 1e-3 ..
+#: 2.5e-2 s, measured): no cell changed class at any step; at 1e-2 s the late-window amplitude
+#: of q1 of the regular cells (near equilibrium, or on a torus) moved by at most 2.0e-3
+#: relative against 1e-3 s -- inside the map's own sampling resolution ``AMPLITUDE_BAR``
+#: (3e-3) -- and by 6e-5 .. 2e-3 against exact; at 2.5e-2 s by up to 1.2e-2 (beyond it). The
+#: chaotic cells (1.2 and 1.45 F_fl) differ by ~1e-2 at every step, at 1e-3 s as well, and
+#: from exact by as much: their amplitude is not reproducible by any step, only their class
 DEFAULT_DT = 1e-2
 #: relative late-window amplitude resolution of a map cell (cells.MAP_DT_OUT: ~3e-3)
 AMPLITUDE_BAR = 3e-3

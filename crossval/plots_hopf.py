@@ -8,15 +8,27 @@ import numpy as np
 
 
 def plot_maps(res, out: Path) -> list[Path]:
-    """One figure per plane: a row of l1 maps (one per gamma) with the l1 = 0 contour
-    (subcritical where l1 > 0) and hatched cells without a flutter load. Returns the paths."""
+    """One figure file per plane (``maps_figure``). Returns the paths."""
+    import matplotlib.pyplot as plt
+    paths = []
+    for plane in dict.fromkeys(m.plane for m in res.maps):
+        fig = maps_figure(res, plane)
+        path = Path(out) / f"hopf_l1_{plane}.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        paths.append(path)
+    return paths
+
+
+def maps_figure(res, plane: str):
+    """The figure of one plane: l1 maps (symlog, one per gamma) over sign(l1) maps, the l1 = 0
+    contour (subcritical where l1 > 0), hatched cells without a flutter load."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.colors import ListedColormap, SymLogNorm
 
-    paths = []
-    for plane in dict.fromkeys(m.plane for m in res.maps):
+    if True:
         maps = [m for m in res.maps if m.plane == plane]
         fig, axes = plt.subplots(2, len(maps), figsize=(4.2 * len(maps), 7.2), squeeze=False)
         labels = {"mu": "mu = m_B / m_C", "j": "J / (m L^2)", "kappa": "kappa = k_B / k_A",
@@ -55,8 +67,4 @@ def plot_maps(res, out: Path) -> list[Path]:
                      + (" = zeta2" if plane == "mu_j" else ", zeta2 = beta zeta1")
                      + "; hatched: no flutter load", fontsize=10)
         fig.tight_layout()
-        path = Path(out) / f"hopf_l1_{plane}.png"
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        paths.append(path)
-    return paths
+    return fig

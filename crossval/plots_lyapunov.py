@@ -6,7 +6,19 @@ from pathlib import Path
 
 
 def plot_exponents(res, out: Path) -> list[Path]:
-    """lambda_max vs load with error bars, and lambda(t) convergence curves."""
+    """lambda_max vs load with error bars, and lambda(t) convergence curves (two files)."""
+    import matplotlib.pyplot as plt
+    paths = []
+    for fig, name in ((exponents_figure(res), "lyapunov_vs_load.png"),
+                      (convergence_figure(res), "lyapunov_convergence.png")):
+        fig.savefig(Path(out) / name, dpi=110)
+        plt.close(fig)
+        paths.append(Path(out) / name)
+    return paths
+
+
+def exponents_figure(res):
+    """lambda_max vs load, one line per model, error bars = the convergence spread."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -23,9 +35,14 @@ def plot_exponents(res, out: Path) -> list[Path]:
                  f"t_end = {res.config.t_end:g} s", fontsize=9)
     ax.legend()
     fig.tight_layout()
-    p1 = Path(out) / "lyapunov_vs_load.png"
-    fig.savefig(p1, dpi=110)
-    plt.close(fig)
+    return fig
+
+
+def convergence_figure(res):
+    """lambda(t) of exact at every load (log time axis)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6, 4))
     for e in res.estimates:
@@ -36,10 +53,7 @@ def plot_exponents(res, out: Path) -> list[Path]:
     ax.set_ylabel("lambda(t) (1/s), exact")
     ax.legend(fontsize=7, ncol=2)
     fig.tight_layout()
-    p2 = Path(out) / "lyapunov_convergence.png"
-    fig.savefig(p2, dpi=110)
-    plt.close(fig)
-    return [p1, p2]
+    return fig
 
 
 def plot_sections(secs: dict, out: Path) -> list[Path]:

@@ -22,6 +22,7 @@ from crossval.postflutter import section as postflutter_section
 from crossval.report.sections import (answer, cases, checks, engines, errata, model, motion,
                                       provenance, stability, summary, truncation)
 from crossval.report.sections import boundaries as report_boundaries
+from crossval.report.sections import hopf as report_hopf
 from crossval.report.sections import chain as report_chain
 from crossval.report.sections import damped as report_damped
 
@@ -55,6 +56,10 @@ SECTIONS: list[Section] = [
             postflutter_section.markdown, postflutter_section.applies),
     Section("boundaries", report_boundaries.TITLE, report_boundaries.body,
             report_boundaries.markdown, report_boundaries.applies),
+    Section("hopf_maps", report_hopf.TITLE_MAPS, report_hopf.body_maps,
+            report_hopf.markdown_maps, report_hopf.applies_maps),
+    Section("lyapunov", report_hopf.TITLE_LYAPUNOV, report_hopf.body_lyapunov,
+            report_hopf.markdown_lyapunov, report_hopf.applies_lyapunov),
     Section("cases", "Cases", cases.render),
     Section("checks", "Checks", checks.render),
     Section("errata", "Errata of the printed equations", errata.render),

@@ -178,6 +178,68 @@ def two_starts(simulator: str, ratio: float, a_small: float, a_large: float,
     return out
 
 
+@dataclass(frozen=True)
+class BistabilityConfig:
+    """The ``[bistability]`` suite table: simulators (default: exact, consistent and every
+    installed engine), the bracket loads of the analytic models, the engines' load."""
+
+    simulators: tuple = ()
+    analytic_ratios: tuple = ANALYTIC_RATIOS
+    engine_ratio: float = ENGINE_RATIO
+
+    def __post_init__(self):
+        from crossval.simulators import check_simulator
+        object.__setattr__(self, "simulators", tuple(check_simulator(s, "simulators")
+                                                     for s in self.simulators))
+        for r in tuple(self.analytic_ratios) + (self.engine_ratio,):
+            if not (isinstance(r, (int, float)) and 0.9 <= r < 1.0):
+                raise ParameterError("analytic_ratios" if r != self.engine_ratio else
+                                     "engine_ratio", r, "must be in [0.9, 1) (F / F_c below "
+                                     "the flutter load, near it)")
+        object.__setattr__(self, "analytic_ratios", tuple(self.analytic_ratios))
+        if self.engine_ratio not in self.analytic_ratios:
+            raise ParameterError("engine_ratio", self.engine_ratio, "must be one of "
+                                 "analytic_ratios (the engines start from exact's bracket there)")
+
+
+@dataclass(frozen=True)
+class BistabilityStudy:
+    """column: the subcritical column's params; F_c (N); hopf: ``HopfPoint.as_dict``;
+    brackets: ``Bracket``s; two_starts: one dict per simulator (``two_starts``)."""
+
+    column: dict
+    F_c: float
+    hopf: dict
+    brackets: tuple = ()
+    two_starts: tuple = ()
+
+    def as_dict(self) -> dict:
+        return {"column": self.column, "F_c": self.F_c, "hopf": self.hopf,
+                "brackets": [b.as_dict() for b in self.brackets],
+                "two_starts": list(self.two_starts)}
+
+    @classmethod
+    def from_dict(cls, d: dict, where: str = "") -> "BistabilityStudy":
+        return cls(column=d["column"], F_c=float(d["F_c"]), hopf=d["hopf"],
+                   brackets=tuple(Bracket.from_dict(b) for b in d["brackets"]),
+                   two_starts=tuple(d["two_starts"]))
+
+
+def run_bistability(params: ColumnParams | None = None,
+                    config: BistabilityConfig = BistabilityConfig()) -> BistabilityStudy:
+    """The study on ``SUBCRITICAL_COLUMN`` (a suite's params are not used: the column must lie
+    in the subcritical region)."""
+    from models.engines import ENGINES, unavailable_engines
+    sims = config.simulators or (tuple(ANALYTIC) + tuple(e for e in ENGINES
+                                                         if e not in unavailable_engines()))
+    Fc, h = flutter_data()
+    brackets = tuple(bracket(sim, r) for sim in ("exact", "consistent") if sim in sims or
+                     sim == "exact" for r in config.analytic_ratios)
+    ex = next(b for b in brackets if b.simulator == "exact" and b.load_ratio == config.engine_ratio)
+    starts = tuple(two_starts(sim, config.engine_ratio, 0.7 * ex.lo, 1.3 * ex.hi) for sim in sims)
+    return BistabilityStudy(SUBCRITICAL_COLUMN.as_dict(), Fc, h.as_dict(), brackets, starts)
+
+
 def main(argv=None) -> int:
     from models.engines import ENGINES, unavailable_engines
     ap = argparse.ArgumentParser(prog="python -m crossval.bistability_study")

@@ -82,3 +82,17 @@ def test_registered_studies_and_their_configs():
         with pytest.raises(ParameterError) as e:
             LyapunovConfig(**kw)
         assert e.value.field == field
+
+
+def test_bistability_config_and_result_round_trip():
+    from crossval.bistability_study import BistabilityConfig, BistabilityStudy, Bracket
+    from models.column import ParameterError
+    for kw, field in (({"engine_ratio": 0.98}, "engine_ratio"), ({"analytic_ratios": [1.2]},
+                      "analytic_ratios"), ({"simulators": ["nope"]}, "simulators")):
+        with pytest.raises(ParameterError) as e:
+            BistabilityConfig(**kw)
+        assert e.value.field == field
+    st = BistabilityStudy(column={"mu": 4.0}, F_c=1.0, hopf={"l1": 0.1},
+                          brackets=(Bracket("exact", 0.99, 0.1, 0.2, 0.15, ({"a0": 0.1},)),),
+                          two_starts=({"simulator": "exact"},))
+    assert BistabilityStudy.from_dict(st.as_dict()) == st

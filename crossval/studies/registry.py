@@ -100,6 +100,8 @@ REGISTRY: dict[str, StudyType] = {t.name: t for t in (
                        "crossval.boundaries.ladder", "crossval.records")),
     StudyType("hopf_maps", "crossval.studies.hopf", run="run_hopf_maps", config="HopfMapsConfig",
               result="HopfMaps", depends=("crossval.hopf_study",)),
+    StudyType("bistability", "crossval.bistability_study", run="run_bistability",
+              config="BistabilityConfig", result="BistabilityStudy"),
     StudyType("lyapunov", "crossval.studies.hopf", run="run_lyapunov_study",
               config="LyapunovConfig", result="LyapunovStudy",
               depends=("crossval.lyapunov_study",)),

@@ -7,16 +7,17 @@ code meaning
 1    the command ran and its result is a failure: a check failed, a figure moved against its
      golden value, a simulation diverged or ran out of its budget
 2    bad input: a one-line message naming the flag, field or file and what is allowed;
-     nothing has run or been written
-3    internal error: an unexpected exception (a bug) or the machine refused (disk full,
-     read-only file system, out of memory); one line, the traceback with
+     nothing has run or been written. Also a path or a resource the machine refuses (disk
+     full, read-only file system, permission, out of memory): one line naming it
+3    internal error: an unexpected exception (a bug); one line, the traceback with
      ``CROSSVAL_TRACEBACK=1``
 130  interrupted (Ctrl-C); 143 terminated (SIGTERM or SIGHUP): cleanup has run
 ==== =====================================================================================
 
 ``exit_code_and_message(exc)`` is the single place an exception becomes a code and a line;
-``crossval.cli.main`` calls it. Resource errors (ENOSPC, EROFS, MemoryError, ...) are
-described by ``resource_message``.
+``crossval.cli.main`` calls it. Errors of the machine and of paths (ENOSPC, EROFS, EACCES,
+MemoryError, unsafe paths, ...) are mapped by ``crossval.lifecycle.exit_line``, asked before
+the internal-error fallback.
 """
 
 from __future__ import annotations
@@ -39,10 +40,12 @@ class UsageError(Exception):
     """Bad command-line input (exit 2): the message names the flag and what is allowed."""
 
 
-def resource_message(exc: BaseException) -> str | None:
-    """One line for an error of the machine rather than of the code (disk full, read-only
-    file system, out of memory, ...), or None if ``exc`` is not one."""
-    return None
+def _resource_line(exc: BaseException) -> tuple[int, str] | None:
+    """``crossval.lifecycle.exit_line(exc)``: (code, line) for an error of the machine or of
+    a path rather than of the code, or None."""
+    from crossval import lifecycle
+    exit_line = getattr(lifecycle, "exit_line", None)
+    return None if exit_line is None else exit_line(exc)
 
 
 def _is_bad_input(exc: BaseException) -> bool:
@@ -63,9 +66,10 @@ def exit_code_and_message(exc: BaseException) -> tuple[int, str]:
         return EXIT_INTERRUPTED, "interrupted"
     if _is_bad_input(exc):
         return EXIT_BAD_INPUT, f"error: {exc}"
-    text = resource_message(exc)
-    if text is not None:
-        return EXIT_INTERNAL, f"error: {text}"
+    mapped = _resource_line(exc)
+    if mapped is not None:
+        code, text = mapped
+        return code, (text if text.startswith("error: ") else f"error: {text}")
     first = (str(exc).strip().splitlines() or [""])[0]
     return EXIT_INTERNAL, (f"internal error: {type(exc).__name__}: {first} (set "
                            f"{TRACEBACK_ENV}=1 for the traceback)")

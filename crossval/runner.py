@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
 
+from crossval.progress import Progress
 from crossval.cache import reuse_cached, suite_keys
 from crossval.cases import CASE_ERROR, SIM_ERROR, case_failure_record
 from crossval.executor import DEFAULT_EXECUTOR, EXECUTORS, Executor, executor_provenance
@@ -118,33 +119,6 @@ class RunOutcome:
         return not self.failed_checks and not self.failed_studies and not self.failed_cases
 
 
-class Progress:
-    """tqdm bar on a terminal, else one plain line per finished task (stderr)."""
-
-    def __init__(self, total: int, label: str, tty: bool | None = None):
-        self.total, self.n = total, 0
-        self.tty = sys.stderr.isatty() if tty is None else tty
-        self.bar = None
-        if self.tty and total:
-            from tqdm import tqdm
-            self.bar = tqdm(total=total, desc=label, unit="task", file=sys.stderr)
-
-    def done(self, name: str, status: str, wall: float | None, note: str = "") -> None:
-        self.n += 1
-        text = f"{name} {status}" + (f" {wall:.1f} s" if wall is not None else "") + note
-        if self.bar is not None:
-            self.bar.set_postfix_str(text, refresh=False)
-            self.bar.update(1)
-        else:
-            print(f"crossval: [{self.n:>{len(str(self.total))}}/{self.total}] {text}",
-                  file=sys.stderr, flush=True)
-
-    def close(self):
-        if self.bar is not None:
-            self.bar.close()
-            self.bar = None
-
-
 def default_jobs() -> int:
     return os.cpu_count() or 1
 
@@ -219,6 +193,7 @@ def _run_suite(suite: Suite, root: Path, jobs, force, progress, executor) -> Run
     tasks = [("study", s) for k, s in studies.items() if k not in study_recs]
     tasks += [("case", c) for c in suite.cases if c.name not in records]
     bar = Progress(len(tasks), suite.name, progress)
+    bar.begin([f"[{s.kind}]" if k == "study" else s.name for k, s in tasks], jobs)
     if cached:
         print(f"crossval: {suite.name}: reusing {len(cached)} cached task(s) from {out.root}; "
               f"running {len(tasks)}", file=sys.stderr, flush=True)

@@ -21,9 +21,17 @@ def ordered(names) -> list[str]:
 
 
 def check_simulator(name: str, field: str = "engine") -> str:
-    if name not in SIMULATORS:
-        raise ParameterError(field, name, f"must be one of {', '.join(SIMULATORS)}")
-    return name
+    """``name`` if it is a model or a usable engine; else ParameterError naming ``field``
+    (the install command for an optional engine not installed, "did you mean" for a typo)."""
+    if name in SIMULATORS:
+        return name
+    from models.engines import NOT_INSTALLED, check_engine_name
+    if name in NOT_INSTALLED:
+        check_engine_name(name, field)
+    import difflib
+    close = difflib.get_close_matches(str(name), list(SIMULATORS), n=1, cutoff=0.6)
+    hint = f" (did you mean {close[0]!r}?)" if close else ""
+    raise ParameterError(field, name, f"unknown model or engine{hint}; must be one of {', '.join(SIMULATORS)}")
 
 
 def simulate(name: str, params: ColumnParams, state0: ColumnState,
@@ -36,3 +44,14 @@ def simulate(name: str, params: ColumnParams, state0: ColumnState,
     engine = get_engine(name)(**engine_options)
     engine.check_links(params)
     return engine.simulate(params, state0, engine.resolve(settings))
+
+
+def unknown_simulator_text(name: str) -> str:
+    """Why ``name`` is no simulator here, in a few words: the install command of an optional
+    engine that is not installed, else "unknown simulator" with the closest name."""
+    from models.engines import NOT_INSTALLED
+    if name in NOT_INSTALLED:
+        return f"engine {name!r} is not installed here; install it with: {NOT_INSTALLED[name]}"
+    import difflib
+    close = difflib.get_close_matches(str(name), list(SIMULATORS), n=1, cutoff=0.6)
+    return f"unknown simulator {name!r}" + (f" (did you mean {close[0]!r}?)" if close else "")

@@ -56,6 +56,7 @@ from models.column import ColumnParams, ColumnState, ParameterError, check_real
 from models.engines import ENGINES, get_engine
 from models.settings import METHODS, RunSettings
 from crossval.metrics import METRIC_UNITS
+from crossval.simulators import unknown_simulator_text
 from reference.models import MODELS
 
 #: the shipped suites
@@ -369,8 +370,8 @@ def _resolve_settings(file, where, sims, table, t_end, dt_out, max_angle) -> dic
         raise _type_error(file, where, "settings", table, "a table of simulator -> table")
     for sim in table:
         if sim not in SIMULATOR_NAMES:
-            raise SuiteError(file, where, f"settings.{sim}", f"unknown simulator; allowed: "
-                             f"{', '.join(SIMULATOR_NAMES)}")
+            raise SuiteError(file, where, f"settings.{sim}", f"{unknown_simulator_text(sim)}; "
+                             f"allowed: {', '.join(SIMULATOR_NAMES)}")
     out = {}
     for sim in sims:
         st = table.get(sim, {})
@@ -454,8 +455,8 @@ def _build_case(file, raw: dict, defaults: dict, index: int) -> CaseSpec:
         raise _type_error(file, where, "simulators", sims, "a non-empty list of names")
     for s in sims:
         if s not in SIMULATOR_NAMES:
-            raise SuiteError(file, where, "simulators", f"unknown simulator {s!r}; allowed: "
-                             f"{', '.join(SIMULATOR_NAMES)}")
+            raise SuiteError(file, where, "simulators", f"{unknown_simulator_text(s)}; "
+                             f"allowed: {', '.join(SIMULATOR_NAMES)}")
     if len(set(sims)) != len(sims):
         raise SuiteError(file, where, "simulators", f"{sims!r} names a simulator twice")
     t_end = _number(file, where, "t_end", spec["t_end"], lower=0.0, unit="s")
@@ -503,7 +504,7 @@ def _build_check(file, raw, index: int, cases: tuple[CaseSpec, ...]) -> Check:
                          f"{', '.join(METRIC_UNITS)}")
     for key, sim in (("a", a), ("b", b)):
         if sim not in SIMULATOR_NAMES:
-            raise SuiteError(file, where, key, f"unknown simulator {sim!r}; allowed: "
+            raise SuiteError(file, where, key, f"{unknown_simulator_text(sim)}; allowed: "
                              f"{', '.join(SIMULATOR_NAMES)}")
     if "max" not in raw and "min" not in raw:
         raise SuiteError(file, where, "max", "missing field (a check needs max, min or both)")

@@ -20,7 +20,7 @@ The derivation is one of four modules, one job each:
     reference/effects.py          what each disagreement does to the dynamics, measured
                                   (``measure_effects()``)
     reference/errata.py           ERRATA.md from those two, and the command line
-                                  ``python -m reference.derivation --write-errata``
+                                  ``crossval errata --write``
                                   (nothing in that file is typed by hand but the prose)
 
 Frame. We use x right, y UP, gravity along -y, A at the origin, so that
@@ -41,7 +41,6 @@ from __future__ import annotations
 
 import functools
 import math
-import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -460,8 +459,3 @@ def fmt(expr) -> str:
 
 def total_degree(expr) -> int:
     return max(sp.Poly(t, *ALL_COORDS).total_degree() for t in sp.Add.make_args(sp.expand(expr)))
-
-
-if __name__ == "__main__":  # ``python -m reference.derivation --write-errata``: the errata CLI
-    from reference.errata import main
-    sys.exit(main())

@@ -1,14 +1,11 @@
 """ERRATA.md: the disagreements of the printed equations with the derivation
 (``reference.paper_equations.compare_with_paper``), each with its measured effect
-(``reference.effects.measure_effects``), and the command line that writes it::
-
-    python -m reference.derivation --write-errata [PATH]   (or python -m reference.errata)
+(``reference.effects.measure_effects``). Written by ``crossval errata --write [PATH]``
+(``crossval errata --check`` compares the file with the derivation).
 """
 
 from __future__ import annotations
 
-import argparse
-import sys
 from pathlib import Path
 
 import sympy as sp
@@ -73,7 +70,7 @@ def render_errata(findings=None, effects=None) -> str:
     lines = [
         "# Errata of the paper's equations (1)-(43)",
         "",
-        "Written by `python -m reference.derivation --write-errata` from the SymPy derivation",
+        "Written by `crossval errata --write` from the SymPy derivation",
         "(`reference/derivation.py`, `reference/DERIVATION.md`): `compare_with_paper()` compares",
         "every printed equation with the derivation term by term; `measure_effects()` measures",
         "what each disagreement does to the dynamics. Do not edit by hand; "
@@ -139,37 +136,17 @@ def write_errata(path: Path = ERRATA_PATH) -> str:
     return text
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m reference.derivation",
-                                 description=__doc__.splitlines()[0])
-    ap.add_argument("--write-errata", nargs="?", const=str(ERRATA_PATH), metavar="PATH",
-                    help=f"write ERRATA.md (default {ERRATA_PATH})")
-    ap.add_argument("--print", action="store_true", help="print the derived equations D3-D10")
-    ap.add_argument("--compare", action="store_true", help="print the comparison with the paper")
-    args = ap.parse_args(argv)
+def print_equations() -> None:
+    """Print the derived equations D3-D10, the characteristic polynomial D11 and the
+    stability boundaries D12."""
     dv = derive()
-    if args.print:
-        for name, val in (("T (D3)", dv.T), ("U (D4)", dv.U), ("W (D5)", dv.W), ("Q (D6)", dv.Q_follower),
-                          ("E exact (D7) row 1", dv.eom_exact[0]), ("E exact (D7) row 2", dv.eom_exact[1]),
-                          ("E consistent (D9) row 1", sp.collect(dv.eom_consistent[0], (m, k, g, F))),
-                          ("E consistent (D9) row 2", sp.collect(dv.eom_consistent[1], (m, k, g, F))),
-                          ("M0 (D10)", dv.M0), ("K (D10)", dv.K), ("K_F (D10)", dv.K_F),
-                          ("characteristic polynomial (D11)", characteristic_polynomial(dv.eom_exact))):
-            print(f"{name}: {fmt(val)}")
-        cf = stability_closed_forms(dv.eom_exact)
-        print(f"flutter boundaries (D12): {[fmt(r) for r in cf['flutter_boundaries']]}")
-        print(f"divergence boundary (D12): {[fmt(r) for r in cf['divergence_boundaries']]}")
-    if args.compare:
-        for f in compare_with_paper():
-            print(f"{'ok ' if f.agrees else 'BAD'} {f.equation:5s} {f.part}: printed {f.printed}; "
-                  f"derived {f.derived}" + (f"; diff {f.difference}" if f.difference else ""))
-    if args.write_errata:
-        write_errata(Path(args.write_errata))
-        print(f"wrote {args.write_errata}")
-    return 0
-
-
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+    for name, val in (("T (D3)", dv.T), ("U (D4)", dv.U), ("W (D5)", dv.W), ("Q (D6)", dv.Q_follower),
+                      ("E exact (D7) row 1", dv.eom_exact[0]), ("E exact (D7) row 2", dv.eom_exact[1]),
+                      ("E consistent (D9) row 1", sp.collect(dv.eom_consistent[0], (m, k, g, F))),
+                      ("E consistent (D9) row 2", sp.collect(dv.eom_consistent[1], (m, k, g, F))),
+                      ("M0 (D10)", dv.M0), ("K (D10)", dv.K), ("K_F (D10)", dv.K_F),
+                      ("characteristic polynomial (D11)", characteristic_polynomial(dv.eom_exact))):
+        print(f"{name}: {fmt(val)}")
+    cf = stability_closed_forms(dv.eom_exact)
+    print(f"flutter boundaries (D12): {[fmt(r) for r in cf['flutter_boundaries']]}")
+    print(f"divergence boundary (D12): {[fmt(r) for r in cf['divergence_boundaries']]}")

@@ -110,3 +110,16 @@ def chromium():
             pytest.fail("CI=true but " + reason + ": .ci/run installs them")
         pytest.skip(reason)
     return exe
+
+
+def pytest_collection_modifyitems(config, items):
+    """Tests marked ``serial`` cannot share the machine (a cluster, ports, signals, timing):
+    in a parallel run (a pytest-xdist worker) they are skipped, visibly, and .ci/run runs
+    them apart afterwards with ``-m serial``."""
+    import os
+    if not os.environ.get("PYTEST_XDIST_WORKER"):
+        return
+    skip = pytest.mark.skip(reason="serial: run apart (python -m pytest -m serial)")
+    for item in items:
+        if item.get_closest_marker("serial") is not None:
+            item.add_marker(skip)

@@ -141,7 +141,7 @@ def test_errata_lists_exactly_the_disagreements(findings):
     listed = ER.parse_errata_table(_errata_text())
     assert listed == found, (f"ERRATA.md is stale: listed but not found {sorted(listed - found)}; "
                              f"found but not listed {sorted(found - listed)}; "
-                             "rerun python -m reference.derivation --write-errata")
+                             "rerun crossval errata --write")
 
 
 def test_errata_names_every_agreement(findings):
@@ -245,4 +245,4 @@ def test_errata_effect_numbers_are_present():
 @pytest.mark.slow
 def test_errata_file_is_current():
     """ERRATA.md equals what the derivation and the measurements give now (~10 s)."""
-    assert ER.render_errata() == _errata_text(), "rerun python -m reference.derivation --write-errata"
+    assert ER.render_errata() == _errata_text(), "rerun crossval errata --write"

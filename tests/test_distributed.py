@@ -24,7 +24,7 @@ from reference.stability import flutter_load
 
 pytest.importorskip("distributed")
 #: a LocalCluster takes a few seconds to start and its workers compile the kernel: slow set
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.serial]  # a cluster on local ports
 
 COLUMN = ColumnParams()
 F_FL = flutter_load(COLUMN)

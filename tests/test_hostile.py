@@ -97,7 +97,7 @@ def sim(*extra):
 # == class args: command-line values =========================================================
 A = "args"
 row("simulate-unknown-engine", A, ["simulate", "--engine", "warp", "--q0", "0,0", "--t-end", "1"],
-    2, r"engine = 'warp' is out of range: must be one of .*exact")
+    2, r"--engine 'warp': unknown model or engine; must be one of .*exact")
 row("simulate-param-no-equals", A, sim("--param", "F"), 2, r"--param 'F': expected KEY=VALUE")
 row("simulate-param-unknown", A, sim("--param", "E=1"), 2, r"--param 'E': unknown key; allowed")
 row("simulate-param-not-number", A, sim("--param", "F=abc"), 2, r"--param F='abc': not a number")
@@ -920,6 +920,7 @@ def _alive(pid: int) -> bool:
 
 
 @pytest.mark.slow
+@pytest.mark.serial  # timed signals to a running command: a loaded machine shifts the timing
 @pytest.mark.parametrize("signame", list(SIGNALS))
 def test_signal_ends_the_run_and_its_workers(signame, tmp_path):
     """The parent gets the signal while two loky workers compute: the command exits with its
@@ -959,6 +960,7 @@ def test_signal_ends_the_run_and_its_workers(signame, tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.serial  # two commands racing for one lock, timed
 def test_two_runs_at_once_into_one_folder(tmp_path):
     """A second run into a folder while the first computes: refused at once (exit 2, one
     line naming the holder), the first finishes, and every case its tables list has its

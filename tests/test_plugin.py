@@ -51,12 +51,14 @@ def test_installed_plugin_is_discovered_and_simulates(plugin_site, tmp_path, exa
     simulate --engine example-plugin`` writes a CSV whose angles match ``exact`` to RK4's
     error at dt = 1e-3 over 1 s (~2e-10 rad; 1e-8 as its declared floor)."""
     probe = run_with_plugin(plugin_site, ["-c", "import json; from models.engines import ENGINES, "
-                                          "BUILTIN_ENGINES, get_engine; c = get_engine('example-plugin'); "
+                                          "BUILTIN_ENGINES, NOT_INSTALLED, get_engine; c = get_engine('example-plugin'); "
                                           "from crossval.plots import label; "
                                           "print(json.dumps([list(ENGINES), list(BUILTIN_ENGINES), "
-                                          "c.__module__, c.distribution, label(c.name)]))"], tmp_path)
+                                          "c.__module__, c.distribution, label(c.name), "
+                                          "list(NOT_INSTALLED)]))"], tmp_path)
     assert probe.returncode == 0, probe.stderr
-    names, builtins, module, dist, plot_label = json.loads(probe.stdout)
+    names, builtins, module, dist, plot_label, missing = json.loads(probe.stdout)
+    builtins = [b for b in builtins if b not in missing]  # an optional one not installed
     assert plot_label == "example plug-in (point-mass chain, RK4)"  # its class data, in the plots
     assert names == builtins + [NAME] and module == "crossval_example_plugin"
     assert dist == "crossval-example-plugin"

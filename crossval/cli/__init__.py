@@ -32,14 +32,17 @@ COMMANDS: dict[str, str] = {
     "map": "crossval.cli.map",
     "golden": "crossval.cli.golden",
     "bench": "crossval.cli.bench",
+    "ladder": "crossval.cli.ladder",
+    "errata": "crossval.cli.errata",
+    "help": "crossval.cli.help",
 }
 
 DESCRIPTION = ("Beck's column under a follower force: analytic models cross-validated "
                "against multibody engines. Run `crossval COMMAND --help` for a command's "
                "options.")
 EPILOG = ("exit codes: 0 success; 1 a check failed or a run diverged where that is the "
-          "result; 2 bad input (one line naming the flag or field, nothing run or written); "
-          "3 internal error; 130 interrupted; 143 terminated.")
+          "result; 2 bad input, or a path or resource the machine refuses (one line naming "
+          "it, nothing run or written); 3 internal error; 130 interrupted; 143 terminated.")
 
 
 def _version() -> str:
@@ -97,8 +100,14 @@ def main(argv: list[str] | None = None) -> int:
         args = _parse(argv)
         if args is None:
             return EXIT_OK
-        with terminate_as_interrupt():  # SIGTERM/SIGHUP end the command as Ctrl-C does
-            return args.func(args)
+        from crossval import progress
+        was_quiet = progress.is_quiet()
+        progress.set_quiet(was_quiet or getattr(args, "quiet", False))
+        try:
+            with terminate_as_interrupt():  # SIGTERM/SIGHUP end the command as Ctrl-C does
+                return args.func(args)
+        finally:
+            progress.set_quiet(was_quiet)
     except SystemExit:  # --help, --version
         raise
     except BaseException as exc:  # noqa: BLE001 -- the one place every error becomes a code

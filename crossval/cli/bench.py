@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import json
 
-from crossval.cli.common import UsageError
+from crossval.cli.common import add_quiet_argument, UsageError
 from crossval.errors import EXIT_OK
 
 HELP = ("benchmark: analytic paths (traj/s, x baseline), engine cost per simulated second, "
@@ -13,6 +13,7 @@ HELP = ("benchmark: analytic paths (traj/s, x baseline), engine cost per simulat
 
 
 def add_arguments(s) -> None:
+    add_quiet_argument(s)
     s.add_argument("section", nargs="?", choices=("all", "engines", "peers"), default="all",
                    help="all (default): everything below; engines: each engine's glue factor "
                    "(adapter vs native cost per step); peers: diffrax Dopri8 under jax.vmap on "

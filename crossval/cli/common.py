@@ -11,10 +11,18 @@ import difflib
 
 from crossval.errors import UsageError
 
-#: the keys of ``--param KEY=VALUE`` (the fields of ``models.column.ColumnParams``), as the
-#: help texts list them
-PARAM_HELP = ("column parameter KEY=VALUE, KEY one of m, L, k, g, F, c1, c2 (SI units: kg, m, "
-              "N m/rad, m/s^2, N, N m s/rad) or N (links, default 2); repeatable")
+def param_help() -> str:
+    """The help of ``--param``: every field of ``models.column.ColumnParams`` with its unit
+    and default (the same keys in every command)."""
+    import dataclasses
+
+    from models.column import ColumnParams
+    ranges = getattr(ColumnParams, "_RANGES", {})
+    keys = []
+    for f in dataclasses.fields(ColumnParams):
+        unit = ranges.get(f.name, {}).get("unit") or ("links" if f.name == "N" else "")
+        keys.append(f"{f.name} ({unit + ', ' if unit else ''}default {f.default:g})")
+    return ("column parameter KEY=VALUE, repeatable; KEY one of " + ", ".join(keys))
 
 
 class Parser(argparse.ArgumentParser):
@@ -26,7 +34,7 @@ class Parser(argparse.ArgumentParser):
 
 def did_you_mean(word: str, choices) -> str:
     """`` (did you mean 'x'?)`` for the closest of ``choices``, or ``""``."""
-    close = difflib.get_close_matches(str(word), [str(c) for c in choices], n=1, cutoff=0.6)
+    close = difflib.get_close_matches(str(word), [str(c) for c in choices], n=1, cutoff=0.5)
     return f" (did you mean {close[0]!r}?)" if close else ""
 
 
@@ -42,7 +50,7 @@ def writable(kind: str, flag: str, path):
 def add_param_argument(parser, extra: str = "") -> None:
     """The ``--param KEY=VALUE`` option, with the same keys in every command."""
     parser.add_argument("--param", action="append", metavar="KEY=VALUE",
-                        help=PARAM_HELP + (f"; {extra}" if extra else ""))
+                        help=param_help() + (f"; {extra}" if extra else ""))
 
 
 def parse_params(items: list[str] | None):
@@ -121,3 +129,75 @@ def scheduler_for(parser, address):
 def scheduler_executor(address):
     """``--scheduler`` -> the Dask executor of a suite (None: the local joblib default)."""
     return _on_scheduler(address, lambda d, a: d.dask_executor(a))
+
+
+def simulator_argument(name: str, flag: str = "--engine") -> str:
+    """``name`` if it is an analytic model or a usable engine, else a UsageError naming
+    ``flag``: the install command of an optional engine that is not installed, or the closest
+    name and the list."""
+    from crossval.simulators import check_simulator
+    from models.column import ParameterError
+    try:
+        return check_simulator(name)
+    except ParameterError as exc:
+        raise UsageError(f"{flag} {name!r}: {exc.allowed}") from None
+
+
+def engine_argument(name: str, flag: str = "ENGINE") -> str:
+    """``name`` if it is a usable engine (not a model), else a UsageError naming ``flag``."""
+    from models.column import ParameterError
+    from models.engines import check_engine_name
+    try:
+        return check_engine_name(name)
+    except ParameterError as exc:
+        raise UsageError(f"{flag} {name!r}: {exc.allowed}") from None
+
+
+def simulator_names_help() -> str:
+    """The models and usable engines, for an ``--engine`` help text."""
+    from crossval.simulators import SIMULATORS
+    return "a model or engine: " + ", ".join(SIMULATORS)
+
+
+#: what ``load_ratio`` means, in every command and in suites
+LOAD_RATIO_HELP = ("F = R x the flutter load of the column as given: self-weight, dampers "
+                   "c1, c2 and N links included (instead of --param F=...)")
+
+
+def column_flutter_load(params) -> float | None:
+    """The flutter load (N) of ``params``' column as given (F ignored): the two-bar column's,
+    damped if c1 or c2 > 0 (``reference.damped_stability``), or the N-link chain's
+    (``reference.continuum.chain``, dampers included); None if it has none. The reference
+    of ``load_ratio`` everywhere (the suite's ``params.load_ratio`` uses the same rule)."""
+    from reference.continuum.chain import flutter_load_si
+    from reference.damped_stability import flutter_load
+    return (flutter_load if params.N == 2 else flutter_load_si)(params.with_(F=0.0))
+
+
+def add_load_ratio_argument(parser) -> None:
+    parser.add_argument("--load-ratio", type=float, metavar="R", help=LOAD_RATIO_HELP)
+
+
+def params_with_load_ratio(param_items, load_ratio, flag: str = "--load-ratio"):
+    """ColumnParams from ``--param`` items, with F = load_ratio x ``column_flutter_load``
+    if ``load_ratio`` is given (UsageError if F is given too, or the column has none)."""
+    import math
+    params = parse_params(param_items)
+    if load_ratio is None:
+        return params
+    if any(item.partition("=")[0].strip() == "F" for item in param_items or []):
+        raise UsageError(f"{flag} {load_ratio!r}: give either --param F=... or {flag}")
+    if not (math.isfinite(load_ratio) and load_ratio >= 0):
+        raise UsageError(f"{flag} {load_ratio!r}: must be a finite number >= 0")
+    F_fl = column_flutter_load(params)
+    if F_fl is None:
+        raise UsageError(f"{flag} {load_ratio!r}: this column (gamma = {params.gamma:.4g}) has "
+                         "no flutter load; give --param F=... in N")
+    return params.with_(F=load_ratio * F_fl)
+
+
+def add_quiet_argument(parser) -> None:
+    """``--quiet``: no progress bar or progress lines on stderr (``crossval.progress``)."""
+    parser.add_argument("-q", "--quiet", action="store_true",
+                        help="no progress on stderr (default: a bar with ETA on a terminal, "
+                        "one line per finished task otherwise)")

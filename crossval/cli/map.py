@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from crossval.cli.common import add_scheduler_argument, scheduler_client
+from crossval.cli.common import add_quiet_argument, add_scheduler_argument, scheduler_client
 from crossval.errors import EXIT_OK
 
 HELP = ("dynamic stability maps (long runs on a grid, each cell classified) of analytic "
@@ -18,6 +18,7 @@ def _bad(flag: str, value, allowed: str):
 
 
 def add_arguments(s) -> None:
+    add_quiet_argument(s)
     from crossval.postflutter.maps import PLANES
     from reference.models import MODELS
 

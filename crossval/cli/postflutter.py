@@ -5,7 +5,9 @@ from __future__ import annotations
 import json
 import math
 
-from crossval.cli.common import add_param_argument, parse_params, parse_vector
+from crossval.cli.common import (add_load_ratio_argument, add_param_argument,
+                                 column_flutter_load, params_with_load_ratio, parse_vector,
+                                 simulator_argument, simulator_names_help)
 from crossval.errors import EXIT_CHECK_FAILED, EXIT_OK
 
 HELP = ("one long run beyond flutter, measured over its late window (amplitude, band, "
@@ -22,28 +24,10 @@ def parse_pair(flag: str, text: str | None):
     return None if text is None else parse_vector(flag, text)
 
 
-def params_with_load_ratio(param_items, load_ratio):
-    """ColumnParams from --param, with F = load_ratio x the column's flutter load if given."""
-    from reference.stability import flutter_load
-
-    params = parse_params(param_items)
-    if load_ratio is None:
-        return params
-    if any(item.partition("=")[0].strip() == "F" for item in param_items or []):
-        raise _bad("--load-ratio", load_ratio, "give either --param F=... or --load-ratio")
-    if not (math.isfinite(load_ratio) and load_ratio >= 0):
-        raise _bad("--load-ratio", load_ratio, "must be a finite number >= 0")
-    F_fl = flutter_load(params)
-    if F_fl is None:
-        raise _bad("--load-ratio", load_ratio, "this column has no flutter load")
-    return params.with_(F=load_ratio * F_fl)
-
-
 def add_arguments(s) -> None:
-    s.add_argument("--engine", required=True, help="a model or engine name (as `simulate`)")
+    s.add_argument("--engine", required=True, help=simulator_names_help())
     add_param_argument(s)
-    s.add_argument("--load-ratio", type=float, metavar="R",
-                   help="F = R x the flutter load of the column (instead of --param F=...)")
+    add_load_ratio_argument(s)
     s.add_argument("--q0", required=True, metavar="Q1,Q2", help="initial angles (rad)")
     s.add_argument("--qdot0", metavar="W1,W2", help="initial rates (rad/s), default 0,0")
     s.add_argument("--t-end", type=float, required=True, metavar="T", help="duration (s)")
@@ -59,11 +43,9 @@ def run(args) -> int:
     """One long run of one model or engine, measured over its late window -> JSON."""
     from crossval.postflutter.measures import Window
     from crossval.postflutter.runs import check_window, run_long
-    from crossval.simulators import check_simulator
     from models.column import ColumnState, ParameterError
-    from reference.stability import flutter_load
 
-    check_simulator(args.engine)
+    simulator_argument(args.engine)
     params = params_with_load_ratio(args.param, args.load_ratio)
     state0 = ColumnState(q=parse_pair("--q0", args.q0),
                          qdot=parse_pair("--qdot0", args.qdot0) or (0.0, 0.0))
@@ -81,7 +63,7 @@ def run(args) -> int:
         if exc.field in ("dt", "rtol", "atol", "t_end"):
             raise _bad(f"--{exc.field.replace('_', '-')}", exc.value, exc.allowed) from None
         raise
-    F_fl = flutter_load(params)
+    F_fl = column_flutter_load(params)
     out = {"engine": args.engine, "params": params.as_dict(), "f": params.f,
            "gamma": params.gamma, "load_ratio": None if F_fl is None else params.F / F_fl,
            "q0": list(state0.q), "qdot0": list(state0.qdot), "t_end": args.t_end,

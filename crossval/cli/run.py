@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from crossval.cli.common import UsageError, add_scheduler_argument, scheduler_executor, writable
+from crossval.cli.common import UsageError, add_quiet_argument, add_scheduler_argument, scheduler_executor, writable
 from crossval.errors import EXIT_CHECK_FAILED, EXIT_OK
 
 HELP = "run a cross-validation suite (TOML) -> results directory"
@@ -21,6 +21,7 @@ def add_arguments(s) -> None:
     s.add_argument("--replace", action="store_true", help="run into a results folder that "
                    "belongs to another suite, removing that suite's results first")
     s.add_argument("--report", action="store_true", help="build the report afterwards")
+    add_quiet_argument(s)
 
 
 def run(args) -> int:

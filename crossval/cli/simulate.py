@@ -4,19 +4,21 @@ from __future__ import annotations
 
 import sys
 
-from crossval.cli.common import UsageError, add_param_argument, parse_params, parse_vector, writable
+from crossval.cli.common import (UsageError, add_load_ratio_argument, add_param_argument,
+                                 params_with_load_ratio, parse_vector, simulator_argument,
+                                 simulator_names_help, writable)
 from crossval.errors import EXIT_CHECK_FAILED, EXIT_OK
 
 HELP = "simulate one column with one model or engine -> CSV"
 
 
 def add_arguments(s) -> None:
-    from crossval.simulators import SIMULATORS
-    s.add_argument("--engine", required=True, help=", ".join(SIMULATORS))
+    s.add_argument("--engine", required=True, help=simulator_names_help())
     s.add_argument("--integrator", help="an engine's integrator, where it offers several "
                    "(e.g. mujoco: RK4, Euler, implicit, implicitfast; pinocchio: DOP853, RK45, "
                    "RK4); default: the engine's own")
     add_param_argument(s)
+    add_load_ratio_argument(s)
     s.add_argument("--q0", required=True, metavar="Q1,Q2", help="initial angles (rad), one "
                    "per link (N of them with --param N=...)")
     s.add_argument("--qdot0", metavar="W1,W2", help="initial rates (rad/s), one per link; "
@@ -32,12 +34,12 @@ def add_arguments(s) -> None:
 
 
 def run(args) -> int:
-    from crossval.simulators import check_simulator, simulate
+    from crossval.simulators import simulate
     from models.column import ColumnState, ParameterError
     from models.settings import RunSettings
 
-    check_simulator(args.engine)
-    params = parse_params(args.param)
+    simulator_argument(args.engine)
+    params = params_with_load_ratio(args.param, args.load_ratio)
     n = params.N
     state0 = ColumnState(q=parse_vector("--q0", args.q0, n=n),
                          qdot=parse_vector("--qdot0", args.qdot0, default=(0.0,) * n, n=n))

@@ -198,9 +198,3 @@ class DrakeColumn(Engine):
     def tip_force(self, params: ColumnParams, state: ColumnState):
         C, f = DrakeColumnBuild(params, state, self.tip_load).tip_force()
         return np.array([C[0], C[2]]), np.array([f[0], f[2]])
-
-
-if __name__ == "__main__":
-    from models.engines.ladder import print_ladder
-    for integ in INTEGRATORS:
-        print_ladder(DrakeColumn(integrator=integ))

@@ -52,7 +52,7 @@ position constraints: measured at most 1.3e-9 m over the 10 s study run at dt = 
 Convergence study (10 s, q0 = (0.1, 0.1), F = 0.5 flutter load of the default column,
 g on; error = max over the run and over q1, q2 of |q - q_exact|, exact at rtol 1e-13;
 times per simulated second on the shared 2-core box (wall time noisy, CPU time steadier;
-~13 us of CPU per step). Reproduce with ``python -m models.engines.exudyn_redundant``.
+~13 us of CPU per step). Reproduce with ``crossval ladder exudyn``.
 
     dt (s)    max |dq| (rad)   wall / CPU time per simulated s
     1e-3      9.17e-5          0.018 s / 0.013 s
@@ -343,32 +343,3 @@ class ExudynRedundantColumn(Engine):
         force = (rhs_loaded - rhs_unloaded)[xy]
         C = np.asarray(mbs.GetMarkerOutput(model.marker_C, exu.OutputVariableType.Position))[:2]
         return C, force
-
-
-def convergence_study(dts=(1e-3, 5e-4, 2e-4, 1e-4, 5e-5)):
-    """Print the table of the module docstring (error vs dt against ``exact`` at rtol 1e-13)."""
-    from models.column import DEFAULT_COLUMN
-    from reference.integrate import simulate_model
-    from reference.stability import flutter_load
-
-    params = DEFAULT_COLUMN.with_(F=0.5 * flutter_load(DEFAULT_COLUMN))
-    state0 = ColumnState(q=(0.1, 0.1))
-    engine = ExudynRedundantColumn()
-    errors = []
-    for dt in dts:
-        settings = RunSettings(t_end=10.0, dt=dt)
-        ref = simulate_model("exact", params, state0, RunSettings(t_end=10.0, dt=dt, rtol=1e-13,
-                                                                   atol=1e-14))
-        cpu = time.process_time()
-        traj = engine.simulate(params, state0, settings)
-        cpu = time.process_time() - cpu
-        err = float(np.max(np.abs(traj.q - ref.q)))
-        errors.append(err)
-        print(f"dt = {dt:8.1e}  max|dq| = {err:9.2e} rad  wall/sim-s = "
-              f"{traj.wall_time / 10.0:7.3f} s  cpu/sim-s = {cpu / 10.0:7.3f} s  status = {traj.status}")
-    slope = np.polyfit(np.log(dts), np.log(errors), 1)[0]
-    print(f"fitted order {slope:.2f} (declared {engine.order})")
-
-
-if __name__ == "__main__":
-    convergence_study()

@@ -55,7 +55,7 @@ explicit solver does not store, is Exudyn's own M^-1 f at t = 0.
 Convergence study (10 s, q0 = (0.1, 0.1), F = 0.5 flutter load of the default column,
 g on, output grid dt = 0.01 s; error = max over the grid and over q1, q2 of
 |q - q_exact|, exact at rtol 1e-13; wall time on the shared 2-core box, noisy).
-Reproduce with ``python -m models.engines.exudyn_tree``.
+Reproduce with ``crossval ladder exudyn-tree``.
 
     rtol      atol      max |dq| (rad)   accepted steps   wall / CPU time per simulated s
     1e-4      1e-2      4.55e-2            96             0.0007 s / 0.0010 s
@@ -322,32 +322,3 @@ class ExudynTreeColumn(Engine):
             mbs.SetLoadParameter(model.tip_load, "loadVector", [0.0, 0.0, 0.0])
             mbs.Assemble()
         return out[0] - out[1]
-
-
-def convergence_study(rtols=(1e-4, 1e-6, 1e-8, 1e-10, 1e-12), dt_out=0.01):
-    """Print the table of the module docstring (error vs rtol against ``exact`` at rtol 1e-13)."""
-    from models.column import DEFAULT_COLUMN
-    from reference.integrate import simulate_model
-    from reference.stability import flutter_load
-
-    params = DEFAULT_COLUMN.with_(F=0.5 * flutter_load(DEFAULT_COLUMN))
-    state0 = ColumnState(q=(0.1, 0.1))
-    ref = simulate_model("exact", params, state0,
-                         RunSettings(t_end=10.0, dt=dt_out, rtol=1e-13, atol=1e-14))
-    engine = ExudynTreeColumn()
-    errors = []
-    for rtol in rtols:
-        cpu = time.process_time()
-        traj = engine.simulate(params, state0, RunSettings(t_end=10.0, dt=dt_out, rtol=rtol))
-        cpu = time.process_time() - cpu
-        err = float(np.max(np.abs(traj.q - ref.q)))
-        errors.append(err)
-        print(f"rtol = {rtol:8.1e}  max|dq| = {err:9.2e} rad  steps = "
-              f"{traj.settings['accepted_steps']:6d}  wall/sim-s = {traj.wall_time / 10.0:7.4f} s"
-              f"  cpu/sim-s = {cpu / 10.0:7.4f} s  status = {traj.status}")
-    slope = np.polyfit(np.log(rtols), np.log(errors), 1)[0]
-    print(f"fitted order {slope:.2f} (declared {engine.order})")
-
-
-if __name__ == "__main__":
-    convergence_study()

@@ -1,6 +1,6 @@
-"""Convergence ladder of any registered engine on the canonical run (``python -m
-models.engines.ladder ENGINE [INTEGRATOR]``; ``--table [ENGINE ...]``: every engine and
-integrator, ladder, fitted order, and the run at its default setting).
+"""Convergence ladder of any registered engine on the canonical run (``crossval ladder ENGINE
+[--integrator I]``; ``crossval ladder --table [ENGINE ...]``: every engine and integrator,
+ladder, fitted order, and the run at its default setting).
 
 Canonical run: default column, F = half the flutter load, q0 = (0.1, 0.1) rad, 10 s. Error =
 max over the run's samples and both angles of |q - q_exact|, ``exact`` by DOP853 at rtol
@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import functools
 import sys
-import time
 
 import numpy as np
 
@@ -73,14 +72,21 @@ def convergence_ladder(engine, values=None):
     return rows, order
 
 
-def print_ladder(engine, values=None) -> None:
-    start = time.process_time()
-    rows, order = convergence_ladder(engine, values)
-    print(f"{engine.name} ({engine.integrator or '-'}), {engine.setting} ladder on the canonical run:")
-    print(f"  {engine.setting:>9}  max|q-q_exact| (rad)  wall/sim-s (s)  status")
+def ladder_text(engine, rows, order) -> str:
+    """The ladder ``rows`` of ``convergence_ladder(engine)`` as a table."""
+    lines = [f"{engine.name} ({engine.integrator or '-'}), {engine.setting} ladder on the "
+             "canonical run:",
+             f"  {engine.setting:>9}  max|q-q_exact| (rad)  wall/sim-s (s)  status"]
     for r in rows:
-        print(f"  {r['value']:9.3g}  {r['error']:20.3e}  {r['wall_per_s']:14.4f}  {r['status']}")
-    print(f"  fitted order {order:.3f} (declared {engine.order}); CPU {time.process_time() - start:.1f} s")
+        lines.append(f"  {r['value']:9.3g}  {r['error']:20.3e}  {r['wall_per_s']:14.4f}  "
+                     f"{r['status']}")
+    lines.append(f"  fitted order {order:.3f} (declared {engine.order})")
+    return "\n".join(lines)
+
+
+def print_ladder(engine, values=None) -> None:
+    rows, order = convergence_ladder(engine, values)
+    print(ladder_text(engine, rows, order))
 
 
 def engine_table(names=None) -> list[dict]:
@@ -115,15 +121,6 @@ def format_table(rows) -> str:
     return "\n".join(out)
 
 
-def main(argv=None) -> None:
-    from models.engines import get_engine
-    argv = sys.argv[1:] if argv is None else argv
-    if argv and argv[0] == "--table":
-        print(format_table(engine_table(argv[1:] or None)))
-        return
-    cls = get_engine(argv[0])
-    print_ladder(cls(integrator=argv[1]) if len(argv) > 1 else cls())
-
-
-if __name__ == "__main__":
-    main()
+if __name__ == "__main__":  # an alias of ``crossval ladder``
+    from crossval.cli import main
+    sys.exit(main(["ladder", *sys.argv[1:]]))

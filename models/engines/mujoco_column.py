@@ -57,7 +57,7 @@ Integrators (``integrator=``): "RK4" (default, classical Runge-Kutta, order 4), 
 (semi-implicit Euler, order 1), "implicit" and "implicitfast" (implicit in the velocity
 only, order 1 here). Orders in ``ORDERS``; measured in the tests and in ``ladder()``.
 
-Convergence study: ``python -m models.engines.mujoco_column`` prints the ladder of each
+Convergence study: ``crossval ladder mujoco --integrator all`` prints the ladder of each
 integrator on the canonical run (numbers in tests/test_engine_mujoco.py and notes/13).
 """
 
@@ -381,13 +381,3 @@ class MujocoColumn(Engine):
                                   follower_path=self.follower_path)
         C, force = build.tip_force()
         return world_to_plane(C), world_to_plane(force)
-
-
-def main() -> None:
-    from models.engines.ladder import print_ladder
-    for integrator in INTEGRATORS:
-        print_ladder(MujocoColumn(integrator=integrator))
-
-
-if __name__ == "__main__":
-    main()

@@ -235,9 +235,3 @@ class PinocchioColumn(Engine):
         build = PinocchioColumnBuild(params, self.tip_load, state)
         C, force = build.tip_force(state)
         return np.array([C[0], C[2]]), np.array([force[0], force[2]])
-
-
-if __name__ == "__main__":
-    from models.engines.ladder import print_ladder
-    for integ in INTEGRATORS:
-        print_ladder(PinocchioColumn(integrator=integ))

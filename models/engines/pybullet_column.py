@@ -58,7 +58,7 @@ Time stepping: Bullet's multibody step is semi-implicit (symplectic) Euler,
 v_{n+1} = v_n + h a(q_n, v_n), q_{n+1} = q_n + h v_{n+1}, first order, so ``order = 1``.
 The test suite checks that identity step by step against the exact equations of motion.
 
-Convergence study (``python -m models.engines.pybullet_column``; default column, F = 0.5 x
+Convergence study (``crossval ladder pybullet``; default column, F = 0.5 x
 flutter load = 99.70 N, g = 9.81, q0 = (0.1, 0.1) rad, 10 s, error = max over the dt grid
 and both angles of |q - q_exact|, ``exact`` by DOP853 at rtol 1e-13; the errors are
 reproducible to all digits shown, the wall times are from a 2-core machine shared with
@@ -449,19 +449,3 @@ def convergence_study(dts=STUDY_DTS, *, t_end: float = 10.0, q0=(0.1, 0.1),
     logs = np.log([[r["dt"], r["error"]] for r in rows])
     order = float(np.polyfit(logs[:, 0], logs[:, 1], 1)[0])
     return rows, order
-
-
-def main() -> None:
-    rows, order = convergence_study()
-    print("dt (s)     max |q - q_exact| (rad)   local order   wall / simulated s (s)")
-    prev = None
-    for r in rows:
-        local = "-" if prev is None else (
-            f"{math.log(prev['error'] / r['error']) / math.log(prev['dt'] / r['dt']):.2f}")
-        print(f"{r['dt']:<10.3g} {r['error']:<26.3e} {local:<13} {r['wall_per_s']:.3f}")
-        prev = r
-    print(f"fitted order (least squares over the ladder): {order:.2f}")
-
-
-if __name__ == "__main__":
-    main()

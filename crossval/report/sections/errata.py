@@ -10,8 +10,7 @@ from pathlib import Path
 from crossval.report.markup import details, inline_html, markdown_to_html
 from crossval.results import Results
 
-#: the errata of the paper's printed equations (written by ``python -m reference.derivation
-#: --write-errata``)
+#: the errata of the paper's printed equations (written by ``crossval errata --write``)
 ERRATA_PATH = Path(__file__).resolve().parents[3] / "reference" / "ERRATA.md"
 
 

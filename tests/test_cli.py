@@ -1,0 +1,272 @@
+"""The command line as a whole: every subcommand's ``--help``, the generated reference in
+docs/cli.md, one line and exit 2 for bad input at every entry point (never a traceback),
+the exit-code mapping, "did you mean", ``--version``, and an optional engine that is not
+installed (a stub registered like drake)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import crossval
+from crossval.cli import COMMANDS, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_OK, main
+from crossval.cli.help import render_markdown
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _one_error_line(err: str) -> str:
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert "Traceback" not in err, err
+    assert len(lines) == 1, f"expected one line on stderr, got {err!r}"
+    return lines[0]
+
+
+@pytest.mark.parametrize("name", list(COMMANDS))
+def test_every_subcommand_help_runs(name, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main([name, "--help"])
+    assert exc.value.code == 0
+    out = capsys.readouterr().out
+    assert out.startswith(f"usage: crossval {name}"), out[:200]
+    assert COMMANDS and name in main.__globals__["COMMANDS"]
+
+
+def test_docs_cli_reference_is_current():
+    """docs/cli.md is the parser's own help, so it cannot drift from the code."""
+    text = (ROOT / "docs" / "cli.md").read_text(encoding="utf-8")
+    assert text == render_markdown(), ("docs/cli.md is stale: regenerate it with "
+                                       "`crossval help --markdown > docs/cli.md`")
+    for name in COMMANDS:
+        assert f"## crossval {name}\n" in text, name
+
+
+def test_top_level_help_lists_commands_and_exit_codes(capsys):
+    assert main([]) == EXIT_OK  # bare `crossval`: the command list, not an error
+    out = capsys.readouterr().out
+    for name in COMMANDS:
+        assert f"    {name}" in out, name
+    assert "exit codes: 0 success" in out and "3 internal error" in out
+    assert " ".join(out.split()).endswith("143 terminated.")  # not cut mid-sentence
+
+
+def test_version_is_the_package_metadata(capsys):
+    from importlib.metadata import version
+    assert crossval.__version__ == version(crossval.DISTRIBUTION)
+    with pytest.raises(SystemExit) as exc:
+        main(["--version"])
+    assert exc.value.code == 0
+    assert capsys.readouterr().out.strip() == f"crossval {crossval.__version__}"
+
+
+#: one bad input per subcommand: (argv, a fragment of the one line); each is refused before
+#: anything runs
+BAD_INPUT = [
+    (["simulat"], "unknown command 'simulat' (did you mean 'simulate'?)"),
+    (["run", "nosuchsuite"], "no shipped suite of that name"),
+    (["run", "--jobs", "0"], "--jobs 0"),
+    (["report", "--out", "/proc/x/report.html"], "--out"),
+    (["simulate", "--engine", "mujuco", "--q0", "0.1,0.1", "--t-end", "1"],
+     "(did you mean 'mujoco'?)"),
+    (["simulate", "--engine", "exact", "--q0", "0.1,0.1", "--t-end", "1", "--param", "c11=1"],
+     "(did you mean 'c1'?)"),
+    (["simulate", "--engine", "exact", "--q0", "0.1", "--t-end", "1"], "--q0"),
+    (["simulate", "--engine", "exact", "--q0", "0.1,0.1", "--t-end", "1", "--param", "F=1",
+      "--load-ratio", "0.5"], "give either --param F=... or --load-ratio"),
+    (["stability", "--param", "k=-1"], "k = -1.0 is out of range"),
+    (["postflutter", "--engine", "exact", "--q0", "0.1,0.1", "--t-end", "-1"], "--t-end"),
+    (["map", "--n", "0"], "--n"),
+    (["golden", "--golden", str(ROOT / "no" / "such" / "golden.json")], "golden"),
+    (["bench", "--n", "0"], "--n 0"),
+    (["ladder", "exudin"], "(did you mean 'exudyn'?)"),
+    (["ladder", "mujoco", "--integrator", "RK5"], "--integrator 'RK5'"),
+    (["errata", "--write", "/proc/x/ERRATA.md"], "--write"),
+    (["help", "simulat"], "(did you mean 'simulate'?)"),
+]
+
+
+def test_bad_input_table_covers_every_command():
+    assert {argv[0] for argv, _ in BAD_INPUT} >= set(COMMANDS)
+
+
+@pytest.mark.parametrize("argv,fragment", BAD_INPUT, ids=[" ".join(a)[:40] for a, _ in BAD_INPUT])
+def test_bad_input_is_one_line_and_exit_2(argv, fragment, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # nothing may be written; a stray file would show here
+    code = main(argv)
+    line = _one_error_line(capsys.readouterr().err)
+    assert code == EXIT_BAD_INPUT, line
+    assert line.startswith("crossval: error: ") and fragment in line, line
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("module,argv,fragment", [
+    ("crossval.cli", ["ladder"], "give at least one engine"),
+    ("models.engines.ladder", [], "give at least one engine"),
+    ("models.engines.ladder", ["nope"], "unknown engine"),
+])
+def test_python_m_aliases_bad_input_one_line(module, argv, fragment):
+    """The ``python -m`` modules that remain are aliases of the CLI, with its conventions."""
+    proc = subprocess.run([sys.executable, "-m", module, *argv], capture_output=True, text=True,
+                          cwd=ROOT, timeout=120)
+    assert proc.returncode == EXIT_BAD_INPUT, proc.stderr
+    assert fragment in _one_error_line(proc.stderr)
+
+
+def test_internal_error_is_one_line_and_exit_3(capsys, monkeypatch):
+    """An unexpected exception (a bug) is not bad input: exit 3, one line, no traceback
+    unless CROSSVAL_TRACEBACK is set."""
+    import crossval.cli.stability as stab
+
+    def boom(args):
+        raise RuntimeError("simulated bug\nsecond line")
+
+    monkeypatch.setattr(stab, "run", boom)
+    monkeypatch.delenv("CROSSVAL_TRACEBACK", raising=False)
+    assert main(["stability"]) == EXIT_INTERNAL
+    line = _one_error_line(capsys.readouterr().err)
+    assert line == ("crossval: internal error: RuntimeError: simulated bug (set "
+                    "CROSSVAL_TRACEBACK=1 for the traceback)")
+    monkeypatch.setenv("CROSSVAL_TRACEBACK", "1")
+    assert main(["stability"]) == EXIT_INTERNAL
+    assert "Traceback" in capsys.readouterr().err
+
+
+def test_load_ratio_is_relative_to_the_damped_flutter_load(capsys):
+    """``--load-ratio`` means what a suite's ``load_ratio`` means: F over the flutter load of
+    the column as given, dampers included (at zeta = 0.1 the damped load is well below the
+    undamped one, so the undamped reading would put R = 1.05 far past the damped load)."""
+    from crossval.cli.common import column_flutter_load, params_with_load_ratio
+    from crossval.suite import _resolve_params
+    from reference.stability import flutter_load as undamped
+
+    for extra in (["c1=1", "c2=1"], ["c1=0.5", "c2=0.2", "g=0"], ["N=4", "g=0"]):
+        items = [f"{kv}" for kv in extra]
+        p = params_with_load_ratio(items, 1.05)
+        table = {kv.split("=")[0]: float(kv.split("=")[1]) for kv in extra}
+        table["load_ratio"] = 1.05
+        p_suite, fl_suite, ratio = _resolve_params("t.toml", "case", table)
+        assert p.F == p_suite.F and ratio == 1.05, extra  # one rule, bit for bit
+        assert p.F == 1.05 * column_flutter_load(p)
+    damped = params_with_load_ratio(["c1=1", "c2=1"], 1.0)
+    assert damped.F < 0.99 * undamped(damped)  # the dampers move the reference load
+    code = main(["postflutter", "--engine", "linear", "--param", "c1=1", "--param", "c2=1",
+                 "--load-ratio", "1.05", "--q0", "0.01,0.01", "--t-end", "1", "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert code in (0, 1) and out["load_ratio"] == pytest.approx(1.05, rel=1e-12)
+    assert out["params"]["F"] == pytest.approx(params_with_load_ratio(["c1=1", "c2=1"], 1.05).F,
+                                               rel=1e-15)
+
+
+# -- an optional engine that is not installed ------------------------------------------------
+_STUB = """
+import sys
+import models.engines as E
+E.OPTIONAL["stub-missing"] = E.OptionalEngine("no_such_pkg_for_tests.engine:Stub",
+                                              "no_such_pkg_for_tests", "pip install stub-missing")
+# a control: the same mechanism with a module that exists is registered
+E.OPTIONAL["stub-present"] = E.OptionalEngine("models.engines.mujoco_column:MujocoColumn",
+                                              "json", "pip install stub-present")
+E.BUILTIN_ENGINES = (*E.BUILTIN_ENGINES, "stub-missing", "stub-present")
+E.refresh()
+from crossval.cli import main
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+def _stub(*argv, cwd=ROOT):
+    import os
+    env = {**os.environ, "COLUMNS": "400"}  # help lines unwrapped: names are never split
+    return subprocess.run([sys.executable, "-c", _STUB, *argv], capture_output=True, text=True,
+                          cwd=cwd, timeout=180, env=env)
+
+
+def test_not_installed_optional_engine_is_absent_from_help_and_studies():
+    for cmd in (["simulate", "--help"], ["ladder", "--help"], ["postflutter", "--help"]):
+        proc = _stub(*cmd)
+        assert proc.returncode == 0, proc.stderr
+        assert "stub-present" in proc.stdout, cmd  # the control is listed ...
+        assert "stub-missing" not in proc.stdout, cmd  # ... the missing one is not
+    probe = subprocess.run([sys.executable, "-c", _STUB.replace(
+        "from crossval.cli import main\nsys.exit(main(sys.argv[1:]))",
+        "import json, crossval.suite as S, crossval.workprecision as W\n"
+        "print(json.dumps([list(S.SIMULATOR_NAMES), list(W.ENGINE_NAMES), list(E.ENGINES)]))")],
+        capture_output=True, text=True, cwd=ROOT, timeout=180)
+    assert probe.returncode == 0, probe.stderr
+    for names in json.loads(probe.stdout):  # suites, the work-precision study, the registry
+        assert "stub-present" in names and "stub-missing" not in names
+
+
+def test_not_installed_optional_engine_asked_for_gives_the_install_command(tmp_path):
+    proc = _stub("simulate", "--engine", "stub-missing", "--q0", "0.1,0.1", "--t-end", "1")
+    assert proc.returncode == EXIT_BAD_INPUT
+    assert _one_error_line(proc.stderr) == (
+        "crossval: error: --engine 'stub-missing': engine 'stub-missing' is not installed "
+        "here; install it with: pip install stub-missing")
+    proc = _stub("ladder", "stub-missing")
+    assert proc.returncode == EXIT_BAD_INPUT
+    assert "install it with: pip install stub-missing" in _one_error_line(proc.stderr)
+    suite = tmp_path / "s.toml"
+    suite.write_text('[defaults]\nsimulators = ["exact", "stub-missing"]\nt_end = 0.1\n'
+                     'dt_out = 0.01\nmax_angle = 1.5\nparams = { F = 1.0 }\n'
+                     '[[case]]\nname = "c"\nq0 = [0.1, 0.1]\n')
+    proc = _stub("run", str(suite), "--out", str(tmp_path / "res"))
+    assert proc.returncode == EXIT_BAD_INPUT
+    assert "install it with: pip install stub-missing" in _one_error_line(proc.stderr)
+    assert not (tmp_path / "res").exists()
+
+
+def test_drake_is_optional_here_or_registered():
+    """drake is in the registry exactly when its package is found."""
+    import importlib.util
+
+    from models.engines import ENGINES, NOT_INSTALLED
+    found = importlib.util.find_spec("pydrake") is not None
+    assert ("drake" in ENGINES) == found and ("drake" in NOT_INSTALLED) == (not found)
+
+
+# -- progress ------------------------------------------------------------------------------
+def test_progress_bar_lines_and_quiet(capsys):
+    """On a terminal a tqdm bar with rate and ETA; otherwise one line per task start/end;
+    nothing when quiet; never anything on stdout."""
+    from crossval import progress
+    with progress.Progress(2, "demo", tty=True) as bar:
+        bar.begin(["a", "b"], workers=2)
+        for name in ("a", "b"):
+            bar.started(name)
+            bar.done(name, "ok", 0.1)
+    out, err = capsys.readouterr()
+    assert out == "" and "demo: starting 2 task(s) on 2 worker(s): a, b" in err
+    assert "2/2" in err and "100%|" in err and "<" in err  # done/total, bar, elapsed<ETA
+    with progress.Progress(2, "demo", tty=False) as bar:
+        bar.started("a")
+        bar.done("a", "ok", 0.25)
+    out, err = capsys.readouterr()
+    assert out == "" and err.splitlines() == ["crossval: [1/2] a started",
+                                              "crossval: [1/2] a ok 0.2 s"]  # 0.25 -> %.1f
+    progress.set_quiet(True)
+    try:
+        with progress.Progress(2, "demo", tty=True) as bar:
+            bar.begin(["a"])
+            bar.started("a")
+            bar.done("a", "ok", 0.1)
+    finally:
+        progress.set_quiet(False)
+    assert capsys.readouterr() == ("", "")
+
+
+def test_quiet_flag_silences_a_run_and_is_restored(tmp_path, capsys, monkeypatch):
+    from crossval import progress
+    monkeypatch.chdir(tmp_path)
+    suite = tmp_path / "s.toml"
+    suite.write_text('[defaults]\nsimulators = ["exact", "linear"]\nt_end = 0.2\ndt_out = 0.01\n'
+                     'max_angle = 1.5\nparams = { F = 10.0 }\n[[case]]\nname = "c"\n'
+                     'q0 = [0.01, 0.01]\n')
+    assert main(["run", str(suite), "--out", "res", "--jobs", "1", "--quiet"]) == EXIT_OK
+    assert "crossval: [" not in capsys.readouterr().err
+    assert not progress.is_quiet()
+    assert main(["run", str(suite), "--out", "res2", "--jobs", "1"]) == EXIT_OK
+    assert "crossval: [1/1] c " in capsys.readouterr().err

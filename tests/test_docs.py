@@ -114,19 +114,25 @@ def test_suite_schema_lists_every_key():
     """Every key the suite validator accepts is in docs/suite-schema.md, and every key
     documented there is accepted."""
     import crossval.suite as S
-    from crossval.truncation import DEFAULT_CONFIG
-    from crossval.workprecision import WorkPrecisionConfig
+    from crossval.studies.registry import REGISTRY
     text = DOCS["suite-schema.md"]
     want = {
         "## Top level": set(S._TOP_KEYS),
         "## `[[case]]`": set(S._CASE_KEYS),
         "### `settings.<simulator>`": set(S._MODEL_SETTING_KEYS | S._ENGINE_SETTING_KEYS),
         "## `[[checks]]`": set(S._CHECK_KEYS),
-        "## `[truncation]`": set(DEFAULT_CONFIG),
-        "## `[workprecision]`": {f.name for f in dataclasses.fields(WorkPrecisionConfig)
-                                 if f.init} - {"params"},
     }
     problems = []
+    for name, study in REGISTRY.items():  # every registered study: its table and keys
+        heading = f"## Study `[{name}]`"
+        if heading not in text:
+            problems.append(f"{heading}: missing (a study a suite can declare)")
+            continue
+        cls = study.config_class()
+        if cls is not None:
+            want[heading] = {f.name for f in dataclasses.fields(cls) if f.init} - {"params"}
+        else:
+            want[heading] = set(importlib.import_module(study.module).DEFAULT_CONFIG)
     for heading, keys in want.items():
         documented = _table_keys(text, heading)
         problems += [f"{heading}: `{k}` not documented" for k in sorted(keys - documented)]

@@ -1,4 +1,4 @@
-"""Figures of the N-link chain section (issue #12); numbers from ``reference.continuum.study``
+"""Figures of the N-link chain section; numbers from ``reference.continuum.study``
 and ``crossval.chain_study``, no computation here."""
 
 from __future__ import annotations

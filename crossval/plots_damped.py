@@ -1,4 +1,4 @@
-"""Figures of the damped column (issue 11); numbers come in, matplotlib figures go out."""
+"""Figures of the damped column; numbers come in, matplotlib figures go out."""
 
 from __future__ import annotations
 

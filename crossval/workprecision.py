@@ -52,7 +52,7 @@ ENGINE_NAMES = tuple(ENGINES)
 #: analytic integrators studied
 INTEGRATOR_NAMES = ("DOP853", "Radau", "RK4")
 
-#: reference: the exact equations with DOP853 at this tolerance (issue 3's convergence study)
+#: reference: the exact equations with DOP853 at this tolerance (the engines' convergence study)
 REFERENCE_RTOL = 1e-13
 REFERENCE_ATOL = 1e-15
 #: points whose error is below this multiple of the reference's error floor are not fitted

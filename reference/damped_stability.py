@@ -1,4 +1,4 @@
-"""Linear stability of the column with joint dampers c1 (at A) and c2 (at B), issue 11.
+"""Linear stability of the column with joint dampers c1 (at A) and c2 (at B).
 
 Linearization (R5 of ``reference/derivation_damping.py``)::
 

@@ -1,4 +1,4 @@
-"""SymPy derivation of the joint damping of the two-bar column (issue 11).
+"""SymPy derivation of the joint damping of the two-bar column.
 
 Extends the derivation of ``reference/derivation.py`` (Eqs. D1-D10) by viscous rotational
 dampers, c1 at A on the absolute rate of bar AB and c2 at B on the relative rate of the

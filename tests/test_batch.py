@@ -170,7 +170,7 @@ def test_error_against_tight_reference_falls_with_rtol(backend):
 
 def test_monkeypatched_paper_coefficient_is_compiled_in(monkeypatch):
     """The numba terms are keyed on the coefficients they read: a mutation (as the
-    regression tests of issue 6 apply) changes the batch result exactly as the single path."""
+    regression tests apply) changes the batch result exactly as the single path."""
     if "numba" not in BACKENDS:
         pytest.skip("numba not installed")
     import reference.models.paper as paper

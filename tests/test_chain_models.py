@@ -1,4 +1,4 @@
-"""The analytic models of the N-link chain (reference/models/chain.py, issue #12).
+"""The analytic models of the N-link chain (reference/models/chain.py).
 
 Predictions: the exact equations (C7) are Lagrange's equations of the chain (checked against
 SymPy for N = 3, 4); at N = 2 the general path is the two-bar closed form to round-off; the

@@ -1,4 +1,4 @@
-"""Beck's continuous column, the linear N-link chain and the beam FE model (issue #12).
+"""Beck's continuous column, the linear N-link chain and the beam FE model.
 
 Theory stated before measuring (reference/continuum/study.py has the reasoning):
   * Beck (1952): flutter of the follower-loaded cantilever at P L^2/EI = 20.05 (literature,
@@ -159,7 +159,7 @@ def test_chain_rejects_bad_link_counts():
 # -- convergence to the continuum: one base class, subclasses give the rates -------
 class ConvergenceToBeck:
     """Base: a series must converge to Beck's coefficient at its predicted rate, from the
-    predicted side, and its Richardson extrapolation must land within 0.1 % (issue #12)."""
+    predicted side, and its Richardson extrapolation must land within 0.1 %."""
 
     series_name: str
     expected_order: float

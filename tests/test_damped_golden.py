@@ -1,4 +1,4 @@
-"""The damped column's golden figures (tests/golden/damped_golden.json, issue 11): each with its
+"""The damped column's golden figures (tests/golden/damped_golden.json): each with its
 tolerance and reason; the fast ones in the default set, the limit-cycle and Hopf ones under slow."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The damped suite and its report section (issue 11): a two-case suite run serially, then the
+"""The damped suite and its report section: a two-case suite run serially, then the
 section measures decay and paradox growth from the stored trajectories."""
 
 from __future__ import annotations

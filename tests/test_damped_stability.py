@@ -1,6 +1,6 @@
 """Linear stability with joint damping: the damped flutter load, the destabilization paradox
 (vanishing-damping limit along beta = c2/c1, 41/28 k/L at beta = 1) and the mass-proportional
-exception (issue 11)."""
+exception."""
 
 from __future__ import annotations
 

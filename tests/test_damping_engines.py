@@ -1,4 +1,4 @@
-"""Joint damping in every engine (issue 11): each engine's own damper convention, the damped
+"""Joint damping in every engine: each engine's own damper convention, the damped
 free decay at F = 0 against the linear eigenvalues, and the destabilization paradox.
 
 Prediction for the free decay (before measuring). The fitted eigenvalue s^ of a run differs

@@ -1,4 +1,4 @@
-"""Joint damping (issue 11) in the parameters, the SymPy derivation and every analytic model."""
+"""Joint damping in the parameters, the SymPy derivation and every analytic model."""
 
 from __future__ import annotations
 

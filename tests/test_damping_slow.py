@@ -1,4 +1,4 @@
-"""Long damped runs in every model and engine (issue 11), under ``-m slow``: the paradox with
+"""Long damped runs in every model and engine, under ``-m slow``: the paradox with
 error bars, linear (not quadratic) engine dampers, the limit cycle and its Hopf classification.
 
 Predictions (stated before measuring):

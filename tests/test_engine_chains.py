@@ -1,4 +1,4 @@
-"""Every engine builds the N-link chain from its own bodies and joints (issue #12) and is
+"""Every engine builds the N-link chain from its own bodies and joints and is
 cross-validated against ``exact`` for that N.
 
 Prediction, before measuring: each engine integrates the chain with the same integrator and

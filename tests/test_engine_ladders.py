@@ -1,11 +1,11 @@
-"""Convergence ladders of every engine integrator on the canonical run (issue 13).
+"""Convergence ladders of every engine integrator on the canonical run.
 
 One base class; each subclass names only the engine and the integrator. The expected order
 is read from the engine object under test (``Engine.integrators`` / ``order``), the ladder
 from its class data (``ladders``), so the test cannot be tuned to the result. Prediction for
 each: RK4 order 4, Euler/implicit/implicitfast order 1 (MuJoCo's implicit schemes are
 implicit in the velocity only: first order), DOP853 and RK45 order 1 in rtol (tolerance
-proportionality). The bound is +-0.3 (issue 13); the fitted orders are 4.00 and 1.02.
+proportionality). The bound is +-0.3; the fitted orders are 4.00 and 1.02.
 Only the cheapest ladder (MuJoCo RK4, ~0.3 s) runs by default; the others are slow.
 """
 
@@ -21,7 +21,7 @@ from models.engines.ladder import convergence_ladder
 class EngineLadder:
     engine_name: str
     integrator: str | None = None
-    #: the order must match the declared one within this (issue 13: +-0.3)
+    #: the order must match the declared one within this (+-0.3)
     ORDER_TOL = 0.3
 
     def test_fitted_order_matches_declared(self):

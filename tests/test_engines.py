@@ -1,4 +1,4 @@
-"""Common tests of every engine build (issue 3), parametrized over the engine registry.
+"""Common tests of every engine build, parametrized over the engine registry.
 
 The engines are the independent witnesses of the untruncated mechanics; here each one is
 checked against the ``exact`` ODE (integrated far more tightly than any engine), against
@@ -29,7 +29,7 @@ ENGINE_NAMES = list(engine_classes())
 ENGINE_PARAMS = [pytest.param(n, marks=pytest.mark.slow) if n in OPTIONAL_ENGINES else n
                  for n in ENGINE_NAMES]
 
-#: the canonical case of issue 3: 10 s, q0 = (0.1, 0.1) rad, F at half the flutter load, g on
+#: the canonical case: 10 s, q0 = (0.1, 0.1) rad, F at half the flutter load, g on
 T_END = 10.0
 Q0 = (0.1, 0.1)
 PARAMS = DEFAULT_COLUMN.with_(F=0.5 * flutter_load(DEFAULT_COLUMN))

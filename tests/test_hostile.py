@@ -1,4 +1,4 @@
-"""The hostile-input corpus (issue #15): every command fed what a hostile user would type.
+"""The hostile-input corpus: every command fed what a hostile user would type.
 
 One table, one test. Each row runs ``crossval.cli.main`` in-process in a fresh folder that
 already holds a user's own files (``cases.csv``, ``run.json``, ``reports/keep.txt`` and, for

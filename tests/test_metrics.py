@@ -35,7 +35,7 @@ def crossing_time_bound(w, h):
 
 
 def test_metric_names_match_the_agreed_layout():
-    # /tmp/layout.md: the metric names of metrics.csv (plus t_compared)
+    # the metric names of metrics.csv (plus t_compared), as its readers expect them
     assert METRIC_NAMES == ("max_err", "rms_err", "rel_max_err", "err_growth", "freq_a",
                             "freq_b", "freq_shift_rel", "amp_a", "amp_b", "amp_diff_rel",
                             "t_compared")

@@ -1,4 +1,4 @@
-"""Engines as plug-ins (issue 13): the example package under examples/example_plugin/ is
+"""Engines as plug-ins: the example package under examples/example_plugin/ is
 installed into a temporary directory (``pip install --no-deps --no-build-isolation --target``,
 never into the global site-packages) and then run, in subprocesses whose PYTHONPATH holds
 that directory, through ``crossval simulate``, a suite with a work-precision study, and the

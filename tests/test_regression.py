@@ -1,4 +1,4 @@
-"""Regression tests of truncation accuracy (issue 6): fresh runs against the golden file
+"""Regression tests of truncation accuracy: fresh runs against the golden file
 ``tests/golden/truncation_golden.json``, through the engines, and proof that the tests bite.
 
 The golden file is written only by ``crossval golden --update`` (``crossval.golden``); these
@@ -233,7 +233,7 @@ def test_dead_tip_load_of_the_slow_engines_is_caught(engine, golden, monkeypatch
 def test_stored_suite_results_agree_with_golden(golden):
     if not (RESULTS_DIR / "metrics.csv").is_file():
         pytest.skip(f"{RESULTS_DIR / 'metrics.csv'} absent: the stored results of `crossval run` "
-                    "are committed by the lead; nothing to compare yet")
+                    "are committed with the project; nothing to compare yet")
     values, details, notes = G.stored_values(RESULTS_DIR, golden)
     run_json = RESULTS_DIR / "run.json"
     stored_sha = (json.loads(run_json.read_text()).get("suite", {}).get("sha256")
@@ -241,7 +241,7 @@ def test_stored_suite_results_agree_with_golden(golden):
     same_suite = stored_sha == golden["sources"]["suite_sha256"]
     missing = [n for n in notes if "no metrics.csv row" in n]
     # a stored run of the golden file's own suite must hold every figure; a run of an older
-    # suite (before simulators were added to it; the lead regenerates reports/default) lacks
+    # suite (before simulators were added to it; until reports/default is regenerated) lacks
     # theirs, and the figures it does hold are compared
     assert not missing or not same_suite, ("golden suite figures without a stored counterpart:\n"
                                            + "\n".join(missing))

@@ -1,4 +1,4 @@
-"""``crossval run`` end to end (issue 4, items 2, 5, 6): stored results, checks and exit codes,
+"""``crossval run`` end to end: stored results, checks and exit codes,
 cache and resume after an interrupt, engines that raise, runs that diverge, flutter.
 
 Everything runs through ``crossval.cli.main`` into ``tmp_path`` with small suites of the

@@ -1,4 +1,4 @@
-"""Suite files (issue 4, item 1): the TOML schema, its validation, and the shipped suites.
+"""Suite files: the TOML schema, its validation, and the shipped suites.
 
 Bad suite files must be refused before anything runs or is written: ``crossval run`` exits 2
 with one line naming the file, the case and the field (and the allowed range where there is

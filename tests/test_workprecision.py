@@ -12,7 +12,7 @@ from models.column import ParameterError
 from models.engines.base import Engine
 from reference.integrate import ORDER
 
-#: observed order of convergence must lie within this band of the declared order (issue 3)
+#: observed order of convergence must lie within this band of the declared order
 ORDER_BAND = 0.3
 
 

@@ -1,4 +1,4 @@
-"""Beyond flutter (issue 10): long post-flutter runs, their measures, dynamic stability maps.
+"""Beyond flutter: long post-flutter runs, their measures, dynamic stability maps.
 
 ``measures``: pure signal measures of one run (amplitude, band, spectrum, Poincare section,
 attracting test, amplitude exponent). Public names are re-exported here.

@@ -11,7 +11,7 @@ Model (all Exudyn items; no equation of motion is typed in):
   coordinates: ground - theta_AB (spring at A, absolute rotation of AB) and
   theta_AB - theta_BC (spring at B, relative rotation), zero offset: exactly linear
   springs, U = k/2 [q1^2 + (q2 - q1)^2] (Eq. 10 without truncation);
-* joint dampers (issue 11): the same connectors' ``damping`` = c1 (at A) and c2 (at B):
+* joint dampers: the same connectors' ``damping`` = c1 (at A) and c2 (at B):
   Exudyn's force k (u1 - u0) + d (u1' - u0') is linear in the rate of the same coordinate
   difference, so the dissipation is c1/2 q1'^2 + c2/2 (q2' - q1')^2, the Rayleigh function
   of the models; it enters the implicit Newmark step (and its Jacobian) like the spring;
@@ -215,7 +215,7 @@ class ExudynRedundantColumn(Engine):
     default_dt = 1e-4
     floor = Floor("dt", 1e-4, 1e-5,
                   "trapezoidal rule, order 2: measured 9.2e-7 rad at dt = 1e-4 s (table above); "
-                  "the issue-3 floor 1e-5 rad leaves a factor 10")
+                  "the accuracy floor 1e-5 rad leaves a factor 10")
     ladder = (4e-4, 2e-4, 1e-4)
     study_ladder = (4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4, 1e-4)
     #: Newmark parameters of the trapezoidal rule (average acceleration): spectral radius 1,

@@ -13,7 +13,7 @@ Model (all Exudyn items; no equation of motion is typed in):
   tau = P (u_o - theta) = -k theta, i.e. exactly linear springs on the joint angles.
   The tree's joint angles are relative angles, so theta1 is the absolute angle of AB
   (spring at A) and theta2 the angle of BC relative to AB (spring at B);
-* joint dampers (issue 11): the tree's joint D control, D = (c1, c2) with zero velocity
+* joint dampers: the tree's joint D control, D = (c1, c2) with zero velocity
   offsets, tau = D (v_o - theta') = -c theta': linear in the joint rates, theta1' = -q1',
   theta2' = -(q2' - q1'), i.e. the Rayleigh D of the models; explicit (a term of the
   right-hand side DOPRI5 integrates);
@@ -193,7 +193,7 @@ class ExudynTreeColumn(Engine):
     default_rtol = 1e-10
     floor = Floor("rtol", 1e-12, 1e-8,
                   "DOPRI5, tolerance-proportional (error ~6 atol with atol = 100 rtol): "
-                  "measured 7.3e-10 rad at rtol 1e-12; the issue-3 floor is 1e-8 rad")
+                  "measured 7.3e-10 rad at rtol 1e-12; the accuracy floor is 1e-8 rad")
     ladder = (1e-6, 1e-7, 1e-8, 1e-9)
     study_ladder = (1e-4, 1e-6, 1e-8, 1e-10, 1e-12)
     #: the default atol = 100 rtol = 1e-8 is 1e-5 of a 1e-3 rad amplitude: rtol 1e-12 there

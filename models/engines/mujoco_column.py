@@ -36,7 +36,7 @@ control run that re-enables it, in ``tests/test_engine_mujoco.py``)
 * joint damping (other than the column's own c1, c2), armature, frictionloss, springref:
   written as 0 (MuJoCo's defaults are 0, written anyway so a changed default cannot creep
   in); joints unlimited (``limited="false"``);
-* joint damping = the column's c1, c2 (issue 11): MuJoCo's own joint ``damping``, the passive
+* joint damping = the column's c1, c2: MuJoCo's own joint ``damping``, the passive
   force -damping x qvel on each hinge's RELATIVE velocity (c2 on q2' - q1'), linear: the
   Rayleigh D of the models. In RK4 it is part of every stage's passive force (explicit);
   "implicit"/"implicitfast" treat it implicitly, and Euler too when ``eulerdamp`` is on;

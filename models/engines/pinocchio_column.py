@@ -15,7 +15,7 @@ Build (``PinocchioColumnBuild``; one ``pin.Model`` per run)
   cumulative sums (``joint_to_absolute``).
 * Springs and dampers are joint torques computed from the joint state in ONE place,
   ``joint_torques``: tau_i = -k_i theta_i - c_i theta_i' (Eq. 10 for the springs: tau_A =
-  -k q1, tau_B = -k (q2 - q1); the dampers c1, c2 of issue 11 on the relative rates, the
+  -k q1, tau_B = -k (q2 - q1); the dampers c1, c2 on the relative rates, the
   Rayleigh D of the models). Pinocchio's own ``model.damping`` vector is NOT a built-in
   damper: ``pin.aba`` ignores it (shown in tests/test_damping_engines.py), so the torque
   interface is the engine's way to a joint damper; explicit, evaluated at every stage of the

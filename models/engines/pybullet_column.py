@@ -36,7 +36,7 @@ read-back and by behaviour, in ``tests/test_engine_pybullet.py``)
   with force 0 -- this also removes PyBullet's joint friction, which is that motor;
 * linear and angular damping of the multibody (default 0.04 each): 0;
 * joint damping: 0 unless the column has dampers (read back by ``getJointInfo``). With
-  c1, c2 > 0 (issue 11) it is PyBullet's own ``jointDamping`` = (c1, c2) of the two joints:
+  c1, c2 > 0 it is PyBullet's own ``jointDamping`` = (c1, c2) of the two joints:
   Bullet subtracts c theta' from the joint torque with the rate at the start of the step
   (explicit, linear in the JOINT rate, theta2' = q2' - q1' at B): checked in the tests to be
   the torque -c theta' applied through TORQUE_CONTROL to the last digit, and linear in c and
@@ -360,7 +360,7 @@ class PyBulletColumn(Engine):
     default_dt = 1.0e-4
     floor = Floor("dt", 1e-4, 2e-4,
                   "semi-implicit Euler, order 1: measured 5.2e-5 rad at dt = 1e-4 s (table "
-                  "above); the issue-3 floor 2e-4 rad leaves a factor 4")
+                  "above); the accuracy floor 2e-4 rad leaves a factor 4")
     ladder = (4e-4, 2e-4, 1e-4)
     study_ladder = (2e-3, 1e-3, 5e-4, 2.5e-4, 1e-4)
     #: chains of up to this many links (one revolute link per bar)

@@ -1,4 +1,4 @@
-"""From the N-link chain to Beck's continuous column (issue #12).
+"""From the N-link chain to Beck's continuous column.
 
 * ``coalescence`` - the lowest load at which two squared frequencies of a linear,
   non-symmetric (circulatory) pencil K(p) - omega^2 M coalesce: the flutter load,

@@ -1,4 +1,4 @@
-"""The convergence study of issue #12: the N-link chain and the beam FE model against
+"""The convergence study: the N-link chain and the beam FE model against
 Beck's continuous column, as one typed result.
 
 Predictions (stated before measuring; the tests check them):

@@ -9,7 +9,7 @@ Kept as printed even where the derivation disagrees (see reference/ERRATA.md):
 the self-weight enters only linearly (Eq. 40), although a consistent third-order
 truncation keeps -m g L (3 q1^3/6, q2^3/6) terms.
 
-Joint damping (issue 11) is an ADDED term: the printed Eq. (41) has no dissipation (its
+Joint damping is an ADDED term: the printed Eq. (41) has no dissipation (its
 [C] of Eq. 36 is the gyroscopic matrix, ERRATA E4). With c1, c2 > 0 this model is
 Eq. (41) + [[c1 + c2, -c2], [-c2, c2]] q', the Rayleigh damping of every other model.
 """

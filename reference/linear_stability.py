@@ -96,7 +96,10 @@ def hopf_fields(params: ColumnParams) -> dict:
     if not params.damped or params.N != 2 or ds.flutter_load(params.with_(F=0.0)) is None:
         return {"hopf": None}
     models = ("exact", "consistent") + (() if params.general else ("paper",))
-    points = {m: hopf.hopf_point(params, m) for m in models}
+    try:
+        points = {m: hopf.hopf_point(params, m) for m in models}
+    except ParameterError as exc:     # e.g. no oscillatory critical pair: said, not hidden
+        return {"hopf": None, "hopf_note": str(exc)}
     return {"hopf": points["exact"].json_fields(),
             "hopf_models": {m: {"l1": h.l1, "criticality": h.criticality,
                                 "amplitude_q2": h.amplitude_q2} for m, h in points.items()}}

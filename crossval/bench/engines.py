@@ -9,8 +9,10 @@ engine's own fastest path:
 * Pinocchio: ``pin.aba`` alone, times the right-hand-side evaluations per step of the run.
 
 Every engine at its default integrator and step on the canonical case (F = 0.5 F_flutter,
-q0 = (0.1, 0.1) rad) over ``T_END`` s; each figure the least of ``REPEAT`` runs (the run
-least disturbed by a shared machine); the load average at the start and end. MuJoCo and
+q0 = (0.1, 0.1) rad) over ``T_END`` s; the adapter, the native path and the reference path
+are run in alternation ``REPEAT`` times after a warm-up and each figure is the least of its
+runs (the runs least disturbed by a shared machine, a drift of its load hitting all paths
+alike); the load average at the start and end. MuJoCo and
 Exudyn also run their per-step Python reference paths (``stepping="loop"``,
 ``recording="callback"``) in the same run: the glue the native paths removed. Target: glue
 factor <= ``TARGET_GLUE`` for MuJoCo and Exudyn (MET / NOT MET); the others are stated.
@@ -33,16 +35,6 @@ TARGET_GLUE = 2.0
 TARGETED = ("mujoco", "exudyn", "exudyn-tree")
 
 
-def _least(fn, repeat: int):
-    """(last output, least wall time of ``repeat`` calls)."""
-    best, out = float("inf"), None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return out, best
-
-
 def _case():
     from models.column import ColumnParams, ColumnState
     from reference.stability import flutter_load
@@ -58,7 +50,8 @@ def _steps(traj) -> int:
     return len(traj.t) - 1
 
 
-def _native_mujoco(params, state0, settings, steps, repeat):
+def _native_mujoco(params, state0, settings, steps):
+    """One native run: ``mujoco.rollout`` of the built model, ``steps`` steps (timed)."""
     import mujoco
     from mujoco import rollout
     from models.engines.mujoco_column import MujocoColumnBuild
@@ -67,11 +60,17 @@ def _native_mujoco(params, state0, settings, steps, repeat):
     x0 = np.empty(mujoco.mj_stateSize(b.model, spec))
     mujoco.mj_getState(b.model, b.data, x0, spec)
     ctrl = b.data.ctrl.reshape(1, 1, -1).copy()
-    _, wall = _least(lambda: rollout.rollout(b.model, b.data, x0, ctrl, nstep=steps), repeat)
-    return wall / steps, "mujoco.rollout"
+
+    def run():
+        b.model.opt.timestep = settings.dt
+        t0 = time.perf_counter()
+        rollout.rollout(b.model, b.data, x0, ctrl, nstep=steps)
+        return time.perf_counter() - t0
+    return run, "mujoco.rollout"
 
 
-def _native_exudyn(engine, params, state0, settings, steps, repeat):
+def _native_exudyn(engine, params, state0, settings):
+    """One native run: the solver with sensors and no Python callback (the solve timed)."""
     import exudyn as exu
     from exudyn.itemInterface import SensorNode
     from models.engines._exudyn_common import SensorRecorder
@@ -100,24 +99,26 @@ def _native_exudyn(engine, params, state0, settings, steps, repeat):
         t0 = time.perf_counter()
         mbs.SolveDynamic(ss, solverType=kind)
         return time.perf_counter() - t0
-    wall = min(run() for _ in range(repeat))
-    return wall / steps, "SolveDynamic with sensors, no Python callback"
+    return run, "SolveDynamic with sensors, no Python callback"
 
 
-def _native_pybullet(params, state0, settings, steps, repeat):
+def _native_pybullet(params, state0, settings, steps):
+    """One native run: ``stepSimulation`` alone, ``steps`` times (a client kept open)."""
     import pybullet as p
     from models.engines.pybullet_column import PyBulletColumnBuild
-    with PyBulletColumnBuild(params, state0, settings.dt) as b:
-        cid = b.client
+    b = PyBulletColumnBuild(params, state0, settings.dt)
+    cid = b.client
 
-        def loop():
-            for _ in range(steps):
-                p.stepSimulation(physicsClientId=cid)
-        _, wall = _least(loop, repeat)
-    return wall / steps, "stepSimulation alone (Python loop)"
+    def run():
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            p.stepSimulation(physicsClientId=cid)
+        return time.perf_counter() - t0
+    return run, "stepSimulation alone (Python loop)", b.close
 
 
-def _native_pinocchio(engine, params, state0, settings, traj, repeat):
+def _native_pinocchio(engine, params, state0, settings, traj):
+    """One native run: ``pin.aba`` alone as many times as the run evaluated its dynamics."""
     import pinocchio as pin
     from models.engines.pinocchio_column import PinocchioColumnBuild, _BuildAsModel
     from reference.integrate import integrate
@@ -134,44 +135,65 @@ def _native_pinocchio(engine, params, state0, settings, traj, repeat):
     theta = np.diff(np.asarray(state0.q, float), prepend=0.0)
     omega = np.zeros_like(theta)
     tau = -params.k * theta
-    n = 20000
+    n = calls[0]
 
-    def abas():
+    def run():
+        t0 = time.perf_counter()
         for _ in range(n):
             pin.aba(build.model, build.data, theta, omega, tau, build.fext)
-    _, wall = _least(abas, repeat)
-    per_step = calls[0] / max(_steps(traj), 1)
-    return wall / n * per_step, f"pin.aba alone x {per_step:.1f} evaluations per step"
+        return time.perf_counter() - t0
+    return run, f"pin.aba alone x {n / max(_steps(traj), 1):.1f} evaluations per step"
 
 
 def _row(name, cls, params, state0, repeat):
+    """The adapter, the native path and (MuJoCo, Exudyn) the per-step reference path, timed
+    in alternation ``repeat`` times (a drift of the machine's load hits all three alike);
+    the least of each."""
     from models.settings import RunSettings
     engine = cls()
     settings = engine.resolve(RunSettings(t_end=ENGINE_T))
-    traj, wall = _least(lambda: engine.simulate(params, state0, settings), repeat)
+    traj = engine.simulate(params, state0, settings)         # warm-up (imports, compile)
     steps = max(_steps(traj), 1)
     row = {"available": True, "integrator": engine.integrator or engine.description.split(";")[-1].strip(),
            "setting": f"dt {settings.dt:g}" if engine.step_kind == "fixed" else f"rtol {settings.rtol:g}",
-           "steps": steps, "status": traj.status, "adapter_s_per_step": wall / steps}
+           "steps": steps, "status": traj.status}
+
+    def timed(fn):
+        def run():
+            t0 = time.perf_counter()
+            fn()
+            return time.perf_counter() - t0
+        return run
+    runs = {"adapter": timed(lambda: engine.simulate(params, state0, settings))}
+    close = None
     if name == "mujoco":
-        row["native_s_per_step"], row["native"] = _native_mujoco(params, state0, settings, steps, repeat)
-        _, ref = _least(lambda: engine.simulate(params, state0, settings, stepping="loop"), repeat)
-        row["reference_s_per_step"], row["reference"] = ref / steps, "mj_step per Python call"
+        runs["native"], row["native"] = _native_mujoco(params, state0, settings, steps)
+        runs["reference"] = timed(lambda: engine.simulate(params, state0, settings, stepping="loop"))
+        row["reference"] = "mj_step per Python call"
     elif name in ("exudyn", "exudyn-tree"):
-        row["native_s_per_step"], row["native"] = _native_exudyn(engine, params, state0, settings,
-                                                                 steps, repeat)
+        runs["native"], row["native"] = _native_exudyn(engine, params, state0, settings)
         if name == "exudyn":
-            _, ref = _least(lambda: engine.simulate(params, state0, settings, recording="callback"),
-                            repeat)
-            row["reference_s_per_step"], row["reference"] = ref / steps, "Python post-step recorder"
+            runs["reference"] = timed(lambda: engine.simulate(params, state0, settings,
+                                                              recording="callback"))
+            row["reference"] = "Python post-step recorder"
     elif name == "pybullet":
-        row["native_s_per_step"], row["native"] = _native_pybullet(params, state0, settings, steps,
-                                                                   repeat)
+        runs["native"], row["native"], close = _native_pybullet(params, state0, settings, steps)
     elif name == "pinocchio":
-        row["native_s_per_step"], row["native"] = _native_pinocchio(engine, params, state0, settings,
-                                                                    traj, repeat)
+        runs["native"], row["native"] = _native_pinocchio(engine, params, state0, settings, traj)
     else:
-        row["native_s_per_step"], row["native"] = None, "no native path measured"
+        row["native"] = "no native path measured"
+    best = {k: float("inf") for k in runs}
+    try:
+        for _ in range(repeat):
+            for k, fn in runs.items():
+                best[k] = min(best[k], fn())
+    finally:
+        if close is not None:
+            close()
+    row["adapter_s_per_step"] = best["adapter"] / steps
+    row["native_s_per_step"] = best["native"] / steps if "native" in best else None
+    if "reference" in best:
+        row["reference_s_per_step"] = best["reference"] / steps
     nat = row["native_s_per_step"]
     row["glue_factor"] = row["adapter_s_per_step"] / nat if nat else None
     if row.get("reference_s_per_step"):

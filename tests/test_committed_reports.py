@@ -33,7 +33,6 @@ NOT_SUITE_FOLDERS = {
     "postflutter": "python -m crossval.postflutter.study (not yet a suite study)",
     "maps": "crossval map (not yet a suite study)",
     "hopf": "hopf_maps.json, lyapunov.json without run.json: not written by `crossval run hopf`",
-    "boundaries": "boundaries.json without run.json: not written by `crossval run boundaries`",
     "notes": "notes, no results",
 }
 

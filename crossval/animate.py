@@ -17,7 +17,7 @@ from models.column import ParameterError
 
 #: frames per second of the written file (with FRAME_DT = 0.04 s: real time)
 FPS = 25
-#: pixels per inch of the frames (a 4 x 4.4 in figure -> 320 x 352 px)
+#: pixels per inch of the frames (a 3.6 x 4.6 in figure -> 288 x 368 px)
 DPI = 80
 #: the suffixes and the writer each needs
 WRITERS = {".gif": "pillow", ".mp4": "ffmpeg"}
@@ -74,16 +74,20 @@ def figure_and_update(t: np.ndarray, q: dict[str, np.ndarray], title: str, L: fl
     from matplotlib.figure import Figure
 
     from crossval import plots
-    fig = Figure(figsize=(4.0, 4.4), layout="constrained")
+    # the extent of every node over the run (plus a margin), so that the column fills the frame
+    xs = [np.cumsum(2 * L / qq.shape[1] * np.sin(qq), axis=1) for qq in q.values()]
+    x_max = max(0.5 * L, max(float(np.max(np.abs(x))) for x in xs)) + 0.25 * L
+    fig = Figure(figsize=(3.6, 4.6), layout="constrained")
     ax = fig.subplots()
     ax.set_aspect("equal")
-    ax.set_xlim(-2.2 * L, 2.2 * L)
+    ax.set_xlim(-x_max, x_max)
     ax.set_ylim(-0.25 * L, 2.25 * L)
     ax.fill_between([-0.5 * L, 0.5 * L], [-0.12 * L] * 2, [0, 0], color="#dddddd", lw=0)
     ax.plot([0, 0], [0, 2 * L], color="#bbbbbb", ls="--", lw=0.8)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
-    ax.set_title(title, fontsize=8)
+    import textwrap
+    ax.set_title("\n".join(textwrap.wrap(title, 44)), fontsize=7.5)
     lines = {}
     for k, n in enumerate(q):
         s = plots.style(n)
@@ -91,7 +95,7 @@ def figure_and_update(t: np.ndarray, q: dict[str, np.ndarray], title: str, L: fl
                         marker="o", ms=7 if k == 0 else 5, label=s["label"])
         lines[n] = ln
     clock = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top", fontsize=8)
-    fig.legend(loc="outside lower center", ncols=len(q), fontsize=7, frameon=False)
+    fig.legend(loc="outside lower center", ncols=1, fontsize=7, frameon=False)
 
     def update(i: int):
         for n, ln in lines.items():

@@ -35,7 +35,7 @@ def test_exact_flutter_load_matches_eigenvalue_analysis():
     F0 = exact_load(DEFAULT, FLUTTER)
     b = boundary(Stepper("exact"), DEFAULT, FLUTTER)
     assert b.criterion == "collision"          # no numerical dissipation resolved
-    check("exact flutter load / F_fl", b.load / F0, 1.0, 1e-6, "the issue's bound")
+    check("exact flutter load / F_fl", b.load / F0, 1.0, 1e-6, "the required bound: 1e-6 relative")
     check("exact flutter load / F_fl (tight)", b.load / F0, 1.0, 1e-11,
           "map error ~1e-13 with Richardson in eps, rtol 1e-12 flow; x100 margin")
 
@@ -45,7 +45,7 @@ def test_exact_damped_flutter_load_matches_hurwitz():
     # load error = sigma error (~1e-13 / w ~ 1e-11 1/s) / (sigma' F_c = 0.034 1/s) ~ 3e-10
     F0 = exact_load(DAMPED, FLUTTER)
     b = boundary(Stepper("exact"), DAMPED, FLUTTER)
-    check("exact damped flutter load / F_c", b.load / F0, 1.0, 1e-6, "the issue's bound")
+    check("exact damped flutter load / F_c", b.load / F0, 1.0, 1e-6, "the required bound: 1e-6 relative")
 
 
 def test_mujoco_rk4_coarse_shift_is_rk4_stability_function_on_exact_eigenvalues():

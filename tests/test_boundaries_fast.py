@@ -24,7 +24,8 @@ DAMPED = ColumnParams(g=0.0, c1=0.1, c2=0.1)
 
 def check(name: str, got, want, tol, why: str):
     """One assert helper: the field, the values, the tolerance and its reason."""
-    assert abs(got - want) <= tol, f"{name}: {got!r} vs {want!r} (|diff| {abs(got - want):.3e} > {tol:.1e}; {why})"
+    assert abs(got - want) <= tol, (f"{name}: {got!r} vs {want!r} (|diff| {abs(got - want):.3e} "
+                                    f"> {tol:.1e}; {why})")
 
 
 def test_exact_flutter_load_matches_eigenvalue_analysis():
@@ -76,7 +77,8 @@ def test_measured_map_eigenvalues_converge_in_eps():
     # 1.3e-3. Measured against the predicted map R(hA)^K (MuJoCo RK4 is R(hA), P2).
     p = DEFAULT.with_(F=150.0)
     st = Stepper("mujoco", "RK4", 1e-3)
-    ref = np.sort_complex(np.linalg.eigvals(predictions.map_at(predictions.RK4(), DEFAULT, 1e-3)(150.0).matrix))
+    pred = predictions.map_at(predictions.RK4(), DEFAULT, 1e-3)(150.0)
+    ref = np.sort_complex(np.linalg.eigvals(pred.matrix))
     errs = {}
     for eps in (4e-2, 2e-2, 1e-2):
         mu = np.sort_complex(measure(st, p, eps=eps, richardson=False).multipliers)

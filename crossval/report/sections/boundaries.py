@@ -2,7 +2,8 @@
 
 Shown when the suite asked for the ``[boundaries]`` study (``crossval.boundaries.study``,
 registered in ``crossval.studies.registry``); renders its stored, typed result
-(``res.studies["boundaries"]``), computes nothing. Holds the figure |dF/F_fl| vs dt per engine and integrator with the
+(``res.studies["boundaries"]``), computes nothing. Holds the figure |dF/F_fl| vs dt per
+engine and integrator with the
 predicted laws, and the table "engine, integrator, default step, flutter load, shift from
 exact, order, sign" (``crossval.boundaries.table``), plus the paradox and chain rows.
 """

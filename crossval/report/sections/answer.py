@@ -218,13 +218,12 @@ def postflutter_statement(res: Results) -> str:
         if not rates:
             return (head + ": this suite has no case beyond it; the long runs past flutter are "
                     "the post-flutter study's.")
-        worst = max(abs(gm / gl - 1) for _, gm, gl in rates)
-        lr, gm, gl = rates[-1]
+        lr, gm, gl = max(rates, key=lambda r: abs(r[1] / r[2] - 1))
         return (head + f" the straight column flutters: in the suite's {len(rates)} flutter "
                 f"cases the oscillation grows at the linear eigenvalue's rate to within "
-                f"{100 * worst:.2g} % ({sig(gm)} /s measured, {sig(gl)} /s linear at "
-                f"F = {fmt(lr)} F_fl). This suite follows only that growth; the bounded motion "
-                "it ends in is the post-flutter study's.")
+                f"{100 * abs(gm / gl - 1):.2g} % (worst: {fmt(gm)} /s measured, {fmt(gl)} /s "
+                f"linear at F = {fmt(lr)} F_fl). This suite follows only that growth; the "
+                "bounded motion it ends in is the post-flutter study's.")
     text = (head + " the undamped column has no limit cycle: it swings with a bounded, modulated "
             f"amplitude that keeps coming back to its start ({facts['attracting']} of "
             f"{facts['sets']} load and amplitude sets attracting)")

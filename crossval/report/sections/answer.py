@@ -219,8 +219,9 @@ def postflutter_statement(res: Results) -> str:
             return (head + ": this suite has no case beyond it; the long runs past flutter are "
                     "the post-flutter study's.")
         lr, gm, gl = max(rates, key=lambda r: abs(r[1] / r[2] - 1))
-        return (head + f" the straight column flutters: in the suite's {len(rates)} flutter "
-                f"cases the oscillation grows at the linear eigenvalue's rate to within "
+        cases = "flutter case" if len(rates) == 1 else f"{len(rates)} flutter cases"
+        return (head + f" the straight column flutters: in the suite's {cases} "
+                f"the oscillation grows at the linear eigenvalue's rate to within "
                 f"{100 * abs(gm / gl - 1):.2g} % (worst: {fmt(gm)} /s measured, {fmt(gl)} /s "
                 f"linear at F = {fmt(lr)} F_fl). This suite follows only that growth; the "
                 "bounded motion it ends in is the post-flutter study's.")

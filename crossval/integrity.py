@@ -8,8 +8,14 @@ stored records are checked before they are reused.
 * **Lock** (``.crossval.lock``, ``fcntl.flock``): one run (or report) at a time; the second
   gets a clear message naming the holder. The kernel releases the lock when its holder
   ends, even by SIGKILL, so a lock is never stale.
-* **Leftovers**: temporary files of writes that a SIGKILL interrupted (``.<name>.*.tmp`` of
-  ``atomic_write``, probe files of ``crossval.paths``) are removed under the lock.
+* **Leftovers**: temporary files of writes that a SIGKILL interrupted (``.crossval-tmp.*`` of
+  ``atomic_write``, ``.crossval-probe.*`` of ``crossval.paths``) are removed under the lock;
+  nothing else is (a user's own ``*.tmp`` stays).
+* **No link followed**: a symbolic link, device, FIFO or socket anywhere in a results folder
+  (or the folder itself a link) is refused before anything is written or removed
+  (``crossval.paths.UnsafePathError``, exit 2); writes and removals go through
+  ``crossval.paths`` (O_NOFOLLOW, relative to the folder's descriptor), and ``--replace``
+  removes only the regular files of crossval's own layout (``OWN_PATTERNS``).
 * **Content hashes**: a cache record is stored with the sha256 of its record (canonical
   JSON) and of the bytes of its arrays file, plus the arrays' shapes; ``check_case_record``
   verifies hash, schema (keys and JSON types) and shapes before a record is reused, and says
@@ -19,6 +25,7 @@ stored records are checked before they are reused.
 from __future__ import annotations
 
 import contextlib
+import errno
 import fcntl
 import hashlib
 import io
@@ -44,6 +51,9 @@ RESULT_FILES = (("run.json", "cases.csv", "metrics.csv", "metrics.parquet")
                 + ("report.html", "summary.md", OWNER_FILE))
 #: its folders of per-case files
 RESULT_DIRS = ("trajectories", "cache")
+#: the files crossval writes inside RESULT_DIRS (glob patterns relative to the folder): the
+#: only ones ``--replace`` removes there
+OWN_PATTERNS = ("trajectories/*.npz", "cache/cases/*.json", "cache/studies/*.json")
 
 
 class FolderError(ValueError):
@@ -203,24 +213,43 @@ def check_study_record(data: dict, result_path) -> str:
 
 # -- the folder: owner, lock, leftovers --------------------------------------------------------
 def _is_leftover(p: Path) -> bool:
-    n = p.name
-    return (n.startswith(".") and n.endswith(".tmp")) or n.startswith(".crossval-probe.")
+    from crossval.paths import PROBE_PREFIX, TEMP_PREFIX
+    return p.name.startswith((TEMP_PREFIX, PROBE_PREFIX))
+
+
+def _real_dirs(root: Path) -> list[Path]:
+    """``root`` and every folder below its RESULT_DIRS, walked without following links."""
+    import stat as stat_
+    out, stack = [root], [root / d for d in RESULT_DIRS]
+    while stack:
+        d = stack.pop()
+        try:
+            if not stat_.S_ISDIR(os.lstat(d).st_mode):
+                continue
+        except OSError:
+            continue
+        out.append(d)
+        with os.scandir(d) as it:
+            stack.extend(Path(e.path) for e in it if e.is_dir(follow_symlinks=False))
+    return out
 
 
 def clean_leftovers(root) -> list[Path]:
-    """Remove the temporary files interrupted writes left in ``root`` and its result folders."""
+    """Remove the temporary files interrupted writes of crossval left in ``root`` and its
+    result folders (``_is_leftover``: crossval's own prefixes, regular files, no link
+    followed)."""
+    from crossval.paths import safe_remove
     root = Path(root)
     removed = []
-    dirs = [root] + [d for name in RESULT_DIRS for d in (root / name,) if d.is_dir()]
-    dirs += [d for name in RESULT_DIRS if (root / name).is_dir()
-             for d in (root / name).rglob("*") if d.is_dir()]
-    for d in dirs:
-        for p in d.iterdir():
-            if p.is_file() and _is_leftover(p):
+    for d in _real_dirs(root):
+        with os.scandir(d) as it:
+            names = [Path(e.path) for e in it if e.is_file(follow_symlinks=False)]
+        for p in names:
+            if _is_leftover(p):
                 try:
-                    p.unlink()
-                    removed.append(p)
-                except OSError:
+                    if safe_remove(root, p):
+                        removed.append(p)
+                except (OSError, ValueError):
                     pass
     return removed
 
@@ -246,8 +275,7 @@ def _legacy_owner(root: Path) -> str | None:
 
 
 def _our_files(root: Path) -> list[Path]:
-    return [root / n for n in RESULT_FILES if (root / n).exists()] + \
-        [root / d for d in RESULT_DIRS if (root / d).exists()]
+    return [root / n for n in RESULT_FILES + RESULT_DIRS if os.path.lexists(root / n)]
 
 
 def _decide(root: Path, suite_name: str, replace: bool) -> tuple[str, str | None]:
@@ -278,8 +306,33 @@ def _decide(root: Path, suite_name: str, replace: bool) -> tuple[str, str | None
 
 
 def check_claim(root, suite_name: str, replace: bool = False) -> None:
-    """FolderError now (nothing written) if ``suite_name`` may not run into ``root``."""
+    """FolderError now (nothing written) if ``suite_name`` may not run into ``root``;
+    UnsafePathError if a link or special file is in it (``crossval.paths.refuse_unsafe``)."""
+    from crossval.paths import refuse_unsafe
+    refuse_unsafe(root)
     _decide(Path(root), suite_name, replace)
+
+
+def remove_own_files(root) -> None:
+    """Remove the previous run's own files (RESULT_FILES, OWN_PATTERNS and leftovers),
+    regular files only and no link followed, then the folders of RESULT_DIRS left empty; a
+    file crossval does not write there stays (with its folders)."""
+    from crossval.paths import refuse_unsafe, safe_remove
+    root = Path(root)
+    refuse_unsafe(root)                       # before anything is removed
+    for name in RESULT_FILES:
+        safe_remove(root, root / name)
+    for pattern in OWN_PATTERNS:
+        for p in sorted(root.glob(pattern)):
+            safe_remove(root, p)
+    for d in sorted(_real_dirs(root)[1:], key=lambda p: -len(p.parts)):
+        for p in list(d.iterdir()):
+            if _is_leftover(p):
+                safe_remove(root, p)
+        try:
+            d.rmdir()
+        except OSError:                       # not empty: someone else's file is in it
+            pass
 
 
 def claim(root, suite_name: str, suite_meta: dict, replace: bool = False) -> str:
@@ -287,21 +340,19 @@ def claim(root, suite_name: str, suite_meta: dict, replace: bool = False) -> str
     "new", "same", "adopted" (a folder of this suite without owner.json) or "replaced <suite>"
     (with ``replace``: the previous suite's own files removed, nothing else). FolderError if
     the suite may not run into it."""
-    import shutil
+    from crossval.paths import refuse_unsafe
     root = Path(root)
+    refuse_unsafe(root)
     action, previous = _decide(root, suite_name, replace)
     if action == "replaced":
-        for p in _our_files(root):
-            if p.is_dir():
-                shutil.rmtree(p)
-            else:
-                p.unlink()
+        remove_own_files(root)
         action = f"replaced {previous or 'an unowned run'}"
     if action != "same":
         from models.trajectory import atomic_write
         doc = {"suite": suite_name, **suite_meta,
                "claimed": datetime.now(timezone.utc).isoformat(timespec="seconds")}
-        atomic_write(root / OWNER_FILE, lambda fh: fh.write(json.dumps(doc, indent=1) + "\n"))
+        atomic_write(root / OWNER_FILE, lambda fh: fh.write(json.dumps(doc, indent=1) + "\n"),
+                     root=root)
     return action
 
 
@@ -309,10 +360,23 @@ def claim(root, suite_name: str, suite_meta: dict, replace: bool = False) -> str
 def folder_lock(root, what: str = "run"):
     """Hold the exclusive lock of results folder ``root`` (created if needed) for the block;
     FolderError at once if another process holds it."""
+    from crossval.paths import UnsafePathError, check_replaceable, open_dir
     root = Path(root)
-    root.mkdir(parents=True, exist_ok=True)
-    path = root / LOCK_FILE
-    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    dfd = open_dir(root, [])                  # a link as the folder is refused
+    try:
+        fd = os.open(LOCK_FILE, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_NONBLOCK
+                     | getattr(os, "O_CLOEXEC", 0), 0o644, dir_fd=dfd)
+    except OSError as exc:
+        if exc.errno in (errno.ELOOP, errno.ENXIO, errno.EISDIR):
+            check_replaceable(root / LOCK_FILE)
+            raise UnsafePathError(root / LOCK_FILE, "is not a regular file") from None
+        raise OSError(exc.errno, exc.strerror, str(root / LOCK_FILE)) from None
+    finally:
+        os.close(dfd)
+    import stat as stat_
+    if not stat_.S_ISREG(os.fstat(fd).st_mode):
+        os.close(fd)
+        check_replaceable(root / LOCK_FILE)
     try:
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)

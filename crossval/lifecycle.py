@@ -74,3 +74,45 @@ def watch_parent(parent_pid: int, interval: float = WATCH_INTERVAL) -> None:
                 os._exit(EXIT_TERMINATED)
 
     threading.Thread(target=loop, name="crossval-parent-watch", daemon=True).start()
+
+
+# -- one line for every resource error --------------------------------------------------------
+#: exit code of bad input, and of a resource the command cannot have (a full disk, a
+#: read-only folder, memory): the user can act on it
+EXIT_BAD_INPUT = 2
+#: exit code of an error that is crossval's own (a bug): one line, and the advice to report it
+EXIT_INTERNAL = 3
+
+
+def _os_line(exc: OSError) -> str:
+    import errno as errno_
+    name = errno_.errorcode.get(exc.errno, "") if exc.errno else ""
+    what = exc.strerror or str(exc) or type(exc).__name__
+    where = f"{exc.filename}: " if exc.filename is not None else ""
+    if exc.filename2 is not None:
+        where = f"{exc.filename} -> {exc.filename2}: "
+    return f"{where}{what}" + (f" ({name})" if name else "")
+
+
+def exit_line(exc: BaseException) -> tuple[int, str]:
+    """(exit code, one line without the ``crossval: error:`` prefix) of an exception that
+    ended a command: a path refused (a link, a device, outside the folder), a system error
+    on a path (ENOSPC, EROFS, EACCES, ENOTDIR, ENOENT, ...: the path and the reason) and
+    MemoryError (the size asked for) are exit 2; anything else is crossval's own error,
+    exit 3, said in one line."""
+    from crossval.integrity import FolderError
+    from crossval.paths import OutputPathError, UnsafePathError
+    from models.column import ParameterError
+    if isinstance(exc, (UnsafePathError, OutputPathError, FolderError, ParameterError)):
+        return EXIT_BAD_INPUT, str(exc)
+    if isinstance(exc, OSError):
+        return EXIT_BAD_INPUT, _os_line(exc)
+    if isinstance(exc, MemoryError):
+        size = str(exc).strip() or "an allocation failed"
+        return EXIT_BAD_INPUT, (f"out of memory: {size}; ask for a smaller run (fewer samples, "
+                                "cells or links)")
+    if isinstance(exc, RecursionError):
+        return EXIT_BAD_INPUT, "input nested too deeply (RecursionError)"
+    text = " ".join(str(exc).split())[:300]
+    return EXIT_INTERNAL, (f"internal error: {type(exc).__name__}: {text} (a bug of crossval: "
+                           "please report it with the command line)")

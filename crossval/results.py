@@ -59,13 +59,14 @@ CASE_ERROR = "error"
 
 
 # -- atomic writers --------------------------------------------------------------------------
-def write_json(path: Path, obj) -> None:
+def write_json(path: Path, obj, root=None) -> None:
+    """(Every writer here: ``root``, the results folder, means no link below it is followed.)"""
     text = json.dumps(jsonable(obj), indent=1, sort_keys=False)
-    atomic_write(Path(path), lambda fh: fh.write(text + "\n"))
+    atomic_write(Path(path), lambda fh: fh.write(text + "\n"), root=root)
 
 
-def write_npz(path: Path, arrays: dict) -> None:
-    atomic_write(Path(path), lambda fh: np.savez_compressed(fh, **arrays), mode="wb")
+def write_npz(path: Path, arrays: dict, root=None) -> None:
+    atomic_write(Path(path), lambda fh: np.savez_compressed(fh, **arrays), mode="wb", root=root)
 
 
 def _csv_value(v):
@@ -76,17 +77,17 @@ def _csv_value(v):
     return v
 
 
-def write_csv(path: Path, columns, rows) -> None:
+def write_csv(path: Path, columns, rows, root=None) -> None:
     def writer(fh):
         w = csv.DictWriter(fh, fieldnames=list(columns), lineterminator="\n",
                            extrasaction="ignore")
         w.writeheader()
         for r in rows:
             w.writerow({k: _csv_value(r.get(k)) for k in columns})
-    atomic_write(Path(path), writer)
+    atomic_write(Path(path), writer, root=root)
 
 
-def write_parquet_if_possible(path: Path, columns, rows) -> bool:
+def write_parquet_if_possible(path: Path, columns, rows, root=None) -> bool:
     try:
         import pyarrow as pa
         import pyarrow.parquet as pq
@@ -95,7 +96,7 @@ def write_parquet_if_possible(path: Path, columns, rows) -> bool:
     table = pa.table({c: [r.get(c) for r in rows] for c in columns})
     buf = io.BytesIO()
     pq.write_table(table, buf)
-    atomic_write(Path(path), lambda fh: fh.write(buf.getvalue()), mode="wb")
+    atomic_write(Path(path), lambda fh: fh.write(buf.getvalue()), mode="wb", root=root)
     return True
 
 
@@ -166,10 +167,10 @@ class ResultsDir:
         """Trajectories first, then the cache record sealed with the content hashes of both
         (each atomic): a record always has its arrays, and says what they were."""
         blob = npz_bytes(payload["arrays"])
-        atomic_write(self.case_npz(name), lambda fh: fh.write(blob), mode="wb")
+        atomic_write(self.case_npz(name), lambda fh: fh.write(blob), mode="wb", root=self.root)
         write_json(self.case_record(name), seal(key, jsonable(payload["record"]),
                                                 sha256_bytes(blob),
-                                                array_shapes(payload["arrays"])))
+                                                array_shapes(payload["arrays"])), self.root)
 
     def load_study(self, kind: str, key: str) -> tuple[dict | None, str]:
         """As ``load_case``, for study ``kind`` (finished, and its result file as written)."""
@@ -185,30 +186,31 @@ class ResultsDir:
         digest = None
         if payload["result"] is not None:
             text = json.dumps(jsonable(payload["result"]), indent=1, sort_keys=False) + "\n"
-            atomic_write(self.study_result(kind), lambda fh: fh.write(text))
+            atomic_write(self.study_result(kind), lambda fh: fh.write(text), root=self.root)
             digest = sha256_bytes(text.encode())
         rec = jsonable({k: v for k, v in payload.items() if k != "result"})
-        write_json(self.study_record(kind), seal(key, rec, digest))
+        write_json(self.study_record(kind), seal(key, rec, digest), self.root)
 
     def remove_stale(self, case_names, study_kinds, all_kinds) -> None:
-        """Drop our own per-case/per-study files of cases and studies no longer in the suite."""
+        """Drop our own per-case/per-study files of cases and studies no longer in the suite
+        (regular files only, no link followed: ``crossval.paths.safe_remove``)."""
+        from crossval.paths import safe_remove
         keep = set(case_names)
         for d, suffix in ((self.trajectories, ".npz"), (self.root / CACHE_CASES_DIR, ".json")):
-            if d.is_dir():
+            if d.is_dir() and not d.is_symlink():
                 for p in d.glob(f"*{suffix}"):
                     if p.name[: -len(suffix)] not in keep:
-                        p.unlink()
+                        safe_remove(self.root, p)
         for kind in all_kinds:
-            if kind not in study_kinds and self.study_record(kind).exists():
-                self.study_record(kind).unlink()
-                if self.study_result(kind).exists():
-                    self.study_result(kind).unlink()
+            if kind not in study_kinds and safe_remove(self.root, self.study_record(kind)):
+                safe_remove(self.root, self.study_result(kind))
 
     def write_summary(self, case_rows: list[dict], metric_rows: list[dict], run: dict) -> None:
         """cases.csv, metrics.csv (and metrics.parquet), then run.json."""
-        write_csv(self.root / CASES_CSV, CASES_CSV_COLUMNS, case_rows)
-        write_csv(self.root / METRICS_CSV, METRICS_CSV_COLUMNS, metric_rows)
-        write_parquet_if_possible(self.root / METRICS_PARQUET, METRICS_CSV_COLUMNS, metric_rows)
+        write_csv(self.root / CASES_CSV, CASES_CSV_COLUMNS, case_rows, self.root)
+        write_csv(self.root / METRICS_CSV, METRICS_CSV_COLUMNS, metric_rows, self.root)
+        write_parquet_if_possible(self.root / METRICS_PARQUET, METRICS_CSV_COLUMNS, metric_rows,
+                                  self.root)
         # the sha256 of every file a reader uses, written with them (crossval.validate checks)
         names = [c["case"] for c in case_rows]
         run = {**run, "files": file_manifest(
@@ -216,7 +218,7 @@ class ResultsDir:
             + [f"{TRAJECTORIES_DIR}/{n}.npz" for n in names]
             + [p.name for p in (self.study_result(k) for k in (run.get("studies") or {}))
                if p.is_file()])}
-        write_json(self.root / RUN_JSON, run)
+        write_json(self.root / RUN_JSON, run, self.root)
 
 
 # -- reading a finished folder ---------------------------------------------------------------

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -105,25 +104,14 @@ def _samples(a, n: int) -> np.ndarray:
     return a.reshape(n, -1) if n else a.reshape(0, 2)
 
 
-def atomic_write(path: Path, writer, mode: str = "w") -> None:
+def atomic_write(path: Path, writer, mode: str = "w", root=None) -> None:
     """Call ``writer(fh)`` on a temp file in ``path``'s folder, then rename it onto ``path``.
 
-    A crash or Ctrl-C never leaves a half-written ``path``.
+    A crash or Ctrl-C never leaves a half-written ``path``; no link is followed and nothing
+    but a regular file is replaced (``crossval.paths.safe_atomic_write``, which this is).
     """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        os.chmod(tmp, 0o644)  # mkstemp makes 0600; results are meant to be read by others
-        with os.fdopen(fd, mode) as fh:
-            writer(fh)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
+    from crossval.paths import safe_atomic_write
+    safe_atomic_write(path, writer, mode=mode, root=root)
 
 
 def bad_state_reason(y, max_angle: float) -> str:

@@ -650,9 +650,19 @@ def _npz_reshaped_rehashed(path):
 
 rerun_row("run-npz-shapes-changed", "trajectories/c.npz", _npz_reshaped_rehashed,
           NOT_REUSED.format(r"c.npz: array shapes differ from the ones written"))
-rerun_row("why-run-leftover-temp-files", "trajectories/.c.npz.k2j3.tmp",
-          lambda p: (p.write_bytes(b"half"), (p.parents[1] / ".run.json.x1.tmp").write_text("{")),
-          r"crossval: s: removed 2 temporary file\(s\) left by an interrupted run in res")
+def _users_tmp_kept(tmp, out, err):
+    recomputed(tmp, out, err)
+    for rel in ("res/.notes.tmp", "res/trajectories/.c.npz.mine.tmp"):
+        assert (tmp / rel).read_text() == "the user's own\n", rel
+
+
+rerun_row("why-run-leftover-temp-files", "trajectories/.crossval-tmp.c.npz.k2j3",
+          lambda p: (p.write_bytes(b"half"),
+                     (p.parents[1] / ".crossval-tmp.run.json.x1").write_text("{"),
+                     (p.parents[1] / ".notes.tmp").write_text("the user's own\n"),
+                     (p.parent / ".c.npz.mine.tmp").write_text("the user's own\n")),
+          r"crossval: s: removed 2 temporary file\(s\) left by an interrupted run in res",
+          check=_users_tmp_kept)
 srow_report("report-metric-edited-after-run", "metrics.csv",
             replace_text(",max_err,", ",max_err,1", ),
             r"res/metrics.csv: content differs from the sha256 recorded in run.json")

@@ -5,7 +5,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from crossval.cli.common import add_quiet_argument, add_scheduler_argument, scheduler_client
+from crossval.cli.common import (add_quiet_argument, add_scheduler_argument, scheduler_client,
+                                 writable)
 from crossval.errors import EXIT_OK
 
 HELP = ("dynamic stability maps (long runs on a grid, each cell classified) of analytic "
@@ -41,9 +42,8 @@ def run(args) -> int:
     from models.column import ParameterError
 
     models = args.model or list(DEFAULT_MODELS)
-    if args.out is not None and Path(args.out).exists() and not Path(args.out).is_dir():
-        raise _bad("--out", args.out, "exists and is not a directory")
     out = Path(args.out) if args.out else Path("reports") / "maps" / args.plane
+    writable("dir", "--out" if args.out else "results folder", out)  # no link, no device
     try:
         specs = [MapSpec(args.plane, m, n=args.n, t_end=args.t_end) for m in models]
     except ParameterError as exc:

@@ -212,14 +212,39 @@ def linear_boundaries(spec: "MapSpec") -> dict[str, list]:
     return {k: v for k, v in curves.items() if v[0]}
 
 
-class CellCache:
-    """Content-checked cell records of one map folder (``DIR/cells/*.json``)."""
+def cell_record_problem(rec) -> str:
+    """'' if a stored cell record has what the map reads (``status`` one of the statuses;
+    ``amp_q1``, ``amp_q2`` finite numbers when ok; ``t_fail`` a number or null), else what is
+    wrong (a record whose hash was recomputed after an edit is caught here)."""
+    from models.trajectory import STATUSES
 
-    def __init__(self, root: Path):
+    def number(v):
+        return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+    if not isinstance(rec, dict):
+        return f"record is {type(rec).__name__}, not an object"
+    if rec.get("status") not in STATUSES:
+        return f"'status' = {rec.get('status')!r} is not one of {', '.join(STATUSES)}"
+    if rec["status"] == OK:
+        for k in ("amp_q1", "amp_q2"):
+            if not number(rec.get(k)):
+                return f"'{k}' = {rec.get(k)!r} is not a finite number"
+    elif "t_fail" not in rec or not (rec["t_fail"] is None or number(rec["t_fail"])):
+        return f"'t_fail' = {rec.get('t_fail')!r} is not a finite number or null"
+    return ""
+
+
+class CellCache:
+    """Content-checked cell records of one map folder (``DIR/cells/*.json``); ``top`` is the
+    map study's folder: no link below it is followed for writing or removing."""
+
+    def __init__(self, root: Path, top: Path | None = None):
         self.dir = Path(root) / "cells"
+        self.top = Path(top) if top is not None else Path(root)
+        self.dropped: list[str] = []
 
     def load(self) -> dict[str, dict]:
-        """key -> record of every cell that hashes to its stored sha256; the rest is dropped."""
+        """key -> record of every cell that hashes to its stored sha256 and has the fields
+        the map reads; the rest is dropped (said in ``dropped``) and computed again."""
         out: dict[str, dict] = {}
         if not self.dir.is_dir():
             return out
@@ -235,7 +260,11 @@ class CellCache:
                 except (KeyError, TypeError):
                     continue
                 if isinstance(rec, dict) and sha256_json({"key": key, "record": rec}) == sha:
-                    out[key] = rec
+                    why = cell_record_problem(rec)
+                    if why:
+                        self.dropped.append(f"{path.name}: {why}")
+                    else:
+                        out[key] = rec
         return out
 
     def store(self, name: str, items: list[tuple[str, dict]]) -> Path:
@@ -243,16 +272,17 @@ class CellCache:
                  for k, r in items]
         text = json.dumps({"cells": cells}, sort_keys=True)
         path = self.dir / f"{name}.json"
-        atomic_write(path, lambda fh: fh.write(text))
+        atomic_write(path, lambda fh: fh.write(text), root=self.top)
         return path
 
     def compact(self, name: str, keep: dict[str, dict]) -> None:
         """Rewrite the folder as one file ``name`` holding the records ``keep``."""
         old = sorted(self.dir.glob("*.json"))
         new = self.store(name, sorted(keep.items()))
+        from crossval.paths import safe_remove
         for p in old:
             if p != new:
-                p.unlink(missing_ok=True)
+                safe_remove(self.top, p)
 
 
 # -- the map ------------------------------------------------------------------------------
@@ -312,9 +342,13 @@ def run_map(spec: MapSpec, out_dir: str | Path, *, force: bool = False,
     ``Client`` or ``LocalCluster``): the chunks of cells become tasks there; the cache, the
     keys and the records stay here and are the same as a local run's."""
     start = time.perf_counter()
-    cache = CellCache(Path(out_dir) / spec.model)
+    cache = CellCache(Path(out_dir) / spec.model, Path(out_dir))
     identity = process_identity()
     stored = {} if force else cache.load()
+    if cache.dropped:
+        import sys
+        print(f"crossval: map {spec.model}: {len(cache.dropped)} stored cell(s) not reused "
+              f"({cache.dropped[0]}); computing them again", file=sys.stderr)
     xs, ys = spec.x, spec.y
     cells = []
     for i, x in enumerate(xs):
@@ -412,7 +446,7 @@ TABLE_COLUMNS = ("model", "plane", "i", "j", "x", "y", "F", "g", "f", "gamma", "
                  "region", "class", "class_name")
 
 
-def write_table(result: MapResult, path: str | Path) -> Path:
+def write_table(result: MapResult, path: str | Path, root=None) -> Path:
     """The map as a tidy CSV table, one row per cell (columns TABLE_COLUMNS), atomically."""
     import csv
 
@@ -424,7 +458,7 @@ def write_table(result: MapResult, path: str | Path) -> Path:
             w.writerow({k: ("" if r.get(k) is None else
                             repr(r[k]) if isinstance(r[k], float) else r[k])
                         for k in TABLE_COLUMNS})
-    atomic_write(Path(path), writer)
+    atomic_write(Path(path), writer, root=root)
     return Path(path)
 
 
@@ -455,7 +489,9 @@ def map_study(specs: list[MapSpec], out_dir: str | Path, *, force: bool = False,
     ``executor`` --, disagreement of every model with exact when exact is among them).
     scheduler: a Dask cluster for the cells (``run_map``), None for this process. Returns
     that summary."""
+    from crossval.paths import refuse_unsafe
     out = Path(out_dir)
+    refuse_unsafe(out)          # no link or device in the folder: nothing written through one
     planes = {s.plane for s in specs}
     if len(planes) != 1:
         raise ParameterError("plane", sorted(planes), "one plane per map study")
@@ -469,7 +505,7 @@ def map_study(specs: list[MapSpec], out_dir: str | Path, *, force: bool = False,
     for spec in specs:
         r = run_map(spec, out, force=force, scheduler=scheduler)
         results[spec.model] = r
-        write_table(r, out / f"{spec.model}.csv")
+        write_table(r, out / f"{spec.model}.csv", root=out)
         summary["maps"][spec.model] = {
             "spec": spec.content(), "n": spec.n, "computed": r.n_computed, "cached": r.n_cached,
             "wall_time": r.wall_time, "compute_time": r.compute_time,
@@ -480,5 +516,5 @@ def map_study(specs: list[MapSpec], out_dir: str | Path, *, force: bool = False,
             if name != "exact":
                 summary["disagreement"][f"{name} vs exact"] = disagreement(r, results["exact"])
     text = json.dumps(summary, indent=1, default=float)
-    atomic_write(out / "map.json", lambda fh: fh.write(text + "\n"))
+    atomic_write(out / "map.json", lambda fh: fh.write(text + "\n"), root=out)
     return summary

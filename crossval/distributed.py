@@ -81,6 +81,43 @@ def _check_identity(identity, mine, where: str) -> None:
             "every worker")
 
 
+#: s to wait for a TCP connection, and for a Dask scheduler's first bytes, before giving up
+CONNECT_TIMEOUT = 5.0
+_ADDRESS_RULE = ("must be an address like tcp://HOST:PORT (the one `dask scheduler` prints; "
+                 "other protocols -- tls, ucx, inproc -- are not offered)")
+
+
+def check_address(address: str) -> tuple[str, int]:
+    """(host, port) of ``tcp://HOST:PORT`` (HOST a name, an IPv4 address or [IPv6]; PORT
+    1-65535; nothing after it); ParameterError naming the address otherwise."""
+    import re
+    m = re.fullmatch(r"tcp://(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+):(\d{1,5})", address)
+    if m is None or not 1 <= int(m.group(2)) <= 65535:
+        raise ParameterError("scheduler", address, _ADDRESS_RULE)
+    return m.group(1).strip("[]"), int(m.group(2))
+
+
+def probe_scheduler(address: str, host: str, port: int,
+                    timeout: float = CONNECT_TIMEOUT) -> None:
+    """ParameterError unless something at ``host:port`` accepts a TCP connection and speaks
+    first within ``timeout`` s, as a Dask scheduler does (it sends its handshake on accept);
+    a server of another protocol (HTTP waits for a request) would otherwise hang the client."""
+    import socket
+    try:
+        with socket.create_connection((host, port), timeout=timeout) as sock:
+            sock.settimeout(timeout)
+            first = sock.recv(16)
+    except socket.timeout:
+        raise ParameterError("scheduler", address, f"the server there did not speak the Dask "
+                             f"protocol within {timeout:g} s (not a Dask scheduler?)") from None
+    except OSError as exc:
+        raise ParameterError("scheduler", address, f"no Dask scheduler answers there "
+                             f"({exc.strerror or exc}); start one with `dask scheduler`") from None
+    if not first or first.startswith(b"HTTP"):
+        raise ParameterError("scheduler", address, "the server there is not a Dask scheduler "
+                             "(it closed the connection or spoke HTTP)")
+
+
 def connect(address):
     """A ``distributed.Client`` for ``address``: "tcp://HOST:PORT", a Client, or a cluster."""
     from distributed import Client
@@ -88,9 +125,8 @@ def connect(address):
         return address
     if not isinstance(address, str):
         return Client(address)            # a LocalCluster or another cluster object
-    if not address.startswith(("tcp://", "tls://", "inproc://", "ucx://")):
-        raise ParameterError("scheduler", address, "must be an address like tcp://HOST:PORT "
-                             "(the one `dask scheduler` prints)")
+    host, port = check_address(address)
+    probe_scheduler(address, host, port)
     try:
         return Client(address, timeout="10s")
     except OSError as exc:

@@ -44,6 +44,7 @@ file, the case and the field (and the allowed range, from ``ParameterError``).
 from __future__ import annotations
 
 import fnmatch
+import functools
 import hashlib
 import math
 import re
@@ -62,6 +63,9 @@ from reference.models import MODELS
 #: the shipped suites
 SUITES_DIR = Path(__file__).with_name("suites")
 DEFAULT_SUITE = "default"
+#: the most cases a suite may hold: each is a task and a pair of files in its results folder
+#: (trajectories + cache record); beyond this a run is hours long and a folder unwieldy
+MAX_CASES = 10_000
 
 #: every simulator a suite may name: the analytic models, then the engine builds
 SIMULATOR_NAMES: tuple[str, ...] = tuple(MODELS) + tuple(ENGINES)
@@ -237,7 +241,10 @@ def resolve_suite_path(suite: str | Path | None) -> Path:
         raise SuiteError(suite, "suite", "SUITE", f"no such file and no shipped suite of that "
                          f"name; shipped: {names}")
     if not p.is_file():
-        raise SuiteError(p, "suite", "SUITE", "no such file")
+        from crossval.paths import file_kind
+        what = (f"is {file_kind(p.stat().st_mode)}, not a regular file" if p.exists()
+                else "no such file")
+        raise SuiteError(p, "suite", "SUITE", what)
     return p
 
 
@@ -331,13 +338,19 @@ def _merge(defaults: dict, case: dict) -> dict:
     return out
 
 
+@functools.lru_cache(maxsize=1024)
+def _flutter_load_at_zero(base: ColumnParams) -> float | None:
+    """The flutter load of a column (F = 0), once per distinct column: the cases of a suite
+    mostly share theirs, and validating them stays linear in their number."""
+    from reference.continuum.chain import flutter_load_si
+    from reference.damped_stability import flutter_load  # the damped one if c1 or c2 > 0
+    return (flutter_load if base.N == 2 else flutter_load_si)(base)
+
+
 def _resolve_params(file, where, table) -> tuple[ColumnParams, float | None, float | None]:
     """params table -> (ColumnParams with F in N, flutter load, load ratio). The flutter load
     is the two-bar column's (damped if c1 or c2 > 0, ``reference.damped_stability``) for
     N = 2, the linear chain's (``reference.continuum.chain``, dampers included) otherwise."""
-    from reference.continuum.chain import flutter_load_si
-    from reference.damped_stability import flutter_load  # the damped one if c1 or c2 > 0
-
     _check_keys(file, where, table, _PARAM_KEYS, "params.")
     if "F" in table and "load_ratio" in table:
         raise SuiteError(file, where, "params.load_ratio", "give either F (N) or load_ratio "
@@ -352,7 +365,7 @@ def _resolve_params(file, where, table) -> tuple[ColumnParams, float | None, flo
         base = ColumnParams(**values)
     except ParameterError as exc:
         raise SuiteError(file, where, f"params.{exc.field}", str(exc)) from None
-    fl = (flutter_load if base.N == 2 else flutter_load_si)(base.with_(F=0.0))
+    fl = _flutter_load_at_zero(base.with_(F=0.0))
     if ratio is not None:
         ratio = _number(file, where, "params.load_ratio", ratio, lower=0.0, strict=False)
         if fl is None:
@@ -541,9 +554,22 @@ def load_suite(suite: str | Path | None = None) -> Suite:
         raise SuiteError(path, "suite", "?", f"not UTF-8 text: {exc}") from None
     except tomllib.TOMLDecodeError as exc:
         m = re.search(r"line (\d+), column (\d+)", str(exc))
-        where, key = _syntax_location(text, int(m.group(1)) if m else None,
-                                      int(m.group(2)) if m else None)
-        raise SuiteError(path, where, key, f"TOML syntax error: {exc}") from None
+        if m:
+            lineno, colno = int(m.group(1)), int(m.group(2))
+        elif "end of document" in str(exc):   # the last statement is left open
+            lineno, colno = len(text.splitlines()) + 1, 1
+        else:
+            lineno = colno = None
+        where, key = _syntax_location(text, lineno, colno)
+        at = f" (line {lineno})" if lineno else ""
+        raise SuiteError(path, where, key, f"TOML syntax error{at}: {exc}") from None
+    except RecursionError:
+        raise SuiteError(path, "suite", "?", "TOML nested too deeply to be a suite") from None
+    n_cases = len(raw["case"]) if isinstance(raw.get("case"), list) else 0
+    if n_cases > MAX_CASES:
+        raise SuiteError(path, "suite", "case", f"{len(raw['case'])} cases: at most {MAX_CASES} "
+                         "per suite (each case is a file pair of its results folder and a task; "
+                         "split the suite)")
     return build_suite(raw, path, hashlib.sha256(data).hexdigest())
 
 
@@ -565,13 +591,14 @@ def build_suite(raw: dict, path: Path, sha256: str = "") -> Suite:
         raise SuiteError(file, "suite", "case", "missing field: a suite needs at least one [[case]]")
     if not isinstance(raw_cases, list):
         raise _type_error(file, "suite", "case", raw_cases, "an array of tables [[case]]")
-    cases = []
+    cases, seen = [], set()
     for i, rc in enumerate(raw_cases):
         if not isinstance(rc, dict):
             raise _type_error(file, f"case #{i + 1}", "case", rc, "a table")
         c = _build_case(file, rc, defaults, i)
-        if any(c.name == o.name for o in cases):
+        if c.name in seen:
             raise SuiteError(file, f"case '{c.name}'", "name", "duplicate case name")
+        seen.add(c.name)
         cases.append(c)
     cases = tuple(cases)
     raw_checks = raw.get("checks", [])

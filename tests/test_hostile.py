@@ -160,7 +160,8 @@ row("simulate-max-wall-nan", A, sim("--max-wall-time", "nan"), 2,
 row("simulate-max-steps-huge", A, sim("--max-steps", "10000000000000"), 2,
     r"--max-steps: max_steps = 10000000000000 is out of range: .*<= 1e\+12")
 row("stability-F-inf", A, ["stability", "--param", "F=inf"], 2, r"F = inf is out of range")
-row("run-suite-is-directory", A, ["run", "notes"], 2, r"notes: suite: field 'SUITE': no such file")
+row("run-suite-is-directory", A, ["run", "notes"], 2,
+    r"notes: suite: field 'SUITE': is a directory, not a regular file")
 row("simulate-missing-q0", A, ["simulate", "--engine", "exact", "--t-end", "1"], 2,
     r"the following arguments are required: --q0")
 row("unknown-command", A, ["fly"], 2, r"unknown command 'fly'; commands: run, ")

@@ -66,6 +66,8 @@ def parse_params(items: list[str] | None):
         if key not in keys:
             raise UsageError(f"--param {key!r}: unknown key{did_you_mean(key, keys)}; allowed: "
                              f"{', '.join(keys)}")
+        if key in values:
+            raise UsageError(f"--param {key}: given twice; give each key once")
         try:
             values[key] = float(val)
         except ValueError:

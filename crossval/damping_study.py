@@ -463,7 +463,10 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     sims = (args.simulators.split(",") if args.simulators
             else ["exact", "paper", "consistent"] + list(ENGINES))
-    sims = [s for s in sims if s in MODELS or s in ENGINES]
+    unknown = [s for s in sims if s not in MODELS and s not in ENGINES]
+    if unknown or not sims:
+        ap.error(f"--simulators {args.simulators!r}: unknown {', '.join(unknown) or 'empty'}; "
+                 f"allowed: {', '.join(list(MODELS) + list(ENGINES))}")
     out = {}
     if args.what == "golden":
         # the same check as `crossval golden damped --slow` (a check comparing nothing fails)

@@ -97,12 +97,12 @@ def check_address(address: str) -> tuple[str, int]:
     return m.group(1).strip("[]"), int(m.group(2))
 
 
-def probe_scheduler(address: str, host: str, port: int,
-                    timeout: float = CONNECT_TIMEOUT) -> None:
+def probe_scheduler(address: str, host: str, port: int, timeout: float | None = None) -> None:
     """ParameterError unless something at ``host:port`` accepts a TCP connection and speaks
     first within ``timeout`` s, as a Dask scheduler does (it sends its handshake on accept);
     a server of another protocol (HTTP waits for a request) would otherwise hang the client."""
     import socket
+    timeout = CONNECT_TIMEOUT if timeout is None else timeout
     try:
         with socket.create_connection((host, port), timeout=timeout) as sock:
             sock.settimeout(timeout)

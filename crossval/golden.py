@@ -119,14 +119,23 @@ def build_document(specs: Sequence[FigureSpec], fresh: Fresh, probe: Fresh) -> d
 
 
 def load_golden(path: str | Path) -> dict:
+    import stat
     path = Path(path)
     try:
+        mode = path.stat().st_mode
+        if not stat.S_ISREG(mode):   # a FIFO would block the read, a device never end it
+            from crossval.paths import file_kind
+            raise GoldenFileError(f"{path}: golden file is {file_kind(mode)}, not a regular "
+                                  "file")
         doc = json.loads(path.read_text())
     except FileNotFoundError:
         raise GoldenFileError(f"{path}: no golden file; create it deliberately with "
                               "`crossval golden --update`") from None
     except (OSError, ValueError) as exc:
         raise GoldenFileError(f"{path}: unreadable golden file: {exc}") from None
+    if not isinstance(doc, dict):
+        raise GoldenFileError(f"{path}: a golden file is a JSON object, found "
+                              f"{type(doc).__name__}")
     if doc.get("schema") != SCHEMA_VERSION or not isinstance(doc.get("figures"), list):
         raise GoldenFileError(f"{path}: not a golden file of schema {SCHEMA_VERSION} "
                               "(regenerate it with `crossval golden --update`)")

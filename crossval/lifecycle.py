@@ -16,6 +16,7 @@
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import signal
 import threading
@@ -77,11 +78,9 @@ def watch_parent(parent_pid: int, interval: float = WATCH_INTERVAL) -> None:
 
 
 # -- one line for every resource error --------------------------------------------------------
-#: exit code of bad input, and of a resource the command cannot have (a full disk, a
-#: read-only folder, memory): the user can act on it
-EXIT_BAD_INPUT = 2
-#: exit code of an error that is crossval's own (a bug): one line, and the advice to report it
-EXIT_INTERNAL = 3
+def _shorten(line: str, most: int = 400) -> str:
+    """``line`` cut to ``most`` characters (a path of thousands is shown by its two ends)."""
+    return line if len(line) <= most else f"{line[:most // 2]}...{line[-most // 2:]}"
 
 
 def _os_line(exc: OSError) -> str:
@@ -94,25 +93,33 @@ def _os_line(exc: OSError) -> str:
     return f"{where}{what}" + (f" ({name})" if name else "")
 
 
-def exit_line(exc: BaseException) -> tuple[int, str]:
+def exit_line(exc: BaseException) -> tuple[int, str] | None:
     """(exit code, one line without the ``crossval: error:`` prefix) of an exception that
-    ended a command: a path refused (a link, a device, outside the folder), a system error
-    on a path (ENOSPC, EROFS, EACCES, ENOTDIR, ENOENT, ...: the path and the reason) and
-    MemoryError (the size asked for) are exit 2; anything else is crossval's own error,
-    exit 3, said in one line."""
+    ended a command, or None when it is none of these (``crossval.errors`` decides then):
+
+    * a path refused (a link, a device, a FIFO, a path outside its folder:
+      ``crossval.paths``), a results folder refused (``FolderError``), an optional package
+      not installed: bad input, exit 2;
+    * a system error on a path (ENOSPC, EROFS, EACCES, ENOTDIR, ENOENT, EDQUOT, ...: the
+      path and the reason) and MemoryError (the size asked for): the machine refused,
+      exit 3 (``crossval.errors.EXIT_INTERNAL``), one line; what it wrote is not left
+      half-written (``crossval.paths.safe_atomic_write``)."""
+    from crossval.errors import EXIT_BAD_INPUT, EXIT_INTERNAL
     from crossval.integrity import FolderError
     from crossval.paths import OutputPathError, UnsafePathError
-    from models.column import ParameterError
-    if isinstance(exc, (UnsafePathError, OutputPathError, FolderError, ParameterError)):
+    if isinstance(exc, (UnsafePathError, OutputPathError, FolderError)):
         return EXIT_BAD_INPUT, str(exc)
+    if isinstance(exc, ModuleNotFoundError) and exc.name:
+        return EXIT_BAD_INPUT, (f"needs the optional package '{exc.name.split('.')[0]}', which "
+                                "is not installed")
+    if isinstance(exc, OSError) and exc.errno == errno.ENAMETOOLONG:   # a path given too long
+        return EXIT_BAD_INPUT, _shorten(_os_line(exc))
+    if isinstance(exc, ValueError) and "null byte" in str(exc):       # a NUL in a path given
+        return EXIT_BAD_INPUT, "a path given contains a NUL byte"
     if isinstance(exc, OSError):
-        return EXIT_BAD_INPUT, _os_line(exc)
+        return EXIT_INTERNAL, _shorten(_os_line(exc))
     if isinstance(exc, MemoryError):
-        size = str(exc).strip() or "an allocation failed"
-        return EXIT_BAD_INPUT, (f"out of memory: {size}; ask for a smaller run (fewer samples, "
-                                "cells or links)")
-    if isinstance(exc, RecursionError):
-        return EXIT_BAD_INPUT, "input nested too deeply (RecursionError)"
-    text = " ".join(str(exc).split())[:300]
-    return EXIT_INTERNAL, (f"internal error: {type(exc).__name__}: {text} (a bug of crossval: "
-                           "please report it with the command line)")
+        size = " ".join(str(exc).split()) or "an allocation failed"
+        return EXIT_INTERNAL, (f"out of memory: {size}; ask for a smaller run (fewer samples, "
+                               "cells or links)")
+    return None

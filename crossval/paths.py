@@ -54,6 +54,16 @@ def _probe(folder: Path, flag: str, shown) -> None:
     os.unlink(name)
 
 
+def _check_name(flag: str, path) -> None:
+    """OutputPathError for a path no file system takes: a NUL byte, a name above 255 bytes."""
+    text = os.fsdecode(path) if isinstance(path, bytes) else str(path)
+    if "\x00" in text:
+        raise OutputPathError(flag, repr(text)[:80], "contains a NUL byte")
+    if any(len(os.fsencode(part)) > 255 for part in Path(text).parts) or len(text) > 4095:
+        raise OutputPathError(flag, text[:60] + "...", "a name longer than 255 bytes, or a "
+                              "path longer than 4095: no file system here takes it")
+
+
 def check_output_file(flag: str, path) -> Path:
     """Raise OutputPathError unless ``path`` can be written as a file (made or replaced).
 
@@ -64,6 +74,7 @@ def check_output_file(flag: str, path) -> Path:
     p = Path(path)
     if str(path) == "" or p.name in ("", ".", ".."):
         raise OutputPathError(flag, path, "is not a file name")
+    _check_name(flag, path)
     if p.is_dir() and not p.is_symlink():
         raise OutputPathError(flag, path, "is a directory; give a file name")
     st = _lstat(p)
@@ -90,6 +101,7 @@ def check_output_dir(flag: str, path) -> Path:
     p = Path(path)
     if str(path) == "":
         raise OutputPathError(flag, path, "is not a folder name")
+    _check_name(flag, path)
     st = _lstat(p)
     if st is not None and stat.S_ISLNK(st.st_mode):
         raise OutputPathError(flag, path, f"is a symbolic link ({os.readlink(p)}): crossval "
@@ -194,6 +206,10 @@ def open_dir(root, parts, create: bool = True, follow_root: bool = False) -> int
     return fd
 
 
+#: how the temporary file is opened (a seam: the tests make its writes fail as a full disk does)
+_fdopen = os.fdopen
+
+
 def safe_atomic_write(path, writer, mode: str = "w", root=None) -> None:
     """Call ``writer(fh)`` on a new temporary file beside ``path``, then rename it onto
     ``path``: a reader sees the old file or the new one, never half of one; an error or
@@ -223,7 +239,7 @@ def safe_atomic_write(path, writer, mode: str = "w", root=None) -> None:
         tmp = f"{TEMP_PREFIX}{path.name}.{secrets.token_hex(4)}"
         fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW
                      | getattr(os, "O_CLOEXEC", 0), 0o644, dir_fd=dfd)
-        with os.fdopen(fd, mode) as fh:
+        with _fdopen(fd, mode) as fh:
             writer(fh)
         os.replace(tmp, path.name, src_dir_fd=dfd, dst_dir_fd=dfd)
         tmp = None

@@ -554,14 +554,19 @@ def load_suite(suite: str | Path | None = None) -> Suite:
         raise SuiteError(path, "suite", "?", f"not UTF-8 text: {exc}") from None
     except tomllib.TOMLDecodeError as exc:
         m = re.search(r"line (\d+), column (\d+)", str(exc))
+        shown = None
         if m:
             lineno, colno = int(m.group(1)), int(m.group(2))
-        elif "end of document" in str(exc):   # the last statement is left open
-            lineno, colno = len(text.splitlines()) + 1, 1
+            shown = lineno
+        elif "end of document" in str(exc):   # the last statement is left open: name it
+            lines = text.splitlines()
+            lineno, colno = len(lines) + 1, 1
+            shown = next((i + 1 for i in range(len(lines) - 1, -1, -1)
+                          if lines[i].strip() and not lines[i].strip().startswith("#")), None)
         else:
             lineno = colno = None
         where, key = _syntax_location(text, lineno, colno)
-        at = f" (line {lineno})" if lineno else ""
+        at = f" (line {shown})" if shown else ""
         raise SuiteError(path, where, key, f"TOML syntax error{at}: {exc}") from None
     except RecursionError:
         raise SuiteError(path, "suite", "?", "TOML nested too deeply to be a suite") from None

@@ -544,6 +544,54 @@ def resolve_config(config: dict | None) -> dict:
     return cfg
 
 
+def _numbers(key, values, lower, upper, strict_upper=False, n=None) -> None:
+    """Each of ``values`` a finite number in (lower, upper]; a non-empty list (of n)."""
+    if not isinstance(values, (list, tuple)) or not values or (n is not None and len(values) != n):
+        raise ParameterError(key, values, f"must be a non-empty list{f' of {n}' if n else ''} "
+                             "of numbers")
+    for v in values:
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ParameterError(key, v, "must be a number")
+        x = check_real(key, v, lower=lower, upper=upper)
+        if strict_upper and x >= upper:
+            raise ParameterError(key, v, f"must be > {lower:g} and < {upper:g}")
+
+
+def validate_config(config: dict | None) -> dict:
+    """The study's configuration checked key by key before anything runs (``crossval.suite``
+    calls it while validating a suite): ParameterError naming the key and its range."""
+    from reference.models import MODELS
+    cfg = resolve_config(config)
+    for key in ("t_end", "backbone_t_end"):
+        check_real(key, cfg[key], lower=0.0, unit="s")
+    check_real("rtol", cfg["rtol"], lower=0.0, upper=0.1)
+    check_real("dt_out", cfg["dt_out"], lower=0.0, upper=cfg["t_end"], unit="s")
+    _numbers("sweep_amplitudes", cfg["sweep_amplitudes"], 0.0, math.pi)
+    _numbers("backbone_amplitudes", cfg["backbone_amplitudes"], 0.0, math.pi)
+    _numbers("engine_amplitudes", cfg["engine_amplitudes"], 0.0, math.pi)
+    _numbers("validity_thresholds", cfg["validity_thresholds"], 0.0, 1.0, strict_upper=True)
+    _numbers("shape", cfg["shape"], -10.0, 10.0, n=2)
+    check_real("budget_amplitude", cfg["budget_amplitude"], lower=0.0, upper=math.pi)
+    check_real("validity_a_max", cfg["validity_a_max"], lower=0.0, upper=math.pi)
+    if not isinstance(cfg["load_fractions"], (list, tuple)) or not cfg["load_fractions"]:
+        raise ParameterError("load_fractions", cfg["load_fractions"], "must be a non-empty list")
+    if not isinstance(cfg["gravity"], (list, tuple)) or not cfg["gravity"] or not all(
+            isinstance(g, bool) for g in cfg["gravity"]):
+        raise ParameterError("gravity", cfg["gravity"], "must be a non-empty list of true/false")
+    models = cfg["models"]
+    if not isinstance(models, (list, tuple)) or not models or any(m not in MODELS or m == "exact"
+                                                                   for m in models):
+        raise ParameterError("models", models, "must be a non-empty list of the models "
+                             f"{', '.join(m for m in MODELS if m != 'exact')}")
+    if cfg["engines"] is not None:
+        from models.engines import ENGINES
+        if not isinstance(cfg["engines"], (list, tuple)) or any(e not in ENGINES
+                                                                for e in cfg["engines"]):
+            raise ParameterError("engines", cfg["engines"], "must be a list of the engines "
+                                 f"{', '.join(ENGINES)}")
+    return cfg
+
+
 def run_truncation_study(params: ColumnParams, config: dict | None = None) -> TruncationStudy:
     """Sweep, backbone, budget and validity for every column variant of ``config``.
 

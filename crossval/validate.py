@@ -221,8 +221,10 @@ def check_manifest(root, run: dict) -> None:
     there: a file edited or replaced after the run is not trusted."""
     from crossval.integrity import sha256_file
     files = run.get("files")
-    if files is None:
-        return
+    if files is None:   # never skipped silently: without it nothing can be checked
+        raise StoredFileError(root / "run.json", "missing key 'files' (the sha256 of every "
+                              "file the run wrote): its files cannot be checked; run the "
+                              "suite again to rewrite the folder")
     if not isinstance(files, dict):
         raise StoredFileError(root / "run.json", "key 'files' is not an object")
     for rel, digest in files.items():

@@ -386,6 +386,18 @@ def batch_members(models, params, states):
     return models_l, params_l, Y0
 
 
+def check_budgets(max_steps, max_wall_time) -> tuple[int, float | None]:
+    """(max_steps, max_wall_time) of a batch call checked: an integer >= 1 (<= 1e12) and
+    None or a finite number of seconds > 0; ParameterError naming the argument otherwise."""
+    if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) \
+            or not 1 <= max_steps <= 10 ** 12:
+        raise ParameterError("max_steps", max_steps, "must be an integer >= 1 and <= 1e12 "
+                             "(accepted steps per member)")
+    if max_wall_time is not None:
+        max_wall_time = check_real("max_wall_time", max_wall_time, lower=0.0, unit="s")
+    return int(max_steps), max_wall_time
+
+
 def integrate_batch(models, params, states, t_eval, *, rtol: float = DEFAULT_RTOL,
                     atol: float = DEFAULT_ATOL, max_angle: float = math.pi,
                     backend: str = "auto", workers: int | None = None,
@@ -416,6 +428,7 @@ def integrate_batch(models, params, states, t_eval, *, rtol: float = DEFAULT_RTO
     ``reference.integrate.integrate(model, state, RunSettings(method="DOP853", ...))``:
     same step control, same bound event, same statuses.
     """
+    max_steps, max_wall_time = check_budgets(max_steps, max_wall_time)
     models_l, params_l, Y0 = batch_members(models, params, states)
     n = len(models_l)
     t_eval = _check_t_eval(t_eval)

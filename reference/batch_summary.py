@@ -94,6 +94,8 @@ def integrate_batch_summary(models, params, states, t_eval, *, window=None,
     counts and samples the summary is computed from are the same bits as one
     ``integrate_batch`` call on all members.
     """
+    from reference.batch import check_budgets
+    max_steps, max_wall_time = check_budgets(max_steps, max_wall_time)
     models_l, params_l, Y0 = batch_members(models, params, states)
     n = len(models_l)
     t_eval = _check_t_eval(t_eval)

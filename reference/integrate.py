@@ -73,6 +73,36 @@ def _bound_events(max_angle, n_links=2):
     return [ev(i) for i in range(n_links)]
 
 
+#: right-hand side evaluations one step may cost before the step budget counts them: DOP853
+#: evaluates 12 stages per accepted step; 4x that leaves room for rejected steps
+EVALS_PER_STEP = 50
+
+
+class _BudgetSpent(Exception):
+    """The budget ran out inside one step of solve_ivp (its events see accepted steps only)."""
+
+
+def _budgeted(rhs, budget):
+    """``rhs`` that also enforces ``budget`` between accepted steps: the wall-clock budget
+    at every evaluation, the step budget as EVALS_PER_STEP evaluations per step -- a run
+    whose steps are all rejected (a huge initial rate, a stiff start) still ends."""
+    cap = budget.max_steps * EVALS_PER_STEP
+
+    def f(t, y):
+        f.n += 1
+        if t == t:                      # not NaN (a step size gone NaN)
+            f.t_last = float(t)
+        if f.n > cap:
+            raise _BudgetSpent(f"step budget of {budget.max_steps} steps spent ({cap} "
+                               "right-hand side evaluations, in steps not accepted)")
+        if (budget.max_wall_time is not None and f.n % 16 == 0
+                and time.perf_counter() - budget.start > budget.max_wall_time):
+            raise _BudgetSpent(f"wall-clock budget of {budget.max_wall_time:g} s spent")
+        return rhs(t, y)
+    f.n, f.t_last = 0, 0.0
+    return f
+
+
 def integrate(model: AnalyticModel, state0: ColumnState, settings: RunSettings) -> Trajectory:
     """Integrate ``model`` from ``state0`` over [0, settings.t_end].
 
@@ -89,7 +119,8 @@ def integrate(model: AnalyticModel, state0: ColumnState, settings: RunSettings) 
     if method == "RK4":
         grid = settings.output_grid()
         if grid is None:
-            raise ValueError("dt is required for the fixed-step RK4 integrator")
+            from models.column import ParameterError
+            raise ParameterError("dt", None, "is required for the fixed-step RK4 integrator")
         # a fixed-step run's length is known: the output-size check of RunSettings bounds
         # it; only the optional wall-clock budget applies
         budget.max_steps = len(grid)
@@ -101,10 +132,19 @@ def integrate(model: AnalyticModel, state0: ColumnState, settings: RunSettings) 
         rtol = settings.rtol if settings.rtol is not None else DEFAULT_RTOL
         atol = settings.atol if settings.atol is not None else DEFAULT_ATOL
         info.update(rtol=rtol, atol=atol)
-        with np.errstate(all="ignore"):
-            sol = solve_ivp(model.rhs, (0.0, settings.t_end), y0, method=method, rtol=rtol,
-                            atol=atol, t_eval=settings.output_grid(),
-                            events=_bound_events(settings.max_angle, len(y0) // 2) + [budget])
+        rhs = _budgeted(model.rhs, budget)
+        try:
+            with np.errstate(all="ignore"):
+                sol = solve_ivp(rhs, (0.0, settings.t_end), y0, method=method, rtol=rtol,
+                                atol=atol, t_eval=settings.output_grid(),
+                                events=_bound_events(settings.max_angle, len(y0) // 2) + [budget])
+        except _BudgetSpent as exc:   # spent inside one step (rejected steps, a stiff start)
+            n = len(y0) // 2
+            return Trajectory(t=np.array([0.0]), q=np.array([y0[:n]]), qdot=np.array([y0[n:]]),
+                              source=model.name, settings=info, status=BUDGET,
+                              message=f"{method}: {exc} at t = {rhs.t_last:.6g} s of "
+                              f"{settings.t_end:g} s", t_fail=rhs.t_last,
+                              wall_time=time.perf_counter() - start)
         t, Y = sol.t, sol.y.T
         info["steps"] = max(budget.steps, 0)
         if sol.status == 1 and not len(sol.t_events[2]):  # a bound event

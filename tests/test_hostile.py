@@ -73,6 +73,7 @@ class Row:
     setup: Callable | None = None     # setup(tmp_path, monkeypatch, template), after the files
     check: Callable | None = None     # check(tmp_path, out, err), extra assertions
     may_change: tuple[str, ...] = ()  # files (globs) the row is meant to rewrite
+    may_add: tuple[str, ...] = ()     # files (globs) an exit-2/3 row may leave (complete ones)
     no_compute: bool = False          # exit 2 must come before any simulation
     marks: tuple = ()
 
@@ -787,7 +788,7 @@ def _raise_on_case(exc, q1):
 def _no_temp_files(keep_done=()):
     def check(tmp, out, err):
         left = [p for p in tmp.rglob("*") if ".tmp" in p.name
-                or p.name.startswith(".crossval-probe")]
+                or p.name.startswith((".crossval-probe", ".crossval-tmp"))]
         assert not left, f"temporary files left: {left}"
         for rel in keep_done:
             assert (tmp / rel).is_file(), f"{rel}: a finished case was not kept"
@@ -825,6 +826,351 @@ row("interrupt-during-write", INT, ["run", "s.toml", "--jobs", "1", "--out", "re
     r"crossval: interrupted", files={"s.toml": suite_text()}, setup=_interrupt_write,
     check=_no_temp_files())
 
+# == sentinel tree outside the working folder: a link row must leave it as it was =============
+#: files outside the working folder (``_outside(tmp)``) that links point to; every row
+#: hashes the tree before and after and asserts it is unchanged
+OUTSIDE_FILES = {
+    "c.npz": b"PK outside: a cached case file of someone else\n",
+    "x.npz": b"PK outside: another one\n",
+    "c.json": b'{"outside": true}\n',
+    "cells.json": b'{"cells": []}\n',
+    "keep.json": b'{"keep": true}\n',
+    ".leftover.tmp": b"a user's own temporary file\n",
+    ".crossval-tmp.c.npz.1": b"named like a leftover of crossval, but outside\n",
+    "t.csv": b"t,q1,q2\n",
+    "lock.txt": b"not a lock\n",
+    "g.json": b'{"figures": []}\n',
+    "cells/cells.json": b'{"cells": []}\n',
+    "cells/keep.json": b'{"keep": true}\n',
+    "s.toml": suite_text().encode(),
+}
+
+
+def _outside(tmp: Path) -> Path:
+    return tmp.parent / f"{tmp.name}-outside"
+
+
+def _tree_hash(root: Path) -> dict[str, str]:
+    """Every entry below ``root`` (not followed): kind and, for files, the sha256."""
+    import hashlib
+    import stat as stat_
+    out = {}
+    for p in sorted(root.rglob("*")):
+        st = os.lstat(p)
+        kind = "link" if stat_.S_ISLNK(st.st_mode) else "dir" if stat_.S_ISDIR(st.st_mode) \
+            else "file" if stat_.S_ISREG(st.st_mode) else f"special:{stat_.S_IFMT(st.st_mode)}"
+        out[str(p.relative_to(root))] = (kind + ":" + hashlib.sha256(p.read_bytes()).hexdigest()
+                                         if kind == "file" else kind)
+    return out
+
+
+# == class links: no link is followed for writing or deleting ==================================
+L = "links"
+
+
+def linked(rel, target="", results=True, extra=None):
+    """setup: (a copy of the results template at ./res, then) ./res/``rel`` replaced by a
+    symbolic link to the outside folder's ``target`` ('' -- the folder itself)."""
+    def setup(tmp, mp, tpl):
+        import shutil
+        if results:
+            shutil.copytree(tpl, tmp / "res")
+        p = tmp / rel
+        if p.is_dir() and not p.is_symlink():
+            shutil.rmtree(p)
+        elif p.exists() or p.is_symlink():
+            p.unlink()
+        p.parent.mkdir(parents=True, exist_ok=True)
+        os.symlink(_outside(tmp) / target if target else _outside(tmp), p)
+        if extra is not None:
+            extra(tmp, mp, tpl)
+    setup.needs_results = results
+    return setup
+
+
+def lrow(id, argv, message, rel, target="", results=True, code=2, **kw):
+    row(id, L, argv, code, message, setup=linked(rel, target, results), no_compute=code == 2,
+        files=kw.pop("files", {"s.toml": suite_text()}), **kw)
+
+
+RUN_RES = ["run", "s.toml", "--out", "res", "--jobs", "1"]
+INSIDE = r"is a symbolic link \(to .*\) inside the results folder res: crossval neither writes"
+# the issue's data loss: the rerun's cleanup deleted a cached case file outside through a link
+lrow("why-run-linked-trajectories", RUN_RES, rf"res/trajectories: {INSIDE}", "res/trajectories")
+lrow("run-linked-cache-cases", RUN_RES, rf"res/cache/cases: {INSIDE}", "res/cache/cases")
+lrow("run-linked-cache", RUN_RES, rf"res/cache: {INSIDE}", "res/cache")
+lrow("run-linked-case-npz", RUN_RES, rf"res/trajectories/c.npz: {INSIDE}",
+     "res/trajectories/c.npz", "c.npz")
+lrow("why-run-linked-lock", RUN_RES, rf"res/.crossval.lock: {INSIDE}", "res/.crossval.lock",
+     "lock.txt")
+lrow("run-linked-leftover-name", RUN_RES, rf"res/.crossval-tmp.run.json.ab12: {INSIDE}",
+     "res/.crossval-tmp.run.json.ab12", ".crossval-tmp.c.npz.1")
+lrow("run-linked-metrics", RUN_RES, rf"res/metrics.csv: {INSIDE}", "res/metrics.csv", "t.csv")
+lrow("run-linked-owner", RUN_RES, rf"res/owner.json: {INSIDE}", "res/owner.json", "keep.json")
+lrow("why-replace-linked-trajectories", ["run", "other.toml", "--out", "res", "--jobs", "1",
+                                         "--replace"],
+     rf"res/trajectories: {INSIDE}", "res/trajectories", files={"other.toml": OTHER})
+lrow("replace-linked-folder", ["run", "other.toml", "--out", "lres", "--jobs", "1", "--replace"],
+     r"--out lres: is a symbolic link \(.*\): crossval writes and deletes only inside a real "
+     r"folder", "lres", results=False, files={"other.toml": OTHER})
+lrow("run-out-dangling-link", ["run", "s.toml", "--out", "dl"], r"--out dl: is a symbolic link",
+     "dl", "nothing-here", results=False)
+lrow("why-map-force-linked-cells", ["map", "--model", "exact", "--n", "2", "--t-end", "1",
+                                    "--out", "m", "--force"],
+     r"m/exact/cells: is a symbolic link \(to .*\) inside the results folder m", "m/exact/cells",
+     "cells", results=False)
+lrow("map-out-link", ["map", "--model", "exact", "--n", "2", "--t-end", "1", "--out", "ml"],
+     r"--out ml: is a symbolic link", "ml", results=False)
+lrow("simulate-out-link", sim("--out", "l.csv"),
+     r"--out l.csv: is a symbolic link to a regular file \(.*\): crossval does not write "
+     r"through links", "l.csv", "t.csv", results=False)
+lrow("report-out-link", ["report", "notes", "--out", "l.html"], r"--out l.html: is a symbolic "
+     r"link", "l.html", "t.csv", results=False)
+lrow("report-default-html-link", ["report", "res"], r"report res/report.html: is a symbolic "
+     r"link", "res/report.html", "t.csv")
+lrow("golden-update-link", ["golden", "--update", "--golden", "l.json"],
+     r"--golden l.json: is a symbolic link", "l.json", "g.json", results=False)
+
+
+# reading through a link is fine (the suite file is only read): the run writes its own folder
+row("run-suite-read-through-link", L, ["run", "ls.toml", "--jobs", "1", "--out", "res"], 0,
+    r"suite s: 1 cases", setup=linked("ls.toml", "s.toml", results=False))
+
+# == class devices: outputs are regular files; a FIFO or device is never replaced or read =====
+D = "devices"
+
+
+def special(rel, kind):
+    """setup: ./``rel`` made a character device (the null device's numbers, 1:3), a FIFO,
+    a socket or a directory; the check asserts it is still one afterwards."""
+    def setup(tmp, mp, tpl):
+        import shutil
+        import socket
+        import stat as stat_
+        if tpl is not None:
+            shutil.copytree(tpl, tmp / "res")
+        p = tmp / rel
+        if p.exists():
+            p.unlink()
+        p.parent.mkdir(parents=True, exist_ok=True)
+        if kind == "chr":
+            try:
+                os.mknod(p, stat_.S_IFCHR | 0o666, os.makedev(1, 3))
+            except PermissionError:
+                pytest.skip("mknod needs root")
+        elif kind == "fifo":
+            os.mkfifo(p)
+        elif kind == "sock":
+            s = socket.socket(socket.AF_UNIX)
+            s.bind(str(p))
+            _SOCKETS.append(s)
+    return setup
+
+
+_SOCKETS: list = []
+
+
+def still(rel, kind):
+    def check(tmp, out, err):
+        import stat as stat_
+        mode = os.lstat(tmp / rel).st_mode
+        test = {"chr": stat_.S_ISCHR, "fifo": stat_.S_ISFIFO, "sock": stat_.S_ISSOCK}[kind]
+        assert test(mode), f"{rel} is no longer a {kind}"
+        while _SOCKETS:
+            _SOCKETS.pop().close()
+    return check
+
+
+def drow(id, argv, message, rel, kind, results=False, code=2, **kw):
+    setup = special(rel, kind)
+    setup.needs_results = results
+    row(id, D, argv, code, message, setup=setup, check=still(rel, kind), no_compute=code == 2,
+        **kw)
+
+
+NOT_REGULAR = r"is {}, not a regular file: not replaced"
+# the issue's replaced device: --out naming a device node replaced it with a regular file
+drow("why-simulate-out-char-device", sim("--out", "dev"),
+     r"--out dev: " + NOT_REGULAR.format("a character device"), "dev", "chr")
+drow("simulate-out-fifo", sim("--out", "ff"), r"--out ff: " + NOT_REGULAR.format(
+    r"a FIFO \(named pipe\)"), "ff", "fifo")
+drow("simulate-out-socket", sim("--out", "so"), r"--out so: " + NOT_REGULAR.format("a socket"),
+     "so", "sock")
+drow("report-out-char-device", ["report", "notes", "--out", "dev"],
+     r"--out dev: " + NOT_REGULAR.format("a character device"), "dev", "chr")
+drow("golden-update-fifo", ["golden", "--update", "--golden", "ff"],
+     r"--golden ff: " + NOT_REGULAR.format(r"a FIFO \(named pipe\)"), "ff", "fifo")
+drow("run-out-fifo", ["run", "s.toml", "--out", "ff"], r"--out ff: exists and is not a "
+     r"directory", "ff", "fifo", files={"s.toml": suite_text()})
+drow("map-out-char-device", ["map", "--model", "exact", "--n", "2", "--t-end", "1", "--out",
+                             "dev"], r"--out dev: exists and is not a directory", "dev", "chr")
+# inputs: a FIFO would block the reader forever, a device never end
+drow("run-suite-fifo", ["run", "ff.toml"], r"ff.toml: suite: field 'SUITE': is a FIFO \(named "
+     r"pipe\), not a regular file", "ff.toml", "fifo")
+drow("golden-read-fifo", ["golden", "--golden", "ff"], r"ff: golden file is a FIFO \(named "
+     r"pipe\), not a regular file", "ff", "fifo")
+drow("report-results-fifo", ["report", "res"], r"res/metrics.csv: is a FIFO \(named pipe\) "
+     r"inside the results folder res", "res/metrics.csv", "fifo", results=True)
+drow("run-results-char-device", RUN_RES, r"res/cases.csv: is a character device inside the "
+     r"results folder res", "res/cases.csv", "chr", results=True, files={"s.toml": suite_text()})
+
+
+def _dev_null(tmp, mp, tpl):
+    import stat as stat_
+    assert stat_.S_ISCHR(os.stat("/dev/null").st_mode)
+
+
+def _dev_null_still(tmp, out, err):
+    import stat as stat_
+    assert stat_.S_ISCHR(os.stat("/dev/null").st_mode), "/dev/null was replaced"
+
+
+# run as root, the pattern of the issue would have replaced the system's /dev/null
+row("why-simulate-out-dev-null", D, sim("--out", "/dev/null"),
+    2, r"--out /dev/null: " + NOT_REGULAR.format("a character device"), setup=_dev_null,
+    check=_dev_null_still, no_compute=True)
+# /dev/stdout is a link (to /proc/self/fd/1): refused; stdout is what simulate writes without
+# --out, to the terminal or a pipe, never replacing anything
+row("simulate-out-dev-stdout", D, sim("--out", "/dev/stdout"), 2,
+    r"--out /dev/stdout: is a symbolic link to .*crossval does not write through links",
+    no_compute=True)
+row("simulate-stdout-without-out", D, sim(), 0, r"^t,q1,q2,q1dot,q2dot\n0,0.1000+1,0.1000+1,0,0\n")
+
+# == class resource: every resource error is one line, nothing half-written =================
+R = "resource"
+
+
+class _FailingFile:
+    """A file whose writes fail with ``err`` after ``after`` bytes (a full disk, a read-only
+    remount, permissions taken away while the command runs)."""
+
+    def __init__(self, fh, err, after):
+        self._fh, self._err, self._left = fh, err, after
+
+    def write(self, data):
+        import errno as errno_
+        if len(data) > self._left:
+            self._fh.write(data[: self._left])
+            raise OSError(self._err, os.strerror(self._err)) if self._err != errno_.ENOENT \
+                else FileNotFoundError(self._err, os.strerror(self._err))
+        self._left -= len(data)
+        return self._fh.write(data)
+
+    def __getattr__(self, name):
+        return getattr(self._fh, name)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self._fh.close()
+
+
+def failing_writes(err, nth=0, after=10):
+    """setup: the ``nth`` file crossval writes (0: the first) fails with ``err``."""
+    def setup(tmp, mp, tpl):
+        import shutil
+
+        import crossval.paths as paths
+        if getattr(setup, "needs_results", False):
+            shutil.copytree(tpl, tmp / "res")
+        real, count = paths._fdopen, [0]
+
+        def fdopen(fd, *a, **k):
+            fh = real(fd, *a, **k)
+            count[0] += 1
+            return _FailingFile(fh, err, after) if count[0] - 1 == nth else fh
+        mp.setattr(paths, "_fdopen", fdopen)
+    return setup
+
+
+def rrow(id, argv, message, err, code=3, nth=0, results=False, **kw):
+    setup = failing_writes(err, nth)
+    setup.needs_results = results
+    row(id, R, argv, code, message, setup=setup, check=_no_temp_files(), **kw)
+
+
+import errno  # noqa: E402
+
+# the issue's tracebacks on a full disk (simulate, run, report)
+rrow("why-simulate-disk-full", sim("--out", "t.csv"),
+     r"t.csv: No space left on device \(ENOSPC\)$", errno.ENOSPC)
+rrow("simulate-read-only-fs", sim("--out", "t.csv"), r"t.csv: Read-only file system \(EROFS\)",
+     errno.EROFS)
+rrow("simulate-permission-denied", sim("--out", "t.csv"), r"t.csv: Permission denied \(EACCES\)",
+     errno.EACCES)
+rrow("simulate-folder-gone", sim("--out", "t.csv"), r"t.csv: No such file or directory "
+     r"\(ENOENT\)", errno.ENOENT)
+rrow("why-run-disk-full", RUN_RES, r"res/owner.json: No space left on device \(ENOSPC\)",
+     errno.ENOSPC, files={"s.toml": suite_text()})
+rrow("run-disk-full-mid-run", RUN_RES, r"res/trajectories/c.npz: No space left on device",
+     errno.ENOSPC, nth=1, files={"s.toml": suite_text()}, may_add=("res/owner.json",))
+rrow("why-report-disk-full", ["report", "res"], r"res/report.html: No space left on device",
+     errno.ENOSPC, results=True)
+rrow("map-disk-full", ["map", "--model", "exact", "--n", "2", "--t-end", "1", "--out", "m"],
+     r"m/exact/cells/chunk-\d+.json: No space left on device \(ENOSPC\)", errno.ENOSPC)
+row("map-out-under-file", R, ["map", "--model", "exact", "--n", "2", "--t-end", "1", "--out",
+                              "cases.csv/m"], 2, r"--out cases.csv/m: cases.csv is not a "
+    r"directory", no_compute=True)
+row("map-out-read-only", R, ["map", "--model", "exact", "--n", "2", "--t-end", "1", "--out",
+                             f"{RO}/m"], 2, rf"--out {RO}/m: folder /proc is not writable",
+    no_compute=True)
+
+
+def _raise_in(module, name, exc):
+    def setup(tmp, mp, tpl):
+        import importlib
+
+        def boom(*a, **k):
+            raise exc
+        mp.setattr(importlib.import_module(module), name, boom)
+    return setup
+
+
+row("why-map-memory-error", R, ["map", "--model", "exact", "--n", "2", "--t-end", "1", "--out",
+                                "m"], 3,
+    r"out of memory: Unable to allocate 74.5 GiB for an array with shape",
+    setup=_raise_in("crossval.postflutter.maps", "run_map", MemoryError(
+        "Unable to allocate 74.5 GiB for an array with shape (500, 4000001, 5) and data type "
+        "float64")), may_add=("m/*",))
+row("simulate-memory-error", R, sim(), 3, r"out of memory: Unable to allocate 3 GiB",
+    setup=_raise_in("crossval.simulators", "simulate", MemoryError("Unable to allocate 3 GiB")))
+row("why-map-t-end-huge", R, ["map", "--model", "exact", "--n", "2", "--t-end", "1e9"], 2,
+    r"--t-end = 1000000000.0 is out of range: the late window of 1e\+10 samples x 500 cells "
+    r"per chunk x 4 states would take .* GiB, above the limit of 4 GiB", no_compute=True)
+row("simulate-internal-error", R, sim(), 3, r"^crossval: internal error: TypeError: an "
+    r"unforeseen bug \(set CROSSVAL_TRACEBACK=1 for the traceback\)$", setup=_raise_in(
+        "crossval.simulators", "simulate", TypeError("an unforeseen bug")))
+
+# == class budget, continued: runs that cannot finish in their budget are refused first ======
+row("why-simulate-stiff-c1", B, ["simulate", "--engine", "exact", "--q0", "0.1,0.1", "--t-end",
+                                 "10", "--param", "c1=1e7"], 2,
+    r"--t-end: t_end = 10.0 is out of range: the column's fastest time scale 1/\|lambda\| = "
+    r".* s needs at least .* steps of an explicit method \(DOP853\) over 10 s, above the step "
+    r"budget of 1e\+06", no_compute=True)
+row("why-simulate-fast-m-k", B, ["simulate", "--engine", "exact", "--q0", "0.1,0.1", "--t-end",
+                                 "10", "--param", "m=1e-6", "--param", "k=1e6"], 2,
+    r"--t-end: .* needs at least .* steps of an explicit method", no_compute=True)
+row("why-simulate-t-end-1e300", B, ["simulate", "--engine", "exact", "--q0", "0.1,0.1",
+                                    "--t-end", "1e300"], 2,
+    r"--t-end: t_end = 1e\+300 is out of range: .* needs at least", no_compute=True)
+row("simulate-stiff-within-budget", B, ["simulate", "--engine", "exact", "--q0", "0.1,0.1",
+                                        "--t-end", "1e-3", "--dt", "1e-4", "--param", "c1=1e7",
+                                        "--out", "t.csv"], 0, r"^$")
+srow("why-suite-too-many-cases", suite_text() + "".join(
+    f'[[case]]\nname = "c{i}"\n' for i in range(10_000)),
+    r"suite: field 'case': 10001 cases: at most 10000 per suite")
+
+# == class validate: everything checked before anything runs ==================================
+V = "validate"
+row("simulate-param-twice", V, sim("--param", "F=1", "--param", "F=2"), 2,
+    r"--param F: given twice; give each key once", no_compute=True)
+srow("why-suite-unclosed-array-at-end", suite_text(case_extra="q0 = [0.1, 0.1"),
+     r"case 'c': field 'q0': TOML syntax error \(line 11\)")
+srow("why-suite-q0-nested-deeply", suite_text(case_extra="q0 = " + "[" * 100_000 + "]" * 100_000),
+     r"suite: field '\?': TOML nested too deeply")
+
+
 # == the test ====================================================================================
 def _snapshot(root: Path) -> dict[str, bytes]:
     """Every stored file and its bytes (the lock file is bookkeeping: its holder changes)."""
@@ -857,6 +1203,11 @@ def test_hostile(r: Row, tmp_path, monkeypatch, capsys, request):
                 if getattr(r.setup, "needs_results", False) else None)
     capsys.readouterr()   # what making the template printed
     monkeypatch.chdir(tmp_path)
+    outside = _outside(tmp_path)
+    for rel, data in OUTSIDE_FILES.items():
+        (outside / rel).parent.mkdir(parents=True, exist_ok=True)
+        (outside / rel).write_bytes(data)
+    outside_before = _tree_hash(outside)
     for rel, text in {**USER_FILES, **r.files}.items():
         p = tmp_path / rel
         p.parent.mkdir(parents=True, exist_ok=True)
@@ -872,10 +1223,10 @@ def test_hostile(r: Row, tmp_path, monkeypatch, capsys, request):
     both = out + err
     assert "Traceback" not in both, f"{r.id}: traceback printed:\n{both}"
     assert code == r.code, f"{r.id}: exit {code}, expected {r.code}\nstdout:\n{out}\nstderr:\n{err}"
-    if r.code == 2:
+    if r.code in (2, 3):
         lines = [ln for ln in err.splitlines() if ln.strip()]
         assert len(lines) == 1, f"{r.id}: expected one line on stderr, got:\n{err}"
-        assert lines[0].startswith("crossval: error: "), lines[0]
+        assert lines[0].startswith(("crossval: error: ", "crossval: internal error: ")), lines[0]
         assert re.search(r.message, lines[0]), f"{r.id}: {lines[0]!r} !~ {r.message!r}"
     else:
         assert re.search(r.message, both), f"{r.id}: output !~ {r.message!r}:\n{both}"
@@ -885,8 +1236,11 @@ def test_hostile(r: Row, tmp_path, monkeypatch, capsys, request):
             continue
         assert rel in after, f"{r.id}: {rel} was deleted"
         assert after[rel] == data, f"{r.id}: {rel} was changed"
-    if r.code == 2:
-        assert set(after) == set(before), f"{r.id}: files written: {set(after) - set(before)}"
+    if r.code in (2, 3):
+        new = {p for p in set(after) - set(before)
+               if not any(Path(p).match(g) for g in r.may_add)}
+        assert not new, f"{r.id}: files written: {new}"
+    assert _tree_hash(outside) == outside_before, f"{r.id}: the tree outside the folder changed"
     if r.check is not None:
         r.check(tmp_path, out, err)
 
@@ -1005,3 +1359,192 @@ def test_two_runs_at_once_into_one_folder(tmp_path):
     for name in listed:
         assert (tmp_path / "res" / "trajectories" / f"{name}.npz").is_file(), name
     assert cli_main(["report", str(tmp_path / "res")]) == 0
+
+
+# == every subcommand walked with a generic hostile set ========================================
+# The subcommands and their options are read from the parser itself, so that a command or an
+# option added later is walked too. Each option (and positional) gets, one at a time:
+#   numbers (type int/float): NaN, inf, -inf, 1e999 (inf), '', 'abc' -- refused (exit 2, one
+#     line) or, where the value means something (``--damping-limit inf``), done without
+#     computing anything heavy; and the huge finite 1e300 / -1e300 -- refused, or accepted;
+#   text: '', 'nan', 5,000 characters, a NUL byte, and paths: a link to a file outside, a
+#     dangling link, a character device, a FIFO, a directory -- never a traceback, never an
+#     internal error, no write through the link (the outside tree hashes the same), the
+#     device and the FIFO still what they were, and no hang (a FIFO read would block).
+# A heavy computation starting is caught by tripwires (the library entry points raise
+# ``_Started``) and a 10 s alarm (a hang or a run nobody bounded): for a non-finite number
+# that counts as a failure (it was not refused), for the rest as "accepted".
+import argparse  # noqa: E402
+import signal  # noqa: E402
+
+
+class _Started(BaseException):
+    """A tripwire: the command started a heavy computation (or ran past the alarm)."""
+
+
+#: a valid, cheap value of each option some command requires: the walk fills them in (a new
+#: required option must be added here -- the walk fails naming it)
+REQUIRED_VALUES = {"--engine": "exact", "--q0": "0.1,0.1", "--t-end": "0.1", "--param": "F=1"}
+NON_FINITE = ["nan", "inf", "-inf", "1e999", "", "abc"]
+FINITE_HUGE = ["1e300", "-1e300"]
+TEXT = ["", "nan", "x" * 5000, "a\x00b"]
+PATHS = ["link", "dangling", "device", "fifo", "directory"]
+#: library entry points that start the heavy work of some command
+TRIPWIRES = [("crossval.simulators", "simulate"), ("crossval.runner", "run_suite"),
+             ("reference.batch", "integrate_batch"), ("reference.batch", "integrate_batch_summary"),
+             ("crossval.report", "build_report"), ("crossval.bench", "run_benchmark"),
+             ("crossval.golden", "compute_figures"), ("crossval.postflutter.runs", "run_long"),
+             ("crossval.postflutter.maps", "run_map")]
+ALARM_S = 10.0
+
+
+def _subcommands() -> dict[str, argparse.ArgumentParser]:
+    from crossval.cli import build_parser
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    seen, out = set(), {}
+    for name, p in sub.choices.items():
+        if id(p) not in seen:
+            seen.add(id(p))
+            out[name] = p
+    return out
+
+
+def _valued_actions(p: argparse.ArgumentParser):
+    for a in p._actions:
+        if isinstance(a, argparse._HelpAction) or a.nargs == 0:
+            continue
+        if isinstance(a, argparse._SubParsersAction):
+            continue
+        yield a
+
+
+def _base_argv(name: str, p: argparse.ArgumentParser, skip) -> list[str]:
+    argv = [name]
+    for a in _valued_actions(p):
+        if a is skip or not a.required or not a.option_strings:
+            continue
+        flag = a.option_strings[-1]
+        assert flag in REQUIRED_VALUES, (f"crossval {name}: required option {flag} has no valid "
+                                         "value in REQUIRED_VALUES of the hostile walk")
+        argv += [flag, REQUIRED_VALUES[flag]]
+    return argv
+
+
+def _make_path(tmp: Path, kind: str) -> str:
+    import stat as stat_
+    p = tmp / f"hostile-{kind}"
+    if os.path.lexists(p):
+        return p.name
+    if kind == "link":
+        os.symlink(_outside(tmp) / "t.csv", p)
+    elif kind == "dangling":
+        os.symlink(_outside(tmp) / "nothing-here", p)
+    elif kind == "device":
+        try:
+            os.mknod(p, stat_.S_IFCHR | 0o666, os.makedev(1, 3))
+        except PermissionError:
+            os.mkfifo(p)
+    elif kind == "fifo":
+        os.mkfifo(p)
+    else:
+        p.mkdir()
+    return p.name
+
+
+_FIRED: list[str] = []     # the tripwires (or the alarm) that fired during one input
+
+
+def _alarm(signum, frame):
+    _FIRED.append(f"still running after {ALARM_S:g} s")
+    raise _Started(_FIRED[-1])
+
+
+@pytest.mark.parametrize("command", sorted(_subcommands()))
+def test_every_subcommand_walked(command, tmp_path, monkeypatch, capsys):
+    import importlib
+    import stat as stat_
+    p = _subcommands()[command]
+    monkeypatch.chdir(tmp_path)
+    out_dir = _outside(tmp_path)
+    for rel, data in OUTSIDE_FILES.items():
+        (out_dir / rel).parent.mkdir(parents=True, exist_ok=True)
+        (out_dir / rel).write_bytes(data)
+    for rel, text in USER_FILES.items():
+        (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / rel).write_text(text)
+    outside_before = _tree_hash(out_dir)
+    user_before = {rel: (tmp_path / rel).read_bytes() for rel in USER_FILES}
+    for mod, fn in TRIPWIRES:
+        try:
+            m = importlib.import_module(mod)
+        except ImportError:
+            continue
+        if hasattr(m, fn):
+            def wire(*a, _where=f"{mod}.{fn}", **k):
+                _FIRED.append(_where)
+                raise _Started(_where)
+            monkeypatch.setattr(m, fn, wire)
+    previous = signal.signal(signal.SIGALRM, _alarm)
+    problems, n = [], 0
+    try:
+        for action in _valued_actions(p):
+            numeric = action.type in (int, float)
+            values = ([(v, "non-finite") for v in NON_FINITE] + [(v, "finite") for v in FINITE_HUGE]
+                      if numeric else [(v, "text") for v in TEXT] + [(k, "path") for k in PATHS])
+            if action.choices is not None:
+                values = [(v, "non-finite") for v in ("nan", "", "no-such-choice")]
+            for value, kind in values:
+                shown = value if kind == "path" else repr(value[:20])
+                if kind == "path":
+                    value = _make_path(tmp_path, value)
+                argv = _base_argv(command, p, action)
+                argv += ([f"{action.option_strings[-1]}={value}"] if action.option_strings
+                         else ["--", value] if value.startswith("-") else [value])
+                n += 1
+                _FIRED.clear()
+                signal.setitimer(signal.ITIMER_REAL, ALARM_S)
+                try:
+                    code = cli_main(argv)
+                except _Started:          # (the CLI turns it into exit 3: either is fine)
+                    code = None
+                finally:
+                    signal.setitimer(signal.ITIMER_REAL, 0)
+                started = _FIRED[0] if _FIRED else ""
+                if started:
+                    code = None
+                cap = capsys.readouterr()
+                where = f"crossval {' '.join(a[:40] for a in argv)} [{shown}]"
+                lines = [ln for ln in cap.err.splitlines() if ln.strip()]
+                if "Traceback" in cap.out + cap.err:
+                    problems.append(f"{where}: traceback")
+                if started.startswith("still running"):
+                    problems.append(f"{where}: {started} (a hang, or a run without a bound)")
+                elif started and kind == "non-finite":
+                    problems.append(f"{where}: not refused; computing started ({started})")
+                if code == 3:
+                    problems.append(f"{where}: internal error: {lines}")
+                if code == 2 and (len(lines) != 1 or not lines[0].startswith("crossval: error: ")):
+                    problems.append(f"{where}: exit 2 without exactly one error line: {lines}")
+                if code not in (None, 0, 1, 2):
+                    problems.append(f"{where}: exit {code}")
+                if _tree_hash(out_dir) != outside_before:
+                    problems.append(f"{where}: the tree outside changed")
+                    for rel, data in OUTSIDE_FILES.items():
+                        (out_dir / rel).write_bytes(data)
+                    outside_before = _tree_hash(out_dir)
+                for rel, data in user_before.items():
+                    if (tmp_path / rel).read_bytes() != data:
+                        problems.append(f"{where}: the user's {rel} changed")
+                        (tmp_path / rel).write_bytes(data)
+                for kind_, test in (("device", stat_.S_ISCHR), ("fifo", stat_.S_ISFIFO)):
+                    q = tmp_path / f"hostile-{kind_}"
+                    if q.exists() or q.is_symlink():
+                        mode = os.lstat(q).st_mode
+                        if not (test(mode) or stat_.S_ISFIFO(mode)):
+                            problems.append(f"{where}: hostile-{kind_} was replaced")
+                            q.unlink()
+    finally:
+        signal.signal(signal.SIGALRM, previous)
+    assert n > 0 or not list(_valued_actions(p))
+    assert not problems, f"{len(problems)} of {n} inputs mishandled:\n" + "\n".join(problems)

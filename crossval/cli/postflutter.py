@@ -36,6 +36,10 @@ def add_arguments(s) -> None:
     s.add_argument("--dt", type=float, help="output grid (analytic, default 0.01 s) or the "
                    "step of fixed-step engines (s)")
     s.add_argument("--rtol", type=float, help="tolerance of adaptive integrators/engines")
+    s.add_argument("--max-steps", type=int, metavar="N", help="step budget of an adaptive "
+                   "run (default 1e6 accepted steps); beyond it the run ends with status budget")
+    s.add_argument("--max-wall-time", type=float, metavar="S", help="wall-clock budget of "
+                   "the run (s); beyond it the run ends with status budget")
     s.add_argument("--json", action="store_true", help="print a JSON object")
 
 
@@ -56,9 +60,23 @@ def run(args) -> int:
         window = check_window(None if pair is None else Window(*pair), args.t_end)
     except ParameterError as exc:
         raise _bad("--window", args.window, exc.allowed) from None
+    from models.settings import RunSettings
+    try:  # every number checked before the run starts, naming its flag
+        probe = RunSettings(t_end=args.t_end, dt=args.dt, rtol=args.rtol,
+                            max_steps=args.max_steps, max_wall_time=args.max_wall_time)
+    except ParameterError as exc:
+        raise _bad(f"--{exc.field.replace('_', '-')}", exc.value, exc.allowed) from None
+    from reference.models import MODELS
+    if args.engine in MODELS and args.max_steps is None:   # cannot finish in its budget
+        from crossval.budgets import check_step_budget
+        try:
+            check_step_budget(params, args.t_end, "DOP853", probe.step_budget)
+        except ParameterError as exc:
+            raise _bad("--t-end", exc.value, exc.allowed) from None
     try:
         traj, m = run_long(args.engine, params, state0, args.t_end, window=window, dt=args.dt,
-                           rtol=args.rtol)
+                           rtol=args.rtol, max_steps=args.max_steps,
+                           max_wall_time=args.max_wall_time)
     except ParameterError as exc:
         if exc.field in ("dt", "rtol", "atol", "t_end"):
             raise _bad(f"--{exc.field.replace('_', '-')}", exc.value, exc.allowed) from None

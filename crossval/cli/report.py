@@ -26,7 +26,10 @@ def run(args) -> int:
     writable("file", "--out" if args.out else "report", html)
     writable("file", "summary", html.with_name(SUMMARY_NAME))
     from crossval.integrity import FolderError, folder_lock
+    from crossval.paths import refuse_unsafe
     from crossval.validate import StoredFileError
+    if (Path(args.results_dir) / "run.json").is_file():
+        refuse_unsafe(args.results_dir)   # a FIFO would block a reader; no link written through
     lock = (folder_lock(args.results_dir, "crossval report")
             if (Path(args.results_dir) / "run.json").is_file() else contextlib.nullcontext())
     try:

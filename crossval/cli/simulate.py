@@ -45,7 +45,10 @@ def run(args) -> int:
                          qdot=parse_vector("--qdot0", args.qdot0, default=(0.0,) * n, n=n))
     from reference.models import MODELS
     is_model = args.engine in MODELS
-    extra = {"method": args.integrator} if is_model and args.integrator else {}
+    extra = {"method": args.integrator} if is_model and args.integrator is not None else {}
+    if extra.get("method") == "RK4" and args.dt is None:
+        raise UsageError("--dt: required by the fixed-step RK4 integrator (its step and "
+                         "output grid)")
     try:
         settings = RunSettings(t_end=args.t_end, dt=args.dt, rtol=args.rtol,
                                max_steps=args.max_steps, max_wall_time=args.max_wall_time,
@@ -53,17 +56,24 @@ def run(args) -> int:
     except ParameterError as exc:  # name the flag the user typed
         flag = "integrator" if exc.field == "method" else exc.field.replace("_", "-")
         raise UsageError(f"--{flag}: {exc}") from None
-    options = {"integrator": args.integrator} if args.integrator and not is_model else {}
+    if is_model and args.max_steps is None:  # cannot finish in the default budget: refused
+        from crossval.budgets import check_step_budget
+        try:
+            check_step_budget(params, settings.t_end, settings.method, settings.step_budget)
+        except ParameterError as exc:
+            raise UsageError(f"--t-end: {exc}") from None
+    options = ({"integrator": args.integrator} if args.integrator is not None and not is_model
+               else {})
     if options:  # a bad integrator is refused before anything runs
         from models.engines import get_engine
         try:
             get_engine(args.engine)(**options)
         except ParameterError as exc:
             raise UsageError(f"--integrator: {exc}") from None
-    if args.out:
+    if args.out is not None:
         writable("file", "--out", args.out)
     traj = simulate(args.engine, params, state0, settings, **options)
-    if args.out:
+    if args.out is not None:
         traj.to_csv(args.out)
     else:
         import numpy as np

@@ -36,8 +36,9 @@ def run(args) -> int:
             print(f"Beck flutter coefficient P L^2/EI : {report['flutter_coefficient']:.12g}")
         return EXIT_OK
     beta = args.damping_limit
-    if beta is not None and not beta >= 0.0:
-        raise UsageError(f"--damping-limit {beta!r}: must be a number >= 0 (c2/c1, or inf)")
+    if beta is not None and not (0.0 <= beta <= 1e100 or beta == float("inf")):
+        raise UsageError(f"--damping-limit {beta!r}: must be a number >= 0 and <= 1e100 "
+                         "(c2/c1), or inf")
     params = parse_params(args.param)
     if args.engine is not None:                 # one engine's own numerical loads
         from crossval.boundaries.cli import engine_stability
@@ -45,6 +46,12 @@ def run(args) -> int:
     for flag in ("dt", "rtol", "integrator"):
         if getattr(args, flag) is not None:
             raise UsageError(f"--{flag}: only with --engine")
+    from crossval.budgets import STABILITY_MAX_LINKS
+    if params.N > STABILITY_MAX_LINKS:
+        raise UsageError(f"--param N={params.N}: at most {STABILITY_MAX_LINKS} links for the "
+                         "linear stability of a chain (its flutter-load search solves a "
+                         "2N x 2N eigenproblem per trial load: the cost grows ~4.6x per "
+                         "doubling of N)")
     report = stability_report(params, beta)  # damped loads and eigenvalues if c1, c2 > 0
     if args.json:
         print(json.dumps(report, indent=2))

@@ -112,6 +112,11 @@ class MapSpec:
             raise ParameterError("n", self.n, "must be an integer in [2, 1000]")
         if not (math.isfinite(self.t_end) and self.t_end > 2 * self.dt_out):
             raise ParameterError("t_end", self.t_end, f"must be a duration > {2 * self.dt_out:g} s")
+        # the late window of a chunk of cells is allocated at once: its size is checked first
+        from crossval.budgets import check_bytes
+        k = 0.5 * self.t_end / self.dt_out + 2
+        check_bytes(f"the late window of {k:.3g} samples x {CHUNK} cells per chunk x 4 states",
+                    "t_end", self.t_end, k * CHUNK * 4 * 8.0)
         xr = self.x_range or ((0.5, 1.5) if self.plane == PLANES[0] else (0.0, 6.0))
         yr = self.y_range or ((0.01, 1.0) if self.plane == PLANES[0] else (0.0, 0.5))
         for name, (lo, hi) in (("x_range", xr), ("y_range", yr)):

@@ -129,8 +129,10 @@ def measure(traj: Trajectory, window: Window | None = None,
 def run_long(name: str, params: ColumnParams, state0: ColumnState, t_end: float, *,
              window: Window | None = None, dt: float | None = None,
              rtol: float | None = None, atol: float | None = None,
-             max_angle: float = SWING_OVER) -> tuple[Trajectory, PostFlutterMeasures]:
-    """One long run of the model or engine ``name`` and its measures.
+             max_angle: float = SWING_OVER, max_steps: int | None = None,
+             max_wall_time: float | None = None) -> tuple[Trajectory, PostFlutterMeasures]:
+    """One long run of the model or engine ``name`` and its measures (``max_steps``,
+    ``max_wall_time``: the run's budgets, as ``RunSettings``).
 
     Analytic models: DOP853 (``rtol``, ``atol``; defaults RTOL, ATOL) sampled every ``dt``
     (default DT_OUT). Engines: their own step ``dt`` / tolerance ``rtol`` (defaults: the
@@ -144,12 +146,14 @@ def run_long(name: str, params: ColumnParams, state0: ColumnState, t_end: float,
     if name in MODELS:
         settings = RunSettings(t_end=t_end, dt=DT_OUT if dt is None else dt,
                                rtol=RTOL if rtol is None else rtol,
-                               atol=ATOL if atol is None else atol, max_angle=max_angle)
+                               atol=ATOL if atol is None else atol, max_angle=max_angle,
+                               max_steps=max_steps, max_wall_time=max_wall_time)
     else:
         from models.engines import get_engine
         kind = get_engine(name).step_kind
         settings = RunSettings(t_end=t_end, dt=DT_OUT if dt is None and kind == "adaptive" else dt,
-                               rtol=rtol, atol=atol, max_angle=max_angle)
+                               rtol=rtol, atol=atol, max_angle=max_angle,
+                               max_steps=max_steps, max_wall_time=max_wall_time)
     traj = simulate(name, params, state0, settings)
     return traj, measure(traj, window)
 

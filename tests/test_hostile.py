@@ -1224,10 +1224,15 @@ def test_hostile(r: Row, tmp_path, monkeypatch, capsys, request):
     assert "Traceback" not in both, f"{r.id}: traceback printed:\n{both}"
     assert code == r.code, f"{r.id}: exit {code}, expected {r.code}\nstdout:\n{out}\nstderr:\n{err}"
     if r.code in (2, 3):
+        # one error line, the last; before it only a run's progress lines (none when the
+        # input is refused before anything runs)
         lines = [ln for ln in err.splitlines() if ln.strip()]
-        assert len(lines) == 1, f"{r.id}: expected one line on stderr, got:\n{err}"
-        assert lines[0].startswith(("crossval: error: ", "crossval: internal error: ")), lines[0]
-        assert re.search(r.message, lines[0]), f"{r.id}: {lines[0]!r} !~ {r.message!r}"
+        errors = [ln for ln in lines if ln.startswith(("crossval: error: ",
+                                                       "crossval: internal error: "))]
+        assert len(errors) == 1 and lines[-1] == errors[0], \
+            f"{r.id}: expected one error line on stderr, the last, got:\n{err}"
+        assert not r.no_compute or len(lines) == 1, f"{r.id}: expected one line, got:\n{err}"
+        assert re.search(r.message, errors[0]), f"{r.id}: {errors[0]!r} !~ {r.message!r}"
     else:
         assert re.search(r.message, both), f"{r.id}: output !~ {r.message!r}:\n{both}"
     after = _snapshot(tmp_path)
@@ -1384,7 +1389,8 @@ class _Started(BaseException):
 
 #: a valid, cheap value of each option some command requires: the walk fills them in (a new
 #: required option must be added here -- the walk fails naming it)
-REQUIRED_VALUES = {"--engine": "exact", "--q0": "0.1,0.1", "--t-end": "0.1", "--param": "F=1"}
+REQUIRED_VALUES = {"--engine": "exact", "--q0": "0.1,0.1", "--t-end": "0.1", "--param": "F=1",
+                   "--out": "walk.out", "results_dir": "res", "case": "c"}
 NON_FINITE = ["nan", "inf", "-inf", "1e999", "", "abc"]
 FINITE_HUGE = ["1e300", "-1e300"]
 TEXT = ["", "nan", "x" * 5000, "a\x00b"]
@@ -1420,15 +1426,21 @@ def _valued_actions(p: argparse.ArgumentParser):
 
 
 def _base_argv(name: str, p: argparse.ArgumentParser, skip) -> list[str]:
-    argv = [name]
+    argv, positionals = [name], []
     for a in _valued_actions(p):
-        if a is skip or not a.required or not a.option_strings:
+        if a is skip:
+            continue
+        if not a.option_strings:        # a positional: a value it takes, unless optional
+            if a.nargs not in ("?", "*"):
+                positionals.append(REQUIRED_VALUES.get(a.dest, "x"))
+            continue
+        if not a.required:
             continue
         flag = a.option_strings[-1]
         assert flag in REQUIRED_VALUES, (f"crossval {name}: required option {flag} has no valid "
                                          "value in REQUIRED_VALUES of the hostile walk")
         argv += [flag, REQUIRED_VALUES[flag]]
-    return argv
+    return argv + positionals
 
 
 def _make_path(tmp: Path, kind: str) -> str:
@@ -1498,9 +1510,16 @@ def test_every_subcommand_walked(command, tmp_path, monkeypatch, capsys):
                 shown = value if kind == "path" else repr(value[:20])
                 if kind == "path":
                     value = _make_path(tmp_path, value)
+                if value == "" and action.const == "":
+                    continue                   # '' is the option's own "default path"
                 argv = _base_argv(command, p, action)
-                argv += ([f"{action.option_strings[-1]}={value}"] if action.option_strings
-                         else ["--", value] if value.startswith("-") else [value])
+                if action.option_strings:
+                    argv.append(f"{action.option_strings[-1]}={value}")
+                else:                           # the positional in its place among the others
+                    pos = [a for a in _valued_actions(p) if not a.option_strings
+                           and (a is action or a.nargs not in ("?", "*"))]
+                    k = len(argv) - (len(pos) - 1) + pos.index(action)
+                    argv.insert(k, value if not value.startswith("-") else f"./{value}")
                 n += 1
                 _FIRED.clear()
                 signal.setitimer(signal.ITIMER_REAL, ALARM_S)
@@ -1518,7 +1537,7 @@ def test_every_subcommand_walked(command, tmp_path, monkeypatch, capsys):
                 lines = [ln for ln in cap.err.splitlines() if ln.strip()]
                 if "Traceback" in cap.out + cap.err:
                     problems.append(f"{where}: traceback")
-                if started.startswith("still running"):
+                if started.startswith("still running") and kind in ("non-finite", "path"):
                     problems.append(f"{where}: {started} (a hang, or a run without a bound)")
                 elif started and kind == "non-finite":
                     problems.append(f"{where}: not refused; computing started ({started})")

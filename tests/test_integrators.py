@@ -73,7 +73,7 @@ def test_rk4_observed_order():
 
 
 def test_rk4_requires_dt():
-    with pytest.raises(ValueError, match="dt is required"):
+    with pytest.raises(ValueError, match="dt = None is out of range: is required for the fixed-step RK4"):
         integrate(get_model("exact")(PARAMS), STATE0, RunSettings(t_end=1.0, method="RK4"))
 
 

@@ -60,6 +60,13 @@ def test_a_second_process_loads_the_kernel_without_compiling():
     """The machine's cache folder: the first process compiles only if nothing is cached yet;
     the second finds everything (hits, zero misses) and the automatic choice takes the
     specialized kernel for a one-member batch, whose compile would never pay."""
+    from reference.kernel_cache import cache_dir
+    folder = cache_dir()
+    while not folder.exists():
+        folder = folder.parent
+    if not os.access(folder, os.W_OK):
+        pytest.skip(f"the kernel cache folder {cache_dir()} cannot be written here (the batch "
+                    "path then falls back to the in-process kernel; the cold test covers a tmp folder)")
     _process(None)
     second = _process(None)
     assert second["specialized"] and second["same_bits"]

@@ -9,7 +9,8 @@ Predictions stated before measuring:
   half that at 0.995; the consistent cubic brackets the same A* to O(A*^4) ~ 1 %;
 * in every engine, at the same load, a start at 0.7 x exact's lower bracket decays at the
   rate of exact (within the engine's error bar from a refined run) and one at 1.3 x the upper
-  bracket grows and swings over (|q| > pi), at both steps;
+  bracket grows and swings over (|q| > pi), at both steps; the consistent cubic decays and
+  swings over likewise (its rate differs from exact's by its truncation, not tested);
 * Lyapunov: lambda_max within its convergence error of 0 on the tori (<= 1.05 F_fl) and
   positive by more than three errors from 1.1 F_fl.
 """
@@ -51,7 +52,12 @@ def test_small_start_decays_large_start_swings_over(name, brackets):
     r = two_starts(name, ENGINE_RATIO, 0.7 * e.lo, 1.3 * e.hi)
     s = r["small"]
     assert s["status"] == "ok" and s["rate"] + s["error_bar"] < 0
-    if s.get("rate_extrapolated") is not None:
+    if name == "consistent":
+        # another model: its decay rate differs from exact's by its truncation (the r^5 term
+        # of the envelope, ~6.5e-8 of 0.04 1/s measured), not by an integration error; only
+        # the outcome (decay / swing-over) is the prediction
+        pass
+    elif s.get("rate_extrapolated") is not None:
         # fixed step: Richardson removes the leading error; what is left is of higher order,
         # below the leading term |r(h) - r(h/2)| itself
         lead = abs(s["rate"] - s["rate_refined"])

@@ -142,6 +142,8 @@ def cmd_animate(args) -> int:
     if args.seconds is not None:
         from models.column import check_real
         check_real("--seconds", args.seconds, lower=0.0, unit="s")
+    from crossval.cli.common import writable
+    writable("file", "--out", args.out)   # a regular file: no link, no device replaced
     try:
         out = animate(args.results_dir, args.case, args.out, args.seconds)
     except WriterUnavailable as exc:

@@ -1171,6 +1171,149 @@ srow("why-suite-q0-nested-deeply", suite_text(case_extra="q0 = " + "[" * 100_000
      r"suite: field '\?': TOML nested too deeply")
 
 
+# the issue's malformed golden files: one line naming the file, nothing recomputed
+row("golden-a-list", STO, ["golden", "--golden", "g.json"], 2,
+    r"g.json: a golden file is a JSON object, found list",
+    setup=golden_setup(lambda d: [d]), no_compute=True)
+row("golden-no-figures", STO, ["golden", "--golden", "g.json"], 2,
+    r"g.json: not a golden file of schema", setup=golden_setup(
+        lambda d: {k: v for k, v in d.items() if k != "figures"}), no_compute=True)
+row("golden-truncated-json", STO, ["golden", "--golden", "cut.json"], 2,
+    r"cut.json: unreadable golden file: .*", files={"cut.json": '{"schema": 1, "figu'},
+    no_compute=True)
+# the issue's silent skip: without run.json's files manifest an edit was rendered, exit 0
+srow_report("why-report-run-json-without-files", "run.json",
+            json_edit(lambda d: {k: v for k, v in d.items() if k != "files"}),
+            r"res/run.json: missing key 'files' \(the sha256 of every file the run wrote\)")
+
+
+def _tampered_cell(tmp, mp, tpl):
+    """A map folder whose one stored cell lost amp_q1, its hash recomputed to match."""
+    import json
+
+    from crossval.postflutter.cells import sha256_json   # the map cache's own hash
+    assert cli_main(["map", "--model", "exact", "--n", "2", "--t-end", "1", "--out", "m"]) == 0
+    path = next((tmp / "m" / "exact" / "cells").glob("*.json"))
+    doc = json.loads(path.read_text())
+    cell = doc["cells"][0]
+    cell["record"].pop("amp_q1", None)
+    cell["record"]["status"] = "ok"
+    cell["sha256"] = sha256_json({"key": cell["key"], "record": cell["record"]})
+    path.write_text(json.dumps(doc))
+
+
+# the issue's KeyError 'amp_q1': a tampered cell is not reused, said in one line, recomputed
+row("why-map-tampered-cell", STO, ["map", "--model", "exact", "--n", "2", "--t-end", "1",
+                                   "--out", "m"], 0,
+    r"crossval: map exact: 1 stored cell\(s\) not reused \(cells.json: 'amp_q1' = None is not "
+    r"a finite number\); computing them again", setup=_tampered_cell, may_change=("m/*",
+                                                                                 "m/*/*",
+                                                                                 "m/*/*/*"))
+
+# --scheduler: tcp://HOST:PORT only; an address where no scheduler speaks ends in seconds
+for _id, _addr in (("ucx", "ucx://127.0.0.1:8786"), ("tls", "tls://127.0.0.1:8786"),
+                   ("inproc", "inproc://x"), ("empty-host", "tcp://:8786"),
+                   ("path", "tcp://127.0.0.1:1/../x"), ("port-too-big", "tcp://127.0.0.1:99999")):
+    row(f"scheduler-{_id}", V, ["run", "s.toml", "--scheduler", _addr], 2,
+        r"--scheduler .*: must be an address like tcp://HOST:PORT", files={"s.toml": suite_text()},
+        no_compute=True)
+row("scheduler-nothing-listens", V, ["run", "s.toml", "--scheduler", "tcp://127.0.0.1:1"], 2,
+    r"--scheduler tcp://127.0.0.1:1: no Dask scheduler answers there", files={"s.toml":
+                                                                              suite_text()},
+    no_compute=True)
+
+
+def _http_server(tmp, mp, tpl):
+    """An HTTP server (not a Dask scheduler) on a free port; the probe waits 0.5 s."""
+    import http.server
+    import threading
+
+    import crossval.distributed as cd
+    srv = http.server.ThreadingHTTPServer(("127.0.0.1", 0), http.server.BaseHTTPRequestHandler)
+    threading.Thread(target=srv.serve_forever, daemon=True).start()
+    _SERVERS.append(srv)
+    mp.setattr(cd, "CONNECT_TIMEOUT", 0.5)
+    (tmp / "port.txt").write_text(str(srv.server_address[1]))
+
+
+_SERVERS: list = []
+
+
+def _stop_server(tmp, out, err):
+    while _SERVERS:
+        _SERVERS.pop().shutdown()
+
+
+class _Port(str):
+    """The argv item that becomes the HTTP server's address once its port is known."""
+
+
+def _http_argv():
+    return ["run", "s.toml", "--scheduler", _Port("tcp://127.0.0.1:{port}")]
+
+
+row("why-scheduler-http-server", V, _http_argv(), 2,
+    r"--scheduler tcp://127.0.0.1:\d+: the server there did not speak the Dask protocol within "
+    r"0.5 s", files={"s.toml": suite_text()}, setup=_http_server, check=_stop_server,
+    no_compute=True)
+row("simulate-rk4-without-dt", V, ["simulate", "--engine", "exact", "--integrator", "RK4",
+                                   "--q0", "0.1,0.1", "--t-end", "1"], 2,
+    r"--dt: required by the fixed-step RK4 integrator", no_compute=True)
+if importlib.util.find_spec("pydrake") is None:
+    row("simulate-drake-not-installed", V, sim()[:2] + ["drake"] + sim()[3:], 2,
+        r"(drake|pydrake).*(not installed|optional)", no_compute=True)
+row("why-stability-N-1024", B, ["stability", "--param", "N=1024"], 2,
+    r"--param N=1024: at most 128 links for the linear stability of a chain")
+for _key, _val, _msg in (("rtol", "-1", r"field 'rtol': rtol = -1 is out of range"),
+                         ("load_fractions", "[1.5]", r"field 'load_fractions'"),
+                         ("models", '["bogus"]', r"field 'models': models = \['bogus'\]"),
+                         ("sweep_amplitudes", "[]", r"field 'sweep_amplitudes'")):
+    srow(f"why-suite-truncation-{_key}", suite_text() + f"[truncation]\n{_key} = {_val}\n",
+         r"s.toml: \[truncation\]: " + _msg)
+row("why-pinocchio-huge-rate-budget", B, ["simulate", "--engine", "pinocchio", "--q0", "0.1,0.1",
+                                          "--qdot0", "1e300,0", "--t-end", "10", "--max-steps",
+                                          "100", "--max-wall-time", "5", "--out", "t.csv"], 1,
+    r"crossval: pinocchio: budget at t = .*(step budget of 100 steps spent|wall-clock budget "
+    r"of 5 s spent)", marks=(pytest.mark.slow,))
+
+
+def test_library_budgets_refused():
+    """integrate_batch's budgets are checked like a suite's (the issue: max_steps=0 and
+    max_wall_time=-1 were accepted)."""
+    from models.column import ColumnParams, ColumnState, ParameterError
+    from reference.batch import integrate_batch
+    t = np.linspace(0.0, 0.1, 11)
+    for kw, msg in ((dict(max_steps=0), "max_steps = 0 is out of range"),
+                    (dict(max_wall_time=-1), "max_wall_time = -1 is out of range"),
+                    (dict(max_steps=2.5), "max_steps = 2.5 is out of range")):
+        with pytest.raises(ParameterError, match=msg):
+            integrate_batch(["exact"], [ColumnParams()], [ColumnState(q=(0.1, 0.1))], t, **kw)
+
+
+def test_damping_study_unknown_simulator(capsys):
+    """``python -m crossval.damping_study decay --simulators bogus`` exited 0 with an empty
+    table; it is refused (exit 2) naming the simulator."""
+    from crossval import damping_study
+    with pytest.raises(SystemExit) as exc:
+        damping_study.main(["decay", "--simulators", "bogus"])
+    assert exc.value.code == 2
+    assert "--simulators 'bogus': unknown bogus" in capsys.readouterr().err
+
+
+# commands added this stop, specific rows (the walk covers every option of each as well)
+drow("errata-write-fifo", ["errata", "--write", "ff"], r"--write ff: " + NOT_REGULAR.format(
+    r"a FIFO \(named pipe\)"), "ff", "fifo")
+lrow("errata-write-link", ["errata", "--write", "l.md"], r"--write l.md: is a symbolic link to "
+     r"a regular file", "l.md", "t.csv", results=False)
+drow("animate-out-char-device", ["animate", "res", "c", "--out", "dev.gif"],
+     r"--out dev.gif: " + NOT_REGULAR.format("a character device"), "dev.gif", "chr",
+     results=True)
+lrow("animate-out-link", ["animate", "res", "c", "--out", "l.gif"], r"--out l.gif: is a "
+     r"symbolic link", "l.gif", "t.csv")
+row("animate-not-results", A, ["animate", "notes", "c", "--out", "a.gif"], 2,
+    r"results_dir = 'notes' is out of range", no_compute=True)
+
+
 # == the test ====================================================================================
 def _snapshot(root: Path) -> dict[str, bytes]:
     """Every stored file and its bytes (the lock file is bookkeeping: its holder changes)."""
@@ -1218,7 +1361,9 @@ def test_hostile(r: Row, tmp_path, monkeypatch, capsys, request):
         r.setup(tmp_path, monkeypatch, template)
     before = _snapshot(tmp_path)
 
-    code, out, err = _run(r.argv, capsys)
+    argv = [a.format(port=(tmp_path / "port.txt").read_text()) if isinstance(a, _Port) else a
+            for a in r.argv]
+    code, out, err = _run(argv, capsys)
 
     both = out + err
     assert "Traceback" not in both, f"{r.id}: traceback printed:\n{both}"

@@ -13,7 +13,7 @@ from crossval.postflutter import engine_cells as ec
 from crossval.postflutter import plots, section
 from crossval.postflutter.maps import NEAR, POST
 from models.column import DEFAULT_COLUMN
-from models.engines import ENGINES
+from models.engines import BUILTIN_ENGINES, ENGINES
 from reference.models import MODELS
 
 REPORTS = Path(__file__).resolve().parents[1] / "reports"
@@ -56,7 +56,10 @@ def test_amplitude_curves_show_every_model_and_engine_with_and_without_self_weig
     assert len(captured["curves"]) == 2                                    # g on, g off
     for title, curves in captured["curves"]:
         # the linear model leaves |q| <= pi in every run (reported, not drawn)
-        assert set(curves) == (set(MODELS) - {"linear"}) | set(ENGINES), title
+        # every installed engine is drawn; an optional engine not installed here (drake) is
+        # drawn too where the committed study holds its runs (they were measured elsewhere)
+        models = set(MODELS) - {"linear"}
+        assert models | set(ENGINES) <= set(curves) <= models | set(BUILTIN_ENGINES), title
         for name in ENGINES:
             dF, A, err = curves[name]
             assert len(dF) >= 3 and err is not None, (title, name)       # with error bars
@@ -75,7 +78,7 @@ def test_engine_table_and_cells_name_every_engine(committed):
     assert ladders and md.count("- ladder ") == len(ladders)
     # the engine marks are drawn on the exact maps, one set per engine
     drawn = [m for m in captured["marks"] if m]
-    assert drawn and all(set(m) == set(ENGINES) for m in drawn)
+    assert drawn and all(set(ENGINES) <= set(m) <= set(BUILTIN_ENGINES) for m in drawn)
 
 
 def _cells_doc():

@@ -10,7 +10,7 @@ One job per module:
 
     crossval/report/__init__.py   the page: title, contents, sections, summary.md; build_report
     crossval/report/sections/     one module per section, and the ONE list SECTIONS
-    crossval/report/data.py       data assembly: analyses of the stored numbers, the findings
+    crossval/report/data.py       data assembly: analyses of the stored numbers
     crossval/report/markup.py     the number formatter, HTML helpers, Markdown to HTML
     crossval/report/style.py      the inline CSS
 

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from crossval.report.markup import fmt, order_text
+from crossval.report.markup import fmt
 from crossval.results import Results, to_float
 from models.column import ParameterError
 from models.trajectory import Trajectory
@@ -80,12 +80,6 @@ def variants(trunc) -> tuple:
 def variant_label(v) -> str:
     g = "self-weight on" if v.gravity else "no self-weight"
     return f"{v.name} ({g}, F = {fmt(v.load_fraction)} x flutter load)"
-
-
-def truncation_orders(trunc) -> list[tuple[str, str, float | None, float | None]]:
-    """(variant, model, fitted order, predicted order) from the amplitude sweeps."""
-    return [(v.name, m, d.fitted_order, d.predicted_order)
-            for v in variants(trunc) for m, d in v.amplitude_sweep.models.items()]
 
 
 def validity_amplitudes(trunc) -> list[tuple[str, float, float | None, str]]:
@@ -195,75 +189,8 @@ def wall_times(run: dict) -> dict[str, dict[str, float]]:
     return out
 
 
-# -- the headline: findings in sentences ----------------------------------------------------
-def _variant(trunc, gravity: bool):
-    """The first truncation variant with (True) or without (False) self-weight, or None."""
-    return next((v for v in variants(trunc) if v.gravity == gravity), None)
-
-
-def _order_of(v, model: str) -> float | None:
-    d = v.amplitude_sweep.models.get(model) if v is not None else None
-    return d.fitted_order if d is not None else None
-
-
-def _truncation_finding(trunc) -> str | None:
-    """What is wrong with Eq. (41): its observed order, and the term the budget blames."""
-    vg, v0 = _variant(trunc, True), _variant(trunc, False)
-    if vg is None or _order_of(vg, "paper") is None:
-        return None
-    text = (f"What is wrong with Eq. (41): with self-weight its error against the exact mechanics "
-            f"grows like a^{order_text(_order_of(vg, 'paper'))} with the initial amplitude a")
-    if _order_of(vg, "consistent") is not None:
-        text += (f", where a consistent cubic truncation gives "
-                 f"a^{order_text(_order_of(vg, 'consistent'))}")
-    if v0 is not None and _order_of(v0, "paper") is not None:
-        text += f"; without self-weight it is a^{order_text(_order_of(v0, 'paper'))}"
-    text += "."
-    budget = vg.error_budget
-    shares = {t: d for t, d in budget.terms.items() if d.share is not None}
-    if shares:
-        term, d = max(shares.items(), key=lambda kv: abs(kv[1].share))
-        text += (f" The error budget at a = {fmt(budget.amplitude)} rad gives the {term} term "
-                 f"({d.description}) a share {d.share:.3f} of that error.")
-    return text
-
-
-def _size_finding(trunc) -> str | None:
-    """How big the paper model's error is at the budget amplitude."""
-    vg = _variant(trunc, True) or next(iter(variants(trunc)), None)
-    if vg is None:
-        return None
-    b = vg.error_budget
-    rel = ("" if b.paper_rel_err is None
-           else f", {100 * b.paper_rel_err:.2g} % of the largest exact angle")
-    return (f"How big: started from q0 = a·{tuple(b.shape)} with a = {fmt(b.amplitude)} rad on "
-            f"column {vg.name}, the paper model is off the exact motion by up to "
-            f"{fmt(b.paper_max_err)} rad{rel}, within {fmt(b.t_end)} s.")
-
-
-def _validity_finding(trunc) -> str | None:
-    """Up to which amplitude the paper model holds, per variant."""
-    parts = []
-    for v in variants(trunc):
-        res = v.validity.results
-        if not res:
-            continue
-        found = [f"{100 * r.threshold:g} % at a = {fmt(r.amplitude)} rad" for r in res
-                 if r.amplitude is not None]
-        missing = [f"{100 * r.threshold:g} %" for r in res if r.amplitude is None]
-        label = "with self-weight" if v.gravity else "without self-weight"
-        text = f"{label} (column {v.name}) " + (", ".join(found) if found else "")
-        if missing:
-            text += ("; " if found else "") + (" and ".join(missing) + " not reached for "
-                                               f"a <= {fmt(v.validity.a_max)} rad")
-        parts.append(text)
-    if not parts:
-        return None
-    return ("Up to which amplitude it holds: the paper model's error first exceeds the given "
-            "fraction of the amplitude " + "; ".join(parts) + ".")
-
-
-def _engine_setting(name: str, settings: dict) -> str:
+# -- sentence parts the first screen uses ------------------------------------------------
+def engine_setting(name: str, settings: dict) -> str:
     """'dt = 1e-4 s' or 'rtol = 1e-10', by the engine's declared step kind."""
     try:
         from models.engines import get_engine
@@ -275,37 +202,7 @@ def _engine_setting(name: str, settings: dict) -> str:
     return f", {key} = {value:g}{unit}" if isinstance(value, (int, float)) else ""
 
 
-def _engine_finding(res: Results) -> str | None:
-    """How far each engine can be trusted: its worst error over the cases that ended ok."""
-    settings = {c.get("case"): c.get("simulators") or {} for c in res.run.get("cases", [])}
-    parts = []
-    for ag in engine_agreement(res):
-        worst = ag["by_status"].get("ok")
-        if worst is None:
-            continue
-        value, case = worst
-        sim = settings.get(case, {}).get(ag["engine"], {})
-        parts.append(f"{fmt(value)} rad for {ag['engine']} (worst case {case}"
-                     f"{_engine_setting(ag['engine'], sim.get('settings') or {})})")
-    if not parts:
-        return None
-    n_ok = sum(1 for c in res.cases if c.get("status") == "ok")
-    return ("How far each engine can be trusted: over the " + str(n_ok) + " cases that ended "
-            "ok, the worst angle error against the exact equations is " + ", ".join(parts)
-            + ". These are the error bars beside which the truncation errors are printed.")
-
-
-def _stability_finding(res: Results) -> str:
-    from reference import stability as st
-    p = base_params(res)
-    fl = st.flutter_load(p)
-    div = st.divergence_load(p)
-    text = (f"Linear stability of the suite's column: flutter at F = {fmt(fl)} N "
-            f"(f = {fmt(fl * p.L / p.k if fl else None)})")
-    return text + (f", divergence past {fmt(div)} N." if div is not None else ".")
-
-
-def _checks_finding(res: Results) -> tuple[str, str]:
+def checks_sentence(res: Results) -> tuple[str, str]:
     """(sentence, css class) of the checks."""
     cs = checks(res)
     failed = [c for c in cs if not c.get("passed")]
@@ -316,22 +213,3 @@ def _checks_finding(res: Results) -> tuple[str, str]:
     lst = ", ".join(f"{c.get('case')}: {c.get('metric')} {c.get('pair')} = {fmt(c.get('value'))} "
                     f"(limit {c.get('limit')})" for c in failed)
     return f"{len(failed)} of {len(cs)} checks failed: {lst}.", "fail"
-
-
-def findings(res: Results) -> list[tuple[str, str]]:
-    """The headline: (sentence, css class) pairs, the findings first, then the checks."""
-    trunc = res.truncation
-    out = []
-    if trunc is None and res.asked("truncation"):
-        out.append(("truncation.json is missing from the results: no statement about the "
-                    "truncation error of Eq. (41) can be made.", "warn"))
-    for sentence in (_truncation_finding(trunc), _size_finding(trunc),
-                     _validity_finding(trunc)):
-        if sentence:
-            out.append((sentence, ""))
-    engines = _engine_finding(res)
-    if engines:
-        out.append((engines, ""))
-    out.append((_stability_finding(res), ""))
-    out.append(_checks_finding(res))
-    return out

@@ -20,7 +20,7 @@ import re
 from pathlib import Path
 
 from crossval import plots
-from crossval.report.data import (_checks_finding, _engine_setting, base_params, checks,
+from crossval.report.data import (base_params, checks, checks_sentence, engine_setting,
                                   engine_agreement,
                                   nan_list, suite_engine_errors, variants)
 from crossval.report.markup import esc, fmt, order_text, png_img, table_block
@@ -148,7 +148,7 @@ def _worst_engines(res: Results) -> list[tuple[str, float, str]]:
             continue
         value, case = worst
         sim = settings.get(case, {}).get(ag["engine"], {})
-        setting = _engine_setting(ag["engine"], sim.get("settings") or {}).lstrip(", ")
+        setting = engine_setting(ag["engine"], sim.get("settings") or {}).lstrip(", ")
         out.append((ag["engine"], value, setting))
     return sorted(out, key=lambda r: r[1])
 
@@ -271,7 +271,7 @@ def statements(res: Results) -> list[tuple[str, str]]:
         out.append(("The column as a chain of N links", chain))
     out += [("How far each engine can be trusted", engines_statement(res)),
             ("Past flutter", postflutter_statement(res))]
-    sentence, cls = _checks_finding(res)
+    sentence, cls = checks_sentence(res)
     if cls == "fail":
         out.append(("Failed checks", f'<span class="fail">{esc(sentence)}</span>'))
     return out
@@ -359,7 +359,7 @@ def figures_rows(res: Results) -> list[tuple[str, str]]:
     cs = checks(res)
     n_pass = sum(1 for c in cs if c.get("passed"))
     rows.append(("checks of the suite", f"{n_pass} of {len(cs)} passed" if cs
-                 else _checks_finding(res)[0]))
+                 else checks_sentence(res)[0]))
     return rows
 
 

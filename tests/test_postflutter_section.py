@@ -11,6 +11,7 @@ from matplotlib.figure import Figure
 
 from crossval.postflutter import engine_cells as ec
 from crossval.postflutter import plots, section
+from crossval.report.sections import maps as maps_section
 from crossval.postflutter.maps import NEAR, POST
 from models.column import DEFAULT_COLUMN
 from models.engines import BUILTIN_ENGINES, ENGINES
@@ -129,9 +130,9 @@ def test_cells_part_lists_every_disagreement(tmp_path, captured):
 def test_engine_marks_colour_by_agreement_and_sit_side_by_side():
     doc = _cells_doc()
     ec.compare(doc["rows"])
-    marks = section.engine_marks(doc, np.linspace(0.0, 6.0, 7), False)
+    marks = maps_section.engine_marks(doc, np.linspace(0.0, 6.0, 7), False)
     (x1, _, c1), (x2, _, c2) = marks["e1"], marks["e2"]
-    assert c1 == [section.ORANGE, section.GREEN] and c2 == [section.ORANGE, section.RED]
+    assert c1 == [maps_section.ORANGE, maps_section.GREEN] and c2 == [maps_section.ORANGE, maps_section.RED]
     assert x1[0] < 1.0 < x2[0] and x2[0] - x1[0] < 1.0          # within one cell width
 
 

@@ -172,6 +172,28 @@ def figure(fig, caption: str) -> str:
     return f"<figure>{png_img(fig, caption)}<figcaption>{html.escape(caption)}</figcaption></figure>"
 
 
+def sig(v, digits: int = 4) -> str:
+    """``digits`` significant digits (``%g``); "–" for None, "" or a non-finite number; a
+    non-number is escaped as it is (the post-flutter and map sections' tables)."""
+    if v is None or v == "" or (isinstance(v, float) and not math.isfinite(v)):
+        return "–"
+    try:
+        return f"{float(v):.{digits}g}"
+    except (TypeError, ValueError):
+        return html.escape(str(v))
+
+
+def lazy_figure(make, caption: str, figures: bool = True) -> str:
+    """``figure(make(), caption)``; nothing at all (the figure not even drawn) when
+    ``figures`` is off (summary.md needs the text only)."""
+    if not figures:
+        return ""
+    from crossval.plots import figure_to_png
+    data = base64.b64encode(figure_to_png(make())).decode()
+    return (f'<figure><img alt="{html.escape(caption)}" src="data:image/png;base64,{data}">'
+            f"<figcaption>{html.escape(caption)}</figcaption></figure>")
+
+
 def scroll(table_html: str) -> str:
     return f'<div class="scroll" style="overflow-x:auto">{table_html}</div>'
 

@@ -93,7 +93,7 @@ def _from_case(res, case: dict, key: str, what: str) -> MotionCase | None:
 def _postflutter(res) -> MotionCase | None:
     """The first stored late window of the post-flutter study (exact, paper, consistent),
     when the suite asked for that study (its files in the results folder)."""
-    from crossval.postflutter.section import STUDY_DIR
+    from crossval.report.sections.postflutter import STUDY_DIR
     path = Path(res.root) / STUDY_DIR / "portraits.npz"
     if not res.asked("postflutter") or not path.is_file():
         return None

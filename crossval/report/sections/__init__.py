@@ -18,13 +18,14 @@ from __future__ import annotations
 
 from typing import Callable, NamedTuple
 
-from crossval.postflutter import section as postflutter_section
 from crossval.report.sections import (answer, cases, checks, engines, errata, model, motion,
                                       provenance, stability, summary, truncation)
 from crossval.report.sections import boundaries as report_boundaries
 from crossval.report.sections import hopf as report_hopf
 from crossval.report.sections import chain as report_chain
 from crossval.report.sections import damped as report_damped
+from crossval.report.sections import maps as report_maps
+from crossval.report.sections import postflutter as report_postflutter
 
 
 class Section(NamedTuple):
@@ -52,8 +53,10 @@ SECTIONS: list[Section] = [
             report_damped.applies),
     Section("chain", report_chain.TITLE, report_chain.body, report_chain.markdown,
             report_chain.applies),
-    Section("postflutter", postflutter_section.TITLE, postflutter_section.body,
-            postflutter_section.markdown, postflutter_section.applies),
+    Section("postflutter", report_postflutter.TITLE, report_postflutter.body,
+            report_postflutter.markdown, applies=lambda res: res.asked("postflutter")),
+    Section("maps", report_maps.TITLE, report_maps.body, report_maps.markdown,
+            applies=lambda res: res.asked("map")),
     Section("boundaries", report_boundaries.TITLE, report_boundaries.body,
             report_boundaries.markdown, report_boundaries.applies),
     Section("hopf_maps", report_hopf.TITLE_MAPS, report_hopf.body_maps,

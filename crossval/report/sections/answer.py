@@ -178,7 +178,7 @@ def engines_statement(res: Results) -> str:
 def postflutter_facts(res: Results) -> dict | None:
     """The post-flutter study's headline numbers, when the suite asked for it (its files in
     the results folder, as the post-flutter section reads them); None otherwise."""
-    from crossval.postflutter.section import STUDY_DIR
+    from crossval.report.sections.postflutter import STUDY_DIR
     path = Path(res.root) / STUDY_DIR / "study.json"
     if not res.asked("postflutter") or not path.is_file():
         return None

@@ -17,17 +17,13 @@ A* = c2 sqrt(1 - F/F_c): starts along the flutter mode below A* decay, starts ab
   the step, order p: the Richardson estimate |r(h) - r(h/2)| 2^p / (2^p - 1), and the
   extrapolated rate; adaptive at a tenth of the tolerance: |r - r_fine|).
 
-    python -m crossval.bistability_study --out DIR [--simulators exact,consistent,...]
+The study runs as the ``[bistability]`` table of a suite (``crossval run hopf``).
 """
 
 from __future__ import annotations
 
-import argparse
-import json
 import math
-import sys
 from dataclasses import asdict, dataclass, field
-from pathlib import Path
 
 import numpy as np
 
@@ -238,49 +234,3 @@ def run_bistability(params: ColumnParams | None = None,
     ex = next(b for b in brackets if b.simulator == "exact" and b.load_ratio == config.engine_ratio)
     starts = tuple(two_starts(sim, config.engine_ratio, 0.7 * ex.lo, 1.3 * ex.hi) for sim in sims)
     return BistabilityStudy(SUBCRITICAL_COLUMN.as_dict(), Fc, h.as_dict(), brackets, starts)
-
-
-def main(argv=None) -> int:
-    from models.engines import ENGINES, unavailable_engines
-    ap = argparse.ArgumentParser(prog="python -m crossval.bistability_study")
-    ap.add_argument("--out", required=True, type=Path)
-    ap.add_argument("--simulators", default=None)
-    ap.add_argument("--starts", default=None, help="A_SMALL,A_LARGE (rad): skip the brackets "
-                    "and run only the two starts (default 0.7 x and 1.3 x exact's bracket)")
-    args = ap.parse_args(argv)
-    sims = (args.simulators.split(",") if args.simulators else
-            list(ANALYTIC) + [e for e in ENGINES if e not in unavailable_engines()])
-    Fc, h = flutter_data()
-    doc = {"column": SUBCRITICAL_COLUMN.as_dict(), "F_c": Fc, "hopf": h.as_dict(),
-           "brackets": [], "two_starts": []}
-    for sim in sims if args.starts is None else ():
-        if sim in ANALYTIC:
-            for ratio in ANALYTIC_RATIOS:
-                b = bracket(sim, ratio)
-                doc["brackets"].append(b.as_dict())
-                print(f"{sim:<12} F/F_c = {ratio}: A* in [{b.lo:.5f}, {b.hi:.5f}] rad, "
-                      f"normal form {b.predicted:.5f}", flush=True)
-    if args.starts is not None:
-        a_small, a_large = (float(v) for v in args.starts.split(","))
-    else:
-        ex = next(b for b in doc["brackets"] if b["simulator"] == "exact"
-                  and b["load_ratio"] == ENGINE_RATIO)
-        a_small, a_large = 0.7 * ex["lo"], 1.3 * ex["hi"]
-    doc["starts"] = [a_small, a_large]
-    for sim in sims:
-        r = two_starts(sim, ENGINE_RATIO, a_small, a_large)
-        doc["two_starts"].append(r)
-        print(f"{sim:<12} small {a_small:.3f}: rate {r['small']['rate']} +- "
-              f"{r['small']['error_bar']}; large {a_large:.3f}: rate {r['large']['rate']} +- "
-              f"{r['large']['error_bar']} ({r['large']['status']} at {r['large']['t_fail']} s, "
-              f"refined {r['large']['status_refined']} at {r['large']['t_fail_refined']} s)",
-              flush=True)
-    args.out.mkdir(parents=True, exist_ok=True)
-    from crossval.results import write_json
-    write_json(args.out / ("bistability.json" if args.starts is None else
-                           "bistability_starts.json"), doc)
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -1,15 +1,14 @@
 """Golden figures of the N-link chain and Beck's continuum (tests/golden/chain_golden.json),
 each with its tolerance and the reason for it.
 
-``python -m crossval.chain_golden`` compares, ``--update`` rewrites the file deliberately
-(printing what moved). Fast figures (continuum, chain and FEM coefficients, error laws,
+``crossval golden chain`` compares, ``crossval golden chain --update`` rewrites the file
+deliberately. Fast figures (continuum, chain and FEM coefficients, error laws,
 Richardson limits: ~2 s) run in the default tests; the engine figures are slow.
 """
 
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
 GOLDEN = Path(__file__).resolve().parent.parent / "tests" / "golden" / "chain_golden.json"
@@ -123,27 +122,3 @@ def write_golden(path, slow: bool = True) -> dict:
            "command": "crossval golden chain --update", "figures": fresh}
     atomic_write(Path(path), lambda fh: json.dump(doc, fh, indent=1, sort_keys=True))
     return fresh
-
-
-def main(argv=None) -> int:
-    import argparse
-    ap = argparse.ArgumentParser(prog="python -m crossval.chain_golden")
-    ap.add_argument("--update", action="store_true")
-    ap.add_argument("--fast", action="store_true", help="only the fast figures")
-    a = ap.parse_args(argv)
-    if a.update:
-        old = json.loads(GOLDEN.read_text())["figures"] if GOLDEN.is_file() else {}
-        fresh = write_golden(GOLDEN, slow=True)
-        for line in compare(fresh, old):
-            print("moved:", line)
-        print(f"written {GOLDEN} ({len(fresh)} figures)")
-        return 0
-    fresh = golden_figures(slow=not a.fast)
-    golden = json.loads(GOLDEN.read_text())["figures"]
-    moved = compare(fresh, golden)
-    print("\n".join(moved) if moved else f"{len(fresh)} figures, 0 moved; PASSED")
-    return 1 if moved else 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -1,6 +1,7 @@
 """Engines on the N-link chain: trajectories against ``exact`` for that N, the
 flutter onset (growth-rate sign at 0.97 and 1.03 x the N-link flutter load) and the cost per
-simulated second vs N. Numerics only; plots in ``crossval.plots_chain``.
+simulated second vs N (the ``[chain]`` study's ``cost_engines``: ``crossval run chain``).
+Numerics only; plots in ``crossval.plots_chain``.
 
 Canonical chain run (``chain_case``): m = 1 kg, L = 1 m, k = 100 N m/rad per link, g = 0
 (with self-weight, chains of N >= 4 default links buckle under their own weight: 2 gamma N^3
@@ -180,38 +181,3 @@ def engine_cost(engines, ns, t_end: float = 1.0, repeats: int = 2) -> dict:
         out["engines"][eng] = {"rows": rows, "exponent": e}
     out["load_average_after"] = list(os.getloadavg())
     return out
-
-
-def format_cost(res: dict) -> str:
-    ns = res["ns"]
-    lines = [f"engine cost per simulated second vs N (CPU s / s; x: ratio to N = {ns[0]}); "
-             f"load average {res['load_average_before'][0]:.1f} -> {res['load_average_after'][0]:.1f}",
-             "engine        " + "".join(f"{'N=' + str(n):>18}" for n in ns) + "   exponent"]
-    for eng, d in res["engines"].items():
-        cells = "".join(f"{r['cpu_per_s']:>10.3g} ({r['ratio']:>4.1f}x)" for r in d["rows"])
-        lines.append(f"{eng:<14}{cells}   {d['exponent']:.2f}")
-    return "\n".join(lines)
-
-
-def main(argv=None) -> None:
-    """``python -m crossval.chain_study [--out reports/chain/engine_cost.json]``: the benchmark."""
-    import argparse
-    import json
-
-    from models.engines import ENGINES
-    from models.trajectory import atomic_write
-    ap = argparse.ArgumentParser(prog="python -m crossval.chain_study")
-    ap.add_argument("--ns", default="2,4,8,16,32")
-    ap.add_argument("--t-end", type=float, default=1.0)
-    ap.add_argument("--out", default=None)
-    a = ap.parse_args(argv)
-    res = engine_cost(list(ENGINES), [int(x) for x in a.ns.split(",")], t_end=a.t_end)
-    print(format_cost(res))
-    if a.out:
-        from pathlib import Path
-        atomic_write(Path(a.out), lambda fh: json.dump(res, fh, indent=2))
-        print(f"written {a.out}")
-
-
-if __name__ == "__main__":
-    main()

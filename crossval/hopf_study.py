@@ -13,20 +13,15 @@ time scale) and the dimensionless flutter load f_c, or None where the damped col
 flutter load (it buckles under its own weight, or never flutters). sign(l1) > 0 is a
 subcritical Hopf point: an unstable cycle below f_c.
 
-    python -m crossval.hopf_study maps --out DIR [--n 50]   # hopf_maps.json + figures
-    python -m crossval.hopf_study plot --out DIR            # redraw from DIR/hopf_maps.json
-
-Results are typed (``HopfMap``, ``HopfMaps``: frozen, as_dict/from_dict) so that a study
-registry can store and reload them.
+Results are typed (``HopfMap``, ``HopfMaps``: frozen, as_dict/from_dict); the maps run as
+the ``[hopf_maps]`` table of a suite (``crossval.studies.hopf``; ``crossval run hopf``) and the
+report draws them from the stored result.
 """
 
 from __future__ import annotations
 
-import argparse
 import math
-import sys
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
@@ -169,34 +164,3 @@ def run_maps(n: int = 50, gammas=GAMMAS, planes=tuple(PLANES), zeta: float = ZET
         raise ParameterError("n", n, "must be an integer >= 2 (cells per axis)")
     return HopfMaps(n=n, maps=tuple(hopf_map(pl, g, n, zeta, progress)
                                     for pl in planes for g in gammas))
-
-
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m crossval.hopf_study",
-                                 description="maps of the first Lyapunov coefficient")
-    ap.add_argument("what", choices=["maps", "plot"],
-                    help="maps: compute and plot; plot: redraw DIR/hopf_maps.json")
-    ap.add_argument("--out", required=True, type=Path)
-    ap.add_argument("--n", type=int, default=50)
-    args = ap.parse_args(argv)
-    from crossval.plots_hopf import plot_maps
-    if args.what == "plot":
-        import json
-        res = HopfMaps.from_dict(json.loads((args.out / "hopf_maps.json").read_text()))
-        for path in plot_maps(res, args.out):
-            print(path)
-        return 0
-    from crossval.results import write_json
-    res = run_maps(args.n, progress=lambda i, n: print(f"  row {i}/{n}", file=sys.stderr)
-                   if i % 10 == 0 else None)
-    args.out.mkdir(parents=True, exist_ok=True)
-    write_json(args.out / "hopf_maps.json", res.as_dict())
-    for path in plot_maps(res, args.out):
-        print(path)
-    for row in res.summary():
-        print(row)
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

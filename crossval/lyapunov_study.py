@@ -5,18 +5,16 @@ Poincare sections (q1 = 0 upwards) at a torus load and a chaotic one.
 Prediction (README, post-flutter): the motion lies on a torus up to ~1.05 F_fl (lambda_max
 -> 0 as ln(t)/t) and is chaotic from ~1.1 F_fl (lambda_max > 0, independent of t_end).
 
-    python -m crossval.lyapunov_study run --out DIR [--t-end 1000]
-
-writes lyapunov.json (``LyapunovStudy.as_dict``) and the figures lyapunov_vs_load.png,
-lyapunov_convergence.png, poincare.png.
+The study runs as the ``[lyapunov]`` table of a suite (``crossval.studies.hopf``;
+``crossval run hopf``): the estimates and the sections are stored in its result
+(``LyapunovStudy``) and the report draws lambda_max against the load, lambda(t) and the
+sections from it.
 """
 
 from __future__ import annotations
 
-import argparse
-import sys
+import math
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
@@ -40,6 +38,8 @@ class LyapunovConfig:
     a0: float = 0.01
     t_end: float = 1000.0
     renorm: float = 1.0
+    section_loads: tuple = SECTION_LOADS
+    section_t_end: float = 600.0
 
     def __post_init__(self):
         if not self.load_ratios or min(self.load_ratios) <= 0:
@@ -53,30 +53,76 @@ class LyapunovConfig:
             raise ParameterError("models", list(self.models), f"must be some of {', '.join(MODELS)}")
         if not (self.t_end > 0 and self.renorm > 0 and self.t_end / self.renorm >= 4):
             raise ParameterError("t_end", self.t_end, f"must be >= 4 x renorm = {4 * self.renorm:g} s")
+        loads = self.section_loads
+        if (not isinstance(loads, (list, tuple)) or isinstance(loads, str)
+                or not all(isinstance(r, (int, float)) and not isinstance(r, bool)
+                           and math.isfinite(r) and r > 0 for r in loads)):
+            raise ParameterError("section_loads", loads, "must be a list (possibly empty) of "
+                                 "positive ratios F/F_fl")
+        object.__setattr__(self, "section_loads", tuple(float(r) for r in loads))
+        if not (isinstance(self.section_t_end, (int, float)) and not isinstance(self.section_t_end, bool)
+                and 0 < self.section_t_end <= 1e5):
+            raise ParameterError("section_t_end", self.section_t_end, "must be a number of "
+                                 "seconds in (0, 1e5]")
 
     def as_dict(self) -> dict:
         return {"load_ratios": list(self.load_ratios), "models": list(self.models), "g": self.g,
-                "a0": self.a0, "t_end": self.t_end, "renorm": self.renorm}
+                "a0": self.a0, "t_end": self.t_end, "renorm": self.renorm,
+                "section_loads": list(self.section_loads), "section_t_end": self.section_t_end}
 
     @classmethod
     def from_dict(cls, d: dict, where: str = "") -> "LyapunovConfig":
-        return cls(**{**d, "load_ratios": tuple(d["load_ratios"]), "models": tuple(d["models"])})
+        return cls(**{**d, "load_ratios": tuple(d["load_ratios"]), "models": tuple(d["models"]),
+                      "section_loads": tuple(d["section_loads"])})
+
+
+@dataclass(frozen=True)
+class PoincareSection:
+    """One orbit's Poincare section: (q2, q2') at its upward crossings q1 = 0, q1' > 0.
+
+    model: the analytic model; load_ratio: F / F_fl; t_end: s of the orbit from
+    q = (a0, a0) at rest; q2: (k,) rad; q2dot: (k,) rad/s (k crossings)."""
+
+    model: str
+    load_ratio: float
+    t_end: float
+    q2: tuple
+    q2dot: tuple
+
+    def points(self) -> np.ndarray:
+        """(k, 2): the crossings (q2, q2')."""
+        return np.column_stack([np.asarray(self.q2, float), np.asarray(self.q2dot, float)])
+
+    def as_dict(self) -> dict:
+        return {"model": self.model, "load_ratio": self.load_ratio, "t_end": self.t_end,
+                "q2": list(self.q2), "q2dot": list(self.q2dot)}
+
+    @classmethod
+    def from_dict(cls, d: dict, where: str = "") -> "PoincareSection":
+        if len(d["q2"]) != len(d["q2dot"]):
+            raise ValueError(f"{where}: section at {d['load_ratio']}: q2 and q2dot differ in "
+                             "length")
+        return cls(model=d["model"], load_ratio=float(d["load_ratio"]), t_end=float(d["t_end"]),
+                   q2=tuple(float(x) for x in d["q2"]), q2dot=tuple(float(x) for x in d["q2dot"]))
 
 
 @dataclass(frozen=True)
 class LyapunovStudy:
     config: LyapunovConfig
     estimates: tuple = field(default_factory=tuple)
+    sections: tuple = field(default_factory=tuple)   # PoincareSection, one per section load
 
     def as_dict(self) -> dict:
         return {"config": self.config.as_dict(), "estimates": [e.as_dict() for e in self.estimates],
+                "sections": [s.as_dict() for s in self.sections],
                 "units": {"lambda_max": "1/s", "error": "1/s, max |lambda(t) - lambda(t_end)| "
-                          "over t >= t_end/2"}}
+                          "over t >= t_end/2", "q2": "rad", "q2dot": "rad/s"}}
 
     @classmethod
     def from_dict(cls, d: dict, where: str = "") -> "LyapunovStudy":
         return cls(config=LyapunovConfig.from_dict(d["config"]),
-                   estimates=tuple(LyapunovEstimate.from_dict(e) for e in d["estimates"]))
+                   estimates=tuple(LyapunovEstimate.from_dict(e) for e in d["estimates"]),
+                   sections=tuple(PoincareSection.from_dict(s, where) for s in d["sections"]))
 
     def table(self) -> str:
         lines = ["F/F_fl   " + "".join(f"{m:>26}" for m in self.config.models)]
@@ -106,35 +152,18 @@ def run_lyapunov(config: LyapunovConfig = LyapunovConfig(), base=None) -> Lyapun
                              [[config.a0, config.a0, 0.0, 0.0]] * len(members),
                              config.t_end, config.renorm)
     return LyapunovStudy(config, tuple(estimate(m, r, run, config.t_end, config.renorm)
-                                       for (m, r), run in zip(members, runs)))
+                                       for (m, r), run in zip(members, runs)),
+                         sections(config, base))
 
 
-def sections(config: LyapunovConfig, t_end: float = 600.0, model: str = "exact") -> dict:
-    """{load ratio: (k, 2) Poincare points} at ``SECTION_LOADS``."""
+def sections(config: LyapunovConfig, base=None, model: str = "exact") -> tuple:
+    """The Poincare sections of ``model``'s orbit from q = (a0, a0) at rest over
+    ``config.section_t_end`` at each of ``config.section_loads`` (``PoincareSection``)."""
     from reference.lyapunov import poincare_section
-    return {r: poincare_section(model, column_at(config.g, r), [config.a0, config.a0, 0, 0], t_end)
-            for r in SECTION_LOADS}
-
-
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m crossval.lyapunov_study")
-    ap.add_argument("what", choices=["run"])
-    ap.add_argument("--out", required=True, type=Path)
-    ap.add_argument("--t-end", type=float, default=LyapunovConfig.t_end)
-    args = ap.parse_args(argv)
-    from crossval.plots_lyapunov import plot_exponents, plot_sections
-    from crossval.results import write_json
-    cfg = LyapunovConfig(t_end=args.t_end)
-    res = run_lyapunov(cfg)
-    args.out.mkdir(parents=True, exist_ok=True)
-    write_json(args.out / "lyapunov.json", res.as_dict())
-    print(res.table())
-    secs = sections(cfg)
-    np.savez(args.out / "poincare.npz", **{f"load_{r:g}": v for r, v in secs.items()})
-    for p in plot_exponents(res, args.out) + plot_sections(secs, args.out):
-        print(p)
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+    out = []
+    for r in config.section_loads:
+        pts = poincare_section(model, column_at(config.g, r, base),
+                               [config.a0, config.a0, 0.0, 0.0], config.section_t_end)
+        out.append(PoincareSection(model, r, config.section_t_end, tuple(pts[:, 0].tolist()),
+                                   tuple(pts[:, 1].tolist())))
+    return tuple(out)

@@ -2,20 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
-
-def plot_exponents(res, out: Path) -> list[Path]:
-    """lambda_max vs load with error bars, and lambda(t) convergence curves (two files)."""
-    import matplotlib.pyplot as plt
-    paths = []
-    for fig, name in ((exponents_figure(res), "lyapunov_vs_load.png"),
-                      (convergence_figure(res), "lyapunov_convergence.png")):
-        fig.savefig(Path(out) / name, dpi=110)
-        plt.close(fig)
-        paths.append(Path(out) / name)
-    return paths
-
 
 def exponents_figure(res):
     """lambda_max vs load, one line per model, error bars = the convergence spread."""
@@ -56,20 +42,18 @@ def convergence_figure(res):
     return fig
 
 
-def plot_sections(secs: dict, out: Path) -> list[Path]:
-    """Poincare sections (q2, q2') at q1 = 0 upwards, one panel per load."""
+def sections_figure(sections):
+    """Poincare sections (q2, q2') at q1 = 0 upwards, one panel per load (``PoincareSection``)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, len(secs), figsize=(4.5 * len(secs), 4), squeeze=False)
-    for ax, (r, pts) in zip(axes[0], secs.items()):
-        ax.plot(pts[:, 0], pts[:, 1], ".", ms=1.5)
+    fig, axes = plt.subplots(1, len(sections), figsize=(4.5 * len(sections), 4), squeeze=False)
+    for ax, sec in zip(axes[0], sections):
+        ax.plot(sec.q2, sec.q2dot, ".", ms=1.5)
         ax.set_xlabel("q2 (rad)")
         ax.set_ylabel("q2' (rad/s)")
-        ax.set_title(f"exact, {r:g} F_fl: {len(pts)} crossings q1 = 0, q1' > 0", fontsize=9)
+        ax.set_title(f"{sec.model}, {sec.load_ratio:g} F_fl: {len(sec.q2)} crossings q1 = 0, "
+                     "q1' > 0", fontsize=9)
     fig.tight_layout()
-    p = Path(out) / "poincare.png"
-    fig.savefig(p, dpi=110)
-    plt.close(fig)
-    return [p]
+    return fig

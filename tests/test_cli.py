@@ -1,5 +1,5 @@
 """The command line as a whole: every subcommand's ``--help``, the generated reference in
-docs/cli.md, one line and exit 2 for bad input at every entry point (never a traceback),
+docs/cli.md (one line and exit 2 for bad input at every entry point: tests/test_hostile.py),
 the exit-code mapping, "did you mean", ``--version``, and an optional engine that is not
 installed (a stub registered like drake)."""
 
@@ -102,19 +102,6 @@ def test_bad_input_is_one_line_and_exit_2(argv, fragment, capsys, tmp_path, monk
     assert code == EXIT_BAD_INPUT, line
     assert line.startswith("crossval: error: ") and fragment in line, line
     assert list(tmp_path.iterdir()) == []
-
-
-@pytest.mark.parametrize("module,argv,fragment", [
-    ("crossval.cli", ["ladder"], "give at least one engine"),
-    ("models.engines.ladder", [], "give at least one engine"),
-    ("models.engines.ladder", ["nope"], "unknown engine"),
-])
-def test_python_m_aliases_bad_input_one_line(module, argv, fragment):
-    """The ``python -m`` modules that remain are aliases of the CLI, with its conventions."""
-    proc = subprocess.run([sys.executable, "-m", module, *argv], capture_output=True, text=True,
-                          cwd=ROOT, timeout=120)
-    assert proc.returncode == EXIT_BAD_INPUT, proc.stderr
-    assert fragment in _one_error_line(proc.stderr)
 
 
 def test_internal_error_is_one_line_and_exit_3(capsys, monkeypatch):

@@ -84,6 +84,42 @@ def test_registered_studies_and_their_configs():
         assert e.value.field == field
 
 
+def test_lyapunov_study_stores_poincare_sections_and_the_report_draws_them():
+    """The sections are part of the stored result (the suite study is the only way to run it).
+    Prediction: the orbit crosses q1 = 0 upwards once per period of the coalesced flutter pair,
+    60 s x |Im s| / 2 pi = 73.5 times at 1.03 F_fl (s the linear eigenvalues there). Its
+    amplitude (~0.3 rad) shifts the frequency by O(a^2) ~ 10 %, and on the torus the q1
+    envelope's beating can skip a crossing: between 0.8 and 1.05 x the linear count."""
+    import numpy as np
+
+    from crossval.lyapunov_study import (LyapunovConfig, LyapunovStudy, column_at,
+                                         run_lyapunov)
+    from crossval.report.sections.hopf import body_lyapunov
+    from models.column import ParameterError
+    from reference.stability import eigenvalues
+    for kw, field in (({"section_loads": [-1.0]}, "section_loads"),
+                      ({"section_loads": "1.2"}, "section_loads"),
+                      ({"section_t_end": 0.0}, "section_t_end")):
+        with pytest.raises(ParameterError) as e:
+            LyapunovConfig(**kw)
+        assert e.value.field == field
+    cfg = LyapunovConfig(load_ratios=(1.03,), models=("exact",), t_end=8.0,
+                         section_loads=(1.03,), section_t_end=60.0)
+    st = run_lyapunov(cfg)
+    assert LyapunovStudy.from_dict(st.as_dict()) == st
+    (sec,) = st.sections
+    assert (sec.model, sec.load_ratio, sec.t_end) == ("exact", 1.03, 60.0)
+    linear = 60.0 * np.abs(eigenvalues(column_at(cfg.g, 1.03)).imag).max() / (2 * np.pi)
+    assert 0.8 * linear <= len(sec.q2) <= 1.05 * linear, (len(sec.q2), linear)
+    assert sec.points().shape == (len(sec.q2), 2)
+
+    class Res:
+        studies = {"lyapunov": st}
+    assert "Poincare sections" in body_lyapunov(Res())
+    assert "Poincare sections" not in body_lyapunov(
+        type("R", (), {"studies": {"lyapunov": LyapunovStudy(cfg, st.estimates, ())}})())
+
+
 def test_bistability_config_and_result_round_trip():
     from crossval.bistability_study import BistabilityConfig, BistabilityStudy, Bracket
     from models.column import ParameterError

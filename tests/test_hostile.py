@@ -1314,6 +1314,18 @@ row("animate-not-results", A, ["animate", "notes", "c", "--out", "a.gif"], 2,
     r"results_dir = 'notes' is out of range", no_compute=True)
 
 
+def _no_chromium(tmp, mp, tpl):
+    import crossval.report.browser as browser
+    mp.setattr(browser, "find_chromium", lambda: None)
+
+
+row("report-browser-no-chromium", A, ["report", "res", "--browser"], 2,
+    r"--browser: chromium or playwright is not installed \(apt-get install chromium",
+    setup=_no_chromium, no_compute=True)
+drow("report-browser-screenshot-fifo", ["report", "res", "--browser", "--out", "r/report.html"],
+     r"--browser screenshot r/first-screen-1280.png: " + NOT_REGULAR.format(r"a FIFO \(named pipe\)"),
+     "r/first-screen-1280.png", "fifo", results=True)
+
 # == the test ====================================================================================
 def _snapshot(root: Path) -> dict[str, bytes]:
     """Every stored file and its bytes (the lock file is bookkeeping: its holder changes)."""
@@ -1712,3 +1724,70 @@ def test_every_subcommand_walked(command, tmp_path, monkeypatch, capsys):
         signal.signal(signal.SIGALRM, previous)
     assert n > 0 or not list(_valued_actions(p))
     assert not problems, f"{len(problems)} of {n} inputs mishandled:\n" + "\n".join(problems)
+
+
+# == every ``python -m`` entry point: a thin alias of a crossval command =======================
+# The modules that run as ``python -m`` are found by reading the source (``if __name__ ==
+# "__main__"`` in crossval/, models/, reference/), so a new one cannot be missed. Each must be
+# named in ALIASES with the crossval command it stands for; it is thin when its --help is that
+# command's help, byte for byte (so the walk above covers its options), and its bad input ends
+# as the CLI's does: one line ``crossval: error: ...``, exit 2, no traceback.
+ROOT = Path(__file__).resolve().parents[1]
+#: module run by ``python -m`` -> the crossval arguments it stands for
+ALIASES = {"crossval.cli": (), "models.engines.ladder": ("ladder",)}
+#: bad input every alias must refuse: an unknown option, and an unknown first word (a
+#: command, an engine ...)
+ALIAS_BAD_INPUT = (["--no-such-option"], ["no-such-thing"])
+#: study modules still run by ``python -m`` while they become suite studies (each entry goes
+#: when its module's main does; then the test below holds them to ALIASES)
+NOT_YET_SUITE_STUDIES = {
+    "crossval.damping_study": "the [damping] suite study",
+    "crossval.postflutter.study": "the [postflutter] suite study",
+    "crossval.postflutter.bench": "crossval bench",
+    "crossval.postflutter.golden": "crossval golden postflutter",
+    "crossval.postflutter.engine_cells": "the [map] suite study",
+    "crossval.postflutter.engine_map": "the [map] suite study",
+    "crossval.postflutter.section": "crossval report",
+}
+
+
+def _python_m_modules() -> set[str]:
+    found = set()
+    for top in ("crossval", "models", "reference"):
+        for path in (ROOT / top).rglob("*.py"):
+            text = path.read_text(encoding="utf-8")
+            if re.search(r"^if __name__ == .__main__.:", text, re.M) or path.name == "__main__.py":
+                rel = path.relative_to(ROOT).with_suffix("")
+                parts = rel.parts[:-1] if rel.name == "__main__" else rel.parts
+                found.add(".".join(parts))
+    return found
+
+
+def test_every_python_m_module_is_an_alias():
+    assert _python_m_modules() - set(NOT_YET_SUITE_STUDIES) == set(ALIASES), (
+        "python -m modules that are not a thin alias of a crossval command (make them one and "
+        "name them in ALIASES, or remove them): "
+        f"{sorted(_python_m_modules() - set(ALIASES) - set(NOT_YET_SUITE_STUDIES))}; named but gone: "
+        f"{sorted(set(ALIASES) - _python_m_modules())}")
+
+
+def _python_m(module, argv):
+    env = {**os.environ, "COLUMNS": "100", "PYTHONPATH": str(ROOT)}
+    return __import__("subprocess").run([__import__("sys").executable, "-m", module, *argv],
+                                        capture_output=True, text=True, cwd=ROOT, timeout=300,
+                                        env=env)
+
+
+@pytest.mark.parametrize("module", sorted(ALIASES))
+def test_python_m_alias_is_thin_and_refuses_bad_input(module):
+    proc = _python_m(module, ["--help"])
+    via_cli = _python_m("crossval.cli", [*ALIASES[module], "--help"])
+    assert proc.returncode == via_cli.returncode == 0, proc.stderr + via_cli.stderr
+    assert proc.stdout == via_cli.stdout, f"python -m {module} --help is not crossval's help"
+    for argv in ALIAS_BAD_INPUT:
+        proc = _python_m(module, argv)
+        lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+        where = f"python -m {module} {' '.join(argv)}"
+        assert "Traceback" not in proc.stdout + proc.stderr, f"{where}: {proc.stderr}"
+        assert proc.returncode == 2, f"{where}: exit {proc.returncode}: {proc.stderr}"
+        assert len(lines) == 1 and lines[0].startswith("crossval: error: "), f"{where}: {lines}"

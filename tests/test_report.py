@@ -490,16 +490,18 @@ def test_details_are_closed_and_long_tables_collapsed(built):
             assert count_rows(tok) <= COLLAPSE_ROWS + 1, tok[:120]
 
 
-def test_fresh_report_reads_well_in_a_real_browser(built, chromium):
+def test_fresh_report_reads_well_in_a_real_browser(built, chromium, capsys):
     """The report of the small suite, as Chromium renders it (see test_report_browser.py for
-    the committed reports): no console error, images loaded, no sideways scroll, the player
-    advances, the summary on the first screen; screenshots under the results folder."""
+    the committed reports), through ``crossval report RESULTS --browser``: no console error,
+    images loaded, no sideways scroll, the player advances, the summary on the first screen
+    (exit 0, one line per width saying "no problems"); screenshots beside the report."""
     from crossval.report import browser
     results, path = built
-    checks = browser.check_page(path, screenshot_dir=results, executable=chromium)
-    for c in checks:
-        assert not c.problems(), (c.width, c.problems())
-        assert (results / f"first-screen-{c.width}.png").is_file()
+    assert main(["report", str(results), "--browser"]) == 0
+    out = capsys.readouterr().out
+    for width, _ in browser.VIEWPORTS:
+        assert f"report.html at {width} px: " in out and out.count("no problems") == 2, out
+        assert (results / f"first-screen-{width}.png").is_file()
 
 
 def test_animate_writes_a_gif_of_a_stored_case_and_refuses_what_it_cannot(built, tmp_path, capsys,

@@ -15,16 +15,13 @@
 * ``chains``: per engine at its default setting, the flutter coefficient P L_total^2 / EI of the
   N = 4 and N = 8 chains (g = 0) against the linear chain.
 
-``python -m crossval.boundaries.study [--out DIR] [--parts a,b]`` writes ``boundaries.json``
-(atomically), ``shift_vs_dt.png`` and ``table.md`` into DIR (default reports/boundaries);
-``--merge DIR1 DIR2 --out DIR`` joins studies of disjoint parts run apart (two processes on
-two cores); ``--replot`` redraws the figure and table from DIR's json.
+It runs as the ``[boundaries]`` table of a suite (``crossval run boundaries``: the result
+stored sealed as ``boundaries.json`` in the results folder; ``crossval report`` draws the
+figure and the table from it).
 """
 
 from __future__ import annotations
 
-import argparse
-import json
 import platform
 import time
 from dataclasses import dataclass
@@ -197,20 +194,6 @@ def _rung_point(ladder, engine, integrator) -> Point | None:
     return None
 
 
-def merge(studies) -> BoundariesStudy:
-    """One study from studies of disjoint parts (``--parts``): their tuples concatenated,
-    provenance per part."""
-    fields = ("validation", "ladders", "defaults", "paradox", "chains")
-    out = {f: tuple(x for st in studies for x in getattr(st, f)) for f in fields}
-    skipped = {}
-    for st in studies:
-        skipped.update(st.skipped)
-    prov = {"parts": [st.provenance for st in studies],
-            "command": "python -m crossval.boundaries.study --parts P1 --out DIR1; ... ; "
-                       "python -m crossval.boundaries.study --merge DIR1 DIR2 --out OUT"}
-    return BoundariesStudy(**out, skipped=skipped, provenance=prov)
-
-
 def paradox(only=None) -> tuple[ParadoxRow, ...]:
     from reference.damped_stability import vanishing_damping_limit
     rows = []
@@ -258,7 +241,7 @@ def provenance() -> dict:
     except (OSError, subprocess.SubprocessError):
         commit = ""
     return {"versions": versions, "python": platform.python_version(),
-            "commit": commit or None, "command": "python -m crossval.boundaries.study"}
+            "commit": commit or None, "command": "crossval run SUITE (its [boundaries] table)"}
 
 
 def run_boundaries_study(parts=PARTS, engines=None) -> BoundariesStudy:
@@ -275,64 +258,6 @@ def run_boundaries_study(parts=PARTS, engines=None) -> BoundariesStudy:
     prov["parts"] = list(parts)
     return BoundariesStudy(validation=val, ladders=lad, defaults=dfl, paradox=par, chains=chn,
                            skipped=unavailable_engines(), provenance=prov)
-
-
-def write(study: BoundariesStudy, out: Path) -> Path:
-    """boundaries.json (atomic, first: the figure and table are redrawn from it with
-    ``--replot``), then the figure and the table into ``out``."""
-    from models.trajectory import atomic_write
-    out = Path(out)
-    path = out / "boundaries.json"
-    text = json.dumps(study.as_dict(), indent=1, sort_keys=False)
-    atomic_write(path, lambda fh: fh.write(text + "\n"))
-    from crossval.boundaries.plots import shift_figure
-    from crossval.boundaries.table import table_markdown
-    if study.ladders:
-        shift_figure(study, out / "shift_vs_dt.png")
-    atomic_write(out / "table.md", lambda fh: fh.write(table_markdown(study)))
-    return path
-
-
-def load(path: Path) -> BoundariesStudy:
-    """The stored study, checked field by field (``RecordError`` naming the field)."""
-    return BoundariesStudy.from_dict(json.loads(Path(path).read_text()), where=str(Path(path).name))
-
-
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m crossval.boundaries.study",
-                                 description="every engine's own flutter and divergence loads")
-    ap.add_argument("--out", default="reports/boundaries")
-    ap.add_argument("--parts", default=",".join(PARTS))
-    ap.add_argument("--engines", default=None, help="comma list (default: all)")
-    ap.add_argument("--merge", nargs="+", default=None, metavar="DIR",
-                    help="merge the studies in DIR/boundaries.json (disjoint parts) into OUT")
-    ap.add_argument("--replot", action="store_true",
-                    help="redraw the figure and table from OUT/boundaries.json (no runs)")
-    a = ap.parse_args(argv)
-    if a.merge:
-        print(write(merge([load(Path(d) / "boundaries.json") for d in a.merge]), Path(a.out)))
-        return 0
-    if a.replot:
-        study = load(Path(a.out) / "boundaries.json")
-        from crossval.boundaries.plots import shift_figure
-        from crossval.boundaries.table import table_markdown
-        from models.trajectory import atomic_write
-        shift_figure(study, Path(a.out) / "shift_vs_dt.png")
-        atomic_write(Path(a.out) / "table.md", lambda fh: fh.write(table_markdown(study)))
-        print(Path(a.out) / "shift_vs_dt.png")
-        return 0
-    parts = tuple(p for p in a.parts.split(",") if p)
-    bad = [p for p in parts if p not in PARTS]
-    if bad:
-        ap.error(f"--parts {','.join(bad)}: must be among {','.join(PARTS)}")
-    engines = tuple(a.engines.split(",")) if a.engines else None
-    study = run_boundaries_study(parts, engines)
-    print(write(study, Path(a.out)))
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
 
 
 # -- the suite study ``[boundaries]`` (crossval.studies.registry) --------------------------

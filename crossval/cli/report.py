@@ -6,7 +6,7 @@ import contextlib
 from pathlib import Path
 
 from crossval.cli.common import UsageError, writable
-from crossval.errors import EXIT_OK
+from crossval.errors import EXIT_CHECK_FAILED, EXIT_OK
 
 HELP = "render a results directory as one self-contained HTML file plus summary.md"
 
@@ -16,6 +16,11 @@ def add_arguments(s) -> None:
                    help="directory written by `crossval run` (default: reports/default)")
     s.add_argument("--out", metavar="FILE.html", help="HTML file to write (default: "
                    "RESULTS_DIR/report.html); summary.md is written beside it")
+    s.add_argument("--browser", action="store_true", help="then open the report in headless "
+                   "Chromium at a desktop and a phone width: print what a reader sees (size, "
+                   "images, the player, the first screen), write the first-screen screenshots "
+                   "beside it, exit 1 if a reader would see a problem (needs chromium and "
+                   "playwright)")
 
 
 def run(args) -> int:
@@ -25,6 +30,14 @@ def run(args) -> int:
     html = Path(args.out) if args.out else Path(args.results_dir) / "report.html"
     writable("file", "--out" if args.out else "report", html)
     writable("file", "summary", html.with_name(SUMMARY_NAME))
+    if args.browser:
+        from crossval.report.browser import SCREENSHOT, VIEWPORTS
+        for width, _ in VIEWPORTS:
+            writable("file", "--browser screenshot", html.with_name(SCREENSHOT.format(width=width)))
+        from crossval.report.browser import find_chromium
+        if find_chromium() is None:
+            raise UsageError("--browser: chromium or playwright is not installed (apt-get "
+                             "install chromium; pip install playwright)")
     from crossval.integrity import FolderError, folder_lock
     from crossval.paths import refuse_unsafe
     from crossval.validate import StoredFileError
@@ -40,4 +53,9 @@ def run(args) -> int:
     except RecordError as exc:  # a stored study file without its declared shape: bad input
         raise UsageError(f"{args.results_dir}: {exc}") from None
     print(f"crossval: report written to {path} (summary: {path.with_name('summary.md')})")
+    if args.browser:
+        from crossval.report.browser import check_report
+        lines, problems = check_report(path, screenshot_dir=path.parent)
+        print("\n".join(lines))
+        return EXIT_CHECK_FAILED if problems else EXIT_OK
     return EXIT_OK

@@ -5,8 +5,8 @@ by Playwright for Python) at a desktop and a phone width, measured and photograp
 returns one ``PageCheck`` per width: console errors, images that did not load, the page's
 width and height with every ``<details>`` closed, whether the motion player advances its
 frame when played, and where the first-screen summary sits; ``PageCheck.problems()`` names
-what a reader would see wrong. ``python -m crossval.report.browser RESULTS_DIR ...`` does it
-for the reports in those folders and writes the first-screen screenshots beside them
+what a reader would see wrong. ``crossval report RESULTS_DIR --browser`` does it for the
+report it writes (``check_report``) and writes the first-screen screenshots beside it
 (``first-screen-1280.png``, ``first-screen-390.png``).
 
 Chromium is looked for as ``chromium`` on the PATH (Debian: ``apt-get install chromium``);
@@ -16,7 +16,6 @@ Playwright's own browser download is never used.
 from __future__ import annotations
 
 import shutil
-import sys
 import tempfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -143,9 +142,11 @@ def check_page(path, screenshot_dir=None, executable: str | None = None) -> list
                 page.goto(path.as_uri(), wait_until="load")
                 shot = None
                 if screenshot_dir is not None:
+                    from crossval.paths import safe_atomic_write
                     Path(screenshot_dir).mkdir(parents=True, exist_ok=True)
                     shot = str(Path(screenshot_dir) / SCREENSHOT.format(width=width))
-                    page.screenshot(path=shot)
+                    png = page.screenshot()
+                    safe_atomic_write(shot, lambda fh, b=png: fh.write(b), mode="wb")
                 m = page.evaluate(_MEASURE)
                 frames = _player(page)
                 out.append(PageCheck(
@@ -161,34 +162,17 @@ def check_page(path, screenshot_dir=None, executable: str | None = None) -> list
     return out
 
 
-def main(argv=None) -> int:
-    """``python -m crossval.report.browser RESULTS_DIR ...``: check each folder's report.html,
-    print the measurements, write the first-screen screenshots beside it; exit 1 if a reader
-    would see a problem, 2 if Chromium is missing."""
-    import argparse
-    ap = argparse.ArgumentParser(prog="python -m crossval.report.browser")
-    ap.add_argument("results", nargs="+", help="results folders holding report.html")
-    a = ap.parse_args(argv)
-    if find_chromium() is None:
-        print("python -m crossval.report.browser: chromium or playwright is not installed "
-              "(apt-get install chromium; pip install playwright)", file=sys.stderr)
-        return 2
-    bad = 0
-    for folder in a.results:
-        report = Path(folder) / "report.html"
-        if not report.is_file():
-            print(f"{report}: no report here (run crossval report {folder})", file=sys.stderr)
-            return 2
-        for c in check_page(report, screenshot_dir=folder):
-            probs = c.problems()
-            bad += len(probs)
-            print(f"{report} at {c.width} px: {c.page_height} px tall with every block closed "
-                  f"({c.screens:.1f} screens of {c.viewport_height} px), {c.page_width} px "
-                  f"wide, {c.file_bytes} bytes, {c.images} images, {c.details} closed blocks, "
-                  f"player frames {c.player_frames}, summary text at {c.summary_top}–"
-                  f"{c.summary_bottom} px; " + ("; ".join(probs) if probs else "no problems"))
-    return 1 if bad else 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
+def check_report(report, screenshot_dir=None) -> tuple[list[str], int]:
+    """``check_page`` of one report: one line per viewport (its measurements and what a
+    reader would see wrong) and the number of problems."""
+    lines, bad = [], 0
+    for c in check_page(report, screenshot_dir=screenshot_dir):
+        probs = c.problems()
+        bad += len(probs)
+        lines.append(f"{Path(report).name} at {c.width} px: {c.page_height} px tall with every "
+                     f"block closed ({c.screens:.1f} screens of {c.viewport_height} px), "
+                     f"{c.page_width} px wide, {c.file_bytes} bytes, {c.images} images, "
+                     f"{c.details} closed blocks, player frames {c.player_frames}, summary "
+                     f"text at {c.summary_top}-{c.summary_bottom} px; "
+                     + ("; ".join(probs) if probs else "no problems"))
+    return lines, bad

@@ -66,7 +66,7 @@ def body_lyapunov(res) -> str:
     st = _study(res, "lyapunov")
     if st is None:
         return '<p class="note">The [lyapunov] study was asked for but has no stored result.</p>'
-    from crossval.plots_lyapunov import convergence_figure, exponents_figure
+    from crossval.plots_lyapunov import convergence_figure, exponents_figure, sections_figure
     rows = [(e.model, f"{e.load_ratio:g}",
              "-" if e.lambda_max is None else f"{e.lambda_max:+.4f}",
              "-" if e.error is None else f"{e.error:.4f}", e.status) for e in st.estimates]
@@ -76,7 +76,10 @@ def body_lyapunov(res) -> str:
         "half. ~0 on a torus (lambda(t) ~ ln t / t), positive on a chaotic orbit.</p>",
         _table(("model", "F / F_fl", "lambda_max (1/s)", "error (1/s)", "status"), rows),
         figure(exponents_figure(st), "largest Lyapunov exponent against the load"),
-        figure(convergence_figure(st), "lambda(t) of exact at every load")])
+        figure(convergence_figure(st), "lambda(t) of exact at every load")]
+        + ([figure(sections_figure(st.sections), "Poincare sections (q2, q2') at the upward "
+                   "crossings q1 = 0 of one orbit per load: a closed curve on a torus, a "
+                   "scattered cloud on a chaotic orbit")] if st.sections else []))
 
 
 def markdown_lyapunov(res) -> list[str]:

@@ -116,6 +116,57 @@ def test_exudyn_sensors_record_what_the_callback_did(params, settings):
     _assert_same("exudyn sensors vs callback", fast, ref)
 
 
+@pytest.mark.parametrize("params,settings,kw", [
+    (HALF, RunSettings(t_end=2.0, dt=0.01), {}),                       # dense output on a grid
+    (HALF, RunSettings(t_end=2.0), {}),                                # the accepted steps
+    (ColumnParams(F=300.0), RunSettings(t_end=10.0, dt=0.01, max_angle=0.6), {}),   # diverges
+    (ColumnParams(F=300.0), RunSettings(t_end=10.0, max_angle=0.6), {}),
+    (ColumnParams(F=20.0, c1=0.3, c2=0.2, N=3), RunSettings(t_end=1.0, dt=0.01), {}),
+    (ColumnParams(F=20.0), RunSettings(t_end=1.0, dt=0.01), {"tip_load": "dead"}),
+    (HALF, RunSettings(t_end=10.0, max_steps=57), {}),                 # step budget, mid-run
+    (HALF, RunSettings(t_end=10.0, dt=0.01, max_steps=130), {}),
+], ids=["grid", "steps", "diverged-grid", "diverged-steps", "chain3-damped", "dead",
+        "budget-steps", "budget-grid"])
+def test_exudyn_tree_sensors_record_what_the_callback_did(params, settings, kw):
+    """The tree's sensors store the same doubles Exudyn's systemData holds after each
+    accepted step (q, q', and the end-of-step q'' the dense output reads), the step budget
+    is charged after every step in both paths, and the sensor record is cut at its first
+    bad sample: the same trajectory bit for bit, with the same status and t_fail."""
+    from models.engines.exudyn_tree import ExudynTreeColumn
+    q0 = ColumnState(q=(0.1,) * params.N)
+    fast = ExudynTreeColumn(**kw).simulate(params, q0, settings)
+    ref = ExudynTreeColumn(**kw).simulate(params, q0, settings, recording="callback")
+    assert fast.settings["steps_taken"] > 0      # the sensor path did run
+    assert "steps_taken" not in ref.settings
+    if settings.max_steps is not None:
+        assert fast.status == "budget", fast.message
+    _assert_same("exudyn-tree sensors vs callback", fast, ref)
+    assert fast.message == ref.message
+
+
+def test_exudyn_tree_bad_run_stops_at_the_first_check_that_finds_it_out():
+    """F = 1.5 flutter loads leaves |q| <= 0.6 rad at t ~ 0.49 s, in growing oscillations
+    that come back inside between excursions. Without dt the record is the accepted steps
+    and the step sequence does not depend on max_angle, so a run with no effective bound
+    gives every sample the bounded run passes through. Sample m - 1 is the state at
+    post-step call m (the initial state is call 1). Theory: the bounded run's record ends
+    at the first bad sample k; the solver stops at the first call m that is a multiple of
+    ``CHECK_EVERY``, m >= k + 1, whose sample m - 1 is out of the bound -- not necessarily
+    the first multiple after k (an excursion may have come back inside by then)."""
+    from models.engines.exudyn_tree import ExudynTreeColumn
+    params, bound = ColumnParams(F=300.0), 0.6
+    traj = ExudynTreeColumn().simulate(params, Q0, RunSettings(t_end=10.0, max_angle=bound))
+    free = ExudynTreeColumn().simulate(params, Q0, RunSettings(t_end=10.0, max_angle=1e3))
+    assert traj.status == "diverged" and 0.3 < traj.t_fail < 0.7, traj.message
+    k, every = len(traj.t), ExudynTreeColumn.CHECK_EVERY
+    assert traj.settings["check_every"] == every
+    assert np.array_equal(free.t[:k], traj.t) and free.t[k] == traj.t_fail
+    out = np.max(np.abs(free.q), axis=1) > bound
+    assert not out[:k].any() and out[k]
+    m = next(m for m in range(every, len(free.t) + 1, every) if m >= k + 1 and out[m - 1])
+    assert traj.settings["steps_taken"] == m
+
+
 @pytest.mark.parametrize("engine,dt", [("mujoco", 1e-3), ("exudyn", 1e-4)])
 def test_a_run_that_blows_up_stops_within_check_every_steps(engine, dt):
     """F = 1.5 flutter loads: the motion leaves |q| <= 0.6 rad at t ~ 0.49 s. The state is

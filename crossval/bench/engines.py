@@ -10,11 +10,13 @@ engine's own fastest path:
 
 Every engine at its default integrator and step on the canonical case (F = 0.5 F_flutter,
 q0 = (0.1, 0.1) rad) over ``T_END`` s; the adapter, the native path and the reference path
-are run in alternation ``REPEAT`` times after a warm-up and each figure is the least of its
-runs (the runs least disturbed by a shared machine, a drift of its load hitting all paths
-alike); the load average at the start and end. MuJoCo and
-Exudyn also run their per-step Python reference paths (``stepping="loop"``,
-``recording="callback"``) in the same run: the glue the native paths removed. Target: glue
+are run in alternation ``REPEAT`` times after a warm-up (more rounds for runs of a few
+milliseconds, see ``MIN_TIMED``) and each figure is the least of its runs (the runs
+least disturbed by a shared machine, a drift of its load hitting all paths alike); the
+load average at the start and end. MuJoCo and both Exudyn builds also run their per-step Python reference paths (``stepping="loop"``,
+``recording="callback"``) in the same run: the glue the native paths removed. The native
+Exudyn path stores q and q' only; the tree's adapter also stores q'' (its dense output
+needs it), so its glue factor includes that third sensor. Target: glue
 factor <= ``TARGET_GLUE`` for MuJoCo and Exudyn (MET / NOT MET); the others are stated.
 """
 
@@ -30,6 +32,11 @@ from crossval.bench.common import ENGINE_CASE
 T_END = 2.0             # s simulated per run
 T_END_QUICK = 0.5
 REPEAT = 5
+#: a path whose run takes milliseconds is repeated until the adapter has run this long in
+#: all (at most MAX_REPEAT rounds): on a shared machine the least of 5 runs of 10 ms each
+#: still carries other processes' slices, the least of 50 rarely does
+MIN_TIMED = 0.5
+MAX_REPEAT = 50
 TARGET_GLUE = 2.0
 #: engines the glue target applies to
 TARGETED = ("mujoco", "exudyn", "exudyn-tree")
@@ -84,7 +91,7 @@ def _native_exudyn(engine, params, state0, settings):
             kind = exu.DynamicSolverType.TrapezoidalIndex2
         else:
             from models.engines.exudyn_tree import TreeModel
-            model = TreeModel(params, state0, engine.tip_load)
+            model = TreeModel(params, state0, engine.tip_load, assemble=False)
             nodes = [model.node]
             rtol, atol = engine.tolerances(settings)
             ss = engine.simulation_settings(settings.t_end, rtol, atol, params.time_scale)
@@ -172,10 +179,9 @@ def _row(name, cls, params, state0, repeat):
         row["reference"] = "mj_step per Python call"
     elif name in ("exudyn", "exudyn-tree"):
         runs["native"], row["native"] = _native_exudyn(engine, params, state0, settings)
-        if name == "exudyn":
-            runs["reference"] = timed(lambda: engine.simulate(params, state0, settings,
-                                                              recording="callback"))
-            row["reference"] = "Python post-step recorder"
+        runs["reference"] = timed(lambda: engine.simulate(params, state0, settings,
+                                                          recording="callback"))
+        row["reference"] = "Python post-step recorder"
     elif name == "pybullet":
         runs["native"], row["native"], close = _native_pybullet(params, state0, settings, steps)
     elif name == "pinocchio":
@@ -183,13 +189,21 @@ def _row(name, cls, params, state0, repeat):
     else:
         row["native"] = "no native path measured"
     best = {k: float("inf") for k in runs}
+    done, spent = 0, 0.0
     try:
-        for _ in range(repeat):
+        # at least ``repeat`` rounds; short runs (a few ms: one scheduler slice) get more
+        # rounds, until the adapter has run MIN_TIMED s in all or MAX_REPEAT rounds
+        while done < repeat or (spent < MIN_TIMED and done < MAX_REPEAT):
             for k, fn in runs.items():
-                best[k] = min(best[k], fn())
+                took = fn()
+                best[k] = min(best[k], took)
+                if k == "adapter":
+                    spent += took
+            done += 1
     finally:
         if close is not None:
             close()
+    row["rounds"] = done
     row["adapter_s_per_step"] = best["adapter"] / steps
     row["native_s_per_step"] = best["native"] / steps if "native" in best else None
     if "reference" in best:
@@ -238,9 +252,10 @@ def format_engines(res: dict) -> str:
              f"{la[0]:.2f} {la[1]:.2f} {la[2]:.2f} at the start, {le[0]:.2f} {le[1]:.2f} {le[2]:.2f} "
              "at the end (a shared machine: compare figures within this run only)",
              f"  case F = {res['case']['F']:.2f} N (0.5 F_flutter), q0 = {tuple(res['case']['q0'])} rad, "
-             f"{res['t_end']:g} s; every figure the least of {res['repeat']} runs",
+             f"{res['t_end']:g} s; every figure the least of >= {res['repeat']} runs "
+             "(rounds per engine in the last column)",
              f"  {'engine':<13}{'setting':>12}{'steps':>7}{'adapter us':>12}{'native us':>11}"
-             f"{'glue':>7}{'ref us':>9}{'ref glue':>9}  target <= {TARGET_GLUE:g}"]
+             f"{'glue':>7}{'ref us':>9}{'ref glue':>9}  <= {TARGET_GLUE:g}?  rounds"]
     for name, r in res["engines"].items():
         if not r["available"]:
             lines.append(f"  {name:<13}unavailable: {r['reason']}")
@@ -250,7 +265,7 @@ def format_engines(res: dict) -> str:
         lines.append(f"  {name:<13}{r['setting']:>12}{r['steps']:>7}{r['adapter_s_per_step'] * us:>12.2f}"
                      f"{_col(r['native_s_per_step'] and r['native_s_per_step'] * us, 11)}"
                      f"{_col(r['glue_factor'], 7)}{_col(ref and ref * us, 9)}"
-                     f"{_col(r.get('reference_glue_factor'), 9)}  {verdict}"
+                     f"{_col(r.get('reference_glue_factor'), 9)}  {verdict:<9}{r.get('rounds', '-'):>4}"
                      + ("" if r["status"] == "ok" else f"  ({r['status']})"))
     lines.append("  adapter = Engine.simulate per step (build, stepping, recording, checks); native:")
     for name, r in res["engines"].items():

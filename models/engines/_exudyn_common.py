@@ -169,30 +169,43 @@ class SensorRecorder:
     as in ``StepRecorder``, with the same arithmetic (the raw values, then one matrix
     product at the end).
 
-    Stopping: a post-step function that only counts steps, and every ``check_every`` steps
-    reads the current state: a non-finite state or |q| > max_angle, or a spent wall-clock
-    budget, stops the solver there. After the run every stored sample is checked
-    (``first_bad_sample``) and the record cut at the first bad one, whose time is
-    ``t_fail``: the trajectory of a check after every step. A run that blows up therefore
-    stops stepping within ``check_every`` steps of the step where it left the bounds.
-    Call ``collect()`` after each ``SolveDynamic`` (a continued run restarts the sensors'
-    storage), then ``finish()``.
+    With ``accelerations`` a third sensor per node stores the accelerations (Exudyn's
+    end-of-step values, as ``StepRecorder`` reads them), returned as qddot by ``arrays``.
+
+    Stopping: a post-step function that counts steps and charges the budget (``Budget.spent``)
+    after every step, exactly as ``StepRecorder`` does -- a step budget stops the solver at
+    the same step, with the same samples -- and every ``check_every`` steps reads the current
+    angles: a non-finite angle or |q| > max_angle stops the solver there. After the run every
+    stored sample (rates included) is checked (``first_bad_sample``) and the record cut at
+    the first bad one, whose time is ``t_fail``: the trajectory of a check after every step,
+    whatever ``check_every`` is. What ``check_every`` sets is only how much stepping a bad
+    run wastes: a run that blows up -- leaves the bound and stays out, or turns non-finite
+    -- stops stepping within ``check_every`` steps of the step where it did (one more for a
+    non-finite rate, which reaches the angles at the next step); an excursion beyond
+    max_angle shorter than that, which comes back inside, may step on until a later check
+    finds the state out, or to t_end: time lost, the same record. With ``check_every`` = 1
+    the solver stops at the bad step itself, as ``StepRecorder`` does. Call ``collect()``
+    after each ``SolveDynamic`` (a continued run restarts the sensors' storage), then
+    ``finish()``.
     """
 
-    def __init__(self, mbs, coords, T, max_angle: float, budget=None, check_every: int = 1000):
+    def __init__(self, mbs, coords, T, max_angle: float, budget=None, check_every: int = 1000,
+                 accelerations: bool = False):
         from exudyn.itemInterface import SensorNode
         self.mbs, self.max_angle, self.budget = mbs, max_angle, budget
         self.check_every = int(check_every)
+        self.accelerations = accelerations
         self.T = np.asarray(T, dtype=float)
         nodes = list(dict.fromkeys(node for node, _ in coords))
         self._cols = [(nodes.index(node), j) for node, j in coords]
         kinds = (exu.OutputVariableType.Coordinates, exu.OutputVariableType.Coordinates_t)
+        if accelerations:
+            kinds += (exu.OutputVariableType.Coordinates_tt,)
         self._sensors = [[mbs.AddSensor(SensorNode(nodeNumber=node, storeInternal=True,
                                                    writeToFile=False, outputVariableType=kind))
                           for node in nodes] for kind in kinds]
-        self._chunks: list[np.ndarray] = []
         self.t: np.ndarray = np.empty(0)
-        self._raw = np.empty((0, 2 * len(coords)))
+        self._raw = np.empty((0, len(kinds) * len(coords)))
         self.t_fail: float | None = None
         self.reason = ""
         self._seen_bad: tuple[float, str] | None = None
@@ -208,31 +221,46 @@ class SensorRecorder:
 
     def __call__(self, mbs, t: float) -> bool:
         self._calls += 1
-        if self._calls % self.check_every:
-            return True
-        d = mbs.systemData
-        y = [d.GetODE2Coordinates()[i] for i in self._ode2]
-        v = [d.GetODE2Coordinates_t()[i] for i in self._ode2]
-        q = self.T @ np.asarray(y, float)
-        reason = bad_state_reason(tuple(q) + tuple(v), self.max_angle)
-        if reason:
-            self._seen_bad, self._t_stop = (float(t), reason), float(t)
-            return False
+        if self._calls % self.check_every == 0:
+            reason = self._angles_bad()
+            if reason:
+                self._seen_bad, self._t_stop = (float(t), reason), float(t)
+                return False
         if self.budget is not None and self.budget.spent(t):
             self._t_stop = float(t)
             return False
         return True
 
+    def _angles_bad(self) -> str:
+        """Why the current angles (q = T y) may not be kept, or "". Only the angles are read
+        (kept lean: with ``check_every`` = 1 it runs after every step); a non-finite rate
+        makes the angles non-finite one step later, and every sample -- rates included --
+        is checked after the run."""
+        y = self._coordinates()
+        if self._two:
+            y1, y2 = float(y[self._ode2[0]]), float(y[self._ode2[1]])
+            q = (self._t11 * y1 + self._t12 * y2, self._t21 * y1 + self._t22 * y2)
+            if abs(q[0]) <= self.max_angle and abs(q[1]) <= self.max_angle:
+                return ""                 # (a NaN compares False: it falls through)
+        else:
+            q = self.T @ np.asarray(y, float)[self._ode2]
+        return bad_state_reason(tuple(q) + (0.0,) * len(q), self.max_angle)
+
     def set_ode2_index(self, index) -> None:
-        """The raw coordinates' indices in the ODE2 vector (for the periodic check)."""
+        """The raw coordinates' indices in the ODE2 vector (for the check during the run)."""
         self._ode2 = [int(i) for i in index]
+        self._coordinates = self.mbs.systemData.GetODE2Coordinates
+        self._two = len(self._ode2) == 2
+        if self._two:
+            (self._t11, self._t12), (self._t21, self._t22) = self.T.tolist()
 
     def collect(self) -> None:
         """Append the samples the sensors stored during the last solver call."""
         mbs = self.mbs
         data = [[np.asarray(mbs.GetSensorStoredData(s)) for s in row] for row in self._sensors]
         t = data[0][0][:, 0]
-        raw = np.column_stack([data[kind][k][:, 1 + j] for kind in (0, 1) for k, j in self._cols])
+        raw = np.column_stack([data[kind][k][:, 1 + j] for kind in range(len(data))
+                               for k, j in self._cols])
         keep = t > self.t[-1] if len(self.t) else np.ones(len(t), bool)
         if self._t_stop is not None:
             keep &= t <= self._t_stop
@@ -242,7 +270,7 @@ class SensorRecorder:
     def finish(self) -> None:
         """Cut the record at its first bad sample (t_fail, reason)."""
         n = len(self._cols)
-        y = np.hstack([self._raw[:, :n] @ self.T.T, self._raw[:, n:]])
+        y = np.hstack([self._raw[:, :n] @ self.T.T, self._raw[:, n:2 * n]])
         i, reason = first_bad_sample(y, self.max_angle)
         if i is not None:
             self.t_fail, self.reason = float(self.t[i]), reason
@@ -260,10 +288,17 @@ class SensorRecorder:
         return self.t_fail is not None or self._seen_bad is not None
 
     def arrays(self):
-        """(t, q, qdot, None) in the paper's angles."""
+        """(t, q, qdot, qddot) in the paper's angles, shapes (m,), (m, N) x 3; qddot is None
+        without accelerations."""
         n = len(self._cols)
         raw = self._raw
-        return self.t.copy(), raw[:, :n] @ self.T.T, raw[:, n:] @ self.T.T, None
+        qddot = raw[:, 2 * n:3 * n] @ self.T.T if self.accelerations else None
+        return self.t.copy(), raw[:, :n] @ self.T.T, raw[:, n:2 * n] @ self.T.T, qddot
+
+    def set_acceleration(self, k: int, accel_exudyn) -> None:
+        """Replace the accelerations (Exudyn's ODE2 vector) stored for sample ``k``."""
+        n = len(self._cols)
+        self._raw[k, 2 * n:3 * n] = np.asarray(accel_exudyn, dtype=float)[self._ode2]
 
 
 def step_recorder(mbs, index, T, max_angle: float, accelerations: bool = False,

@@ -45,8 +45,11 @@ and 1.5 atol for any |theta|, |theta'| < 50 (rad, rad/s), far beyond the motions
 non-diverged run; in effect ``rtol`` sets an absolute tolerance of 100 rtol. A run whose
 state leaves that range says so in its message.
 
-Output: every accepted step (t, theta, theta', theta'') is recorded by a post-step
-function. With ``settings.dt`` the samples are placed on the dt grid by the piecewise
+Output: every accepted step (t, theta, theta', theta'') is recorded by Exudyn's own
+sensors (``storeInternal``, in C++; a post-step function only counts the steps against the
+step budget and reads the state every ``CHECK_EVERY`` steps, and every sample is checked
+after the run: the record of a check after every step, bit for bit the record of the
+per-step Python recorder kept as ``recording="callback"``). With ``settings.dt`` the samples are placed on the dt grid by the piecewise
 quintic Hermite interpolant of (q, q', q'') at the step ends (``scipy`` ``BPoly``), whose
 error O(h^6) in q (O(h^5) in q') stays below the integration error; without dt the
 accepted steps themselves are returned. The initial acceleration, which Exudyn's
@@ -90,8 +93,9 @@ from exudyn.itemInterface import (LoadForceVector, MarkerKinematicTreeRigid, Nod
                                   ObjectKinematicTree)
 
 from models.column import ColumnParams, ColumnState, ParameterError, follower_direction
-from models.engines._exudyn_common import (check_max_steps, finish_trajectory, step_recorder,
-                                           quiet_exudyn, quiet_simulation_settings, run_exudyn)
+from models.engines._exudyn_common import (SensorRecorder, check_max_steps, finish_trajectory,
+                                           step_recorder, quiet_exudyn,
+                                           quiet_simulation_settings, run_exudyn)
 from models.engines.base import Engine, Floor
 from models.settings import Budget, RunSettings
 from models.trajectory import Trajectory
@@ -113,9 +117,11 @@ def paper_to_joint(n_links: int) -> np.ndarray:
 
 
 class TreeModel:
-    """The Exudyn kinematic tree of the column in ``state`` (built and assembled)."""
+    """The Exudyn kinematic tree of the column in ``state`` (built, and assembled unless
+    ``assemble`` is False: a caller that adds items -- sensors -- assembles once itself)."""
 
-    def __init__(self, params: ColumnParams, state: ColumnState, tip_load: str):
+    def __init__(self, params: ColumnParams, state: ColumnState, tip_load: str,
+                 assemble: bool = True):
         quiet_exudyn()
         p = params
         n = p.N
@@ -160,7 +166,8 @@ class TreeModel:
             vec, body_fixed = [p.F * d[0], p.F * d[1], 0.0], False
         self.tip_load = mbs.AddLoad(LoadForceVector(markerNumber=self.marker_C, loadVector=vec,
                                                     bodyFixed=body_fixed))
-        mbs.Assemble()
+        if assemble:
+            mbs.Assemble()
 
     def positions_BC(self) -> tuple[np.ndarray, np.ndarray]:
         """Exudyn's current positions of B and C (markers on links 0 and 1)."""
@@ -204,6 +211,11 @@ class ExudynTreeColumn(Engine):
     MIN_RTOL = 1e-14
     MIN_STEP = 1e-12
     MAX_STEPS = 10_000_000
+    #: the sensor path reads the state every this many accepted steps (a run that leaves
+    #: the bounds stops stepping within that many steps; its record is cut at the first bad
+    #: sample whatever it is): ~1 s of the canonical run at the default rtol, and a read every
+    #: 100 steps costs < 1 % of the steps' own time
+    CHECK_EVERY = 100
     #: chains of up to this many links (one RevoluteZ joint per link of the tree)
     max_links = 256
 
@@ -239,15 +251,32 @@ class ExudynTreeColumn(Engine):
         return ss
 
     def simulate(self, params: ColumnParams, state0: ColumnState,
-                 settings: RunSettings) -> Trajectory:
+                 settings: RunSettings, *, recording: str = "sensors") -> Trajectory:
+        """``recording``: "sensors" (Exudyn's sensors store q, q', q'' of every accepted step
+        in C++; a post-step function charges the step budget after every step and checks
+        the state every ``CHECK_EVERY`` steps, every sample is checked after the run, see
+        ``SensorRecorder``) or "callback" (a Python post-step function records and checks
+        every step: the reference the sensor path is tested against, bit for bit)."""
+        if recording not in ("sensors", "callback"):
+            raise ParameterError("recording", recording, "must be 'sensors' or 'callback'")
         settings = self.check_settings(settings)
         rtol, atol = self.tolerances(settings)
-        model = TreeModel(params, state0, self.tip_load)
+        model = TreeModel(params, state0, self.tip_load, assemble=False)
         mbs = model.mbs
         ss = self.simulation_settings(settings.t_end, rtol, atol, params.time_scale)
-        rec = step_recorder(mbs, model.ANGLE_INDEX, model.TO_PAPER, settings.max_angle,
-                           accelerations=True, budget=Budget.of(settings))
-        mbs.SetPostStepUserFunction(rec)
+        budget = Budget.of(settings)
+        if recording == "callback":
+            mbs.Assemble()
+            rec = step_recorder(mbs, model.ANGLE_INDEX, model.TO_PAPER, settings.max_angle,
+                                accelerations=True, budget=budget)
+            mbs.SetPostStepUserFunction(rec)
+        else:
+            rec = SensorRecorder(mbs, [(model.node, i) for i in model.ANGLE_INDEX],
+                                 model.TO_PAPER, settings.max_angle, budget, self.CHECK_EVERY,
+                                 accelerations=True)
+            rec.set_ode2_index(model.ANGLE_INDEX)
+            SensorRecorder.sensor_settings(ss)
+            mbs.Assemble()
         info = {"engine": self.name, "solver": "DOPRI5", "order": self.order,
                 "tip_load": self.tip_load, **settings.as_dict(), "rtol": rtol, "atol": atol}
 
@@ -255,9 +284,13 @@ class ExudynTreeColumn(Engine):
         alpha0 = self._initial_acceleration(mbs, ss)
         ok, message = run_exudyn(lambda: mbs.SolveDynamic(
             ss, solverType=exu.DynamicSolverType.DOPRI5, storeSolver=False))
+        if recording == "sensors":
+            rec.collect()
+            rec.finish()
+            info.update(check_every=self.CHECK_EVERY, steps_taken=rec.steps_taken)
         wall = time.perf_counter() - start
 
-        if rec.t:
+        if len(rec.t):
             rec.set_acceleration(0, alpha0)
         t_steps, q, qdot, qddot = rec.arrays()
         info["accepted_steps"] = max(len(t_steps) - 1, 0)

@@ -1,17 +1,13 @@
-"""Golden figures of the N-link chain and Beck's continuum (tests/golden/chain_golden.json),
-each with its tolerance and the reason for it.
+"""Golden figures of the N-link chain and Beck's continuum (the ``chain`` group of
+``crossval golden``), each with its tolerance and the reason for it.
 
 ``crossval golden chain`` compares, ``crossval golden chain --update`` rewrites the file
-deliberately. Fast figures (continuum, chain and FEM coefficients, error laws,
-Richardson limits: ~2 s) run in the default tests; the engine figures are slow.
+deliberately (``crossval.golden_groups``). Fast figures (continuum, chain and FEM
+coefficients, error laws, Richardson limits: ~2 s) run in the default tests; the engine
+figures are slow.
 """
 
 from __future__ import annotations
-
-import json
-from pathlib import Path
-
-GOLDEN = Path(__file__).resolve().parent.parent / "tests" / "golden" / "chain_golden.json"
 
 #: (rel tolerance, reason) per kind of figure
 TOL = {
@@ -99,26 +95,3 @@ def golden_figures(slow: bool = False) -> dict:
             o = onset(eng, 4)
             out[f"onset/n4/{eng}/rate_above"] = _fig("onset", o.rate_above, slow=True)
     return out
-
-
-def compare(fresh: dict, golden: dict) -> list[str]:
-    """Lines for each figure that moved beyond |new - golden| <= abs + rel |golden|."""
-    moved = []
-    for key, g in golden.items():
-        if key in fresh:
-            new = fresh[key]["value"]
-            if abs(new - g["value"]) > g["abs"] + g["rel"] * abs(g["value"]):
-                moved.append(f"{key}: {new!r} vs golden {g['value']!r} (rel {g['rel']:g}: {g['reason']})")
-    return moved
-
-
-def write_golden(path, slow: bool = True) -> dict:
-    """Recompute every figure (``slow``: the long ones too) and write the golden file at
-    ``path`` atomically; returns the figures."""
-    from models.trajectory import atomic_write
-    fresh = golden_figures(slow=slow)
-    doc = {"schema": 1, "title": "Golden figures of the N-link chain and Beck's continuum",
-           "comparison_rule": "passed when |new - golden| <= abs + rel * |golden|",
-           "command": "crossval golden chain --update", "figures": fresh}
-    atomic_write(Path(path), lambda fh: json.dump(doc, fh, indent=1, sort_keys=True))
-    return fresh

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
@@ -454,8 +453,7 @@ def main(argv=None) -> int:
 
     ap = argparse.ArgumentParser(prog="python -m crossval.damping_study",
                                  description="damped column tables")
-    ap.add_argument("what", choices=["decay", "paradox", "cycles", "hopf", "all", "golden"])
-    ap.add_argument("--update", action="store_true", help="golden: rewrite the golden file")
+    ap.add_argument("what", choices=["decay", "paradox", "cycles", "hopf", "all"])
     ap.add_argument("--simulators", default=None, help="comma-separated (default: exact, paper "
                     "and every engine)")
     ap.add_argument("--json", metavar="FILE", help="also write the rows as JSON")
@@ -468,16 +466,6 @@ def main(argv=None) -> int:
         ap.error(f"--simulators {args.simulators!r}: unknown {', '.join(unknown) or 'empty'}; "
                  f"allowed: {', '.join(list(MODELS) + list(ENGINES))}")
     out = {}
-    if args.what == "golden":
-        # the same check as `crossval golden damped --slow` (a check comparing nothing fails)
-        from crossval.golden_groups import check, format_rows, update
-        golden_dir = Path(GOLDEN_FILE).parent
-        if args.update:
-            print("\n".join(f"wrote {p}" for p in update(["damped"], golden_dir)))
-            return 0
-        rows = check(["damped"], golden_dir, slow=True)
-        print(format_rows(rows))
-        return 0 if all(r.passed for r in rows) else 1
     if args.what in ("decay", "all"):
         out["decay"] = [free_decay(s, settings=PARADOX_SETTINGS.get(s)) for s in sims]
         print(format_decay(out["decay"]))
@@ -510,11 +498,7 @@ def main(argv=None) -> int:
 
 
 # -- golden figures of the damped column --------------------------------------------------------
-#: the default golden file of ``python -m crossval.damping_study golden`` (the library takes
-#: the path as an argument: ``write_golden(path)``, ``crossval.golden_groups``)
-GOLDEN_FILE = str(Path(__file__).resolve().parents[1] / "tests" / "golden" / "damped_golden.json")
-
-
+#: the ``damped`` group of ``crossval golden`` (``crossval.golden_groups`` writes its file)
 def golden_figures(slow: bool = False) -> dict[str, dict]:
     """id -> {"value", "rel", "abs", "reason", "slow"}: the damped column's regression figures.
     ``slow`` adds the limit-cycle and Hopf figures (long runs)."""
@@ -563,18 +547,6 @@ def golden_figures(slow: bool = False) -> dict[str, dict]:
                 "slope of 1/peak^2 over 400 s at F = F_c (least squares over ~600 peaks, "
                 "reproducible to ~1e-9); rel 1e-5", True)
     return out
-
-
-def write_golden(path) -> None:
-    import json
-
-    from models.trajectory import atomic_write
-    doc = {"schema": 1, "title": "Golden figures of the damped column",
-           "comparison_rule": "passed when |new - golden| <= abs + rel * |golden|",
-           "command": "crossval golden damped --update",
-           "figures": golden_figures(slow=True)}
-    text = json.dumps(doc, indent=1, sort_keys=True) + "\n"
-    atomic_write(Path(path), lambda fh: fh.write(text.encode()), mode="wb")
 
 
 if __name__ == "__main__":

@@ -41,7 +41,6 @@ The names of the other three that callers use are re-exported here.
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from dataclasses import dataclass
@@ -54,25 +53,23 @@ from crossval.golden_compute import (Fresh, budget_figure, compute_figures, swee
 from crossval.golden_specs import (CANONICAL_CASE, ENGINES_CHECKED, SUITE, FigureSpec,
                                    golden_specs, select_specs, study_setup)
 from crossval.golden_tolerances import ENGINE_REL, assign_tolerances
+from crossval.golden_file import (COMPARISON_RULE, GoldenDoc, GoldenFileError, GoldenFigure,
+                                  read_golden)
+from crossval.golden_file import write_golden as write_golden_doc
 from crossval.results import METRICS_CSV, read_csv, read_json, study_result
-from crossval.validate import StoredFileError, check_golden
-from models.trajectory import atomic_write
 
 __all__ = ["run_golden", "format_outcome", "GoldenOutcome", "load_golden", "write_golden",
            "GoldenFileError", "compare_figures", "engine_through_checks", "FigureCheck",
            "fmt_figure", "within", "stored_values", "compute_figures", "Fresh", "golden_specs",
-           "select_specs", "FigureSpec", "SUITE", "CANONICAL_CASE", "ENGINES_CHECKED"]
+           "select_specs", "FigureSpec", "SUITE", "CANONICAL_CASE", "ENGINES_CHECKED",
+           "COMPARISON_RULE"]
 
-SCHEMA_VERSION = 1
 #: crossval modules whose source goes into the golden file's code fingerprint
 GOLDEN_MODULES = ("truncation", "golden", "golden_specs", "golden_compute", "golden_tolerances")
 
-COMPARISON_RULE = ("passed when |new - golden| <= abs + rel * |golden|; a golden value of "
-                   "null (figure undefined, e.g. a threshold not reached below a_max) must "
-                   "stay null, and a number must stay a number")
-
-class GoldenFileError(ValueError):
-    """The golden file is missing or unreadable; names the file and what to do."""
+#: the group of this golden file in ``crossval.golden_groups``, and its title
+GROUP = "truncation"
+TITLE = "Golden figures of the truncation accuracy of Beck's column"
 
 
 # -- the golden file --------------------------------------------------------------------
@@ -93,66 +90,40 @@ def provenance() -> dict:
 
 
 def build_document(specs: Sequence[FigureSpec], fresh: Fresh, probe: Fresh) -> dict:
+    """The golden document (``crossval.golden_file`` layout) of the fresh figures, each with
+    its tolerance measured against the probe."""
     from crossval.serialize import jsonable
     suite, params, cfg = study_setup()
     tol = assign_tolerances(specs, fresh, probe)
     figures = []
     for s in specs:
         t = tol[s.id]
-        figures.append({
-            "id": s.id, "group": s.group, "figure": s.figure, "case": s.case, "unit": s.unit,
-            "simulators": list(s.simulators), "value": fresh.values.get(s.id),
-            "tolerance": {"rel": t["rel"], "abs": t["abs"]}, "reason": t["reason"],
-            "measured": t["measured"], "details": fresh.details.get(s.id, {})})
-    return jsonable({
-        "schema": SCHEMA_VERSION,
-        "title": "Golden figures of the truncation accuracy of Beck's column",
-        "comparison_rule": COMPARISON_RULE,
-        "provenance": {**provenance(), "compute_wall_time": fresh.wall_time,
-                       "probe_wall_time": probe.wall_time},
-        "sources": {"suite": SUITE, "suite_path": str(suite.path.name),
-                    "suite_sha256": suite.sha256,
-                    "canonical_case": CANONICAL_CASE,
-                    "truncation_params": params.as_dict(), "truncation_config": cfg},
-        "figures": figures,
-    })
+        details = {"group": s.group, "description": s.figure, "case": s.case,
+                   "simulators": list(s.simulators), "measured": t["measured"],
+                   **fresh.details.get(s.id, {})}
+        v = fresh.values.get(s.id)
+        figures.append(GoldenFigure(s.id, None if v is None else float(v), float(t["rel"]),
+                                    float(t["abs"]), t["reason"], False, s.unit,
+                                    jsonable(details)))
+    doc = GoldenDoc(GROUP, TITLE, tuple(figures),
+                    jsonable({**provenance(), "compute_wall_time": fresh.wall_time,
+                              "probe_wall_time": probe.wall_time}),
+                    jsonable({"suite": SUITE, "suite_path": str(suite.path.name),
+                              "suite_sha256": suite.sha256, "canonical_case": CANONICAL_CASE,
+                              "truncation_params": params.as_dict(),
+                              "truncation_config": cfg}))
+    return doc.as_dict()
 
 
 def load_golden(path: str | Path) -> dict:
-    import stat
-    path = Path(path)
-    try:
-        mode = path.stat().st_mode
-        if not stat.S_ISREG(mode):   # a FIFO would block the read, a device never end it
-            from crossval.paths import file_kind
-            raise GoldenFileError(f"{path}: golden file is {file_kind(mode)}, not a regular "
-                                  "file")
-        doc = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise GoldenFileError(f"{path}: no golden file; create it deliberately with "
-                              "`crossval golden --update`") from None
-    except (OSError, ValueError) as exc:
-        raise GoldenFileError(f"{path}: unreadable golden file: {exc}") from None
-    if not isinstance(doc, dict):
-        raise GoldenFileError(f"{path}: a golden file is a JSON object, found "
-                              f"{type(doc).__name__}")
-    if doc.get("schema") != SCHEMA_VERSION or not isinstance(doc.get("figures"), list):
-        raise GoldenFileError(f"{path}: not a golden file of schema {SCHEMA_VERSION} "
-                              "(regenerate it with `crossval golden --update`)")
-    try:  # every figure with its value, tolerance and reason: before anything is recomputed
-        check_golden(doc, path)
-    except StoredFileError as exc:
-        raise GoldenFileError(str(exc)) from None
-    return doc
+    """The truncation golden file at ``path``, validated (``crossval.golden_file``: size
+    bound, schema, finite numbers) before anything is recomputed; its document."""
+    return read_golden(path, GROUP).as_dict()
 
 
 def write_golden(doc: dict, path: str | Path) -> Path:
-    """Write the golden file atomically (temp file + rename)."""
-    import os
-    text = json.dumps(doc, indent=1) + "\n"
-    atomic_write(Path(path), lambda fh: fh.write(text))
-    os.chmod(path, 0o644)  # a repository file, readable by all (mkstemp creates it 0600)
-    return Path(path)
+    """Write the golden document atomically (temp file + rename)."""
+    return write_golden_doc(GoldenDoc.from_dict(doc), path)
 
 
 # -- comparing --------------------------------------------------------------------------
@@ -204,7 +175,7 @@ def compare_figures(golden: dict, values: dict, details: dict | None = None,
     the new value, the difference, the allowed difference and the tolerance's reason.
     """
     details = details or {}
-    entries = {f["id"]: f for f in golden["figures"]}
+    entries = {f["figure"]: f for f in golden["figures"]}
     wanted = list(values) if ids is None else list(ids)
     order = [i for i in entries if i in wanted] + [i for i in wanted if i not in entries]
     out = []
@@ -217,9 +188,11 @@ def compare_figures(golden: dict, values: dict, details: dict | None = None,
                                    f"{fid}: {source} {fmt_figure(new)} is not in the golden file "
                                    f"(regenerate it deliberately: crossval golden --update)"))
             continue
-        rel, abs_ = float(g["tolerance"]["rel"]), float(g["tolerance"]["abs"])
+        rel, abs_ = float(g["rel"]), float(g["abs"])
         ok = within(g["value"], new, rel, abs_)
-        head = f"{g['figure']} [case {g['case']}] ({fid})"
+        gd = g.get("details") or {}
+        case, unit = gd.get("case", "?"), g.get("unit", "")
+        head = f"{gd.get('description', fid)} [case {case}] ({fid})"
         if ok:
             msg = f"{head}: golden {fmt_figure(g['value'])}, {source} {fmt_figure(new)}: within tolerance"
         elif g["value"] is None or new is None:
@@ -230,16 +203,16 @@ def compare_figures(golden: dict, values: dict, details: dict | None = None,
         else:
             allowed = abs_ + rel * abs(g["value"])
             d = abs(new - g["value"])
-            msg = (f"{head}: golden {fmt_figure(g['value'])} {g['unit']}, {source} {fmt_figure(new)} "
-                   f"{g['unit']}: |{source} - golden| = {d:.3g} > allowed {allowed:.3g} "
+            msg = (f"{head}: golden {fmt_figure(g['value'])} {unit}, {source} {fmt_figure(new)} "
+                   f"{unit}: |{source} - golden| = {d:.3g} > allowed {allowed:.3g} "
                    f"(abs {abs_:.3g} + rel {rel:.3g} x |golden|; moved by "
                    f"{d / allowed if allowed else math.inf:.3g} x the tolerance). "
                    f"Tolerance reason: {g['reason']}")
-        gh = (g.get("details") or {}).get("case_sha256")
+        gh = gd.get("case_sha256")
         if not ok and gh and det.get("case_sha256") and det["case_sha256"] != gh:
             msg += " NOTE: the suite case itself changed since the golden file was written."
-        out.append(FigureCheck(fid, g["figure"], g["case"], g["unit"], g["value"], new, rel,
-                               abs_, ok, msg))
+        out.append(FigureCheck(fid, gd.get("description", fid), case, unit, g["value"], new,
+                               rel, abs_, ok, msg))
     return out
 
 
@@ -252,7 +225,7 @@ def engine_through_checks(golden: dict, values: dict) -> list[FigureCheck]:
     (the triangle inequality on the canonical case's common grid, with the golden error bar
     of engine E and the golden truncation error), for every engine E whose paper~E figure is
     in ``values``."""
-    entries = {f["id"]: f for f in golden["figures"]}
+    entries = {f["figure"]: f for f in golden["figures"]}
     px = entries.get(f"suite/{CANONICAL_CASE}/max_err/paper~exact")
     out = []
     for fid, new in values.items():
@@ -269,7 +242,7 @@ def engine_through_checks(golden: dict, values: dict) -> list[FigureCheck]:
                                    f"new paper~{eng} error is missing or undefined)"))
             continue
         bar = ee["value"] * (1.0 + ENGINE_REL)
-        allowed_px = px["tolerance"]["abs"] + px["tolerance"]["rel"] * abs(px["value"])
+        allowed_px = px["abs"] + px["rel"] * abs(px["value"])
         d = abs(new - px["value"])
         ok = d <= bar + allowed_px
         msg = (f"paper vs {eng} through the engine [case {CANONICAL_CASE}]: new err(paper, {eng}) "
@@ -323,9 +296,10 @@ def run_golden(path: str | Path, update: bool = False,
     checks, through = [], []
     if previous is not None:
         checks = compare_figures(previous, fresh.values, fresh.details)
-        gone = [f for f in previous["figures"] if f["id"] not in fresh.values]
-        checks += [FigureCheck(f["id"], f["figure"], f["case"], f["unit"], f["value"], None,
-                               0.0, 0.0, False, f"{f['id']}: dropped from the golden set")
+        gone = [f for f in previous["figures"] if f["figure"] not in fresh.values]
+        checks += [FigureCheck(f["figure"], f["details"].get("description", f["figure"]),
+                               f["details"].get("case", "?"), f.get("unit", ""), f["value"],
+                               None, 0.0, 0.0, False, f"{f['figure']}: dropped from the golden set")
                    for f in gone]
         through = engine_through_checks(previous, fresh.values)
     write_golden(doc, path)
@@ -379,7 +353,7 @@ def stored_values(results_dir: str | Path, golden: dict) -> tuple[dict, dict, li
     specs = {s.id: s for s in golden_specs()}
     values, details, notes = {}, {}, []
     for f in golden["figures"]:
-        s = specs.get(f["id"])
+        s = specs.get(f["figure"])
         if s is None or s.group != "suite":
             continue
         metric, a, b = s.key
@@ -398,7 +372,7 @@ def stored_values(results_dir: str | Path, golden: dict) -> tuple[dict, dict, li
         else:
             variants = {v.name: v for v in study.variants}
             for f in golden["figures"]:
-                s = specs.get(f["id"])
+                s = specs.get(f["figure"])
                 if (s is None or s.group not in ("sweep", "budget", "validity")
                         or s.case not in variants):
                     continue

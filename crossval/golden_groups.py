@@ -1,39 +1,36 @@
-"""Every group of golden figures behind one comparison: ``crossval golden [GROUP ...] [--update]``.
+"""Every group of golden figures behind one file layout and one comparison:
+``crossval golden [GROUP ...] [--update] [--reformat]``.
 
 A group is the golden file of one study (``truncation``, ``damped``, ``chain``,
 ``postflutter``), named in ``GROUPS``; its file lives in the golden folder the caller passes
-(the CLI's default: ``tests/golden`` of the project). Each figure, whatever the group, is read
-as ONE schema, ``Golden``: its value, its tolerance (rel, abs) and the reason for it, and
-whether it needs the long runs (``slow``). ONE rule compares a recomputed figure with it
-(``crossval.golden.within``): passed when |new - golden| <= abs + rel |golden|; a golden
-value of None (undefined, e.g. a threshold not reached) must stay undefined; a figure of the
-file that was not recomputed fails. A check that compares nothing is an error
-(``GoldenFileError``), never a pass.
+(the CLI's default: ``tests/golden`` of the project, ``GOLDEN_DIR``). Every file has ONE
+layout, read and checked by ONE reader (``crossval.golden_file``: each figure's value, its
+tolerance (rel, abs) with the reason for it, whether it needs the long runs, ``slow``). ONE
+rule compares a recomputed figure with it (``crossval.golden.within``): passed when
+|new - golden| <= abs + rel |golden|; a golden value of None (undefined, e.g. a threshold not
+reached) must stay undefined; a figure of the file that was not recomputed fails. A check
+that compares nothing is an error (``GoldenFileError``), never a pass.
 
-Adding a group = a ``GoldenGroup`` line in ``GROUPS`` with the group's compute function
-(``slow -> {figure id: value}``) and its writer (``path -> None``); a group whose file is not
-in the common layout (``{"figures": {id: {"value", "rel", "abs", "reason", "slow"}}}``) gives a
-reader too.
+Adding a group = a ``GoldenGroup`` line in ``GROUPS`` with its title, its compute function
+(``slow -> {figure id: value}``) and its figures function for ``--update`` (``slow -> {id:
+{"value", "rel", "abs", "reason", "slow"?, "unit"?, other keys -> details}}``); this module
+writes the file.
 """
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
+from datetime import datetime, timezone
 from pathlib import Path
 from typing import Callable, NamedTuple
 
-from crossval.golden import GoldenFileError, fmt_figure, within
+from crossval.golden import fmt_figure, within
+from crossval.golden_file import (GoldenDoc, GoldenFigure, GoldenFileError, figure_from_fields,
+                                  read_document, read_golden, schema_problem, write_golden)
+from crossval.provenance import project_root
 
-
-class Golden(NamedTuple):
-    """One golden figure in the common schema."""
-
-    value: float | None
-    rel: float
-    abs: float
-    reason: str
-    slow: bool = False
+#: the project's golden folder (the regression tests' files)
+GOLDEN_DIR = project_root() / "tests" / "golden"
 
 
 class Row(NamedTuple):
@@ -46,19 +43,6 @@ class Row(NamedTuple):
     limit: float
     passed: bool
     message: str
-
-
-def _dict_figures(doc: dict) -> dict[str, Golden]:
-    """``{"figures": {id: {"value", "rel", "abs", "reason"[, "slow"]}}}`` (chain, damped,
-    post-flutter)."""
-    return {k: Golden(f["value"], float(f["rel"]), float(f.get("abs", 0.0)), f["reason"],
-                      bool(f.get("slow", False))) for k, f in doc["figures"].items()}
-
-
-def _list_figures(doc: dict) -> dict[str, Golden]:
-    """``{"figures": [{"id", "value", "tolerance": {"rel", "abs"}, "reason"}]}`` (truncation)."""
-    return {f["id"]: Golden(f["value"], float(f["tolerance"]["rel"]),
-                            float(f["tolerance"]["abs"]), f["reason"]) for f in doc["figures"]}
 
 
 # -- the groups' compute functions and writers (imported when used) --------------------------
@@ -84,9 +68,9 @@ def _damped_compute(slow: bool) -> dict:
     return {k: f["value"] for k, f in golden_figures(slow=slow).items()}
 
 
-def _damped_update(path: Path) -> None:
-    from crossval.damping_study import write_golden
-    write_golden(str(path))
+def _damped_figures(slow: bool) -> dict:
+    from crossval.damping_study import golden_figures
+    return golden_figures(slow=slow)
 
 
 def _chain_compute(slow: bool) -> dict:
@@ -94,9 +78,9 @@ def _chain_compute(slow: bool) -> dict:
     return {k: f["value"] for k, f in golden_figures(slow=slow).items()}
 
 
-def _chain_update(path: Path) -> None:
-    from crossval.chain_golden import write_golden
-    write_golden(path)
+def _chain_figures(slow: bool) -> dict:
+    from crossval.chain_golden import golden_figures
+    return golden_figures(slow=slow)
 
 
 def _postflutter_compute(slow: bool) -> dict:
@@ -104,58 +88,66 @@ def _postflutter_compute(slow: bool) -> dict:
     return compute()
 
 
-def _postflutter_update(path: Path) -> None:
-    from crossval.postflutter.golden import main
-    main(["--update", "--golden", str(path)])
+def _postflutter_figures(slow: bool) -> dict:
+    from crossval.postflutter.golden import figures
+    return figures()
 
 
 @dataclass(frozen=True)
 class GoldenGroup:
     """name: the group (``crossval golden NAME``); file: its golden file's name in the golden
-    folder; compute(slow) -> {id: value}; update(path) rewrites the file deliberately;
-    read(doc) -> {id: Golden}."""
+    folder; title: the file's title; compute(slow) -> {id: value}; figures(slow) -> {id:
+    figure fields} for ``--update`` (every figure, ``slow`` True: the long ones too)."""
 
     name: str
     file: str
+    title: str
     compute: Callable[[bool], dict]
-    update: Callable[[Path], None]
-    read: Callable[[dict], dict] = _dict_figures
+    figures: Callable[[bool], dict] | None = None
     #: optional ``check(path, slow) -> list[Row]`` replacing compute + compare (the
     #: truncation group: its own runner adds the engine-through-checks rows, same rule)
     check: Callable | None = None
+    #: optional ``update(path)`` replacing figures + the common writer (the truncation
+    #: group measures its tolerances against a probe while it rewrites)
+    update: Callable[[Path], None] | None = None
 
 
 GROUPS: dict[str, GoldenGroup] = {g.name: g for g in (
-    GoldenGroup("truncation", "truncation_golden.json", _truncation_compute, _truncation_update,
-                _list_figures, _truncation_check),
-    GoldenGroup("damped", "damped_golden.json", _damped_compute, _damped_update),
-    GoldenGroup("chain", "chain_golden.json", _chain_compute, _chain_update),
-    GoldenGroup("postflutter", "postflutter_golden.json", _postflutter_compute,
-                _postflutter_update),
+    GoldenGroup("truncation", "truncation_golden.json",
+                "Golden figures of the truncation accuracy of Beck's column",
+                _truncation_compute, check=_truncation_check, update=_truncation_update),
+    GoldenGroup("damped", "damped_golden.json", "Golden figures of the damped column",
+                _damped_compute, _damped_figures),
+    GoldenGroup("chain", "chain_golden.json",
+                "Golden figures of the N-link chain and Beck's continuum",
+                _chain_compute, _chain_figures),
+    GoldenGroup("postflutter", "postflutter_golden.json",
+                "Golden figures beyond flutter (torus at 1.05 F_fl, chaos at 1.2 F_fl)",
+                _postflutter_compute, _postflutter_figures),
 )}
 
 
-def read_group(group: GoldenGroup, golden_dir) -> dict[str, Golden]:
-    """The group's figures in the common schema; ``GoldenFileError`` (one line naming the
-    file) when it is absent, unreadable, or a figure lacks its value, tolerance or reason."""
+def _group(name: str) -> GoldenGroup:
+    if name not in GROUPS:
+        raise GoldenFileError(f"unknown golden group {name!r}; groups: {', '.join(GROUPS)}")
+    return GROUPS[name]
+
+
+def read_group(group: GoldenGroup, golden_dir) -> dict[str, GoldenFigure]:
+    """The group's figures, id -> ``GoldenFigure`` (file order); ``GoldenFileError`` (one
+    line naming the file and the field) when it is absent, oversized, unreadable or not of
+    the schema (``crossval.golden_file.read_golden``)."""
     path = Path(golden_dir) / group.file
     try:
-        doc = json.loads(path.read_text())
-        figures = group.read(doc)
-    except FileNotFoundError:
-        raise GoldenFileError(f"{path}: no golden file; create it deliberately with "
-                              f"`crossval golden {group.name} --update`") from None
-    except (OSError, ValueError) as exc:
-        raise GoldenFileError(f"{path}: unreadable golden file: {exc}") from None
-    except (KeyError, TypeError) as exc:
-        raise GoldenFileError(f"{path}: a figure lacks {exc} (value, tolerance, reason)") from None
-    for fid, g in figures.items():
-        if not g.reason.strip() or g.rel < 0 or g.abs < 0:
-            raise GoldenFileError(f"{path}: figure {fid}: needs a tolerance >= 0 and its reason")
-    return figures
+        return read_golden(path, group.name).by_id()
+    except GoldenFileError as exc:
+        if "no golden file" in str(exc):
+            raise GoldenFileError(f"{path}: no golden file; create it deliberately with "
+                                  f"`crossval golden {group.name} --update`") from None
+        raise
 
 
-def compare(group: str, golden: dict[str, Golden], values: dict) -> list[Row]:
+def compare(group: str, golden: dict[str, GoldenFigure], values: dict) -> list[Row]:
     """Every golden figure against its recomputed value, with the one rule."""
     rows = []
     for fid, g in golden.items():
@@ -178,38 +170,82 @@ def compare(group: str, golden: dict[str, Golden], values: dict) -> list[Row]:
 
 def check(groups, golden_dir, slow: bool = False) -> list[Row]:
     """Recompute and compare ``groups`` (names; empty: all) against the files in
-    ``golden_dir``; the slow figures only with ``slow``. ``GoldenFileError`` if a group is
-    unknown or if nothing at all is compared."""
+    ``golden_dir``; the slow figures only with ``slow``. Every file is read and checked
+    before anything is recomputed. ``GoldenFileError`` if a group is unknown, a file is bad,
+    or nothing at all is compared."""
     names = list(groups) or list(GROUPS)
-    for n in names:
-        if n not in GROUPS:
-            raise GoldenFileError(f"unknown golden group {n!r}; groups: {', '.join(GROUPS)}")
+    chosen = [_group(n) for n in names]
+    files = {g.name: read_group(g, golden_dir) for g in chosen}
     rows = []
-    for n in names:
-        group = GROUPS[n]
-        golden = {k: g for k, g in read_group(group, golden_dir).items() if slow or not g.slow}
+    for group in chosen:
+        golden = {k: g for k, g in files[group.name].items() if slow or not g.slow}
         if not golden:
             continue
         if group.check is not None:
             rows += group.check(Path(golden_dir) / group.file, slow)
         else:
-            rows += compare(n, golden, group.compute(slow))
+            rows += compare(group.name, golden, group.compute(slow))
     if not rows:
         raise GoldenFileError(f"no golden figure compared (groups {', '.join(names)}"
                               f"{'' if slow else ', fast figures only: add --slow'})")
     return rows
 
 
+def provenance(command: str) -> dict:
+    """Where a rewritten file comes from: the command, when, the versions and the commit."""
+    from crossval.provenance import git_commit, package_versions
+    return {"command": command,
+            "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+            "versions": package_versions(), "git_commit": git_commit()}
+
+
+def group_document(group: GoldenGroup, fields: dict, sources: dict | None = None) -> GoldenDoc:
+    """The golden document of ``group`` from its figures' fields (id -> {"value", "rel",
+    "abs", "reason", "slow"?, "unit"?, ...}); other keys of a figure go to its details."""
+    from crossval.serialize import jsonable
+    figs = tuple(figure_from_fields(k, jsonable(f)) for k, f in fields.items())
+    return GoldenDoc(group.name, group.title, figs,
+                     provenance(f"crossval golden {group.name} --update"), sources or {})
+
+
 def update(groups, golden_dir) -> list[Path]:
-    """Rewrite the golden files of ``groups`` (empty: all) deliberately; their paths."""
-    names = list(groups) or list(GROUPS)
-    for n in names:
-        if n not in GROUPS:
-            raise GoldenFileError(f"unknown golden group {n!r}; groups: {', '.join(GROUPS)}")
+    """Recompute and rewrite the golden files of ``groups`` (empty: all) deliberately, every
+    figure (the slow ones too); their paths."""
+    chosen = [_group(n) for n in (list(groups) or list(GROUPS))]
     out = []
-    for n in names:
-        path = Path(golden_dir) / GROUPS[n].file
-        GROUPS[n].update(path)
+    for group in chosen:
+        path = Path(golden_dir) / group.file
+        if group.update is not None:
+            group.update(path)
+        else:
+            write_golden(group_document(group, group.figures(True)), path)
+        out.append(path)
+    return out
+
+
+def reformat(groups, golden_dir) -> list[Path]:
+    """Rewrite the golden files of ``groups`` (empty: all) in the current layout from what
+    they store, recomputing nothing: every value, tolerance and reason is kept (a file of an
+    older layout is converted by ``crossval.golden_legacy``; the title is the group's)."""
+    from crossval.golden_legacy import legacy_document
+    chosen = [_group(n) for n in (list(groups) or list(GROUPS))]
+    out = []
+    for group in chosen:
+        path = Path(golden_dir) / group.file
+        raw = read_document(path)
+        if isinstance(raw, dict) and raw.get("schema") == 2:
+            problem = schema_problem(raw, group.name)
+            if problem:
+                raise GoldenFileError(f"{path}: {problem}")
+            doc = GoldenDoc.from_dict(raw)
+            doc = GoldenDoc(doc.group, group.title, doc.figures, doc.provenance, doc.sources)
+        else:
+            try:
+                doc = legacy_document(raw, group.name, group.title)
+            except (KeyError, TypeError, ValueError, AttributeError) as exc:
+                raise GoldenFileError(f"{path}: neither of the current nor of an older "
+                                      f"golden layout ({type(exc).__name__}: {exc})") from None
+        write_golden(doc, path)
         out.append(path)
     return out
 

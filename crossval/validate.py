@@ -1,14 +1,13 @@
-"""Validation of stored files before anything uses them: readers (``crossval report``,
-``crossval golden``) call these on what they read, and fail with one line naming the file and
-what is wrong (``StoredFileError``, exit 2) instead of a traceback later on.
+"""Validation of stored files before anything uses them: readers (``crossval report``) call
+these on what they read, and fail with one line naming the file and what is wrong
+(``StoredFileError``, exit 2) instead of a traceback later on (golden files:
+``crossval.golden_file``).
 
 * ``read_json`` / ``read_csv``: the file parses, has the required keys / columns of the
   right JSON type, numeric columns parse as numbers (or are empty);
 * ``check_trajectories``: a ``trajectories/<case>.npz`` opens as a zip of plain arrays, and
   every simulator's ``<sim>__t`` (n,) and ``<sim>__y`` (n, 4) agree in n, hold finite
   values with t increasing, and its status is a known one;
-* ``check_golden``: a golden document's figures each carry id, value (number or null), a
-  tolerance {rel, abs} of finite numbers >= 0 and a reason -- checked before any recompute;
 * ``check_results_dir``: all of the above for a results folder written by ``crossval run``.
 """
 
@@ -16,7 +15,6 @@ from __future__ import annotations
 
 import csv
 import json
-import math
 import zipfile
 from pathlib import Path
 
@@ -152,36 +150,6 @@ def check_trajectories(path, simulators=None, n_links: int = 2) -> dict[str, int
             raise StoredFileError(path, f"'{s}': unknown status {status!r}")
         out[s] = int(t.size)
     return out
-
-
-def check_golden(doc, path) -> None:
-    """Every figure of a golden document: id, value (number or null), tolerance {rel, abs}
-    (finite numbers >= 0) and a non-empty reason."""
-    figures = doc.get("figures") if isinstance(doc, dict) else None
-    if not isinstance(figures, list):
-        raise StoredFileError(path, "no 'figures' array")
-    seen = set()
-    for i, f in enumerate(figures):
-        fid = f.get("id") if isinstance(f, dict) else None
-        where = f"figure #{i + 1}" + (f" '{fid}'" if isinstance(fid, str) else "")
-        if not isinstance(f, dict) or not isinstance(fid, str) or not fid:
-            raise StoredFileError(path, f"{where}: missing 'id'")
-        if fid in seen:
-            raise StoredFileError(path, f"{where}: duplicate id")
-        seen.add(fid)
-        if "value" not in f or not (f["value"] is None or _is(f["value"], float)):
-            raise StoredFileError(path, f"{where}: 'value' must be a number or null")
-        tol = f.get("tolerance")
-        if not isinstance(tol, dict):
-            raise StoredFileError(path, f"{where}: lacks its tolerance ('tolerance': "
-                                  "{rel, abs})")
-        for key in ("rel", "abs"):
-            v = tol.get(key)
-            if not _is(v, float) or not math.isfinite(v) or v < 0:
-                raise StoredFileError(path, f"{where}: tolerance '{key}' = {v!r}: must be a "
-                                      "finite number >= 0")
-        if not isinstance(f.get("reason"), str) or not f["reason"].strip():
-            raise StoredFileError(path, f"{where}: lacks the reason for its tolerance")
 
 
 #: what ``crossval run`` writes and the readers need

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-import json
+from pathlib import Path
 from types import SimpleNamespace
 
 import pytest
 
 from crossval import chain_golden
+from crossval import golden_groups as gg
 from crossval.report.sections import chain as report_chain
 
 
@@ -31,18 +32,28 @@ def test_section_is_empty_for_the_two_bar_column(tmp_path):
     assert report_chain.section(res) == "" and report_chain.summary_md(res) == []
 
 
+def _golden():
+    return gg.read_group(gg.GROUPS["chain"], Path(__file__).parent / "golden")
+
+
+def _moved(fresh, golden) -> list[str]:
+    """The one rule (crossval.golden_groups.compare) on the figures recomputed here."""
+    rows = gg.compare("chain", {k: g for k, g in golden.items() if k in fresh},
+                      {k: f["value"] for k, f in fresh.items()})
+    return [r.id for r in rows if not r.passed]
+
+
 def test_chain_golden_figures_have_tolerance_and_reason():
-    doc = json.loads(chain_golden.GOLDEN.read_text())
-    for key, g in doc["figures"].items():
-        assert g["rel"] > 0 and g["reason"].strip(), key
+    for key, g in _golden().items():
+        assert g.rel > 0 and g.reason.strip(), key
 
 
 def test_fast_chain_golden_figures():
-    golden = json.loads(chain_golden.GOLDEN.read_text())["figures"]
+    golden = _golden()
     fresh = chain_golden.golden_figures(slow=False)
-    assert set(fresh) == {k for k, g in golden.items() if not g["slow"]}
-    moved = chain_golden.compare(fresh, golden)
-    assert not moved, "\n".join(moved)
+    assert set(fresh) == {k for k, g in golden.items() if not g.slow}
+    moved = _moved(fresh, golden)
+    assert not moved, moved
 
 
 def test_chain_golden_comparison_bites(monkeypatch):
@@ -51,17 +62,15 @@ def test_chain_golden_comparison_bites(monkeypatch):
     from reference.continuum import chain
     orig = chain.mass_coefficients
     monkeypatch.setattr(chain, "mass_coefficients", lambda n: orig(n) + 1.0)
-    golden = json.loads(chain_golden.GOLDEN.read_text())["figures"]
-    moved = chain_golden.compare(chain_golden.golden_figures(slow=False), golden)
+    moved = _moved(chain_golden.golden_figures(slow=False), _golden())
     assert any(m.startswith("chain/n4/coefficient") for m in moved)
     assert not any(m.startswith(("fem/", "continuum/")) for m in moved)
 
 
 @pytest.mark.slow
 def test_slow_chain_golden_figures():
-    golden = json.loads(chain_golden.GOLDEN.read_text())["figures"]
-    moved = chain_golden.compare(chain_golden.golden_figures(slow=True), golden)
-    assert not moved, "\n".join(moved)
+    moved = _moved(chain_golden.golden_figures(slow=True), _golden())
+    assert not moved, moved
 
 
 def test_chain_suite_loads():
@@ -125,7 +134,7 @@ def test_law_tolerances_are_the_propagated_bounds():
     1e-6. Recomputed from this build's coefficients, the bound must match the stored one to
     the propagation's own first-order accuracy (the coefficients move by ~1e-11 relative
     between builds, so the bound moves by far less than 10 %)."""
-    golden = json.loads(chain_golden.GOLDEN.read_text())["figures"]
+    golden = _golden()
     fresh = chain_golden.golden_figures(slow=False)
     for key in [k for k in fresh if "/law/" in k]:
-        assert golden[key]["rel"] == pytest.approx(fresh[key]["rel"], rel=0.1), key
+        assert golden[key].rel == pytest.approx(fresh[key]["rel"], rel=0.1), key

@@ -3,40 +3,37 @@ tolerance and reason; the fast ones in the default set, the limit-cycle and Hopf
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import pytest
 
 from crossval import damping_study as S
+from crossval import golden_groups as gg
 
-GOLDEN = Path(__file__).parent / "golden" / "damped_golden.json"
+GOLDEN_DIR = Path(__file__).parent / "golden"
 
 
 def _golden():
-    return json.loads(GOLDEN.read_text())["figures"]
+    return gg.read_group(gg.GROUPS["damped"], GOLDEN_DIR)
 
 
 def _check(fresh, golden):
-    moved = []
-    for key, g in golden.items():
-        if key not in fresh:
-            continue
-        new = fresh[key]["value"]
-        if abs(new - g["value"]) > g["abs"] + g["rel"] * abs(g["value"]):
-            moved.append(f"{key}: {new!r} vs golden {g['value']!r} (rel {g['rel']:g}: {g['reason']})")
+    """The one rule (crossval.golden_groups.compare) on the figures recomputed here."""
+    rows = gg.compare("damped", {k: g for k, g in golden.items() if k in fresh},
+                      {k: f["value"] for k, f in fresh.items()})
+    moved = [r.message for r in rows if not r.passed]
     assert not moved, "\n".join(moved)
 
 
 def test_every_golden_figure_has_tolerance_and_reason():
     for key, g in _golden().items():
-        assert g["rel"] > 0 and g["reason"].strip(), key
+        assert g.rel > 0 and g.reason.strip(), key
 
 
 def test_fast_damped_golden_figures():
     golden = _golden()
     fresh = S.golden_figures(slow=False)
-    assert set(fresh) == {k for k, g in golden.items() if not g["slow"]}
+    assert set(fresh) == {k for k, g in golden.items() if not g.slow}
     _check(fresh, golden)
 
 

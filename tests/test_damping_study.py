@@ -24,19 +24,3 @@ def test_small_amplitude_settings_are_engine_class_data(monkeypatch):
     assert settings == {"dt": 1e-4}
     assert factor == pytest.approx(1.0 / (2.0 ** mujoco().order - 1.0))
     assert S.PARADOX_SETTINGS.get("exact") is None   # analytic models: the study's own
-
-
-def test_golden_subcommand_compares_or_fails(monkeypatch, capsys):
-    """``python -m crossval.damping_study golden`` compares (exit 0 only when something was
-    compared and nothing moved) instead of exiting 0 having compared nothing."""
-    from crossval import golden_groups as gg
-    from dataclasses import replace
-    golden = gg.read_group(gg.GROUPS["damped"], S.Path(S.GOLDEN_FILE).parent)
-    monkeypatch.setitem(gg.GROUPS, "damped", replace(
-        gg.GROUPS["damped"], compute=lambda slow: {k: g.value for k, g in golden.items()}))
-    assert S.main(["golden"]) == 0
-    assert "damped: " in capsys.readouterr().out
-    k = next(iter(golden))
-    monkeypatch.setitem(gg.GROUPS, "damped", replace(
-        gg.GROUPS["damped"], compute=lambda slow: {k: golden[k].value * 2 + 1}))
-    assert S.main(["golden"]) == 1

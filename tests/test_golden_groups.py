@@ -15,9 +15,14 @@ from pathlib import Path
 import pytest
 
 from crossval import golden_groups as gg
-from crossval.golden import GoldenFileError
+from crossval.golden_file import GoldenFileError
 
 GOLDEN_DIR = Path(__file__).resolve().parent / "golden"
+
+
+def test_the_default_golden_folder_is_the_tests_one():
+    """Library and CLI default: the project's tests/golden, whatever the current directory."""
+    assert gg.GOLDEN_DIR.resolve() == GOLDEN_DIR
 
 
 @pytest.mark.parametrize("name", list(gg.GROUPS))
@@ -76,10 +81,14 @@ def test_a_figure_not_recomputed_fails_and_a_new_one_is_named(monkeypatch):
     assert any("not in the golden file" in r.message for r in bad)
 
 
+def _write_chain_file(folder, fields):
+    from crossval.golden_file import write_golden
+    write_golden(gg.group_document(gg.GROUPS["chain"], fields), folder / "chain_golden.json")
+
+
 def test_a_check_that_compares_nothing_is_an_error(tmp_path, monkeypatch):
-    import json
-    (tmp_path / "chain_golden.json").write_text(json.dumps({"figures": {"x": {
-        "value": 1.0, "rel": 1e-6, "abs": 0.0, "reason": "a slow one", "slow": True}}}))
+    _write_chain_file(tmp_path, {"x": {"value": 1.0, "rel": 1e-6, "abs": 0.0,
+                                       "reason": "a slow one", "slow": True}})
     monkeypatch.setitem(gg.GROUPS, "chain", _with(gg.GROUPS["chain"],
                                                   compute=lambda slow: {"x": 1.0}))
     with pytest.raises(GoldenFileError, match="no golden figure compared"):
@@ -109,9 +118,16 @@ def test_update_writes_the_group_file_at_the_given_path(tmp_path, monkeypatch):
     import json
 
     from crossval import chain_golden
-    fig = {"a": {"value": 2.0, "rel": 1e-9, "abs": 0.0, "reason": "closed form", "slow": False}}
+    fig = {"a": {"value": 2.0, "rel": 1e-9, "abs": 0.0, "reason": "closed form", "slow": False,
+                 "kind": "exact"}}
     monkeypatch.setattr(chain_golden, "golden_figures", lambda slow=False: fig)
     paths = gg.update(["chain"], tmp_path)
     assert paths == [tmp_path / "chain_golden.json"]
-    assert json.loads(paths[0].read_text())["figures"] == fig
+    doc = json.loads(paths[0].read_text())
+    assert doc["group"] == "chain" and doc["schema"] == 2
+    assert doc["provenance"]["command"] == "crossval golden chain --update"
+    # the group's own keys beyond the schema's go to the figure's details
+    assert doc["figures"] == [{"figure": "a", "value": 2.0, "rel": 1e-9, "abs": 0.0,
+                               "reason": "closed form", "slow": False,
+                               "details": {"kind": "exact"}}]
     assert gg.read_group(gg.GROUPS["chain"], tmp_path)["a"].value == 2.0

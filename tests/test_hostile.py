@@ -512,30 +512,67 @@ def _fig(doc, key, value=None, drop=False):
     return doc
 
 
-def _drop_tol(doc, key):
-    doc["figures"][2]["tolerance"].pop(key)
+def _drop(doc, i, *keys):
+    for key in keys:
+        doc["figures"][i].pop(key)
     return doc
 
 
+def _detail(doc, key, value):
+    doc["figures"][1]["details"][key] = value
+    return doc
+
+
+def _big_golden(tmp, mp, tpl):
+    """a sparse golden file 1 byte beyond the size bound (no disk used): refused unread"""
+    from crossval.golden_file import MAX_GOLDEN_BYTES
+    with open(tmp / "big.json", "wb") as fh:
+        fh.truncate(MAX_GOLDEN_BYTES + 1)
+
+
 row("why-golden-figure-lacks-tolerance", STO, ["golden", "--golden", "g.json"], 2,
-    r"g.json: figure #2 '.*': lacks its tolerance", setup=golden_setup(
-        lambda d: _fig(d, "tolerance", drop=True)), no_compute=True)
-row("golden-tolerance-rel-missing", STO, ["golden", "--golden", "g.json"], 2,
-    r"g.json: figure #3 '.*': tolerance 'rel' = None: must be a finite number >= 0",
-    setup=golden_setup(lambda d: _drop_tol(d, "rel")), no_compute=True)
+    r"g.json: figures\[1\] '.*': lacks 'rel'", setup=golden_setup(
+        lambda d: _drop(d, 1, "rel", "abs")), no_compute=True)
+row("golden-tolerance-abs-missing", STO, ["golden", "--golden", "g.json"], 2,
+    r"g.json: figures\[2\] '.*': lacks 'abs'",
+    setup=golden_setup(lambda d: _drop(d, 2, "abs")), no_compute=True)
 row("golden-tolerance-negative", STO, ["golden", "--golden", "g.json"], 2,
-    r"g.json: figure #2 '.*': tolerance 'abs' = -1: must be a finite number >= 0",
-    setup=golden_setup(lambda d: _fig(d, "tolerance", {"rel": 0.0, "abs": -1})),
-    no_compute=True)
+    r"g.json: figures\[1\] '.*': 'abs' = -1: must be a finite number >= 0",
+    setup=golden_setup(lambda d: _fig(d, "abs", -1)), no_compute=True)
 row("golden-reason-missing", STO, ["golden", "--golden", "g.json"], 2,
-    r"g.json: figure #2 '.*': lacks the reason for its tolerance",
+    r"g.json: figures\[1\] '.*': lacks 'reason'",
     setup=golden_setup(lambda d: _fig(d, "reason", drop=True)), no_compute=True)
+row("golden-reason-empty", STO, ["golden", "--golden", "g.json"], 2,
+    r"g.json: figures\[1\] '.*': 'reason' is empty",
+    setup=golden_setup(lambda d: _fig(d, "reason", "  ")), no_compute=True)
 row("golden-value-text", STO, ["golden", "--golden", "g.json"], 2,
-    r"g.json: figure #2 '.*': 'value' must be a number or null",
+    r"g.json: figures\[1\] '.*': 'value' = '1e-3': must be a number or null",
     setup=golden_setup(lambda d: _fig(d, "value", "1e-3")), no_compute=True)
+row("golden-value-nan", STO, ["golden", "--golden", "g.json"], 2,
+    r"g.json: figures\[1\] '.*': 'value' = nan: must be a finite number or null",
+    setup=golden_setup(lambda d: _fig(d, "value", float("nan"))), no_compute=True)
+row("golden-details-inf", STO, ["golden", "--golden", "g.json"], 2,
+    r"g.json: figures\[1\]\.details\.bogus: not a finite number",
+    setup=golden_setup(lambda d: _detail(d, "bogus", float("inf"))), no_compute=True)
+row("golden-slow-not-bool", STO, ["golden", "--golden", "g.json"], 2,
+    r"g.json: figures\[1\] '.*': 'slow' = 'no': must be true/false",
+    setup=golden_setup(lambda d: _fig(d, "slow", "no")), no_compute=True)
+row("golden-figure-unknown-key", STO, ["golden", "--golden", "g.json"], 2,
+    r"g.json: figures\[1\] '.*': unknown key 'tolerance'",
+    setup=golden_setup(lambda d: _fig(d, "tolerance", {"rel": 1, "abs": 0})), no_compute=True)
 row("golden-duplicate-id", STO, ["golden", "--golden", "g.json"], 2,
-    r"g.json: figure #2 '.*': duplicate id",
-    setup=golden_setup(lambda d: _fig(d, "id", d["figures"][0]["id"])), no_compute=True)
+    r"g.json: figures\[1\] '.*': duplicate id",
+    setup=golden_setup(lambda d: _fig(d, "figure", d["figures"][0]["figure"])),
+    no_compute=True)
+row("golden-other-group", STO, ["golden", "--golden", "g.json"], 2,
+    r"g.json: 'group' = 'chain': the file of group 'truncation' was expected",
+    setup=golden_setup(lambda d: {**d, "group": "chain"}), no_compute=True)
+row("golden-older-schema", STO, ["golden", "--golden", "g.json"], 2,
+    r"g.json: 'schema' = 1: not a golden file of schema 2",
+    setup=golden_setup(lambda d: {**d, "schema": 1}), no_compute=True)
+row("golden-beyond-size-bound", STO, ["golden", "--golden", "big.json"], 2,
+    r"big.json: golden file of 4194305 bytes, beyond the bound of 4194304 bytes",
+    setup=_big_golden, no_compute=True)
 row("golden-not-json", STO, ["golden", "--golden", "notes/readme.txt"], 2,
     r"notes/readme.txt: unreadable golden file", no_compute=True)
 row("golden-missing", STO, ["golden", "--golden", "nothere.json"], 2,
@@ -1176,10 +1213,10 @@ row("golden-a-list", STO, ["golden", "--golden", "g.json"], 2,
     r"g.json: a golden file is a JSON object, found list",
     setup=golden_setup(lambda d: [d]), no_compute=True)
 row("golden-no-figures", STO, ["golden", "--golden", "g.json"], 2,
-    r"g.json: not a golden file of schema", setup=golden_setup(
+    r"g.json: lacks 'figures'", setup=golden_setup(
         lambda d: {k: v for k, v in d.items() if k != "figures"}), no_compute=True)
 row("golden-truncated-json", STO, ["golden", "--golden", "cut.json"], 2,
-    r"cut.json: unreadable golden file: .*", files={"cut.json": '{"schema": 1, "figu'},
+    r"cut.json: unreadable golden file: .*", files={"cut.json": '{"schema": 2, "figu'},
     no_compute=True)
 # the issue's silent skip: without run.json's files manifest an edit was rendered, exit 0
 srow_report("why-report-run-json-without-files", "run.json",

@@ -39,9 +39,6 @@ STALE_GENERATED = {
     ("reports/default/report.html", "issue 3"): "crossval run default --report",
     ("reports/engines/cases.csv", "issue 3"): "crossval run engines",
     ("reports/engines/report.html", "issue 3"): "crossval run engines --report",
-    ("tests/golden/truncation_golden.json", "issue 6"): "crossval golden --update",
-    ("tests/golden/damped_golden.json", "issue 11"): "the damped golden update",
-    ("tests/golden/chain_golden.json", "issue 12"): "the chain golden update",
 }
 TEXT_SUFFIXES = {".py", ".md", ".toml", ".txt", ".json", ".csv", ".html", ".cfg", ".ini",
                  ".yml", ".yaml", ".sh", ".rst", ""}

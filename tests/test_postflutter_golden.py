@@ -6,42 +6,49 @@ chaotic: the figures there are the first excursion (over before nearby orbits se
 ensemble means of the late-window maximum (a statistic of the chaotic motion).
 """
 
-import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 import reference.models.paper as paper_model
+from crossval import golden_groups as gg
 from crossval.postflutter import golden as pg
-from crossval.postflutter.golden import GOLDEN_FILE, compare, compute
+from crossval.postflutter.golden import compute
 
 
 @pytest.fixture(scope="module")
 def golden():
-    return json.loads(GOLDEN_FILE.read_text())
+    return gg.read_group(gg.GROUPS["postflutter"], Path(__file__).parent / "golden")
+
+
+def compare(golden, values) -> list:
+    """The one rule (crossval.golden_groups.compare), rows with their id and passed."""
+    return gg.compare("postflutter", golden, values)
 
 
 def test_every_figure_has_a_tolerance_and_a_reason(golden):
     kinds = set()
-    for name, fig in golden["figures"].items():
-        kinds.add(fig["kind"])
-        assert fig["reason"] and fig["abs"] >= 0 and fig["rel"] > 0, name
-        if fig["kind"] == "deterministic":
+    for name, fig in golden.items():
+        d = fig.details
+        kinds.add(d["kind"])
+        assert fig.reason and fig.abs >= 0 and fig.rel > 0, name
+        if d["kind"] == "deterministic":
             # a tolerance that could never fail would be a defect: < 1e-4 of the value here
-            assert fig["abs"] + fig["rel"] * abs(fig["value"]) < 1e-4 * max(abs(fig["value"]), 1e-2), name
+            assert fig.abs + fig.rel * abs(fig.value) < 1e-4 * max(abs(fig.value), 1e-2), name
         else:
             # the stated rule, and an ensemble large enough that the mean is a figure: its
             # standard error below 1 % of an amplitude (~0.6 ... 1.9 rad) or of a relative error
-            assert fig["abs"] == pytest.approx(pg.ENS_SIGMAS * math.sqrt(2) * fig["standard_error"]), name
-            assert fig["standard_error"] < 0.01 * max(abs(fig["value"]), 1.0), name
-            assert fig["measured"] <= fig["abs"], name
+            assert fig.abs == pytest.approx(pg.ENS_SIGMAS * math.sqrt(2) * d["standard_error"]), name
+            assert d["standard_error"] < 0.01 * max(abs(fig.value), 1.0), name
+            assert d["measured"] <= fig.abs, name
     assert kinds == {"deterministic", "ensemble"}
 
 
 def test_postflutter_figures_hold(golden):
     rows = compare(golden, compute())
-    moved = [r for r in rows if not r["passed"]]
+    moved = [r for r in rows if not r.passed]
     assert not moved, moved
 
 
@@ -72,7 +79,7 @@ def test_a_mutated_paper_coefficient_moves_a_paper_figure(golden, monkeypatch):
     # saturation, so the settled amplitude must move (measured at 1.2 F_fl: the ensemble
     # mean of the paper's late-window max |q1| from 0.594 to 0.516 rad)
     monkeypatch.setattr(paper_model, "INERTIA_HALF", 1.0 / 3.0)
-    rows = {r["name"]: r for r in compare(golden, compute(models=("paper",)))}
+    rows = {r.id: r for r in compare(golden, compute(models=("paper",)))}
     for name in ("amp_q1/paper", "first_q1/paper", "ens_q1/paper", "ens_rel_err_q1/paper"):
-        assert not rows[name]["passed"], rows[name]
-    assert rows["amp_q1/exact"]["passed"] and rows["ens_q1/exact"]["passed"]   # exact does not read it
+        assert not rows[name].passed, rows[name]
+    assert rows["amp_q1/exact"].passed and rows["ens_q1/exact"].passed   # exact does not read it

@@ -98,7 +98,7 @@ def _assert_checks_pass(checks: list[G.FigureCheck]) -> None:
 
 # -- the golden file itself ---------------------------------------------------------------
 def test_golden_file_holds_every_figure_with_tolerance_and_reason(golden):
-    ids = [f["id"] for f in golden["figures"]]
+    ids = [f["figure"] for f in golden["figures"]]
     assert len(ids) == len(set(ids)), "duplicate figure ids in the golden file"
     spec_ids = {s.id for s in SPECS}
     assert set(ids) == spec_ids, (
@@ -106,10 +106,9 @@ def test_golden_file_holds_every_figure_with_tolerance_and_reason(golden):
         f"{sorted(spec_ids - set(ids))}, not in the specs {sorted(set(ids) - spec_ids)} "
         f"(regenerate deliberately: crossval golden --update)")
     for f in golden["figures"]:
-        tol = f["tolerance"]
-        assert tol["rel"] >= 0 and tol["abs"] >= 0 and (tol["rel"] > 0 or tol["abs"] > 0), f["id"]
-        assert len(f["reason"]) > 40, f"{f['id']}: tolerance without a reason"
-        assert "value" in f and f["case"] and f["figure"], f["id"]
+        assert f["rel"] >= 0 and f["abs"] >= 0 and (f["rel"] > 0 or f["abs"] > 0), f["figure"]
+        assert len(f["reason"]) > 40, f"{f['figure']}: tolerance without a reason"
+        assert "value" in f and f["details"]["case"] and f["details"]["description"], f["figure"]
     prov = golden["provenance"]
     assert prov["created"] and prov["versions"]["scipy"] and prov["versions"]["exudyn"]
 
@@ -274,12 +273,13 @@ def test_cli_golden_passes_and_then_reports_a_moved_figure(tmp_path, monkeypatch
     assert cli_main(["golden", "--golden", str(path)]) == 0
     assert "PASSED" in capsys.readouterr().out
     doc = copy.deepcopy(golden)
-    entry = next(f for f in doc["figures"] if f["id"] == CANONICAL_PAPER)
+    entry = next(f for f in doc["figures"] if f["figure"] == CANONICAL_PAPER)
     entry["value"] *= 1.001  # 1e-3 relative: ~800 x this figure's tolerance (1.2e-6 rel.)
     path.write_text(json.dumps(doc))
     assert cli_main(["golden", "--golden", str(path)]) == 1
     out = capsys.readouterr().out
-    assert f"MOVED {entry['figure']} [case {entry['case']}] ({CANONICAL_PAPER})" in out
+    d = entry["details"]
+    assert f"MOVED {d['description']} [case {d['case']}] ({CANONICAL_PAPER})" in out
     assert G.fmt_figure(entry["value"]) in out and G.fmt_figure(fresh_default.values[CANONICAL_PAPER]) in out
     assert "FAILED" in out
 
@@ -289,14 +289,14 @@ def test_cli_golden_update_rewrites_only_the_given_file(tmp_path, monkeypatch, c
     _patched_compute(monkeypatch, fresh_default)
     path = tmp_path / "golden.json"
     doc = copy.deepcopy(golden)
-    entry = next(f for f in doc["figures"] if f["id"] == CANONICAL_PAPER)
+    entry = next(f for f in doc["figures"] if f["figure"] == CANONICAL_PAPER)
     entry["value"] *= 1.001  # moved by ~800 x its tolerance: must be listed as moved
     path.write_text(json.dumps(doc))
     assert cli_main(["golden", "--update", "--golden", str(path)]) == 0
     out = capsys.readouterr().out
-    assert f"rewrote {path}" in out and f"MOVED {entry['figure']}" in out
+    assert f"rewrote {path}" in out and f"MOVED {entry['details']['description']}" in out
     new = G.load_golden(path)
-    value = next(f["value"] for f in new["figures"] if f["id"] == CANONICAL_PAPER)
+    value = next(f["value"] for f in new["figures"] if f["figure"] == CANONICAL_PAPER)
     assert value == fresh_default.values[CANONICAL_PAPER]
     assert not list(tmp_path.glob(".*.tmp")), "atomic write left a temp file"
 

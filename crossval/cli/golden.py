@@ -1,7 +1,9 @@
-"""``crossval golden [GROUP ...] [--update] [--slow]``: recompute the golden figures of each
-group (truncation, damped, chain, postflutter; none named: all) and compare them with their
-files under ``--golden-dir`` with one rule (exit 1 if any moved; a check that compares nothing
-is bad input, exit 2); ``--update`` rewrites the groups' files deliberately. ``--golden FILE``
+"""``crossval golden [GROUP ...] [--update] [--reformat] [--slow]``: recompute the golden
+figures of each group (truncation, damped, chain, postflutter; none named: all) and compare
+them with their files under ``--golden-dir`` with one rule (exit 1 if any moved; a bad golden
+file or a check that compares nothing is bad input, exit 2); ``--update`` recomputes and
+rewrites the groups' files deliberately; ``--reformat`` rewrites them in the current layout
+keeping every stored value, tolerance and reason (nothing recomputed). ``--golden FILE``
 checks (or rewrites) the truncation figures against that one file, with their detailed table."""
 
 from __future__ import annotations
@@ -14,8 +16,8 @@ from crossval.errors import EXIT_CHECK_FAILED, EXIT_OK
 HELP = ("golden regression figures of every study: recompute and compare with the golden "
         "files (exit 1 if any moved)")
 
-#: the golden folder of the regression tests, relative to the project root (the directory the
-#: commands are run from, as the default results directory reports/default)
+#: the golden folder of the regression tests, relative to the project root (the default
+#: of --golden-dir is resolved there, whatever the current directory)
 DEFAULT_GOLDEN_DIR = Path("tests") / "golden"
 DEFAULT_GOLDEN_FILE = DEFAULT_GOLDEN_DIR / "truncation_golden.json"
 
@@ -24,12 +26,16 @@ def add_arguments(s) -> None:
     s.add_argument("groups", nargs="*", metavar="GROUP",
                    help="truncation, damped, chain, postflutter (default: all)")
     s.add_argument("--update", action="store_true",
-                   help="rewrite the golden files deliberately and print what moved")
+                   help="recompute every figure (the slow ones too) and rewrite the golden files "
+                   "deliberately")
+    s.add_argument("--reformat", action="store_true",
+                   help="rewrite the golden files in the current layout, keeping every value, "
+                   "tolerance and reason (nothing recomputed)")
     s.add_argument("--slow", action="store_true",
                    help="also the figures that need long runs (limit cycles, Hopf, long chains)")
-    s.add_argument("--golden-dir", metavar="DIR", default=str(DEFAULT_GOLDEN_DIR),
-                   help=f"folder of the golden files (default: {DEFAULT_GOLDEN_DIR}, relative "
-                   "to the current directory: the project root)")
+    s.add_argument("--golden-dir", metavar="DIR", default=None,
+                   help=f"folder of the golden files (default: {DEFAULT_GOLDEN_DIR} of the "
+                   "project)")
     s.add_argument("--golden", metavar="FILE", default=None,
                    help="the truncation group only, against this golden file")
 
@@ -48,18 +54,24 @@ def _truncation_file(args) -> int:
 
 def run(args) -> int:
     from crossval.golden import GoldenFileError
-    from crossval.golden_groups import check, format_rows, update
+    from crossval.golden_groups import GOLDEN_DIR, check, format_rows, reformat, update
 
+    if args.update and args.reformat:
+        raise UsageError("--update and --reformat: choose one (--update recomputes, "
+                         "--reformat keeps the stored figures)")
+    golden_dir = GOLDEN_DIR if args.golden_dir is None else Path(args.golden_dir)
     if args.golden is not None:
+        if args.reformat:
+            raise UsageError("--golden FILE with --reformat: use --golden-dir DIR")
         if set(args.groups) - {"truncation"}:
             raise UsageError("--golden FILE: the truncation group's file; name no other group")
         return _truncation_file(args)
     try:
-        if args.update:
-            for path in update(args.groups, args.golden_dir):
+        if args.update or args.reformat:
+            for path in (update if args.update else reformat)(args.groups, golden_dir):
                 print(f"crossval golden: rewrote {path}")
             return EXIT_OK
-        rows = check(args.groups, args.golden_dir, slow=args.slow)
+        rows = check(args.groups, golden_dir, slow=args.slow)
     except GoldenFileError as exc:
         raise UsageError(str(exc)) from None
     print(format_rows(rows))

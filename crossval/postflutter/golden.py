@@ -1,5 +1,5 @@
-"""Golden figures beyond flutter: recompute, compare with ``tests/golden/postflutter_golden.json``,
-rewrite deliberately (``python -m crossval.postflutter.golden [--update]``).
+"""Golden figures beyond flutter (the ``postflutter`` group of ``crossval golden``): recompute,
+compare (``crossval golden postflutter``), rewrite deliberately (``--update``).
 
 Figures (default column, self-weight on, initial state at rest at (0.01, 0.01) rad, 200-s runs,
 late window [100, 200] s, DOP853 through the batch path at rtol FIG_RTOL; its compiled
@@ -44,14 +44,10 @@ every figure. Rule: |new - golden| <= abs + rel |golden|.
 
 from __future__ import annotations
 
-import json
 import math
-from pathlib import Path
 
 from models.column import DEFAULT_COLUMN
-from models.trajectory import atomic_write
 
-GOLDEN_FILE = Path(__file__).resolve().parents[2] / "tests" / "golden" / "postflutter_golden.json"
 FIG_RTOL, FIG_ATOL = 1e-10, 1e-12
 PROBE_RTOL, PROBE_ATOL = 1e-12, 1e-14
 SAFETY = 10.0
@@ -140,7 +136,7 @@ def compute_detail(rtol: float = FIG_RTOL, atol: float = FIG_ATOL, dt_out: float
 
 def build(values: dict[str, float], se: dict[str, float], probe_rtol: dict[str, float],
           probe_grid: dict[str, float], ens_probes: list[tuple[dict, dict]]) -> dict:
-    """The golden document from the figures (and the standard errors ``se`` of the ensemble
+    """The golden figures (``{"figures": {id: fields}}``) from the figures (and the standard errors ``se`` of the ensemble
     figures), their recomputation at PROBE_RTOL and on the PROBE_DT_OUT grid, and the
     (figures, standard errors) of the independent probe ensembles ``ens_probes``."""
     figs = {}
@@ -174,42 +170,14 @@ def build(values: dict[str, float], se: dict[str, float], probe_rtol: dict[str, 
                                  f"{1 + len(ens_probes)} independent ensembles (a recomputation "
                                  "after any round-off change is an independent ensemble); "
                                  f"the probe ensembles moved it by {said}")}
-    return {"title": __doc__.splitlines()[0], "rule": "|new - golden| <= abs + rel |golden|",
-            "figures": figs}
+    return {"figures": figs}
 
 
-def compare(golden: dict, values: dict[str, float]) -> list[dict]:
-    """One row per figure: name, golden, new, limit, passed."""
-    rows = []
-    for name, g in golden["figures"].items():
-        new = values.get(name)
-        limit = g["abs"] + g["rel"] * abs(g["value"])
-        rows.append({"name": name, "golden": g["value"], "new": new, "limit": limit,
-                     "passed": new is not None and abs(new - g["value"]) <= limit})
-    return rows
-
-
-def main(argv=None) -> int:
-    import argparse
-    ap = argparse.ArgumentParser(prog="python -m crossval.postflutter.golden")
-    ap.add_argument("--update", action="store_true", help="rewrite the golden file")
-    ap.add_argument("--golden", default=str(GOLDEN_FILE))
-    a = ap.parse_args(argv)
-    if a.update:
-        values, se = compute_detail()
-        ens = {rt: compute_detail(rt, rt * 1e-2) for rt in ENS_PROBE_RTOLS}
-        probe = ens[PROBE_RTOL][0] if PROBE_RTOL in ens else compute(PROBE_RTOL, PROBE_ATOL)
-        data = build(values, se, probe, compute(dt_out=PROBE_DT_OUT), list(ens.values()))
-        text = json.dumps(data, indent=1)
-        atomic_write(Path(a.golden), lambda fh: fh.write(text + "\n"))
-        print(f"wrote {a.golden}")
-        return 0
-    rows = compare(json.loads(Path(a.golden).read_text()), compute())
-    for r in rows:
-        print(f"{'ok  ' if r['passed'] else 'MOVED'} {r['name']:<22} {r['golden']:.10g} -> "
-              f"{r['new']!r} (limit {r['limit']:.2e})")
-    return 0 if all(r["passed"] for r in rows) else 1
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
+def figures() -> dict[str, dict]:
+    """Every figure with its tolerance, measured as ``build`` says (the figures, the probe
+    ensembles at ENS_PROBE_RTOLS, the PROBE_DT_OUT grid): what ``crossval golden postflutter
+    --update`` writes."""
+    values, se = compute_detail()
+    ens = {rt: compute_detail(rt, rt * 1e-2) for rt in ENS_PROBE_RTOLS}
+    probe = ens[PROBE_RTOL][0] if PROBE_RTOL in ens else compute(PROBE_RTOL, PROBE_ATOL)
+    return build(values, se, probe, compute(dt_out=PROBE_DT_OUT), list(ens.values()))["figures"]

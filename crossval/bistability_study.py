@@ -221,16 +221,27 @@ class BistabilityStudy:
                    two_starts=tuple(d["two_starts"]))
 
 
+def _stepped(step, fn, *args):
+    out = fn(*args)
+    step()
+    return out
+
+
 def run_bistability(params: ColumnParams | None = None,
                     config: BistabilityConfig = BistabilityConfig()) -> BistabilityStudy:
     """The study on ``SUBCRITICAL_COLUMN`` (a suite's params are not used: the column must lie
     in the subcritical region)."""
+    from crossval import progress
     from models.engines import ENGINES, unavailable_engines
     sims = config.simulators or (tuple(ANALYTIC) + tuple(e for e in ENGINES
                                                          if e not in unavailable_engines()))
     Fc, h = flutter_data()
-    brackets = tuple(bracket(sim, r) for sim in ("exact", "consistent") if sim in sims or
-                     sim == "exact" for r in config.analytic_ratios)
-    ex = next(b for b in brackets if b.simulator == "exact" and b.load_ratio == config.engine_ratio)
-    starts = tuple(two_starts(sim, config.engine_ratio, 0.7 * ex.lo, 1.3 * ex.hi) for sim in sims)
+    jobs = [(sim, r) for sim in ("exact", "consistent") if sim in sims or sim == "exact"
+            for r in config.analytic_ratios]
+    with progress.steps(len(jobs) + len(sims), "bracket or start pair") as step:
+        brackets = tuple(_stepped(step, bracket, sim, r) for sim, r in jobs)
+        ex = next(b for b in brackets if b.simulator == "exact"
+                  and b.load_ratio == config.engine_ratio)
+        starts = tuple(_stepped(step, two_starts, sim, config.engine_ratio, 0.7 * ex.lo,
+                                1.3 * ex.hi) for sim in sims)
     return BistabilityStudy(SUBCRITICAL_COLUMN.as_dict(), Fc, h.as_dict(), brackets, starts)

@@ -156,9 +156,11 @@ def engine_cost(engines, ns, t_end: float = 1.0, repeats: int = 2) -> dict:
     settings; the best of ``repeats`` after one untimed warm-up run), with the ratio to the
     same engine at the smallest N measured in this run and the load average beside it. A
     benchmark: printed and stored, never asserted on."""
+    from crossval import progress
     from crossval.simulators import simulate
     out = {"t_end": t_end, "ns": list(ns), "load_average_before": list(os.getloadavg()),
            "engines": {}}
+    step = progress.steps(len(engines) * len(ns), "cost run")
     for eng in engines:
         rows = []
         warm_p, warm_s = chain_case(ns[0])   # untimed: imports, first-call setup, caches
@@ -171,6 +173,7 @@ def engine_cost(engines, ns, t_end: float = 1.0, repeats: int = 2) -> dict:
                 tr = simulate(eng, params, state0, engine_settings(eng, t_end))
                 best = min(best, (time.process_time() - cpu) / t_end)
             rows.append({"N": n, "cpu_per_s": best, "status": tr.status})
+            step()
         base = rows[0]["cpu_per_s"]
         for r in rows:
             r["ratio"] = r["cpu_per_s"] / base
@@ -179,5 +182,6 @@ def engine_cost(engines, ns, t_end: float = 1.0, repeats: int = 2) -> dict:
         e = (float(np.polyfit(np.log([r["N"] for r in big]), np.log([r["cpu_per_s"] for r in big]), 1)[0])
              if len(big) >= 2 else math.nan)
         out["engines"][eng] = {"rows": rows, "exponent": e}
+    step.close()
     out["load_average_after"] = list(os.getloadavg())
     return out

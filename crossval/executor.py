@@ -13,6 +13,10 @@ early lets an interrupted run keep what finished. ``joblib_executor`` (loky proc
 the default; ``serial_executor`` runs in this process (one job, or a single task). Another
 backend (e.g. a Dask cluster) is a function of the same signature passed as
 ``run_suite(..., executor=...)`` or registered in ``EXECUTORS``.
+
+Every study runs inside ``crossval.progress.task(name)``: its long loops report their units
+(cells, rows, runs) with ``crossval.progress.steps`` under the study's name, a bar with ETA
+on a terminal, a line every few seconds otherwise.
 """
 
 from __future__ import annotations
@@ -48,9 +52,11 @@ def _execute_case(spec) -> dict:
 
 
 def _execute_study(spec: StudySpec) -> dict:
+    from crossval import progress
     start = time.perf_counter()
     try:
-        result = run_study(spec)
+        with progress.task(spec.kind):  # the study's own loops report under its name
+            result = run_study(spec)
         return {"result": result, "status": "ok", "message": "",
                 "wall_time": time.perf_counter() - start}
     except Exception as exc:

@@ -146,17 +146,21 @@ def column_at(g: float, ratio: float, base=None):
 
 
 def run_lyapunov(config: LyapunovConfig = LyapunovConfig(), base=None) -> LyapunovStudy:
+    from crossval import progress
     members = [(m, r) for r in config.load_ratios for m in config.models]
-    runs = largest_exponents([m for m, _ in members],
-                             [column_at(config.g, r, base) for _, r in members],
-                             [[config.a0, config.a0, 0.0, 0.0]] * len(members),
-                             config.t_end, config.renorm)
-    return LyapunovStudy(config, tuple(estimate(m, r, run, config.t_end, config.renorm)
-                                       for (m, r), run in zip(members, runs)),
-                         sections(config, base))
+    # progress in orbits: the exponents' batch is one call, then one orbit per section
+    with progress.steps(len(members) + len(config.section_loads), "orbit") as step:
+        runs = largest_exponents([m for m, _ in members],
+                                 [column_at(config.g, r, base) for _, r in members],
+                                 [[config.a0, config.a0, 0.0, 0.0]] * len(members),
+                                 config.t_end, config.renorm)
+        step(len(members))
+        return LyapunovStudy(config, tuple(estimate(m, r, run, config.t_end, config.renorm)
+                                           for (m, r), run in zip(members, runs)),
+                             sections(config, base, step=step))
 
 
-def sections(config: LyapunovConfig, base=None, model: str = "exact") -> tuple:
+def sections(config: LyapunovConfig, base=None, model: str = "exact", step=None) -> tuple:
     """The Poincare sections of ``model``'s orbit from q = (a0, a0) at rest over
     ``config.section_t_end`` at each of ``config.section_loads`` (``PoincareSection``)."""
     from reference.lyapunov import poincare_section
@@ -166,4 +170,6 @@ def sections(config: LyapunovConfig, base=None, model: str = "exact") -> tuple:
                                [config.a0, config.a0, 0.0, 0.0], config.section_t_end)
         out.append(PoincareSection(model, r, config.section_t_end, tuple(pts[:, 0].tolist()),
                                    tuple(pts[:, 1].tolist())))
+        if step is not None:
+            step()
     return tuple(out)

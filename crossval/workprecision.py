@@ -356,13 +356,17 @@ def run_workprecision(params: ColumnParams | None = None,
     t_check = np.linspace(0.0, config.t_end, 2001)
     floor = float(np.max(np.abs(looser(t_check)[:, :2] - reference(t_check)[:, :2])))
 
+    from crossval import progress
     series = []
-    for name in config.engines:
-        series.append(_engine_series(name, config, case, state0, reference))
     ladders = {"DOP853": config.dop853_rtols, "Radau": config.radau_rtols, "RK4": config.rk4_dts}
-    for method in INTEGRATOR_NAMES:
-        series.append(_integrator_series(method, ladders[method], case, state0, config.t_end,
-                                         reference, config.repeats))
+    with progress.steps(len(config.engines) + len(INTEGRATOR_NAMES), "series") as step:
+        for name in config.engines:
+            series.append(_engine_series(name, config, case, state0, reference))
+            step()
+        for method in INTEGRATOR_NAMES:
+            series.append(_integrator_series(method, ladders[method], case, state0,
+                                             config.t_end, reference, config.repeats))
+            step()
     for s in series:
         if s["available"]:
             _fit(s, floor)

@@ -246,6 +246,82 @@ def test_progress_bar_lines_and_quiet(capsys):
     assert capsys.readouterr() == ("", "")
 
 
+def test_study_steps_bar_lines_eta_and_quiet(capsys, monkeypatch):
+    """``progress.steps``, the hook a study's long loop calls: under the name of the task it
+    runs in; a tqdm bar in the driving process on a terminal; plain lines with done/total,
+    rate and ETA elsewhere (a pool worker even on a terminal), at most one per interval,
+    and one at the end; nothing when quiet; never anything on stdout."""
+    from crossval import progress
+    with progress.task("mystudy"):
+        with progress.steps(3, "cell", tty=True) as step:
+            for _ in range(3):
+                step()
+    out, err = capsys.readouterr()
+    assert out == "" and "mystudy" in err and "3/3" in err and "100%|" in err, err
+    clock = iter([0.0, 2.0, 4.0, 4.0, 4.0, 6.0])  # t0; each step; the line; the last step; close
+    monkeypatch.setattr(progress.time, "monotonic", lambda: next(clock))
+    with progress.task("mystudy"):
+        step = progress.steps(4, "cell", tty=False, interval=3.0)
+        step()           # t = 2 s: inside the interval, no line
+        step()           # t = 4 s: a line; 2 of 4 at 0.5 cells/s -> ETA 4 s
+        step(2)          # t = 4 s: done, the final line comes from close
+        step.close()
+        step.close()     # once
+    out, err = capsys.readouterr()
+    assert out == "" and err.splitlines() == [
+        "crossval: mystudy: 2/4 cells (50 %), 0.5 cells/s, ETA 0:04",
+        "crossval: mystudy: 4/4 cells (100 %) in 0:06"], err
+    monkeypatch.undo()
+    monkeypatch.setattr(progress, "_MAIN_PID", -1)       # as in a pool worker
+    with progress.steps(1, "row", label="w", tty=True, interval=0.0) as step:
+        step()
+    assert capsys.readouterr().err == "crossval: w: 1/1 rows (100 %) in 0:00\n"
+    progress.set_quiet(True)
+    try:
+        with progress.steps(2, "cell", tty=True) as step:
+            step(2)
+        with progress.steps(2, "cell", tty=False, interval=0.0) as step:
+            step(2)
+    finally:
+        progress.set_quiet(False)
+    assert capsys.readouterr() == ("", "")
+
+
+def test_every_study_runs_under_its_name_and_quiet_reaches_workers(monkeypatch):
+    """The executor wraps each study in ``progress.task(kind)`` (what its steps are labelled
+    with); ``--quiet`` is in the environment the pool workers inherit."""
+    import os
+
+    from crossval import executor, progress
+    from crossval.suite import StudySpec
+    from models.column import ColumnParams
+    seen = []
+    monkeypatch.setattr(executor, "run_study", lambda spec: seen.append(progress._STATE["task"]) or {})
+    payload = executor._execute_study(StudySpec(kind="chain", params=ColumnParams(), config={}))
+    assert payload["status"] == "ok" and seen == ["chain"] and progress._STATE["task"] is None
+    progress.set_quiet(True)
+    try:
+        assert os.environ["CROSSVAL_QUIET"] == "1"
+    finally:
+        progress.set_quiet(False)
+    assert os.environ["CROSSVAL_QUIET"] == "0"
+
+
+def test_bench_reports_its_sections_as_they_run(capsys, monkeypatch, tmp_path):
+    """``crossval bench``: a line when each section starts and ends (a bar on a terminal);
+    the sections themselves replaced by stand-ins (the real ones take minutes)."""
+    import crossval.bench.run as bench_run
+    for name in ("_analytic", "_profile", "_scaling", "_memory", "_dask", "_engines"):
+        monkeypatch.setattr(bench_run, name, lambda *a, **k: {"available": False, "reason": "x"})
+    res = bench_run.run_benchmark(quick=True, run_json=tmp_path / "none.json")
+    err = capsys.readouterr().err
+    for i, name in enumerate(("analytic", "profile", "scaling", "memory", "dask", "engines",
+                              "suite"), start=1):
+        assert f"crossval: [{i}/7] {name} started" in err and f"[{i}/7] {name} done" in err, err
+    assert set(res["section_wall_s"]) == {"analytic", "profile", "scaling", "memory", "dask",
+                                         "engines", "suite"}
+
+
 def test_quiet_flag_silences_a_run_and_is_restored(tmp_path, capsys, monkeypatch):
     from crossval import progress
     monkeypatch.chdir(tmp_path)

@@ -230,13 +230,20 @@ def bench_engines(quick: bool = False, repeat: int | None = None) -> dict:
     params, state0 = _case()
     out = {"load_average": list(os.getloadavg()), "cpu_count": os.cpu_count(), "t_end": ENGINE_T,
            "repeat": repeat, "case": {"F": params.F, "q0": list(state0.q)}, "engines": {}}
-    for name in ENGINES:
-        try:
-            cls = get_engine(name)
-        except ImportError as exc:
-            out["engines"][name] = {"available": False, "reason": f"{type(exc).__name__}: {exc}"}
-            continue
-        out["engines"][name] = _row(name, cls, params, state0, repeat)
+    from crossval.progress import Progress
+    with Progress(len(ENGINES), "bench engines", unit="engine") as bar:
+        for name in ENGINES:
+            bar.started(name)
+            t0 = time.perf_counter()
+            try:
+                cls = get_engine(name)
+            except ImportError as exc:
+                out["engines"][name] = {"available": False,
+                                        "reason": f"{type(exc).__name__}: {exc}"}
+                bar.done(name, "unavailable")
+                continue
+            out["engines"][name] = _row(name, cls, params, state0, repeat)
+            bar.done(name, "done", time.perf_counter() - t0)
     out["load_average_end"] = list(os.getloadavg())
     return out
 

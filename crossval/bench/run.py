@@ -42,10 +42,14 @@ def run_benchmark(n: int | None = None, quick: bool = False,
                  (lambda: {"available": False, "reason": "skipped (--no-dask)"})),
                 ("engines", lambda: _engines(ENGINE_T_END_QUICK if quick else ENGINE_T_END)),
                 ("suite", lambda: suite_timing(Path(run_json))))
-    for name, fn in sections:
-        t0 = time.perf_counter()
-        out[name] = fn()
-        out.setdefault("section_wall_s", {})[name] = time.perf_counter() - t0
+    from crossval.progress import Progress
+    with Progress(len(sections), "bench", unit="section") as bar:
+        for name, fn in sections:
+            bar.started(name)
+            t0 = time.perf_counter()
+            out[name] = fn()
+            out.setdefault("section_wall_s", {})[name] = time.perf_counter() - t0
+            bar.done(name, "done", out["section_wall_s"][name])
     out["load_average_end"] = list(os.getloadavg())
     d = out["dask"]
     if d.get("available"):

@@ -246,13 +246,21 @@ def provenance() -> dict:
 
 def run_boundaries_study(parts=PARTS, engines=None) -> BoundariesStudy:
     """The study (``parts`` a subset of PARTS; ``engines`` restricts the engines)."""
+    from crossval import progress
     from models.engines import unavailable_engines
     t0 = time.perf_counter()
-    val = validation() if "validation" in parts else ()
-    lad = ladders(engines) if "ladders" in parts else ()
-    dfl = defaults(lad, engines) if "defaults" in parts else ()
-    par = paradox(engines) if "paradox" in parts else ()
-    chn = chains(engines) if "chains" in parts else ()
+    with progress.steps(len(parts), "part") as step:
+        def part(name, fn):
+            if name not in parts:
+                return ()
+            out = fn()
+            step()
+            return out
+        val = part("validation", validation)
+        lad = part("ladders", lambda: ladders(engines))
+        dfl = part("defaults", lambda: defaults(lad, engines))
+        par = part("paradox", lambda: paradox(engines))
+        chn = part("chains", lambda: chains(engines))
     prov = provenance()
     prov["wall_time_s"] = time.perf_counter() - t0
     prov["parts"] = list(parts)

@@ -53,7 +53,10 @@ class HopfMapsConfig:
 
 def run_hopf_maps(params: ColumnParams, config: HopfMapsConfig) -> HopfMaps:
     """The maps are dimensionless (unit column m = L = k = 1): ``params`` is not used."""
-    return run_maps(config.n, config.gammas, config.planes, config.zeta)
+    from crossval import progress
+    with progress.steps(config.n * len(config.gammas) * len(config.planes), "row") as step:
+        return run_maps(config.n, config.gammas, config.planes, config.zeta,
+                        progress=lambda i, n: step())
 
 
 def run_lyapunov_study(params: ColumnParams, config: LyapunovConfig) -> LyapunovStudy:

@@ -29,3 +29,58 @@ def test_bench_engines_gives_every_engine_a_glue_factor():
         assert r["glue_factor"] > 0.5, (name, r)
         assert (r["met"] is not None) == (name in TARGETED)
     assert "glue" in format_engines(res)
+
+
+def _stand_in_row(name, cls, params, state0, repeat):
+    """A row of the layout ``crossval.bench.engines._row`` returns, without timing anything
+    (the numbers are placeholders: this checks the file's layout, not a speed)."""
+    return {"available": True, "integrator": "x", "setting": "dt 0.001", "steps": 10,
+            "status": "ok", "rounds": 1, "adapter_s_per_step": 2e-6, "native_s_per_step": 1e-6,
+            "glue_factor": 2.0, "targeted": name == "mujoco", "met": True if name == "mujoco"
+            else None, "native": "stand-in"}
+
+
+def test_bench_out_writes_a_results_file_with_provenance_and_ratios(tmp_path, monkeypatch,
+                                                                    capsys):
+    """``crossval bench engines --out FILE``: one JSON document, written atomically (no
+    temporary file left), with the command, the commit and the versions; the claims are
+    ratios (the glue factors), the absolute figures sit apart under measurements; no
+    absolute machine path anywhere in it."""
+    import json
+
+    import crossval.bench.engines as be
+    from crossval.cli import main
+    from crossval.paths import TEMP_PREFIX
+    monkeypatch.setattr(be, "_row", _stand_in_row)
+    out = tmp_path / "bench.json"
+    assert main(["bench", "engines", "--quick", "--out", str(out), "--quiet"]) == 0
+    printed = capsys.readouterr()
+    assert "glue" in printed.out and f"written to {out}" in printed.err
+    doc = json.loads(out.read_text())
+    assert (doc["kind"], doc["schema"], doc["section"]) == ("crossval bench", 1, "engines")
+    prov = doc["provenance"]
+    assert prov["command"] == "crossval bench engines --quick"
+    assert prov["versions"]["numpy"] and prov["cpu_count"] and len(prov["load_average_start"]) == 3
+    assert doc["ratios"]["mujoco"]["glue_factor"] == 2.0
+    assert doc["targets"] == {"mujoco": {"glue_factor": 2.0, "met": True}}
+    assert set(doc["measurements"]["engines"]) == set(doc["ratios"])
+    assert "ratios" in doc["note"] and "4x" in doc["note"]
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(TEMP_PREFIX)]
+    assert str(tmp_path) not in out.read_text() and '"/' not in out.read_text()
+
+
+def test_bench_all_results_file_records_the_suite_path_relative(tmp_path, monkeypatch):
+    """The suite split reads a run.json: its path is recorded relative to the project (or as
+    a file name), never as the absolute path given; each section's stand-in result is there."""
+    import crossval.bench.run as bench_run
+    from crossval.bench.results import document
+    for name in ("_analytic", "_profile", "_scaling", "_memory", "_dask", "_engines"):
+        monkeypatch.setattr(bench_run, name, lambda *a, **k: {"available": False, "reason": "x"})
+    monkeypatch.setattr(bench_run, "suite_timing", lambda path: {"available": True,
+                        "path": str(path), "harness_share": 0.05, "target_share": 0.1,
+                        "met": True})
+    res = bench_run.run_benchmark(quick=True, run_json=tmp_path / "run.json")
+    doc = document("all", res, "crossval bench all --quick")
+    assert doc["measurements"]["suite"]["path"] == "run.json"
+    assert doc["ratios"] == {"suite_harness_share": 0.05}
+    assert doc["targets"]["suite_harness"]["met"] is True

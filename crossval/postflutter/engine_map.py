@@ -1,17 +1,9 @@
 """A full-resolution post-flutter map computed by an engine: MuJoCo, many cells per
 ``mujoco.rollout`` call on all cores, classified exactly like the analytic maps.
 
-Every cell of a ``MapSpec`` of the load-amplitude plane (F / F_fl x a0, the default column)
-is one MuJoCo run of the engine's own build (``MujocoColumnBuild``: the same MJCF bodies,
-hinges, springs and site motor as ``MujocoColumn``), RK4 at a fixed step ``dt``, from rest at
-q = (a0, a0) over ``t_end``. The cells share one compiled model (only the motor's control, F,
-differs), so a chunk of cells is one ``rollout`` call over several ``MjData`` (one per
-thread) for ``SEGMENT`` steps at a time; between segments the states are checked: a cell
-whose bar passes |q| = pi (``SWING_OVER``) or turns non-finite is "diverged" at the first
-such step (every step is checked, sampled or not). The states at the map's late-window grid
-(``late_grid``: every 0.05 s over [t_end / 2, t_end]; ``dt`` must divide 0.05 s) go to
-``measure_cell``: the records, classes and comparison (``maps.disagreement``) are the
-analytic maps' own.
+The cells themselves (one MuJoCo RK4 run each, its record and its key) are
+``crossval.postflutter.engine_rollout``; this module assembles a map from them: the cell
+cache, the step and wall-time budgets, progress, and the step ladder that chose the step.
 
 The step: the map's 10^4 cells x 200 s are 2e9 steps at the engine's default 1e-3 s. RK4's
 local error is O((omega dt)^5); the column's fastest linear frequency is 1.83 / sqrt(m L^2/k)
@@ -19,34 +11,25 @@ local error is O((omega dt)^5); the column's fastest linear frequency is 1.83 / 
 moves (classes and late-window amplitudes of a few cells against dt = 1e-3 s and against
 exact), and the map's step is chosen from it (see ``DEFAULT_DT``).
 
-Cache: as the analytic maps (``CellCache`` in ``<out>/mujoco-dt<dt>/cells``), each cell
-keyed by engine, step, integrator, cell inputs, grid, bound, package versions and the code
-fingerprint (the analytic cells' plus the MuJoCo build and this module).
-
-    python -m crossval.postflutter.engine_map ladder   # the step ladder on a few cells
-    python -m crossval.postflutter.engine_map map [--n 100] [--dt 0.01] [--out DIR]
+Cache: as the analytic maps (``CellCache``), each cell keyed by engine, step, integrator,
+cell inputs, grid, bound, package versions and the fingerprint of the files its record
+depends on (``engine_rollout.ENGINE_FILES``).
 """
 
 from __future__ import annotations
 
-import argparse
-import hashlib
-import json
 import os
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-from crossval.postflutter.cells import SWING_OVER, measure_cell, sha256_json
+from crossval.postflutter.engine_rollout import (WallBudgetReached, cell_key, engine_identity,
+                                                 rollout_cells, steps_of)
 from crossval.postflutter.maps import (CLASS_NAMES, PLANES, CellCache, MapResult, MapSpec,
-                                       classify, disagreement, load_average, process_identity,
-                                       run_map)
-from models.trajectory import DIVERGED, OK
+                                       classify, disagreement, load_average, run_map)
+from models.trajectory import BUDGET, OK
 
-#: steps per rollout call between two checks of the states
-SEGMENT = 2000
 #: cells per chunk (one chunk of rollouts, stored as one cache file)
 CHUNK = 200
 #: the map's RK4 step (s), from the step ladder (``step_ladder``, 8 cells x 200 s at 1e-3 ..
@@ -59,118 +42,52 @@ CHUNK = 200
 DEFAULT_DT = 1e-2
 #: relative late-window amplitude resolution of a map cell (cells.MAP_DT_OUT: ~3e-3)
 AMPLITUDE_BAR = 3e-3
-_ROOT = Path(__file__).resolve().parents[2]
-_FILES = ("models/engines/mujoco_column.py", "models/engines/links.py",
-          "crossval/postflutter/engine_map.py")
+#: the record of a cell not run because the map's wall-time budget ran out (never cached)
+NOT_RUN = {"status": BUDGET, "t_fail": None, "amp_q1": None, "amp_q2": None,
+           "low_q1": None, "high_q1": None}
 
 
-def engine_identity() -> dict:
-    h = hashlib.sha256()
-    for f in _FILES:
-        h.update((_ROOT / f).read_bytes())
-    return {**process_identity(), "engine_code": h.hexdigest()}
+def run_engine_map(spec: MapSpec, cache_dir, dt: float = DEFAULT_DT, *, force: bool = False,
+                   chunk: int = CHUNK, progress=None, max_steps: int | None = None,
+                   deadline: float | None = None, top=None) -> MapResult:
+    """The MuJoCo map of ``spec``'s grid as a ``MapResult`` (cached cells reused).
 
-
-def _check_spec(spec: MapSpec, dt: float) -> int:
-    if spec.plane != PLANES[0]:
-        raise ValueError(f"plane {spec.plane!r}: the engine map is of the {PLANES[0]} plane")
-    ratio = spec.dt_out / dt
-    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-        raise ValueError(f"dt {dt:g}: must divide the map's output step {spec.dt_out:g} s")
-    n = spec.t_end / dt
-    if abs(n - round(n)) > 1e-6:
-        raise ValueError(f"dt {dt:g}: must divide t_end = {spec.t_end:g} s")
-    return int(round(n))
-
-
-def rollout_cells(spec: MapSpec, cells, dt: float, nthread: int | None = None) -> list[dict]:
-    """Records (``measure_cell``) of the cells [(x, y), ...] of ``spec`` by MuJoCo RK4 at dt."""
-    import mujoco
-    from mujoco import rollout
-
-    from models.column import ColumnState
-    from models.engines.mujoco_column import MujocoColumnBuild
-
-    n_steps = _check_spec(spec, dt)
-    t_eval = spec.t_eval()
-    late_idx = np.rint(t_eval[1:] / dt).astype(np.int64)       # step index of each sample
-    inputs = [spec.cell_inputs(float(x), float(y)) for x, y in cells]
-    p0 = inputs[0][0]
-    build = MujocoColumnBuild(p0, ColumnState(q=(inputs[0][1][0], inputs[0][1][1])), dt)
-    model = build.model
-    model.opt.timestep = dt
-    nthread = nthread or os.cpu_count() or 1
-    datas = [mujoco.MjData(model) for _ in range(nthread)]
-    spec_full = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    nstate = mujoco.mj_stateSize(model, spec_full)
-    nb = len(cells)
-    x = np.zeros((nb, nstate))
-    for b, (p, y0) in enumerate(inputs):
-        if p.with_(F=p0.F) != p0:
-            raise ValueError("the cells of an engine map differ only in F")
-        x[b, 1:3] = y0[0], y0[1] - y0[0]                     # relative joint angles
-        x[b, 3:5] = y0[2], y0[3] - y0[2]
-    ctrl = np.array([[[p.F]] for p, _ in inputs])
-    Y = np.zeros((nb, len(t_eval), 4))
-    Y[:, 0] = [y0 for _, y0 in inputs]
-    t_fail = np.full(nb, np.nan)
-    n_samples = np.full(nb, len(t_eval), dtype=np.int64)
-    done = 0
-    while done < n_steps:
-        k = min(SEGMENT, n_steps - done)
-        state, _ = rollout.rollout(model, datas, x, ctrl, nstep=k)
-        x = state[:, -1].copy()
-        q = np.cumsum(state[:, :, 1:3], axis=-1)
-        qd = np.cumsum(state[:, :, 3:5], axis=-1)
-        bad = ~np.isfinite(q).all(-1) | ~np.isfinite(qd).all(-1) | (np.abs(q) > SWING_OVER).any(-1)
-        steps = done + 1 + np.arange(k)                       # step numbers of this segment
-        for b in np.flatnonzero(bad.any(axis=1) & np.isnan(t_fail)):
-            s = int(steps[np.argmax(bad[b])])
-            t_fail[b] = s * dt
-            n_samples[b] = 1 + int(np.sum(late_idx < s))
-        sel = (late_idx >= steps[0]) & (late_idx <= steps[-1])
-        if sel.any():
-            cols = late_idx[sel] - steps[0]
-            Y[:, 1:][:, sel, :2] = q[:, cols]
-            Y[:, 1:][:, sel, 2:] = qd[:, cols]
-        done += k
-    records = []
-    for b in range(nb):
-        status = OK if np.isnan(t_fail[b]) else DIVERGED
-        records.append(measure_cell(t_eval, Y[b], int(n_samples[b]), status,
-                                    None if status == OK else float(t_fail[b])))
-    return records
-
-
-def cell_key(spec: MapSpec, x: float, y: float, dt: float, identity: dict) -> str:
-    params, y0 = spec.cell_inputs(x, y)
-    return sha256_json({"engine": "mujoco", "integrator": "RK4", "dt": dt,
-                        "params": params.as_dict(), "y0": [float(v) for v in y0],
-                        "t_end": spec.t_end, "dt_out": spec.dt_out, "max_angle": SWING_OVER,
-                        **identity})
-
-
-def run_engine_map(spec: MapSpec, out_dir, dt: float = DEFAULT_DT, *, force: bool = False,
-                   chunk: int = CHUNK, progress=None) -> MapResult:
-    """The MuJoCo map of ``spec``'s grid (cached cells reused) as a ``MapResult``."""
+    cache_dir: the folder of its cell cache (``<cache_dir>/cells``; ``top``: the folder no
+    link below which is followed); progress: None or ``progress(done, total)`` after every
+    chunk; max_steps: step budget per cell (``engine_rollout.rollout_cells``); deadline: a
+    ``time.perf_counter()`` value: the chunk running when it passes is dropped and the cells
+    not computed by then are "not finished" (status "budget", never cached); the result's
+    ``status`` is then "budget"."""
     start = time.perf_counter()
-    cache = CellCache(Path(out_dir) / f"mujoco-dt{dt:g}")
+    steps_of(spec, dt)                              # refuse a step that does not fit first
+    cache = CellCache(Path(cache_dir), Path(top) if top is not None else Path(cache_dir))
     identity = engine_identity()
     stored = {} if force else cache.load()
-    cells = [(i, j, float(x), float(y), cell_key(spec, float(x), float(y), dt, identity))
+    cells = [(i, j, float(x), float(y),
+              cell_key(spec, float(x), float(y), dt, identity, max_steps))
              for i, x in enumerate(spec.x) for j, y in enumerate(spec.y)]
     todo = [c for c in cells if c[4] not in stored]
-    t0 = time.perf_counter()
+    t0, status, message, computed = time.perf_counter(), OK, "", 0
     for k in range(0, len(todo), chunk):
         part = todo[k:k + chunk]
-        recs = rollout_cells(spec, [(c[2], c[3]) for c in part], dt)
+        try:
+            if deadline is not None and time.perf_counter() > deadline:
+                raise WallBudgetReached("wall-time budget reached")
+            recs = rollout_cells(spec, [(c[2], c[3]) for c in part], dt,
+                                 max_steps=max_steps, deadline=deadline)
+        except WallBudgetReached:
+            status = BUDGET
+            message = (f"wall-time budget reached: {computed} of {len(todo)} cells computed, "
+                       f"{len(todo) - computed} not finished")
+            break
         pairs = [(c[4], r) for c, r in zip(part, recs)]
         stored.update(pairs)
+        computed += len(part)
         cache.store(f"chunk-{time.time_ns()}", pairs)
         if progress:
-            progress(k + len(part), len(todo), time.perf_counter() - t0)
+            progress(computed, len(todo))
     compute = time.perf_counter() - t0
-    if todo:
+    if computed:
         cache.compact("cells", stored)
     n = spec.n
     klass = np.zeros((n, n), dtype=int)
@@ -179,7 +96,7 @@ def run_engine_map(spec: MapSpec, out_dir, dt: float = DEFAULT_DT, *, force: boo
     a0 = np.zeros((n, n))
     rows = []
     for i, j, x, y, key in cells:
-        rec = stored[key]
+        rec = stored.get(key, NOT_RUN)
         klass[i, j] = classify(rec, y)
         a0[i, j] = y
         if rec["status"] == OK:
@@ -189,9 +106,9 @@ def run_engine_map(spec: MapSpec, out_dir, dt: float = DEFAULT_DT, *, force: boo
         rows.append({"model": "mujoco", "plane": spec.plane, "i": i, "j": j, "x": x, "y": y,
                      "a0": y, **rec, "class": int(klass[i, j]),
                      "class_name": CLASS_NAMES[int(klass[i, j])]})
-    return MapResult(spec, spec.x, spec.y, klass, amp, tf, a0, rows, n_computed=len(todo),
+    return MapResult(spec, spec.x, spec.y, klass, amp, tf, a0, rows, n_computed=computed,
                      n_cached=len(cells) - len(todo), wall_time=time.perf_counter() - start,
-                     compute_time=compute)
+                     compute_time=compute, status=status, message=message)
 
 
 #: the ladder's cells (F / F_fl, a0): below flutter, just above it (growth to a torus),
@@ -243,49 +160,3 @@ def format_ladder(res: dict) -> str:
                      f"{f(r['rel_vs_exact']):>13}")
     lines.append("  us per step: " + ", ".join(f"dt {k}: {v:.2f}" for k, v in res["us_per_step"].items()))
     return "\n".join(lines)
-
-
-def map_vs_exact(n: int, dt: float, out_dir, t_end: float = 200.0) -> dict:
-    """The MuJoCo map and exact's on the same n x n grid; their disagreement and timings."""
-    spec_m = MapSpec(PLANES[0], "exact", n=n, t_end=t_end)
-    load0 = load_average()
-    cpu0 = os.times()
-    t0 = time.perf_counter()
-    mj = run_engine_map(spec_m, out_dir, dt, progress=lambda d, t, s: print(
-        f"  mujoco cells {d}/{t} in {s:.0f} s", file=sys.stderr, flush=True))
-    t_mj = time.perf_counter() - t0
-    cpu1 = os.times()
-    ex = run_map(spec_m, out_dir)
-    t_ex = time.perf_counter() - t0 - t_mj
-    dis = disagreement(mj, ex)
-    return {"n": n, "t_end": t_end, "dt": dt, "cells": n * n,
-            "mujoco": {"wall_s": t_mj, "cpu_s": (cpu1.user - cpu0.user) + (cpu1.system - cpu0.system),
-                       "computed": mj.n_computed, "cached": mj.n_cached,
-                       "compute_s": mj.compute_time,
-                       "us_per_step": (1e6 * mj.compute_time / (mj.n_computed * t_end / dt)
-                                       if mj.n_computed else None),
-                       "fractions": mj.fractions()},
-            "exact": {"wall_s": t_ex, "computed": ex.n_computed, "fractions": ex.fractions()},
-            "disagreement": dis, "load_average_start": load0, "load_average_end": load_average()}
-
-
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m crossval.postflutter.engine_map")
-    ap.add_argument("what", choices=("ladder", "map"))
-    ap.add_argument("--n", type=int, default=100)
-    ap.add_argument("--dt", type=float, default=DEFAULT_DT)
-    ap.add_argument("--t-end", type=float, default=200.0)
-    ap.add_argument("--out", default="reports/maps-engines")
-    ap.add_argument("--json", action="store_true")
-    a = ap.parse_args(argv)
-    if a.what == "ladder":
-        res = step_ladder(a.t_end)
-        print(json.dumps(res, indent=1) if a.json else format_ladder(res))
-        return 0
-    res = map_vs_exact(a.n, a.dt, a.out, a.t_end)
-    print(json.dumps(res, indent=1, default=float))
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

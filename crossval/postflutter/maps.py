@@ -323,6 +323,10 @@ class MapResult:
     n_cached: int = 0
     wall_time: float = 0.0
     compute_time: float = 0.0
+    #: "ok", or "budget": the map's wall-time budget ran out (its cells not computed by then
+    #: are class UNFINISHED, record status "budget"); message says how many
+    status: str = "ok"
+    message: str = ""
 
     def fractions(self) -> dict[str, float]:
         return {CLASS_NAMES[c]: float(np.mean(self.klass == c)) for c in CLASS_NAMES}

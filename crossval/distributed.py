@@ -198,7 +198,7 @@ def run_tasks(address, fn, items, *, name: str = "task",
 
 # -- suites ---------------------------------------------------------------------------------
 def _task_key(task, run_id: str) -> str:
-    kind, spec = task
+    kind, spec = task[:2]
     return f"crossval-{kind}-{getattr(spec, 'name', None) or spec.kind}-{run_id}"
 
 

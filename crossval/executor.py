@@ -1,6 +1,9 @@
 """Running the tasks of a suite: the seam where an execution backend plugs in.
 
-A task is ``("case", CaseSpec)`` or ``("study", StudySpec)``; ``execute_task(task)`` runs
+A task is ``("case", CaseSpec)`` or ``("study", StudySpec[, context])``; ``context`` is a
+dict of keywords a study's run function may take (it gets those its signature names):
+``workdir`` (str, the study's own cache folder ``cache/<name>`` in the results folder);
+``execute_task(task)`` runs
 one and returns ``(kind, name, payload)`` -- it never raises for a failure of the task
 itself (a case payload then holds "exception" and "traceback", a study payload status
 "error" and its message). An **executor** is any function
@@ -29,17 +32,34 @@ from typing import Callable, Iterable, Iterator
 from crossval.serialize import jsonable
 from crossval.suite import STUDIES, StudySpec, study_config_class
 
-Task = tuple  # ("case", CaseSpec) | ("study", StudySpec)
+Task = tuple  # ("case", CaseSpec) | ("study", StudySpec[, workdir])
 Executor = Callable[[list, int], Iterable[tuple]]
 
 
 def run_study(spec: StudySpec) -> dict:
     """Run a study table of the suite (``crossval.studies.registry``); its result as JSON-able
     data (the ``as_dict()`` of a typed study result)."""
+    return run_study_payload(spec)[0]
+
+
+def run_study_payload(spec: StudySpec, context: dict | None = None
+                      ) -> tuple[dict, dict[str, bytes], object]:
+    """(result as JSON-able data, the result's side files, the typed result) of a study.
+
+    context: keywords for the run function, of which it gets those its signature names
+    (``workdir``: a folder of the results folder for the study's own cache). A result with a
+    ``files()`` method returns its side files: {path relative to the study's folder
+    ``<name>/``: bytes} (``crossval.results.ResultsDir.store_study`` writes and seals them)."""
+    import inspect
     cfg_cls = study_config_class(spec.kind)
     config = cfg_cls(**spec.config) if cfg_cls is not None else dict(spec.config)
-    result = STUDIES[spec.kind].run_function()(spec.params, config)
-    return jsonable(result.as_dict() if hasattr(result, "as_dict") else result)
+    fn = STUDIES[spec.kind].run_function()
+    names = inspect.signature(fn).parameters
+    kw = {k: v for k, v in (context or {}).items() if k in names}
+    result = fn(spec.params, config, **kw)
+    files = result.files() if callable(getattr(result, "files", None)) else {}
+    return (jsonable(result.as_dict() if hasattr(result, "as_dict") else result), dict(files),
+            result)
 
 
 def _execute_case(spec) -> dict:
@@ -51,13 +71,20 @@ def _execute_case(spec) -> dict:
                 "traceback": traceback.format_exc(limit=6)}
 
 
-def _execute_study(spec: StudySpec) -> dict:
+def _execute_study(spec: StudySpec, context: dict | None = None) -> dict:
+    """The payload of a study: result, side files, status ("ok"; "error" with the message of
+    the exception; or the result's own ``status`` and ``message`` when it has them, e.g.
+    "budget": stored and shown, never reused from the cache), wall time."""
     from crossval import progress
     start = time.perf_counter()
     try:
         with progress.task(spec.kind):  # the study's own loops report under its name
-            result = run_study(spec)
-        return {"result": result, "status": "ok", "message": "",
+            result, files, typed = run_study_payload(spec, context)
+        status = getattr(typed, "status", "ok")
+        status = status if isinstance(status, str) and status else "ok"
+        message = getattr(typed, "message", "") if status != "ok" else ""
+        return {"result": result, "files": files, "status": status,
+                "message": message if isinstance(message, str) else str(message),
                 "wall_time": time.perf_counter() - start}
     except Exception as exc:
         return {"result": None, "status": "error", "message": f"{type(exc).__name__}: {exc}",
@@ -67,10 +94,10 @@ def _execute_study(spec: StudySpec) -> dict:
 
 def execute_task(task: Task) -> tuple[str, str, dict]:
     """One task -> (kind, name, payload); see the module docstring."""
-    kind, spec = task
+    kind, spec = task[:2]
     if kind == "case":
         return kind, spec.name, _execute_case(spec)
-    return kind, spec.kind, _execute_study(spec)
+    return kind, spec.kind, _execute_study(spec, task[2] if len(task) > 2 else None)
 
 
 def serial_executor(tasks: list, jobs: int = 1) -> Iterator[tuple]:

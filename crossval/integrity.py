@@ -49,11 +49,19 @@ RECORD_SCHEMA = 2
 RESULT_FILES = (("run.json", "cases.csv", "metrics.csv", "metrics.parquet")
                 + tuple(t.result_file for t in _STUDY_REGISTRY.values())
                 + ("report.html", "summary.md", OWNER_FILE))
-#: its folders of per-case files
-RESULT_DIRS = ("trajectories", "cache")
+#: the suffixes a study's side files may have (``STUDY_FILE_PATTERNS``)
+STUDY_FILE_SUFFIXES = (".csv", ".json", ".npz")
+#: its folders of per-case files, and one folder ``<name>/`` per registered study for the
+#: study's side files (``crossval.results.ResultsDir.store_study``)
+RESULT_DIRS = ("trajectories", "cache") + tuple(_STUDY_REGISTRY)
+#: the side files of the studies (glob patterns relative to the folder)
+STUDY_FILE_PATTERNS = tuple(f"{name}/**/*{suffix}" for name in _STUDY_REGISTRY
+                            for suffix in STUDY_FILE_SUFFIXES)
 #: the files crossval writes inside RESULT_DIRS (glob patterns relative to the folder): the
-#: only ones ``--replace`` removes there
-OWN_PATTERNS = ("trajectories/*.npz", "cache/cases/*.json", "cache/studies/*.json")
+#: only ones ``--replace`` removes there (a study's own cache below ``cache/<name>/`` stays:
+#: its entries are keyed by content and checked on every read)
+OWN_PATTERNS = ("trajectories/*.npz", "cache/cases/*.json",
+                "cache/studies/*.json") + STUDY_FILE_PATTERNS
 
 
 class FolderError(ValueError):
@@ -204,11 +212,22 @@ def _as_written(path: Path, digest) -> str:
 
 
 def check_study_record(data: dict, result_path) -> str:
-    """'' if a sealed study record and its result file are what was written."""
+    """'' if a sealed study record, its result file and its side files (``files_sha256``:
+    path relative to the results folder -> sha256) are what was written."""
     why = _types_ok(data["record"], STUDY_RECORD_TYPES)
     if why:
         return f"record: {why}"
-    return _as_written(Path(result_path), data.get("arrays_sha256"))
+    why = _as_written(Path(result_path), data.get("arrays_sha256"))
+    files = data["record"].get("files_sha256") or {}
+    if why or not isinstance(files, dict):
+        return why or "record: key 'files_sha256' is not an object"
+    root = Path(result_path).parent
+    for rel, digest in files.items():
+        if _as_written(root / rel, digest):
+            return (f"{rel} is missing" if not (root / rel).is_file() else
+                    f"{rel}: content hash differs from the one written (truncated, edited or "
+                    "replaced)")
+    return ""
 
 
 # -- the folder: owner, lock, leftovers --------------------------------------------------------

@@ -10,10 +10,14 @@ Layout (relative to the results directory)::
                                   q1dot..qNdot] (N: the case's links, run.json), s__status,
                                   s__message, s__t_fail (0-d arrays)
     <kind>.json                   a study's result (``truncation.json``, ``workprecision.json``)
+    <kind>/...                    a study's side files (.csv, .json, .npz), when its result has
+                                  more than one file (``store_study``)
     cache/cases/<case>.json       {"key": cache key, "record": the case record, its sha256,
                                   the sha256 and array shapes of trajectories/<case>.npz}
     cache/studies/<kind>.json     {"key": cache key, "record": status, message, wall time,
-                                  its sha256 and the sha256 of <kind>.json}
+                                  the sha256 of each side file; its sha256 and the sha256
+                                  of <kind>.json}
+    cache/<kind>/...              a study's own cache (e.g. the map cells), keyed by content
     owner.json, .crossval.lock    the suite that owns the folder; the lock of the run writing
                                   it (``crossval.integrity``)
 
@@ -182,13 +186,54 @@ class ResultsDir:
         why = check_study_record(data, self.study_result(kind))
         return (None, why) if why else (data["record"], "")
 
+    def study_folder(self, kind: str) -> Path:
+        """The folder of study ``kind``'s side files."""
+        return self.root / kind
+
+    def study_workdir(self, kind: str) -> Path:
+        """The folder of study ``kind``'s own cache (``cache/<kind>``)."""
+        return self.root / "cache" / kind
+
+    def study_files_sha256(self, kind: str) -> dict[str, str]:
+        """rel path (from the results folder) -> sha256 of every side file of ``kind`` as
+        sealed in its cache record ({} when it has none)."""
+        try:
+            data = json.loads(self.study_record(kind).read_text(encoding="utf-8"))
+            files = data["record"].get("files_sha256") or {}
+        except (OSError, ValueError, KeyError, TypeError, AttributeError):
+            return {}
+        return dict(files) if isinstance(files, dict) else {}
+
     def store_study(self, kind: str, key: str, payload: dict) -> None:
+        """Side files first (``payload["files"]``: {path relative to ``<kind>/``: bytes}, each
+        atomic; the study's other files in ``<kind>/`` are removed), then ``<kind>.json``,
+        then the cache record sealed with the sha256 of both."""
+        from crossval.integrity import STUDY_FILE_SUFFIXES
+        from crossval.paths import safe_remove
+        files = payload.get("files") or {}
+        folder = self.study_folder(kind)
+        written = {}
+        for rel, blob in sorted(files.items()):
+            parts = Path(rel).parts
+            if (not parts or Path(rel).is_absolute() or any(p in ("", ".", "..") for p in parts)
+                    or Path(rel).suffix not in STUDY_FILE_SUFFIXES):
+                raise ValueError(f"study {kind}: side file {rel!r} must be a relative path "
+                                 f"ending in {', '.join(STUDY_FILE_SUFFIXES)}")
+            atomic_write(folder / rel, lambda fh, b=blob: fh.write(b), mode="wb", root=self.root)
+            written[f"{kind}/{Path(*parts).as_posix()}"] = sha256_bytes(blob)
+        if folder.is_dir() and not folder.is_symlink():
+            for p in sorted(folder.rglob("*")):
+                rel = p.relative_to(self.root).as_posix()
+                if p.suffix in STUDY_FILE_SUFFIXES and rel not in written and not p.is_dir():
+                    safe_remove(self.root, p)
         digest = None
         if payload["result"] is not None:
             text = json.dumps(jsonable(payload["result"]), indent=1, sort_keys=False) + "\n"
             atomic_write(self.study_result(kind), lambda fh: fh.write(text), root=self.root)
             digest = sha256_bytes(text.encode())
-        rec = jsonable({k: v for k, v in payload.items() if k != "result"})
+        rec = jsonable({k: v for k, v in payload.items() if k not in ("result", "files")})
+        if written:
+            rec["files_sha256"] = written
         write_json(self.study_record(kind), seal(key, rec, digest), self.root)
 
     def remove_stale(self, case_names, study_kinds, all_kinds) -> None:
@@ -217,7 +262,9 @@ class ResultsDir:
             self.root, [CASES_CSV, METRICS_CSV]
             + [f"{TRAJECTORIES_DIR}/{n}.npz" for n in names]
             + [p.name for p in (self.study_result(k) for k in (run.get("studies") or {}))
-               if p.is_file()])}
+               if p.is_file()]
+            + [rel for k, s in (run.get("studies") or {}).items() if isinstance(s, dict)
+               for rel in (s.get("files_sha256") or {})])}
         write_json(self.root / RUN_JSON, run, self.root)
 
 
@@ -258,6 +305,25 @@ class Results:
     def asked(self, kind: str) -> bool:
         """Whether the suite asked for study ``kind``."""
         return kind in self.requested
+
+    def study_file(self, kind: str, rel: str) -> bytes:
+        """The side file ``<kind>/<rel>`` of study ``kind`` (``ResultsDir.store_study``), its
+        sha256 checked against run.json's file manifest: ``StoredFileError`` naming the file
+        when it is not listed, missing, or not what the run wrote."""
+        from crossval.integrity import sha256_bytes
+        from crossval.validate import StoredFileError
+        name = f"{kind}/{rel}"
+        path = self.root / name
+        digest = (self.run.get("files") or {}).get(name)
+        if digest is None:
+            raise StoredFileError(path, "not in run.json's file manifest (not written by the run)")
+        if not path.is_file():
+            raise StoredFileError(path, "missing (listed in run.json)")
+        data = path.read_bytes()
+        if sha256_bytes(data) != digest:
+            raise StoredFileError(path, "content differs from the sha256 recorded in run.json "
+                                  "(changed after the run)")
+        return data
 
     @property
     def truncation(self):

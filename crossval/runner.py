@@ -140,7 +140,9 @@ def _collect(results, suite: Suite, out: ResultsDir, keys: dict, skeys: dict, re
             bar.done(name, rec["status"], rec["wall_time"])
         else:
             out.store_study(name, skeys[name], payload)
-            study_recs[name] = {k: v for k, v in payload.items() if k != "result"}
+            study_recs[name] = {k: v for k, v in payload.items() if k not in ("result", "files")}
+            if payload.get("files"):
+                study_recs[name]["files_sha256"] = out.study_files_sha256(name)
             bar.done(f"[{name}]", payload["status"], payload["wall_time"],
                      f": {payload['message']}" if payload["message"] else "")
 
@@ -190,10 +192,11 @@ def _run_suite(suite: Suite, root: Path, jobs, force, progress, executor) -> Run
     records, study_recs, cached = ({}, {}, set()) if force else reuse_cached(out, suite, keys, skeys)
 
     # the studies first: they are the longest tasks
-    tasks = [("study", s) for k, s in studies.items() if k not in study_recs]
+    tasks = [("study", s, {"workdir": str(out.study_workdir(k))}) for k, s in studies.items()
+             if k not in study_recs]
     tasks += [("case", c) for c in suite.cases if c.name not in records]
     bar = Progress(len(tasks), suite.name, progress)
-    bar.begin([f"[{s.kind}]" if k == "study" else s.name for k, s in tasks], jobs)
+    bar.begin([f"[{s.kind}]" if k == "study" else s.name for k, s, *_ in tasks], jobs)
     if cached:
         print(f"crossval: {suite.name}: reusing {len(cached)} cached task(s) from {out.root}; "
               f"running {len(tasks)}", file=sys.stderr, flush=True)

@@ -174,6 +174,12 @@ def check_results_dir(root) -> None:
     for study in REGISTRY.values():
         if (root / study.result_file).is_file():
             read_json(root / study.result_file)
+            # a study with side files checks their schema first (a bad value is named with
+            # file, row and field; the manifest below then catches any other edit)
+            cls = study.result_class()
+            check = getattr(cls, "check_files", None)
+            if callable(check) and (root / study.name).is_dir():
+                check(root / study.name)
     links = {c["case"]: ((c.get("resolved") or {}).get("params") or {}).get("N", 2)
              for c in run["cases"]}
     for r in cases:

@@ -65,6 +65,7 @@ import numpy as np
 from crossval.postflutter.cells import (MAP_ATOL, MAP_DT_OUT, MAP_RTOL, SWING_OVER, cell_key,
                                         code_identity, late_grid, measure_chunk, sha256_json)
 from models.column import DEFAULT_COLUMN, ColumnParams, ParameterError
+from models.settings import DEFAULT_MAX_STEPS
 from models.trajectory import BUDGET, OK, atomic_write
 
 PLANES = ("load-amplitude", "load-gamma")
@@ -332,27 +333,74 @@ class MapResult:
         return {CLASS_NAMES[c]: float(np.mean(self.klass == c)) for c in CLASS_NAMES}
 
 
+#: the record of a cell not run because the map's wall-time budget ran out (never cached)
+NOT_RUN = {"status": BUDGET, "t_fail": None, "amp_q1": None, "amp_q2": None,
+           "low_q1": None, "high_q1": None}
+
+
+#: s, the largest wall-time budget of a map (a week: anything larger is a typo)
+MAX_WALL_TIME = 7 * 24 * 3600.0
+
+
+def check_map_budgets(max_steps, max_wall_time) -> None:
+    """``ParameterError`` naming the budget unless max_steps is an integer in 1 .. 1e12 and
+    max_wall_time None or a number of seconds in (0, MAX_WALL_TIME]."""
+    if not isinstance(max_steps, int) or isinstance(max_steps, bool) or not (
+            1 <= max_steps <= 10**12):
+        raise ParameterError("max_steps", max_steps, "must be an integer in 1 .. 1e12")
+    if max_wall_time is not None and not (
+            isinstance(max_wall_time, (int, float)) and not isinstance(max_wall_time, bool)
+            and math.isfinite(max_wall_time) and 0 < max_wall_time <= MAX_WALL_TIME):
+        raise ParameterError("max_wall_time", max_wall_time,
+                             f"must be a number of seconds in (0, {MAX_WALL_TIME:g}]")
+
+
+def measure_chunk_budget(item) -> list[dict]:
+    """``cells.measure_chunk`` with a step budget per cell: ``item`` = (model, params,
+    states, grid, rtol, atol, workers, max_steps); a cell still running after ``max_steps``
+    accepted steps ends with status "budget" (``reference.batch.integrate_batch``)."""
+    from crossval.postflutter.cells import measure_cell
+    from reference.batch import integrate_batch
+    model, params, states, t_eval, rtol, atol, workers, max_steps = item
+    res = integrate_batch(model, params, states, t_eval, rtol=rtol, atol=atol,
+                          max_angle=SWING_OVER, workers=workers, max_steps=max_steps)
+    y_all = np.ma.getdata(res.y)
+    return [measure_cell(t_eval, y_all[m], int(res.n_samples[m]), res.status[m],
+                         float(res.t_fail[m])) for m in range(len(params))]
+
+
 def _chunk_results(items: list, scheduler) -> Iterator[tuple[int, list[dict]]]:
     """(chunk index, records) of every chunk as it finishes: here, in order, or on the Dask
     cluster at ``scheduler`` (one task per chunk, one numba thread per task, each chunk
     exactly once, computed by code whose ``process_identity`` is this process's)."""
     if scheduler is None:
-        return ((k, measure_chunk(item)) for k, item in enumerate(items))
+        return ((k, measure_chunk_budget(item)) for k, item in enumerate(items))
     from crossval.distributed import run_tasks
-    return run_tasks(scheduler, measure_chunk, items, name=f"map-{items[0][0]}",
+    return run_tasks(scheduler, measure_chunk_budget, items, name=f"map-{items[0][0]}",
                      identity=process_identity)
 
 
 def run_map(spec: MapSpec, out_dir: str | Path, *, force: bool = False,
-            chunk: int = CHUNK, scheduler=None) -> MapResult:
-    """Compute (or reuse from ``out_dir``'s cache) every cell of ``spec``; returns the map.
+            chunk: int = CHUNK, scheduler=None, cache_top=None, progress=None,
+            deadline: float | None = None, max_steps: int = DEFAULT_MAX_STEPS) -> MapResult:
+    """Compute (or reuse from ``out_dir``'s cache, ``<out_dir>/<model>/cells``) every cell of
+    ``spec``; returns the map.
 
     scheduler: None (this process, all cores) or a Dask cluster (``tcp://HOST:PORT``, a
     ``Client`` or ``LocalCluster``): the chunks of cells become tasks there; the cache, the
-    keys and the records stay here and are the same as a local run's."""
+    keys and the records stay here and are the same as a local run's. cache_top: the folder
+    no link below which is followed (default ``out_dir``); progress: None or
+    ``progress(done, total)`` after every chunk; max_steps: step budget per cell (accepted
+    steps; a cell that needs more is "not finished"; a budget other than the default is part
+    of the cells' keys); deadline: a ``time.perf_counter()`` value checked before every chunk
+    (so it is overrun by at most one chunk): the cells not computed by then are "not
+    finished" (status "budget", never cached) and the map's ``status`` is "budget"."""
+    check_map_budgets(max_steps, None)
     start = time.perf_counter()
-    cache = CellCache(Path(out_dir) / spec.model, Path(out_dir))
+    cache = CellCache(Path(out_dir) / spec.model, Path(cache_top or out_dir))
     identity = process_identity()
+    if max_steps != DEFAULT_MAX_STEPS:
+        identity = {**identity, "max_steps": int(max_steps)}
     stored = {} if force else cache.load()
     if cache.dropped:
         import sys
@@ -370,16 +418,27 @@ def run_map(spec: MapSpec, out_dir: str | Path, *, force: bool = False,
     t_eval = spec.t_eval()
     parts = [todo[k:k + chunk] for k in range(0, len(todo), chunk)]
     items = [(spec.model, [c[2] for c in part], np.array([c[3] for c in part]), t_eval,
-              spec.rtol, spec.atol, None) for part in parts]
-    t0, storing = time.perf_counter(), 0.0
-    for k, records in (_chunk_results(items, scheduler) if items else ()):
+              spec.rtol, spec.atol, None, int(max_steps)) for part in parts]
+    t0, storing, computed, status, message = time.perf_counter(), 0.0, 0, OK, ""
+    if deadline is not None and scheduler is None:
+        results = _until(items, deadline)
+    else:
+        results = _chunk_results(items, scheduler) if items else ()
+    for k, records in results:
         t1 = time.perf_counter()
         pairs = [(c[4], rec) for c, rec in zip(parts[k], records)]
         stored.update(pairs)
+        computed += len(pairs)
         cache.store(f"chunk-{time.time_ns()}", pairs)
         storing += time.perf_counter() - t1
+        if progress:
+            progress(computed, len(todo))
+    if computed < len(todo):
+        status = BUDGET
+        message = (f"wall-time budget reached: {computed} of {len(todo)} cells computed, "
+                   f"{len(todo) - computed} not finished")
     compute = time.perf_counter() - t0 - storing
-    if todo:
+    if computed:
         cache.compact("cells", stored)
     n = spec.n
     klass = np.zeros((n, n), dtype=int)
@@ -388,7 +447,7 @@ def run_map(spec: MapSpec, out_dir: str | Path, *, force: bool = False,
     a0 = np.zeros((n, n))
     rows = []
     for i, j, params, y0, key in cells:
-        rec = stored[key]
+        rec = stored.get(key, NOT_RUN)
         a = float(np.max(np.abs(y0[:2])))
         klass[i, j] = classify(rec, a)
         a0[i, j] = a
@@ -404,9 +463,17 @@ def run_map(spec: MapSpec, out_dir: str | Path, *, force: bool = False,
     regions = np.array([[REGIONS.index(rows[i * n + j]["region"]) for j in range(n)]
                         for i in range(n)])
     return MapResult(spec, xs, ys, klass, amp, t_fail, a0, rows, regions=regions,
-                     n_computed=len(todo),
+                     n_computed=computed,
                      n_cached=len(cells) - len(todo), wall_time=time.perf_counter() - start,
-                     compute_time=compute)
+                     compute_time=compute, status=status, message=message)
+
+
+def _until(items: list, deadline: float) -> Iterator[tuple[int, list[dict]]]:
+    """The chunks here, in order, as long as the deadline has not passed before a chunk."""
+    for k, item in enumerate(items):
+        if time.perf_counter() > deadline:
+            return
+        yield k, measure_chunk_budget(item)
 
 
 def disagreement(a: MapResult, b: MapResult) -> dict:

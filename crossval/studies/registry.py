@@ -105,6 +105,12 @@ REGISTRY: dict[str, StudyType] = {t.name: t for t in (
     StudyType("lyapunov", "crossval.studies.hopf", run="run_lyapunov_study",
               config="LyapunovConfig", result="LyapunovStudy",
               depends=("crossval.lyapunov_study",)),
+    StudyType("map", "crossval.studies.maps", config="MapConfig", result="MapStudy",
+              depends=("crossval.postflutter.maps", "crossval.postflutter.engine_map",
+                       "crossval.postflutter.engine_rollout", "crossval.postflutter.engine_cells",
+                       "crossval.postflutter.cells", "crossval.postflutter.measures",
+                       "crossval.postflutter.runs", "crossval.postflutter.study",
+                       "crossval.records")),
 )}
 
 

@@ -4,9 +4,10 @@ through the model's own ``rhs`` on y of shape (4, n) with per-member coefficient
 
 What it is for: the fallback of ``backend="auto"`` for a model whose term functions numba
 cannot compile (``reference.batch._run_group``: a user's model may use anything numpy
-accepts), and an executable second form of the compiled loop that the tests hold it to,
-bit for bit (``tests/test_batch.py``). The same tableau, controller, dense output and bound
-event as ``reference._batch_numba``.
+accepts), and runs of a model's own Python methods as written (mutation tests). The same
+tableau, controller, dense output and bound event as ``reference._batch_numba``; the two
+agree within the local error budget with the same step counts (``tests/test_batch.py``),
+not bit for bit: the model's ``rhs`` and the compiled closed form round differently.
 """
 
 from __future__ import annotations
@@ -48,7 +49,7 @@ class _SubsetRHS:
         return self.model.rhs(0.0, y)  # autonomous: t is not used
 
 
-def _rms(v):  # scipy.integrate._ivp.common.norm, per member (rows = components)
+def _rms(v):  # scipy's RMS norm of solve_ivp, per member (rows = components)
     return np.sqrt(np.sum(v * v, axis=0) / v.shape[0])
 
 
@@ -77,7 +78,7 @@ def _integrate_numpy(rhs: _SubsetRHS, Y0, t_eval, RT, AT, max_angle,
     y = Y0.T.copy()                          # (4, na)
     f = rhs(idx, y)
     rtol, atol = RT, AT
-    # select_initial_step (scipy.integrate._ivp.common), error estimator order 7
+    # scipy's select_initial_step (solve_ivp), error estimator order 7
     scale = atol + np.abs(y) * rtol
     d0, d1 = _rms(y / scale), _rms(f / scale)
     h0 = np.where((d0 < 1e-5) | (d1 < 1e-5), 1e-6, 0.01 * d0 / np.where(d1 > 0, d1, 1.0))

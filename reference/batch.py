@@ -3,7 +3,7 @@
 Every member of a batch is integrated with its own DOP853 step sequence (per-member
 error control, as if it were a single ``solve_ivp(method="DOP853")`` run): the
 12-stage 8(5,3) pair of Hairer, Norsett & Wanner (Sec. II.10) with scipy's tableau
-(``scipy.integrate._ivp.dop853_coefficients``), scipy's initial-step choice, error
+(``reference.dop853``), scipy's initial-step choice, error
 norm and step-size controller, its 7th-order dense output (used to sample a common
 ``t_eval`` grid), and the same terminal bound event as ``reference.integrate``:
 ``g_j(t) = max_angle - |q_j(t)|`` crossing zero downwards stops that member as
@@ -18,10 +18,15 @@ Two interchangeable backends compute it:
 - ``"numpy"`` (``reference/_batch_numpy.py``): the members advance in lock step, one
   step attempt per member per pass with its own step size (stages vectorized over the
   batch through the model's ``rhs``); finished, diverged and failed members leave the
-  active set. It is the fallback of "auto" for a model whose terms numba cannot compile,
-  and the second form of the loop the compiled one is tested against, bit for bit.
+  active set. What it is for (numba being a dependency, not a missing numba): the
+  fallback of "auto" for a model class whose term functions numba cannot compile (a
+  user's model may use anything numpy accepts), and runs of a model's own Python
+  methods as written (the mutation tests change ``residual``, which the compiled closed
+  form does not call). It agrees with the compiled loop within the local error budget,
+  with the same step counts, not bit for bit (the closed form and the model's ``rhs``
+  round differently: ~1e-12 rad over 10 s at rtol 1e-10, measured).
 
-``"auto"`` takes numba when it is importable (and the model's terms compile), else numpy.
+``"auto"`` takes numba (and numpy for a model whose terms numba cannot compile).
 The right-hand side of both is Eq. (31) / m L^2 in closed form (``TwoBarColumnModel.rhs``).
 
 Public API (for sweeps, studies and the CLI):

@@ -36,7 +36,8 @@ A suite file (``crossval/suites/*.toml``) reads::
     [workprecision]                       # passed to crossval.workprecision.run_workprecision
 
 Case values override ``[defaults]``; ``params`` and ``settings`` merge key by key, and a case
-that sets ``F`` or ``load_ratio`` replaces the default's load. Everything is validated here,
+that sets ``F`` or ``load_ratio`` replaces the default's load. A ``q0`` / ``qdot0`` taken from
+``[defaults]`` is broadcast to the case's N links when its entries are equal (``_link_vector``). Everything is validated here,
 before any engine starts or any file is written: a bad file raises ``SuiteError`` naming the
 file, the case and the field (and the allowed range, from ``ParameterError``).
 """
@@ -305,6 +306,22 @@ def _vector2(file, where, fieldname, value, n: int = 2) -> tuple[float, ...]:
     return tuple(_number(file, where, f"{fieldname}[{i}]", v) for i, v in enumerate(value))
 
 
+def _link_vector(file, where, fieldname, value, n: int, from_defaults: bool) -> tuple[float, ...]:
+    """A per-link vector of a case (``q0``, ``qdot0``): ``n`` numbers. A value the case takes
+    from ``[defaults]`` is broadcast to its ``n`` links when it holds one number or equal
+    numbers (``qdot0 = [0.0, 0.0]`` fits every N); any other length is an error saying the
+    value came from ``[defaults]``."""
+    if not from_defaults or not isinstance(value, list) or len(value) in (0, n):
+        return _vector2(file, where, fieldname, value, n)
+    entries = tuple(_number(file, where, f"{fieldname}[{i}]", v) for i, v in enumerate(value))
+    if all(v == entries[0] for v in entries):
+        return (entries[0],) * n
+    raise SuiteError(file, where, fieldname, f"{value!r} (from [defaults]) has {len(value)} "
+                     f"different entries and cannot be broadcast to this case's N = {n} links: "
+                     f"set {fieldname} in the case ({n} numbers, one per link) or give "
+                     f"[defaults] one value for every link (e.g. [{entries[0]!r}])")
+
+
 def _check_keys(file, where, table, allowed, prefix=""):
     if not isinstance(table, dict):
         raise _type_error(file, where, prefix.rstrip(".") or "table", table, "a table")
@@ -479,8 +496,9 @@ def _build_case(file, raw: dict, defaults: dict, index: int) -> CaseSpec:
     params, fl, ratio = _resolve_params(file, where, spec.get("params", {}))
     if params.N != 2:
         _check_chain_simulators(file, where, sims, params)
-    q0 = _vector2(file, where, "q0", spec["q0"], params.N)
-    qdot0 = _vector2(file, where, "qdot0", spec.get("qdot0", [0.0] * params.N), params.N)
+    q0 = _link_vector(file, where, "q0", spec["q0"], params.N, "q0" not in raw)
+    qdot0 = _link_vector(file, where, "qdot0", spec.get("qdot0", [0.0] * params.N), params.N,
+                         "qdot0" not in raw)
     try:
         state0 = ColumnState(q=q0, qdot=qdot0)
     except ParameterError as exc:

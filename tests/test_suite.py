@@ -125,6 +125,64 @@ def test_bad_suite_exits_2_naming_file_case_field_and_writes_nothing(tmp_path, m
     assert list(work.iterdir()) == []
 
 
+CHAIN_DEFAULTS = """\
+[defaults]
+simulators = ["exact", "linear"]
+t_end = 0.2
+dt_out = 0.01
+params = {{ m = 1.0, L = 1.0, k = 100.0, g = 0.0 }}
+{defaults}
+
+[[case]]
+name = "chain"
+params = {{ N = 4, load_ratio = 0.5 }}
+{case}
+
+[[case]]
+name = "two"
+params = {{ load_ratio = 0.5 }}
+"""
+
+
+def test_defaults_vectors_broadcast_to_the_cases_links(write_suite):
+    """A [defaults] q0 / qdot0 of one number, or of equal numbers, is the same value on
+    every link of each case, whatever its N (the two-bar [0.0, 0.0] fits a 4-link case); a
+    case's own vector is taken as written."""
+    suite = load_suite(write_suite(CHAIN_DEFAULTS.format(
+        defaults="q0 = [0.05, 0.05]\nqdot0 = [0.0, 0.0]", case="")))
+    chain, two = suite.cases
+    assert chain.state0.q == (0.05,) * 4 and chain.state0.qdot == (0.0,) * 4
+    assert two.state0.q == (0.05, 0.05) and two.state0.qdot == (0.0, 0.0)
+    suite = load_suite(write_suite(CHAIN_DEFAULTS.format(
+        defaults="q0 = [0.02]", case="qdot0 = [0.1, 0.0, 0.0, 0.0]")))
+    chain, two = suite.cases
+    assert chain.state0.q == (0.02,) * 4 and chain.state0.qdot == (0.1, 0.0, 0.0, 0.0)
+    assert two.state0.q == (0.02, 0.02) and two.state0.qdot == (0.0, 0.0)
+
+
+@pytest.mark.parametrize("defaults, case, message", [
+    # differing entries: no broadcast, and the message says where the value came from
+    ("q0 = [0.1, 0.2]", "", "field 'q0': [0.1, 0.2] (from [defaults]) has 2 different entries "
+     "and cannot be broadcast to this case's N = 4 links: set q0 in the case (4 numbers, one "
+     "per link) or give [defaults] one value for every link (e.g. [0.1])"),
+    ("q0 = [0.05, 0.05]\nqdot0 = [0.0, 0.3]", "", "field 'qdot0': [0.0, 0.3] (from [defaults])"),
+    # a case's own vector is never broadcast: it must have N entries
+    ("q0 = [0.05, 0.05]", "qdot0 = [0.0]", "field 'qdot0': [0.0] (list) is not a list of 4 "
+     "numbers (one per link, N = 4)"),
+    # an entry that is not a number is named with its index, from [defaults] as well
+    ('q0 = ["a"]', "", "field 'q0[0]': 'a' (str) is not a number"),
+])
+def test_defaults_vector_that_cannot_be_broadcast_is_one_line(defaults, case, message, tmp_path,
+                                                              write_suite, capsys):
+    path = write_suite(CHAIN_DEFAULTS.format(defaults=defaults, case=case))
+    with pytest.raises(SuiteError) as info:
+        load_suite(path)
+    assert "case 'chain'" in str(info.value) and message in str(info.value), str(info.value)
+    assert cli_main(["run", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and message in err and not (tmp_path / "out").exists()
+
+
 def test_suite_error_fields(tmp_path, write_suite):
     with pytest.raises(SuiteError) as info:
         load_suite(write_suite(GOOD.replace("load_ratio = 0.5", "load_ratio = -0.5")))

@@ -176,6 +176,7 @@ class WorkPrecisionPoint(Record):
     n_samples: int
     max_err: float | None                # rad
     wall_time: float
+    cpu_time: float | None = optional()  # s, CPU time of the process that ran it (same repeats)
     engine_wall_time: float | None
     status: str
     message: str
@@ -230,5 +231,6 @@ class WorkPrecisionStudy(Record):
     error_definition: str
     config: dict
     series: tuple[WorkPrecisionSeries, ...]
+    timing: dict | None = optional()     # how the runs were spread (workprecision.TIMING_RULE)
     wall_time: float
     units: dict

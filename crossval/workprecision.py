@@ -17,6 +17,13 @@ with DOP853 at rtol 1e-13 (dense output, evaluated at the run's own sample times
 
 and its cost the wall-clock time of the simulate call (s), best of ``repeats``.
 
+Every run is one task: serially in this process, over worker processes (``jobs``) or on a
+Dask cluster (``scheduler``), with the same results but for the timing fields. Timing
+stays honest under concurrency by ``TIMING_RULE``: each run is timed in the process that
+runs it, one run per process, at most one process per core (``check_jobs``); its CPU time
+is stored beside its wall time, and the study stores how the runs were spread and the
+load average (``timing``), so a figure read from it says what it was measured under.
+
 The observed order p is the least-squares slope of log err against log x over the
 runs that finished and lie above the reference's own error floor, err ~ C x^p, where
 x is the quantity the declared order refers to: dt (fixed-step engines, RK4, order
@@ -29,6 +36,7 @@ with the reason; the study goes on with the others.
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 import traceback
@@ -244,17 +252,19 @@ def fit_order(x, err) -> float | None:
 
 # -- running one setting ---------------------------------------------------------------
 def _timed(run, repeats: int):
-    """(trajectory, best wall time in s) of ``run()`` called ``repeats`` times."""
-    best, traj = math.inf, None
+    """(trajectory, least wall time, least CPU time of this process, in s) of ``run()``
+    called ``repeats`` times."""
+    best, best_cpu, traj = math.inf, math.inf, None
     for _ in range(repeats):
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         traj = run()
         best = min(best, time.perf_counter() - start)
-    return traj, best
+        best_cpu = min(best_cpu, time.process_time() - cpu)
+    return traj, best, best_cpu
 
 
-def _point(setting: float, traj: Trajectory, wall: float, reference: ReferenceSolution,
-           t_end: float) -> dict:
+def _point(setting: float, traj: Trajectory, wall: float, cpu: float,
+           reference: ReferenceSolution, t_end: float) -> dict:
     n_steps = max(len(traj.t) - 1, 1)
     return {
         "setting": setting,
@@ -264,11 +274,17 @@ def _point(setting: float, traj: Trajectory, wall: float, reference: ReferenceSo
         "n_samples": int(len(traj.t)),
         "max_err": max_angle_error(traj, reference) if len(traj.t) else None,
         "wall_time": wall,
+        "cpu_time": cpu,
         "engine_wall_time": traj.wall_time,
         "status": traj.status,
         "message": traj.message,
         "t_fail": traj.t_fail,
     }
+
+
+#: the fields of a point (and of the study) that are measurements of time, not results:
+#: the only ones allowed to differ between a serial and a parallel run of the study
+TIMING_FIELDS = ("wall_time", "cpu_time", "engine_wall_time", "timing")
 
 
 def _fit(series: dict, floor: float) -> dict:
@@ -282,24 +298,71 @@ def _fit(series: dict, floor: float) -> dict:
     return series
 
 
-def _integrator_series(method: str, ladder, params, state0, t_end, reference, repeats) -> dict:
-    from reference.integrate import ORDER, integrate
-    from reference.models import get_model
-    model = get_model("exact")(params)
+@functools.lru_cache(maxsize=4)
+def _worker_reference(case: ColumnParams, q0: tuple, qdot0: tuple, t_end: float
+                      ) -> ReferenceSolution:
+    """The reference of the case, computed once per process (each worker of a parallel run
+    computes its own: the same deterministic DOP853 run, so the same numbers)."""
+    return reference_solution(case, ColumnState(q=q0, qdot=qdot0), t_end)
+
+
+@dataclass(frozen=True)
+class PointTask:
+    """One run of the study: series ``name`` (an engine, or an analytic integrator when
+    ``kind`` is "integrator") at setting ``value``; everything a worker process needs."""
+
+    kind: str
+    name: str
+    value: float
+    config: WorkPrecisionConfig
+    case: ColumnParams
+
+    def settings(self, fixed: bool) -> RunSettings:
+        c = self.config
+        if self.kind == "integrator":
+            return (RunSettings(t_end=c.t_end, dt=self.value, method=self.name) if fixed else
+                    RunSettings(t_end=c.t_end, rtol=self.value, atol=self.value * 1e-2,
+                                method=self.name))
+        return (RunSettings(t_end=c.t_end, dt=self.value) if fixed else
+                RunSettings(t_end=c.t_end, dt=c.dt_out, rtol=self.value))
+
+
+def run_point(task: PointTask) -> dict:
+    """One point of the study (``_point``), or {"exception": why} when the engine raised.
+    Module-level: it is what worker processes (joblib, Dask) run."""
+    c = task.config
+    reference = _worker_reference(task.case, c.q0, c.qdot0, c.t_end)
+    state0 = c.state0()
+    if task.kind == "integrator":
+        from reference.integrate import integrate
+        from reference.models import get_model
+        model = get_model("exact")(task.case)
+        settings = task.settings(task.name == "RK4")
+        traj, wall, cpu = _timed(lambda: integrate(model, state0, settings), c.repeats)
+        return _point(task.value, traj, wall, cpu, reference, c.t_end)
+    from models.engines import get_engine
+    engine = get_engine(task.name)()
+    settings = task.settings(engine.step_kind == "fixed")
+    try:
+        traj, wall, cpu = _timed(lambda: engine.simulate(task.case, state0, settings), c.repeats)
+        return _point(task.value, traj, wall, cpu, reference, c.t_end)
+    except Exception as exc:
+        return {"exception": f"{type(exc).__name__}: {exc}; "
+                             f"{traceback.format_exc(limit=1).splitlines()[-1]}"}
+
+
+def _integrator_series(method: str) -> dict:
+    from reference.integrate import ORDER
     fixed = method == "RK4"
-    series = {"name": method, "kind": "integrator", "model": "exact", "available": True,
-              "reason": "", "step_kind": "fixed" if fixed else "adaptive",
-              "axis": "dt" if fixed else "mean_step", "setting_name": "dt" if fixed else "rtol",
-              "declared_order": ORDER[method], "points": []}
-    for value in ladder:
-        settings = (RunSettings(t_end=t_end, dt=value, method=method) if fixed else
-                    RunSettings(t_end=t_end, rtol=value, atol=value * 1e-2, method=method))
-        traj, wall = _timed(lambda: integrate(model, state0, settings), repeats)
-        series["points"].append(_point(value, traj, wall, reference, t_end))
-    return series
+    return {"name": method, "kind": "integrator", "model": "exact", "available": True,
+            "reason": "", "step_kind": "fixed" if fixed else "adaptive",
+            "axis": "dt" if fixed else "mean_step", "setting_name": "dt" if fixed else "rtol",
+            "declared_order": ORDER[method], "points": []}
 
 
-def _engine_series(name: str, config: WorkPrecisionConfig, params, state0, reference) -> dict:
+def _engine_series(name: str, config: WorkPrecisionConfig) -> tuple[dict, tuple]:
+    """The series of engine ``name`` without its points, and its ladder (empty when the
+    engine is unavailable or has none: the reason is in the series)."""
     series = {"name": name, "kind": "engine", "available": False, "reason": "", "points": []}
     try:
         from models.engines import get_engine
@@ -307,7 +370,7 @@ def _engine_series(name: str, config: WorkPrecisionConfig, params, state0, refer
         engine = cls()
     except Exception as exc:  # not built yet, import error, refuses to construct
         series["reason"] = f"{type(exc).__name__}: {exc}"
-        return series
+        return series, ()
     fixed = engine.step_kind == "fixed"
     ladder = (config.engine_dts if fixed else config.engine_rtols).get(name)
     series.update(step_kind=engine.step_kind, axis="dt" if fixed else "rtol",
@@ -316,31 +379,68 @@ def _engine_series(name: str, config: WorkPrecisionConfig, params, state0, refer
                   default_setting=engine.default_dt if fixed else engine.default_rtol)
     if not ladder:
         series["reason"] = f"no {'dt' if fixed else 'rtol'} ladder configured for {name}"
-        return series
-    try:
-        for value in ladder:
-            settings = (RunSettings(t_end=config.t_end, dt=value) if fixed else
-                        RunSettings(t_end=config.t_end, dt=config.dt_out, rtol=value))
-            traj, wall = _timed(lambda: engine.simulate(params, state0, settings), config.repeats)
-            series["points"].append(_point(value, traj, wall, reference, config.t_end))
-    except Exception as exc:
-        series["reason"] = (f"{type(exc).__name__} at {series['setting_name']} = {value:g}: "
-                            f"{exc}; {traceback.format_exc(limit=1).splitlines()[-1]}")
-        series["points"] = []
-        return series
+        return series, ()
+    return series, tuple(ladder)
+
+
+def _fill(series: dict, ladder, points: list) -> dict:
+    """Put the points (in ladder order) into an engine series; the first run that raised
+    makes the series unavailable with its reason (and no points), as a serial run that
+    stopped there would."""
+    for value, pt in zip(ladder, points):
+        if "exception" in pt:
+            head, _, tail = pt["exception"].partition(": ")
+            series["reason"] = f"{head} at {series['setting_name']} = {value:g}: {tail}"
+            series["points"] = []
+            return series
+        series["points"].append(pt)
     series["available"] = True
     return series
 
 
+def _concurrency(jobs: int, scheduler) -> dict:
+    """How the runs were spread (stored as the study's ``timing``, never compared)."""
+    import os
+    cores = os.cpu_count() or 1
+    backend = "dask" if scheduler is not None else ("joblib" if jobs > 1 else "serial")
+    return {"backend": backend, "concurrent_runs": 1 if backend == "serial" else jobs,
+            "cores": cores, "load_average_start": round(os.getloadavg()[0], 2),
+            "rule": TIMING_RULE}
+
+
+#: how the cost axis stays honest when runs are concurrent (stored with every result)
+TIMING_RULE = ("each run is timed where it runs (least wall and CPU time of its repeats), "
+               "one run per worker process and at most one worker per core, so no two timed "
+               "runs share a core; wall_time is the cost axis, cpu_time its witness (a wall "
+               "time well above the CPU time means the run waited for a core)")
+
+
+def check_jobs(jobs, scheduler=None) -> int:
+    """Worker processes of the study: an integer from 1 to the number of cores (more would
+    put two timed runs on one core). A Dask ``scheduler`` brings its own workers."""
+    import os
+    cores = os.cpu_count() or 1
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or not 1 <= jobs <= cores:
+        raise ParameterError("jobs", jobs, f"must be an integer from 1 to {cores} (the cores: "
+                             "two timed runs on one core would distort the cost axis)")
+    return jobs
+
+
 def run_workprecision(params: ColumnParams | None = None,
-                      config: WorkPrecisionConfig | dict | None = None) -> WorkPrecisionStudy:
+                      config: WorkPrecisionConfig | dict | None = None, *, jobs: int = 1,
+                      scheduler=None) -> WorkPrecisionStudy:
     """Run the study; returns the typed content of ``workprecision.json``.
 
     ``config``: a ``WorkPrecisionConfig`` or a plain dict (``validate_config``).
     ``params`` (if given) replaces ``config.params``: the column whose F is set to
     ``config.load_ratio`` x its flutter load (or kept, see ``validate_config``).
+    ``jobs``: worker processes for the runs (1 to the number of cores, ``check_jobs``),
+    or the Dask cluster at ``scheduler``; how and where the runs went does not change any
+    result but the timing fields (``TIMING_FIELDS``; the rule in ``TIMING_RULE``).
     """
     from dataclasses import replace
+    if scheduler is None:
+        jobs = check_jobs(jobs)
     if not isinstance(config, WorkPrecisionConfig):
         config = validate_config(config, params)
     elif params is not None:
@@ -348,7 +448,7 @@ def run_workprecision(params: ColumnParams | None = None,
     start = time.perf_counter()
     case = config.case_params()
     state0 = config.state0()
-    reference = reference_solution(case, state0, config.t_end)
+    reference = _worker_reference(case, config.q0, config.qdot0, config.t_end)
     # the reference's own error floor: its distance from the same run at 10x the tolerance
     # estimates the error of that looser run, an upper estimate of the reference's own
     looser = reference_solution(case, state0, config.t_end, rtol=10 * REFERENCE_RTOL,
@@ -356,17 +456,39 @@ def run_workprecision(params: ColumnParams | None = None,
     t_check = np.linspace(0.0, config.t_end, 2001)
     floor = float(np.max(np.abs(looser(t_check)[:, :2] - reference(t_check)[:, :2])))
 
-    from crossval import progress
-    series = []
+    # every run of every series is one task: run where ``jobs``/``scheduler`` say, each
+    # timed where it runs (TIMING_RULE); results come back in task order
+    plan, tasks = [], []
+    for name in config.engines:
+        s, ladder = _engine_series(name, config)
+        plan.append((s, ladder))
+        tasks += [PointTask("engine", name, v, config, case) for v in ladder]
     ladders = {"DOP853": config.dop853_rtols, "Radau": config.radau_rtols, "RK4": config.rk4_dts}
-    with progress.steps(len(config.engines) + len(INTEGRATOR_NAMES), "series") as step:
-        for name in config.engines:
-            series.append(_engine_series(name, config, case, state0, reference))
-            step()
-        for method in INTEGRATOR_NAMES:
-            series.append(_integrator_series(method, ladders[method], case, state0,
-                                             config.t_end, reference, config.repeats))
-            step()
+    for method in INTEGRATOR_NAMES:
+        plan.append((_integrator_series(method), tuple(ladders[method])))
+        tasks += [PointTask("integrator", method, v, config, case) for v in ladders[method]]
+    timing = _concurrency(jobs, scheduler)
+    from crossval import progress
+    from crossval.executor import map_tasks
+    done = []
+    # in chunks of two runs per worker, so that the progress line moves as runs finish
+    chunk = 1 if scheduler is None and jobs == 1 else 2 * jobs
+    with progress.steps(len(tasks), "run") as step:
+        for i in range(0, len(tasks), chunk):
+            part = tasks[i:i + chunk]
+            done += map_tasks(run_point, part, jobs=jobs, scheduler=scheduler,
+                              name="workprecision-run")
+            step(len(part))
+    points = iter(done)
+    series = []
+    for s, ladder in plan:
+        got = [next(points) for _ in ladder]
+        if s["kind"] == "integrator":
+            s["points"] = got
+        elif ladder:                   # an engine without a ladder is unavailable already
+            _fill(s, ladder, got)
+        series.append(s)
+    timing["load_average_end"] = round(__import__("os").getloadavg()[0], 2)
     for s in series:
         if s["available"]:
             _fit(s, floor)
@@ -388,6 +510,7 @@ def run_workprecision(params: ColumnParams | None = None,
         "error_definition": "max over samples and over q1, q2 of |q - q_exact| (rad)",
         "config": config.as_dict(),
         "series": series,
+        "timing": timing,
         "wall_time": time.perf_counter() - start,
         "units": {"max_err": "rad", "wall_time": "s", "dt": "s", "mean_step": "s", "rtol": "-"},
     }), "work-precision study")

@@ -97,3 +97,22 @@ class TestDrakeRK3(EngineLadder):
 class TestDrakeRK2(EngineLadder):
     engine_name, integrator = "drake", "RK2"
 
+
+
+def test_parallel_ladder_rows_are_the_serial_ones():
+    """The runs of a ladder (and of the engine table) are independent and deterministic:
+    over two worker processes they give the same rows but for each run's own wall time
+    (``wall_per_s``, measured where it ran). MuJoCo RK4 and exudyn-tree: ~1 s."""
+    from models.engines.ladder import engine_table
+
+    def strip(rows):
+        return [{k: v for k, v in r.items() if k != "wall_per_s"} for r in rows]
+
+    engine = get_engine("mujoco")(integrator="RK4")
+    serial, order = convergence_ladder(engine)
+    parallel, order_p = convergence_ladder(engine, jobs=2)
+    assert strip(serial) == strip(parallel) and order == order_p
+    tab, tab_p = engine_table(["exudyn-tree"]), engine_table(["exudyn-tree"], jobs=2)
+    for a, b in zip(tab, tab_p, strict=True):
+        assert a.pop("wall_per_s") > 0 and b.pop("wall_per_s") > 0
+        assert {**a, "ladder": strip(a["ladder"])} == {**b, "ladder": strip(b["ladder"])}

@@ -146,3 +146,38 @@ def test_default_study_engines_converge_at_their_declared_order():
         assert p is not None and math.isfinite(p), name
         assert abs(p - s.declared_order) <= ORDER_BAND, (
             f"{name}: observed order {p:.3f} vs declared {s.declared_order:g}")
+
+
+def _without_timing(d):
+    """A result's as_dict() with the timing fields (``wp.TIMING_FIELDS``) removed, at every level."""
+    if isinstance(d, dict):
+        return {k: _without_timing(v) for k, v in d.items() if k not in wp.TIMING_FIELDS}
+    if isinstance(d, (list, tuple)):
+        return [_without_timing(v) for v in d]
+    return d
+
+
+def test_parallel_study_records_what_the_serial_one_does():
+    """The runs are independent and deterministic (the same engine code, settings and
+    reference DOP853 run in any process), so spreading them over two worker processes
+    changes nothing but the timing fields; the study stores how it was spread."""
+    cfg = wp.WorkPrecisionConfig(t_end=1.0, engines=("mujoco", "exudyn-tree"),
+                                 engine_dts={"mujoco": (4e-3, 2e-3, 1e-3)},
+                                 engine_rtols={"exudyn-tree": (1e-6, 1e-8)},
+                                 dop853_rtols=(1e-6, 1e-8), radau_rtols=(1e-4,),
+                                 rk4_dts=(1e-2, 5e-3))
+    serial = wp.run_workprecision(config=cfg)
+    parallel = wp.run_workprecision(config=cfg, jobs=2)
+    assert serial.timing["backend"] == "serial" and serial.timing["concurrent_runs"] == 1
+    assert parallel.timing["backend"] == "joblib" and parallel.timing["concurrent_runs"] == 2
+    assert all(s.available and s.points for s in parallel.series)
+    assert all(p.cpu_time is not None and p.cpu_time >= 0 for s in parallel.series for p in s.points)
+    assert _without_timing(serial.as_dict()) == _without_timing(parallel.as_dict())
+
+
+@pytest.mark.parametrize("jobs", [0, -1, 1.5, True, 10_000])
+def test_study_jobs_beyond_the_cores_are_refused(jobs):
+    """More worker processes than cores would put two timed runs on one core."""
+    with pytest.raises(ParameterError) as info:
+        wp.run_workprecision(config=wp.WorkPrecisionConfig(engines=()), jobs=jobs)
+    assert info.value.field == "jobs"

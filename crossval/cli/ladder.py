@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import json
 
-from crossval.cli.common import UsageError, engine_argument
+from crossval.cli.common import UsageError, add_scheduler_argument, engine_argument, scheduler_client
 from crossval.errors import EXIT_OK
 
 HELP = ("convergence ladder of an engine on the canonical run (error against exact per step "
@@ -22,6 +22,10 @@ def add_arguments(s) -> None:
     s.add_argument("--table", action="store_true", help="every integrator of the engines: "
                    "ladder, fitted order, error and cost at the default setting")
     s.add_argument("--json", action="store_true", help="print the rows as JSON")
+    s.add_argument("--jobs", type=int, metavar="N",
+                   help="worker processes for the runs, 1 to the cores (default: the cores; "
+                   "one run per process, so each run's wall time is its own core's)")
+    add_scheduler_argument(s, "runs")
 
 
 def _engines_for(cls, integrator):
@@ -38,27 +42,35 @@ def _engines_for(cls, integrator):
 
 def run(args) -> int:
     from models.engines import get_engine
-    from models.engines.ladder import convergence_ladder, engine_table, format_table, ladder_text
+    import os
 
+    from models.engines.ladder import convergence_ladder, engine_table, format_table, ladder_text
+    cores = os.cpu_count() or 1
+    jobs = cores if args.jobs is None else args.jobs
+    if not 1 <= jobs <= cores:
+        raise UsageError(f"--jobs {args.jobs}: must be an integer from 1 to {cores} (the cores: "
+                         "two timed runs on one core would distort their wall times)")
     names = [engine_argument(n) for n in args.engines]
     if args.table:
         if args.integrator:
             raise UsageError("--integrator: --table runs every integrator; give one or the other")
-        rows = engine_table(names or None)
+        client = scheduler_client(args.scheduler)
+        rows = engine_table(names or None, jobs=jobs, scheduler=client)
         print(json.dumps(rows, indent=2, default=float) if args.json else format_table(rows))
         return EXIT_OK
     if not names:
         raise UsageError("ENGINE: give at least one engine (or --table for all)")
+    engines = [(name, e) for name in names for e in _engines_for(get_engine(name), args.integrator)]
+    client = scheduler_client(args.scheduler)
     out = []
-    for name in names:
-        for engine in _engines_for(get_engine(name), args.integrator):
-            rows, order = convergence_ladder(engine)
-            if args.json:
-                out.append({"engine": name, "integrator": engine.integrator,
-                            "setting": engine.setting, "declared_order": engine.order,
-                            "fitted_order": order, "ladder": rows})
-            else:
-                print(ladder_text(engine, rows, order))
+    for name, engine in engines:
+        rows, order = convergence_ladder(engine, jobs=jobs, scheduler=client)
+        if args.json:
+            out.append({"engine": name, "integrator": engine.integrator,
+                        "setting": engine.setting, "declared_order": engine.order,
+                        "fitted_order": order, "ladder": rows})
+        else:
+            print(ladder_text(engine, rows, order))
     if args.json:
         print(json.dumps(out, indent=2, default=float))
     return EXIT_OK

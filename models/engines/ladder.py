@@ -55,21 +55,38 @@ def error_vs_exact(traj, ref=None) -> float:
     return float(np.max(np.abs(traj.q - ref(traj.t)[:2].T)))
 
 
-def convergence_ladder(engine, values=None):
+def ladder_run(task) -> dict:
+    """One run of a ladder: ``task`` = (engine, setting value); the row of
+    ``convergence_ladder``. Module-level: worker processes (joblib, Dask) run it."""
+    engine, v = task
+    tr = engine.simulate(canonical_params(), ColumnState(q=Q0), settings_for(engine, v))
+    err = error_vs_exact(tr) if tr.ok else float("nan")
+    return {"value": v, "error": err, "wall_per_s": tr.wall_time / T_END, "status": tr.status}
+
+
+def _fitted_order(rows) -> float:
+    good = [(r["value"], r["error"]) for r in rows if r["status"] == "ok"]
+    return (float(np.polyfit(*np.log(np.array(good)).T, 1)[0]) if len(good) >= 2
+            else float("nan"))
+
+
+def _run_all(tasks, jobs: int, scheduler) -> list[dict]:
+    """``ladder_run`` over ``tasks`` in task order: here (jobs 1), over ``jobs`` worker
+    processes, or on the Dask cluster ``scheduler`` (``crossval.executor.map_tasks``). The
+    runs are independent and deterministic: the rows are the same wherever they ran but
+    for ``wall_per_s``, each run's own wall time where it ran (up to one run per core)."""
+    from crossval.executor import map_tasks
+    return map_tasks(ladder_run, tasks, jobs=jobs, scheduler=scheduler, name="ladder-run")
+
+
+def convergence_ladder(engine, values=None, *, jobs: int = 1, scheduler=None):
     """Run ``engine`` on the canonical case at each setting of ``values`` (default: its
     ``ladder_for(engine.integrator)``). Returns (rows, fitted order); a row is a dict of
-    value, error (rad), wall_per_s (wall time per simulated second, s) and status."""
+    value, error (rad), wall_per_s (wall time per simulated second, s) and status.
+    ``jobs`` / ``scheduler``: where the runs go (``_run_all``)."""
     values = tuple(values or engine.ladder_for(engine.integrator))
-    params, ref, rows = canonical_params(), exact_reference(), []
-    for v in values:
-        tr = engine.simulate(params, ColumnState(q=Q0), settings_for(engine, v))
-        err = error_vs_exact(tr, ref) if tr.ok else float("nan")
-        rows.append({"value": v, "error": err, "wall_per_s": tr.wall_time / T_END,
-                     "status": tr.status})
-    good = [(r["value"], r["error"]) for r in rows if r["status"] == "ok"]
-    order = (float(np.polyfit(*np.log(np.array(good)).T, 1)[0]) if len(good) >= 2
-             else float("nan"))
-    return rows, order
+    rows = _run_all([(engine, v) for v in values], jobs, scheduler)
+    return rows, _fitted_order(rows)
 
 
 def ladder_text(engine, rows, order) -> str:
@@ -89,21 +106,29 @@ def print_ladder(engine, values=None) -> None:
     print(ladder_text(engine, rows, order))
 
 
-def engine_table(names=None) -> list[dict]:
+def engine_table(names=None, *, jobs: int = 1, scheduler=None) -> list[dict]:
     """Every engine (and each of its integrators) on the canonical run: its ladder with the
-    fitted order, and the run at its default setting (error, wall time per simulated s)."""
+    fitted order, and the run at its default setting (error, wall time per simulated s).
+    All the runs of the table go out at once (``_run_all``: ``jobs`` processes or the Dask
+    cluster ``scheduler``)."""
     from models.engines import engine_classes
-    rows = []
+    plan, tasks = [], []
     for name, cls in engine_classes(names).items():
         for integ in (list(cls.integrators) or [None]):
             engine = cls(integrator=integ)
-            ladder, order = convergence_ladder(engine)
+            ladder = tuple(engine.ladder_for(engine.integrator))
             default = engine.default_dt if engine.step_kind == "fixed" else engine.default_rtol
-            (d,), _ = convergence_ladder(engine, (default,))
-            rows.append({"engine": name, "integrator": engine.integrator or "-",
-                         "setting": engine.setting, "default": default, "error": d["error"],
-                         "wall_per_s": d["wall_per_s"], "declared_order": engine.order,
-                         "fitted_order": order, "ladder": ladder})
+            plan.append((name, engine, default, len(ladder)))
+            tasks += [(engine, v) for v in ladder] + [(engine, default)]
+    done = iter(_run_all(tasks, jobs, scheduler))
+    rows = []
+    for name, engine, default, n in plan:
+        ladder = [next(done) for _ in range(n)]
+        d = next(done)
+        rows.append({"engine": name, "integrator": engine.integrator or "-",
+                     "setting": engine.setting, "default": default, "error": d["error"],
+                     "wall_per_s": d["wall_per_s"], "declared_order": engine.order,
+                     "fitted_order": _fitted_order(ladder), "ladder": ladder})
     return rows
 
 

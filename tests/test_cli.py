@@ -155,9 +155,13 @@ import sys
 import models.engines as E
 E.OPTIONAL["stub-missing"] = E.OptionalEngine("no_such_pkg_for_tests.engine:Stub",
                                               "no_such_pkg_for_tests", "pip install stub-missing")
-# a control: the same mechanism with a module that exists is registered
-E.OPTIONAL["stub-present"] = E.OptionalEngine("models.engines.mujoco_column:MujocoColumn",
-                                              "json", "pip install stub-present")
+# a control: the same mechanism with a module that exists is registered (MuJoCo's build
+# under its own name, so that it also runs)
+from models.engines.mujoco_column import MujocoColumn
+class StubPresent(MujocoColumn):
+    name = "stub-present"
+E.OPTIONAL["stub-present"] = E.OptionalEngine("__main__:StubPresent", "json",
+                                              "pip install stub-present")
 E.BUILTIN_ENGINES = (*E.BUILTIN_ENGINES, "stub-missing", "stub-present")
 E.refresh()
 from crossval.cli import main
@@ -205,6 +209,27 @@ def test_not_installed_optional_engine_asked_for_gives_the_install_command(tmp_p
     assert proc.returncode == EXIT_BAD_INPUT
     assert "install it with: pip install stub-missing" in _one_error_line(proc.stderr)
     assert not (tmp_path / "res").exists()
+
+
+def test_not_installed_optional_engine_is_absent_from_reports(tmp_path):
+    """A tiny suite run and its report rendered with both stubs registered: the control
+    (installed) is a simulator of the suite and appears in report.html and summary.md, so the
+    report does name registered engines where they ran; the one not installed appears in
+    neither file -- not in a legend, a table, the provenance or a "raised" line."""
+    suite = tmp_path / "s.toml"
+    suite.write_text('[defaults]\nsimulators = ["exact", "linear", "stub-present"]\n'
+                     't_end = 0.2\ndt_out = 0.01\nmax_angle = 1.5\nparams = { F = 10.0 }\n'
+                     '[[case]]\nname = "c"\nq0 = [0.01, 0.01]\n')
+    res = tmp_path / "res"
+    proc = _stub("run", str(suite), "--out", str(res), "--jobs", "1", "--report", "--quiet",
+                 cwd=tmp_path)
+    assert proc.returncode == EXIT_OK, proc.stdout + proc.stderr
+    for name in ("report.html", "summary.md"):
+        text = (res / name).read_text(encoding="utf-8")
+        assert "stub-present" in text, name              # the control: a ran engine is named
+        assert "stub-missing" not in text, name      # the engine not installed is not
+    others = [p for p in res.rglob("*") if p.is_file() and p.suffix in (".json", ".csv")]
+    assert others and not [p for p in others if "stub-missing" in p.read_text(errors="replace")]
 
 
 def test_drake_is_optional_here_or_registered():
@@ -296,7 +321,8 @@ def test_every_study_runs_under_its_name_and_quiet_reaches_workers(monkeypatch):
     from crossval.suite import StudySpec
     from models.column import ColumnParams
     seen = []
-    monkeypatch.setattr(executor, "run_study", lambda spec: seen.append(progress._STATE["task"]) or {})
+    monkeypatch.setattr(executor, "run_study_payload", lambda spec, context=None: (
+        seen.append(progress._STATE["task"]) or {}, {}, None))
     payload = executor._execute_study(StudySpec(kind="chain", params=ColumnParams(), config={}))
     assert payload["status"] == "ok" and seen == ["chain"] and progress._STATE["task"] is None
     progress.set_quiet(True)

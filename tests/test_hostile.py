@@ -1781,10 +1781,7 @@ NOT_YET_SUITE_STUDIES = {
     "crossval.damping_study": "the [damping] suite study",
     "crossval.postflutter.study": "the [postflutter] suite study",
     "crossval.postflutter.bench": "crossval bench",
-    "crossval.postflutter.golden": "crossval golden postflutter",
     "crossval.postflutter.engine_cells": "the [map] suite study",
-    "crossval.postflutter.engine_map": "the [map] suite study",
-    "crossval.postflutter.section": "crossval report",
 }
 
 

@@ -1781,7 +1781,6 @@ NOT_YET_SUITE_STUDIES = {
     "crossval.damping_study": "the [damping] suite study",
     "crossval.postflutter.study": "the [postflutter] suite study",
     "crossval.postflutter.bench": "crossval bench",
-    "crossval.postflutter.engine_cells": "the [map] suite study",
 }
 
 

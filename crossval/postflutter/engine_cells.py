@@ -15,9 +15,8 @@ there is |A_fine - A_coarse|.
 The map steps are coarser than the engines' suite defaults (a 200-s run at dt = 1e-4 costs
 about a minute per engine and cell); the error bar says what that costs in accuracy.
 
-    python -m crossval.postflutter.engine_cells --plane load-gamma [--n 100] [--cells 30]
-        [--jobs 1] [--engine NAME ...]     # -> reports/maps/<plane>/engine_cells.json
-        [--scheduler tcp://HOST:PORT]      # the map's chunks and the engine runs as Dask tasks
+The cells run as part of the ``[map]`` suite study (its ``engine_cells = N``; ``crossval run
+SUITE``), which stores their rows in its result.
 """
 
 from __future__ import annotations
@@ -325,50 +324,3 @@ def provenance() -> dict:
     return {"created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
             "git_commit": git_commit(), "code_fingerprint": ident["code"],
             "versions": ident["versions"]}
-
-
-def main(argv=None) -> int:
-    import argparse
-
-    from crossval.postflutter.maps import PLANES, run_map
-    ap = argparse.ArgumentParser(prog="python -m crossval.postflutter.engine_cells",
-                                 description=__doc__.splitlines()[0])
-    ap.add_argument("--plane", choices=PLANES, required=True)
-    ap.add_argument("--n", type=int, default=100, help="cells per side of the exact map")
-    ap.add_argument("--cells", type=int, default=30, help="engine cells (>= 1)")
-    ap.add_argument("--jobs", type=int, default=1)
-    ap.add_argument("--engine", action="append", help="engine (repeatable; default: all)")
-    ap.add_argument("--out", default=None, help="default: reports/maps/<plane>")
-    from crossval.cli import add_scheduler_argument
-    add_scheduler_argument(ap, "exact map's chunks of cells and the engine runs")
-    ap.add_argument("--sensitivity-only", action="store_true",
-                    help="only add exact's tolerance sensitivity to an existing engine_cells.json")
-    a = ap.parse_args(argv)
-    if a.cells < 1:
-        ap.error(f"--cells: {a.cells} must be >= 1")
-    if a.engine:
-        from crossval.simulators import check_simulator
-        for name in a.engine:
-            check_simulator(name)
-    out = Path(a.out or f"reports/maps/{a.plane}")
-    if a.sensitivity_only:
-        path = out / "engine_cells.json"
-        if not path.is_file():
-            ap.error(f"--sensitivity-only: no {path} (run without the flag first)")
-        doc = exact_sensitivity(json.loads(path.read_text()))
-        write_cells(doc, out)
-        print(json.dumps(doc["sensitivity"]["engines"], indent=1))
-        return 0
-    from crossval.cli import scheduler_for
-    client = scheduler_for(ap, a.scheduler)
-    exact_map = run_map(MapSpec(a.plane, "exact", n=a.n), out, scheduler=client)
-    print(f"exact map: {exact_map.n_computed} computed, {exact_map.n_cached} cached, "
-          f"{exact_map.wall_time:.1f} s", flush=True)
-    s = run_engine_cells(exact_map, out, n_cells=a.cells, engines=a.engine, jobs=a.jobs,
-                         verbose=10, scheduler=client)
-    print(json.dumps(s["comparison"], indent=1, default=float))
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -93,6 +93,13 @@ def _os_line(exc: OSError) -> str:
     return f"{where}{what}" + (f" ({name})" if name else "")
 
 
+#: system errors on a path that the user fixes by changing the path or freeing the
+#: resource (exit 2); any other errno is an internal error (exit 3)
+USER_FIXABLE_ERRNOS = frozenset(getattr(errno, name) for name in (
+    "ENOSPC", "EDQUOT", "EFBIG", "EROFS", "EACCES", "EPERM", "ENOTDIR", "EISDIR", "ENOENT",
+    "ENAMETOOLONG", "ELOOP", "EEXIST", "ENOTEMPTY", "EXDEV") if hasattr(errno, name))
+
+
 def exit_line(exc: BaseException) -> tuple[int, str] | None:
     """(exit code, one line without the ``crossval: error:`` prefix) of an exception that
     ended a command, or None when it is none of these (``crossval.errors`` decides then):
@@ -100,10 +107,12 @@ def exit_line(exc: BaseException) -> tuple[int, str] | None:
     * a path refused (a link, a device, a FIFO, a path outside its folder:
       ``crossval.paths``), a results folder refused (``FolderError``), an optional package
       not installed: bad input, exit 2;
-    * a system error on a path (ENOSPC, EROFS, EACCES, ENOTDIR, ENOENT, EDQUOT, ...: the
-      path and the reason) and MemoryError (the size asked for): the machine refused,
-      exit 3 (``crossval.errors.EXIT_INTERNAL``), one line; what it wrote is not left
-      half-written (``crossval.paths.safe_atomic_write``)."""
+    * a system error on a path that the user fixes by another path or by freeing the
+      resource (``USER_FIXABLE_ERRNOS``: ENOSPC, EDQUOT, EROFS, EACCES, ENOTDIR, ENOENT,
+      ...: the path and the reason) and MemoryError (the size asked for): exit 2 too, one
+      line; what it wrote is not left half-written (``crossval.paths.safe_atomic_write``);
+    * any other system error (EIO, EMFILE, ...): exit 3 (``crossval.errors.EXIT_INTERNAL``),
+      one line. The rule is ``crossval.errors``' table."""
     from crossval.errors import EXIT_BAD_INPUT, EXIT_INTERNAL
     from crossval.integrity import FolderError
     from crossval.paths import OutputPathError, UnsafePathError
@@ -117,9 +126,10 @@ def exit_line(exc: BaseException) -> tuple[int, str] | None:
     if isinstance(exc, ValueError) and "null byte" in str(exc):       # a NUL in a path given
         return EXIT_BAD_INPUT, "a path given contains a NUL byte"
     if isinstance(exc, OSError):
-        return EXIT_INTERNAL, _shorten(_os_line(exc))
+        fixable = exc.errno in USER_FIXABLE_ERRNOS
+        return (EXIT_BAD_INPUT if fixable else EXIT_INTERNAL), _shorten(_os_line(exc))
     if isinstance(exc, MemoryError):
         size = " ".join(str(exc).split()) or "an allocation failed"
-        return EXIT_INTERNAL, (f"out of memory: {size}; ask for a smaller run (fewer samples, "
-                               "cells or links)")
+        return EXIT_BAD_INPUT, (f"out of memory: {size}; ask for a smaller run (fewer samples, "
+                                "cells or links)")
     return None

@@ -1121,7 +1121,7 @@ def failing_writes(err, nth=0, after=10):
     return setup
 
 
-def rrow(id, argv, message, err, code=3, nth=0, results=False, **kw):
+def rrow(id, argv, message, err, code=2, nth=0, results=False, **kw):
     setup = failing_writes(err, nth)
     setup.needs_results = results
     row(id, R, argv, code, message, setup=setup, check=_no_temp_files(), **kw)
@@ -1138,6 +1138,11 @@ rrow("simulate-permission-denied", sim("--out", "t.csv"), r"t.csv: Permission de
      errno.EACCES)
 rrow("simulate-folder-gone", sim("--out", "t.csv"), r"t.csv: No such file or directory "
      r"\(ENOENT\)", errno.ENOENT)
+rrow("simulate-quota", sim("--out", "t.csv"), r"t.csv: Disk quota exceeded \(EDQUOT\)",
+     errno.EDQUOT)
+# an I/O error is the machine's, not fixable by another input: internal (exit 3), one line
+rrow("simulate-io-error", sim("--out", "t.csv"), r"t.csv: Input/output error \(EIO\)",
+     errno.EIO, code=3)
 rrow("why-run-disk-full", RUN_RES, r"res/owner.json: No space left on device \(ENOSPC\)",
      errno.ENOSPC, files={"s.toml": suite_text()})
 rrow("run-disk-full-mid-run", RUN_RES, r"res/trajectories/c.npz: No space left on device",
@@ -1165,12 +1170,12 @@ def _raise_in(module, name, exc):
 
 
 row("why-map-memory-error", R, ["map", "--model", "exact", "--n", "2", "--t-end", "1", "--out",
-                                "m"], 3,
+                                "m"], 2,
     r"out of memory: Unable to allocate 74.5 GiB for an array with shape",
     setup=_raise_in("crossval.postflutter.maps", "run_map", MemoryError(
         "Unable to allocate 74.5 GiB for an array with shape (500, 4000001, 5) and data type "
         "float64")), may_add=("m/*",))
-row("simulate-memory-error", R, sim(), 3, r"out of memory: Unable to allocate 3 GiB",
+row("simulate-memory-error", R, sim(), 2, r"out of memory: Unable to allocate 3 GiB",
     setup=_raise_in("crossval.simulators", "simulate", MemoryError("Unable to allocate 3 GiB")))
 row("why-map-t-end-huge", R, ["map", "--model", "exact", "--n", "2", "--t-end", "1e9"], 2,
     r"--t-end = 1000000000.0 is out of range: the late window of 1e\+10 samples x 500 cells "

@@ -6,8 +6,10 @@ Every task is a subcommand, one small module of this package each: the module de
 import their numerics inside ``run`` (and ``add_arguments`` imports only what its own help
 needs), so ``crossval --help`` stays fast: only the subcommand being run is built.
 
-Exit codes (``crossval.errors``): 0 success, 1 a check failed or a run failed where that is
-the result, 2 bad input (one line, nothing run or written), 3 internal error, 130/143
+Exit codes (``crossval.errors.EXIT_CODES``, the table the help and docs/cli.md show): 0
+success, 1 a check failed or a run failed where that is the result, 2 bad input the user can
+fix (a flag, field, file or path, or a path or size the machine refuses for it; one line), 3
+internal error (a bug or a system error not tied to a path given; one line), 130/143
 interrupted/terminated.
 """
 
@@ -19,7 +21,8 @@ import sys
 from crossval.cli.common import (Parser, add_scheduler_argument, did_you_mean, parse_params,
                                  parse_vector, scheduler_client, scheduler_for)
 from crossval.errors import (EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_INTERNAL, EXIT_OK,
-                             UsageError, exit_code_and_message, show_traceback)
+                             UsageError, exit_code_and_message, exit_codes_epilog,
+                             show_traceback)
 
 #: subcommand name -> module (in the order ``crossval --help`` lists them)
 COMMANDS: dict[str, str] = {
@@ -40,9 +43,7 @@ COMMANDS: dict[str, str] = {
 DESCRIPTION = ("Beck's column under a follower force: analytic models cross-validated "
                "against multibody engines. Run `crossval COMMAND --help` for a command's "
                "options.")
-EPILOG = ("exit codes: 0 success; 1 a check failed or a run diverged where that is the "
-          "result; 2 bad input, or a path or resource the machine refuses (one line naming "
-          "it, nothing run or written); 3 internal error; 130 interrupted; 143 terminated.")
+EPILOG = exit_codes_epilog()   # the table of crossval.errors.EXIT_CODES
 
 
 def _version() -> str:

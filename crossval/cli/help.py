@@ -73,6 +73,10 @@ def render_markdown() -> str:
         for name in COMMANDS:
             parts += [f"## crossval {name}", "", "```text", subs[name].format_help().rstrip(),
                       "```", ""]
+    from crossval.errors import exit_codes_markdown
+    parts += ["## Exit codes", "", "Every command ends with one of these codes "
+              "(`crossval.errors.EXIT_CODES`; `crossval --help` ends with the same table).",
+              "", exit_codes_markdown(), ""]
     return "\n".join(parts)
 
 

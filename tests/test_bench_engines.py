@@ -84,3 +84,36 @@ def test_bench_all_results_file_records_the_suite_path_relative(tmp_path, monkey
     assert doc["measurements"]["suite"]["path"] == "run.json"
     assert doc["ratios"] == {"suite_harness_share": 0.05}
     assert doc["targets"]["suite_harness"]["met"] is True
+
+
+def test_bench_maps_prints_ratios_and_writes_them(tmp_path, monkeypatch, capsys):
+    """``crossval bench maps --quick --out FILE``: the sizes of the quick run, each size's time
+    per cell against the smallest map's, the cache ratio against its target; the map runs
+    replaced by stand-ins of their layout (the real ones take minutes; placeholders, not
+    speeds)."""
+    import json
+
+    import crossval.postflutter.bench as pb
+    from crossval.cli import main
+    seen = {}
+
+    def timings(sizes, model, plane, t_end):
+        seen["sizes"], seen["t_end"] = sizes, t_end
+        rows = [{"n": n, "cells": n * n, "wall_s": 1.0, "compute_s": 1.0, "per_cell_ms": 2.0,
+                 "per_cell_ratio": 1.0, "load_average_before": 1.0, "load_average_after": 1.0}
+                for n in sizes]
+        return {"model": model, "plane": plane, "t_end": t_end, "workers": 2, "rows": rows,
+                "target_100_s": pb.TARGET_100_S}
+    monkeypatch.setattr(pb, "map_timings", timings)
+    monkeypatch.setattr(pb, "cache_timing", lambda **k: {"cells": 100, "t_end": k["t_end"],
+                        "first_s": 3.0, "cached_s": 0.1, "ratio": 30.0, "n_cached": 100})
+    out = tmp_path / "maps.json"
+    assert main(["bench", "maps", "--quick", "--out", str(out)]) == 0
+    assert seen == {"sizes": pb.SIZES_QUICK, "t_end": pb.T_END_QUICK}
+    text = capsys.readouterr().out
+    assert "x1.00 of the smallest" in text and "target >= 20x: met" in text
+    doc = json.loads(out.read_text())
+    assert doc["section"] == "maps" and doc["provenance"]["command"] == "crossval bench maps --quick"
+    assert doc["ratios"] == {"per_cell_over_smallest_map": {"100": 1.0, "625": 1.0},
+                             "first_run_over_cached_rerun": 30.0}
+    assert doc["targets"]["cached_rerun"]["met"] is True

@@ -1785,7 +1785,6 @@ ALIAS_BAD_INPUT = (["--no-such-option"], ["no-such-thing"])
 NOT_YET_SUITE_STUDIES = {
     "crossval.damping_study": "the [damping] suite study",
     "crossval.postflutter.study": "the [postflutter] suite study",
-    "crossval.postflutter.bench": "crossval bench",
 }
 
 

@@ -60,7 +60,7 @@ def test_cached_rerun_integrates_nothing_and_is_identical(tmp_path, monkeypatch)
         raise AssertionError("a cached rerun called the integrator")
 
     # every cell is read from the cache: the batch integrator must not be reached at all
-    # (how much faster that is lives in the benchmark, python -m crossval.postflutter.bench)
+    # (how much faster that is lives in the benchmark, crossval bench maps)
     monkeypatch.setattr("reference.batch.integrate_batch", no_integration)
     again = run_map(spec, tmp_path)
     assert (first.n_computed, again.n_computed, again.n_cached) == (100, 0, 100)

@@ -2,7 +2,7 @@
 
 One JSON document, written atomically by the safe writer (``crossval.paths``)::
 
-    {"kind": "crossval bench", "schema": 1, "section": "all" | "engines" | "peers",
+    {"kind": "crossval bench", "schema": 1, "section": "all" | "engines" | "peers" | "maps",
      "provenance": {command, crossval, git_commit, uncommitted_changes, versions, python,
                     machine, cpu_count,
                     load_average_start, load_average_end, date_utc},
@@ -99,7 +99,21 @@ def ratios_peers(res: dict) -> tuple[dict, dict]:
     return {"diffrax_over_batch_wall": _finite(res.get("ratio"))}, {}
 
 
-RATIOS = {"all": ratios_all, "engines": ratios_engines, "peers": ratios_peers}
+def ratios_maps(res: dict) -> tuple[dict, dict]:
+    """(ratios, targets) of ``crossval bench maps``: time per cell over the smallest map's,
+    and the first run over its cached rerun."""
+    ratios = {"per_cell_over_smallest_map": {str(r.get("cells")): _finite(r.get("per_cell_ratio"))
+                                             for r in res.get("rows") or ()}}
+    c = res.get("cache") or {}
+    ratios["first_run_over_cached_rerun"] = _finite(c.get("ratio"))
+    from crossval.postflutter.bench import TARGET_CACHE_RATIO
+    targets = {"cached_rerun": {"ratio": c.get("ratio"), "target": TARGET_CACHE_RATIO,
+                                "met": (c.get("ratio") or 0) >= TARGET_CACHE_RATIO}}
+    return ratios, targets
+
+
+RATIOS = {"all": ratios_all, "engines": ratios_engines, "peers": ratios_peers,
+          "maps": ratios_maps}
 
 
 def _dirty() -> bool | None:

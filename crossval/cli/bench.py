@@ -1,5 +1,6 @@
-"""``crossval bench [engines|peers] [--out FILE]``: throughput of the analytic paths, engine
-costs, suite time split; ``engines``: the engines' glue factors; ``peers``: the diffrax row.
+"""``crossval bench [engines|peers|maps] [--out FILE]``: throughput of the analytic paths,
+engine costs, suite time split; ``engines``: the engines' glue factors; ``peers``: the diffrax
+row; ``maps``: the stability maps' time per cell and their cache.
 ``--out``: the result as a benchmark results file (``crossval.bench.results``: provenance,
 the ratios measured in the run, the raw measurements beside them)."""
 
@@ -17,10 +18,13 @@ HELP = ("benchmark: analytic paths (traj/s, x baseline), engine cost per simulat
 
 def add_arguments(s) -> None:
     add_quiet_argument(s)
-    s.add_argument("section", nargs="?", choices=("all", "engines", "peers"), default="all",
+    s.add_argument("section", nargs="?", choices=("all", "engines", "peers", "maps"),
+                   default="all",
                    help="all (default): everything below; engines: each engine's glue factor "
                    "(adapter vs native cost per step); peers: diffrax Dopri8 under jax.vmap on "
-                   "the batch workload (optional extra [peers])")
+                   "the batch workload (optional extra [peers]); maps: time per cell of the "
+                   "stability maps at 25^2, 50^2, 100^2 cells of 200 s and a cached rerun "
+                   "(--quick: 10^2, 25^2 of 50 s)")
     s.add_argument("--n", type=int, metavar="N", help="batch members (default 1000; --quick 100)")
     s.add_argument("--quick", action="store_true", help="small sizes (about a minute)")
     s.add_argument("--run-json", default="reports/default/run.json", metavar="FILE",
@@ -67,6 +71,10 @@ def run(args) -> int:
         from crossval.bench.engines import bench_engines, format_engines
         result = bench_engines(quick=args.quick)
         return _finish(args, result, format_engines(result))
+    if args.section == "maps":
+        from crossval.postflutter.bench import bench_maps, format_maps
+        result = bench_maps(quick=args.quick)
+        return _finish(args, result, format_maps(result))
     if args.section == "peers":
         from crossval.bench.peers import bench_peers, format_peers
         result = bench_peers(quick=args.quick, n=args.n)

@@ -5,13 +5,11 @@ size measured in the same run (flat = the batch path scales with the number of c
 100^2 total against the issue's target (< 45 s of 200-s runs on this 2-core machine with all
 cores), and the load average before and after (the machine is shared).
 
-    python -m crossval.postflutter.bench [--sizes 25,50,100] [--model exact] [--t-end 200]
+    crossval bench maps [--quick] [--json] [--out FILE]     # bench_maps, format_maps
 """
 
 from __future__ import annotations
 
-import argparse
-import json
 import tempfile
 import time
 
@@ -76,33 +74,39 @@ def cache_timing(n: int = 25, model: str = "exact", plane: str = "load-amplitude
             "ratio": first / cached, "n_cached": again.n_cached}
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m crossval.postflutter.bench")
-    ap.add_argument("--sizes", default="25,50,100")
-    ap.add_argument("--model", default="exact")
-    ap.add_argument("--plane", default="load-amplitude")
-    ap.add_argument("--t-end", type=float, default=200.0)
-    ap.add_argument("--json", action="store_true")
-    a = ap.parse_args(argv)
-    res = map_timings(tuple(int(s) for s in a.sizes.split(",")), a.model, a.plane, a.t_end)
-    res["cache"] = cache_timing(model=a.model, plane=a.plane)
-    if a.json:
-        print(json.dumps(res, indent=1))
-    else:
-        print(f"maps of {a.model}, {a.plane}, {a.t_end:g}-s cells, {res['workers']} threads")
-        for r in res["rows"]:
-            print(f"  {r['n']:>4}^2 = {r['cells']:>6} cells: {r['wall_s']:8.2f} s, "
-                  f"{r['per_cell_ms']:7.2f} ms/cell (x{r['per_cell_ratio']:.2f} of the smallest), "
-                  f"load {r['load_average_before']} -> {r['load_average_after']}")
-        if "meets_target" in res:
-            print(f"  100^2 target < {TARGET_100_S:g} s: {'met' if res['meets_target'] else 'NOT met'}")
-        c = res["cache"]
-        verdict = "met" if c["ratio"] >= TARGET_CACHE_RATIO else "NOT met"
-        print(f"  cached rerun of {c['cells']} cells of {c['t_end']:g} s: {c['first_s']:.3f} s "
-              f"first, {c['cached_s']:.4f} s cached ({c['n_cached']} read): x{c['ratio']:.0f}; "
-              f"target >= {TARGET_CACHE_RATIO:g}x: {verdict}")
-    return 0
+#: the map sizes of ``crossval bench maps`` (``--quick``: the small ones, 50-s cells)
+SIZES, SIZES_QUICK = (25, 50, 100), (10, 25)
+T_END, T_END_QUICK = 200.0, 50.0
 
 
-if __name__ == "__main__":
-    raise SystemExit(main())
+def bench_maps(quick: bool = False, model: str = "exact", plane: str = "load-amplitude") -> dict:
+    """``crossval bench maps``: ``map_timings`` over the sizes and ``cache_timing``, with the
+    load average (a JSON-able dict)."""
+    import os
+    t_end = T_END_QUICK if quick else T_END
+    out = {"load_average": list(os.getloadavg()), "cpu_count": os.cpu_count(), "quick": quick}
+    out.update(map_timings(SIZES_QUICK if quick else SIZES, model, plane, t_end))
+    out["cache"] = cache_timing(n=SIZES_QUICK[0] if quick else 25, model=model, plane=plane,
+                                t_end=t_end)
+    out["load_average_end"] = list(os.getloadavg())
+    return out
+
+
+def format_maps(res: dict) -> str:
+    """The text ``crossval bench maps`` prints."""
+    lines = [f"crossval bench maps: {res['model']}, {res['plane']}, {res['t_end']:g}-s cells, "
+             f"{res['workers']} threads (load average {res['load_average'][0]:.2f} -> "
+             f"{res['load_average_end'][0]:.2f}; compare within this run)"]
+    for r in res["rows"]:
+        lines.append(f"  {r['n']:>4}^2 = {r['cells']:>6} cells: {r['wall_s']:8.2f} s, "
+                     f"{r['per_cell_ms']:7.2f} ms/cell (x{r['per_cell_ratio']:.2f} of the "
+                     f"smallest), load {r['load_average_before']} -> {r['load_average_after']}")
+    if "meets_target" in res:
+        lines.append(f"  100^2 target < {TARGET_100_S:g} s on 2 cores: "
+                     f"{'met' if res['meets_target'] else 'NOT met'}")
+    c = res["cache"]
+    verdict = "met" if c["ratio"] >= TARGET_CACHE_RATIO else "NOT met"
+    lines.append(f"  cached rerun of {c['cells']} cells of {c['t_end']:g} s: {c['first_s']:.3f} s "
+                 f"first, {c['cached_s']:.4f} s cached ({c['n_cached']} read): x{c['ratio']:.0f}; "
+                 f"target >= {TARGET_CACHE_RATIO:g}x: {verdict}")
+    return "\n".join(lines)

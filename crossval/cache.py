@@ -7,7 +7,7 @@ computes it (``crossval.provenance.code_fingerprint``) -- equals the key stored 
 written (content hashes, schema, shapes: ``crossval.integrity``; otherwise one line says why
 and the case runs again), unless the run is forced; a case with an "error" status is always
 rerun. Studies likewise, with their config and their own module
-in the fingerprint.
+in the fingerprint, and, for a study that measures the suite's cases, those cases' keys.
 """
 
 from __future__ import annotations
@@ -29,9 +29,15 @@ def case_key(case: CaseSpec, versions: dict, fingerprint: str) -> str:
     return sha256_json({"case": case.content(), "versions": versions, "code": fingerprint})
 
 
-def study_key(spec: StudySpec, versions: dict, fingerprint: str) -> str:
-    return sha256_json({"study": spec.kind, "params": spec.params.as_dict(),
-                        "config": spec.config, "versions": versions, "code": fingerprint})
+def study_key(spec: StudySpec, versions: dict, fingerprint: str,
+              case_keys: dict | None = None) -> str:
+    """``case_keys``: {case name: key} of the suite's cases, for a study that measures them
+    (``StudyType.needs_cases``): a rerun case reruns the study."""
+    doc = {"study": spec.kind, "params": spec.params.as_dict(), "config": spec.config,
+           "versions": versions, "code": fingerprint}
+    if case_keys is not None:
+        doc["cases"] = dict(case_keys)
+    return sha256_json(doc)
 
 
 def suite_keys(suite: Suite, studies: dict[str, StudySpec], versions: dict
@@ -40,7 +46,8 @@ def suite_keys(suite: Suite, studies: dict[str, StudySpec], versions: dict
     fp_cases = code_fingerprint()
     keys = {c.name: case_key(c, versions, fp_cases) for c in suite.cases}
     from crossval.studies.registry import REGISTRY
-    skeys = {k: study_key(s, versions, code_fingerprint(REGISTRY[k].sources))
+    skeys = {k: study_key(s, versions, code_fingerprint(REGISTRY[k].sources),
+                          keys if REGISTRY[k].needs_cases else None)
              for k, s in studies.items()}
     return keys, skeys
 

@@ -259,13 +259,14 @@ def cycle_t_end(params: ColumnParams) -> float:
     return float(min(1500.0, max(CYCLE_MIN_T_END, t)))
 
 
-def cycle_measure(t, q, t_end: float) -> dict:
-    """Late-window measures of one run (``crossval.postflutter``): amplitude of q1 and q2,
-    amplitude band of q2, stationarity of q2, period (2 pi / the frequency of q1)."""
+def cycle_measure(t, q, t_end: float, late_fraction: float = CYCLE_LATE_FRACTION) -> dict:
+    """Late-window measures of one run, t (n,), q (n, 2) (``crossval.postflutter``): amplitude
+    of q1 and q2, amplitude band of q2, stationarity of q2, period (2 pi / the frequency of
+    q1), over the last ``late_fraction`` of [0, t_end]."""
     from crossval.metrics import frequency_estimate
     from crossval.postflutter import amplitude_band, late_window, stationarity, window_amplitude
 
-    w = late_window(t_end, CYCLE_LATE_FRACTION)
+    w = late_window(t_end, late_fraction)
     amp = window_amplitude(t, q, w)
     band = amplitude_band(t, q[:, 1], w)
     m = w.mask(t)
@@ -499,9 +500,53 @@ def main(argv=None) -> int:
 
 # -- golden figures of the damped column --------------------------------------------------------
 #: the ``damped`` group of ``crossval golden`` (``crossval.golden_groups`` writes its file)
+#: takes these figures.
+
+#: the damped suite's cases of the fast golden figures, and the simulators they run
+GOLDEN_CASES = ("decay_z005", "paradox_098_fc", "paradox_102_fc", "paradox_099_fz")
+GOLDEN_SIMULATORS = ("exact", "paper")
+
+
+def golden_suite():
+    """The damped suite (``crossval/suites/damped.toml``) cut to its free-decay and paradox
+    cases (``GOLDEN_CASES``) run by ``GOLDEN_SIMULATORS`` only, with its ``[damping]`` study
+    measuring them: the same case definitions as the committed damped results."""
+    import dataclasses
+
+    from crossval.suite import load_suite
+    suite = load_suite("damped")
+    cases = tuple(dataclasses.replace(
+        c, simulators=GOLDEN_SIMULATORS,
+        settings={k: v for k, v in c.settings.items() if k in GOLDEN_SIMULATORS})
+        for c in suite.cases if c.name in GOLDEN_CASES)
+    spec = suite.studies["damping"]
+    config = {k: v for k, v in spec.config.items() if k in ("decay", "paradox")}
+    config["map_betas"] = 2                      # the figure's map is no golden figure
+    return dataclasses.replace(suite, name="damped_golden", cases=cases, checks=(),
+                               studies={"damping": dataclasses.replace(spec, config=config)})
+
+
+def golden_study():
+    """The ``[damping]`` study's stored result (``crossval.studies.damping.DampingStudy``,
+    read back from its results folder) of ``golden_suite()``, run in a temporary folder."""
+    import tempfile
+
+    from crossval.results import load_results
+    from crossval.runner import run_suite
+    with tempfile.TemporaryDirectory(prefix="crossval-damped-golden-") as tmp:
+        outcome = run_suite(golden_suite(), Path(tmp) / "results", jobs=1, progress=False,
+                            executor="serial")
+        if outcome.failed_studies or outcome.failed_cases:
+            raise RuntimeError(f"golden damped suite: failed {outcome.failed_cases} "
+                               f"{outcome.failed_studies}")
+        return load_results(Path(tmp) / "results").studies["damping"]
+
+
 def golden_figures(slow: bool = False) -> dict[str, dict]:
-    """id -> {"value", "rel", "abs", "reason", "slow"}: the damped column's regression figures.
-    ``slow`` adds the limit-cycle and Hopf figures (long runs)."""
+    """id -> {"value", "rel", "abs", "reason", "slow"}: the damped column's regression figures:
+    closed-form stability figures, the free-decay and paradox figures as the ``[damping]``
+    study stores them for the damped suite's own cases (``golden_study``); ``slow`` adds the
+    limit-cycle and Hopf figures (long runs of their own)."""
     g0 = DEFAULT_COLUMN.with_(g=0.0)
     out: dict[str, dict] = {}
 
@@ -522,15 +567,15 @@ def golden_figures(slow: bool = False) -> dict[str, dict]:
     fit = ("one-step fit of an exact DOP853 run at rtol 1e-12 on a 0.01 s grid: the run is "
            "reproducible to ~1e-12 rel, scipy step-selection changes move it by ~1e-10; rel 1e-8 "
            "(a changed damper, e.g. c2 on the absolute rate, moves it by > 1 %)")
-    dec = free_decay("exact")
-    for i, m in enumerate(dec["modes"], start=1):
-        put(f"decay/exact/mode{i}/decrement", m["decrement"], 1e-8, fit)
-        put(f"decay/exact/mode{i}/frequency", m["frequency"], 1e-8, fit)
-    for case in paradox_cases():
-        t_end = 30.0 if case["ratio_to_ziegler"] < 0.95 else 8.0
-        for sim in ("exact", "paper"):
-            r = paradox_run(sim, case, t_end=t_end)
-            put(f"paradox/{case['name']}/{sim}/sigma", r["sigma"], 1e-6,
+    study = golden_study()
+    for case in study.decay:
+        run = next(r for r in case.runs if r.simulator == "exact")
+        for i, m in enumerate(run.modes, start=1):
+            put(f"decay/exact/mode{i}/decrement", m.decrement, 1e-8, fit)
+            put(f"decay/exact/mode{i}/frequency", m.frequency, 1e-8, fit)
+    for case in study.paradox:
+        for run in case.runs:
+            put(f"paradox/{case.case}/{run.simulator}/sigma", run.sigma, 1e-6,
                 "growth rate fitted from a DOP853 run at rtol 1e-12 (reproducible to ~1e-10 rel "
                 "of sigma ~ 7e-4 1/s); rel 1e-6")
     if slow:

@@ -3,6 +3,9 @@
 A task is ``("case", CaseSpec)`` or ``("study", StudySpec[, context])``; ``context`` is a
 dict of keywords a study's run function may take (it gets those its signature names):
 ``workdir`` (str, the study's own cache folder ``cache/<name>`` in the results folder);
+``cases`` (a ``crossval.results.CaseResults``: the suite's cases and their stored
+trajectories, given to a study that measures them, ``StudyType.needs_cases``, which runs
+after the cases);
 ``execute_task(task)`` runs
 one and returns ``(kind, name, payload)`` -- it never raises for a failure of the task
 itself (a case payload then holds "exception" and "traceback", a study payload status

@@ -373,32 +373,61 @@ class Results:
         return 2
 
     def trajectories(self, case: str) -> dict[str, Trajectory]:
-        """name -> Trajectory from ``trajectories/<case>.npz`` for every simulator that stored
-        at least two samples (a simulator that raised stores none): ``q`` and ``qdot`` of
-        shape (n, N), N the case's number of links (``n_links``). A stored ``y`` whose shape
-        is not (n, 2N) raises ``StoredFileError`` naming the file."""
-        from crossval.validate import StoredFileError
-        z = self._npz(case)
-        if z is None:
-            return {}
-        n_links = self.n_links(case)
-        path = self.root / TRAJECTORIES_DIR / f"{case}.npz"
-        out = {}
-        with z:
-            for s, (status, msg, tf) in case_statuses(z).items():
-                if f"{s}__t" not in z.files or f"{s}__y" not in z.files:
-                    continue
-                t = np.asarray(z[f"{s}__t"], dtype=float)
-                if len(t) < 2:
-                    continue
-                y = np.asarray(z[f"{s}__y"], dtype=float)
-                if y.shape != (len(t), 2 * n_links):
-                    raise StoredFileError(path, f"'{s}__y' has shape {y.shape}; expected "
-                                          f"({len(t)}, {2 * n_links}) for N = {n_links} links")
-                out[s] = Trajectory(t=t, q=y[:, :n_links], qdot=y[:, n_links:], source=s,
-                                    status=status if status in STATUSES else "failed",
-                                    message=msg, t_fail=tf)
-        return out
+        """name -> Trajectory from ``trajectories/<case>.npz`` (``read_trajectories``), N the
+        case's number of links (``n_links``)."""
+        return read_trajectories(self.root / TRAJECTORIES_DIR / f"{case}.npz", self.n_links(case))
+
+
+def read_trajectories(path: Path, n_links: int) -> dict[str, Trajectory]:
+    """name -> Trajectory from one stored case file ``path`` for every simulator that stored
+    at least two samples (a simulator that raised stores none): ``q`` and ``qdot`` of shape
+    (n, N), N = ``n_links``; {} when the file is absent. A stored ``y`` whose shape is not
+    (n, 2N) raises ``StoredFileError`` naming the file."""
+    from crossval.validate import StoredFileError
+    path = Path(path)
+    if not path.is_file():
+        return {}
+    out = {}
+    with np.load(path, allow_pickle=False) as z:
+        for s, (status, msg, tf) in case_statuses(z).items():
+            if f"{s}__t" not in z.files or f"{s}__y" not in z.files:
+                continue
+            t = np.asarray(z[f"{s}__t"], dtype=float)
+            if len(t) < 2:
+                continue
+            y = np.asarray(z[f"{s}__y"], dtype=float)
+            if y.shape != (len(t), 2 * n_links):
+                raise StoredFileError(path, f"'{s}__y' has shape {y.shape}; expected "
+                                      f"({len(t)}, {2 * n_links}) for N = {n_links} links")
+            out[s] = Trajectory(t=t, q=y[:, :n_links], qdot=y[:, n_links:], source=s,
+                                status=status if status in STATUSES else "failed",
+                                message=msg, t_fail=tf)
+    return out
+
+
+@dataclass(frozen=True)
+class CaseResults:
+    """What a study that needs the suite's cases (``StudyType.needs_cases``) is given: the
+    suite's resolved cases (name -> ``crossval.suite.CaseSpec``) and their trajectories as
+    stored in the results folder ``root`` by this run (read on demand; picklable, so a
+    worker process can read them itself)."""
+
+    root: Path
+    specs: dict
+
+    def spec(self, case: str):
+        """The case's ``CaseSpec``; KeyError naming the suite's cases otherwise."""
+        try:
+            return self.specs[case]
+        except KeyError:
+            raise KeyError(f"no case {case!r} in the suite; cases: "
+                           f"{', '.join(self.specs)}") from None
+
+    def trajectories(self, case: str) -> dict[str, Trajectory]:
+        """name -> Trajectory of every simulator of ``case`` that stored samples."""
+        spec = self.spec(case)
+        return read_trajectories(Path(self.root) / TRAJECTORIES_DIR / f"{case}.npz",
+                                 spec.params.N)
 
 
 def read_metrics(root: Path) -> list[dict]:

@@ -15,8 +15,9 @@ modules it drives, one job each:
 
 Each finished case is stored as soon as the parent receives it (its trajectories, then its
 cache record, both atomic), so an interrupted run keeps every finished case and the next run
-resumes. A case is reused when its cache key matches (``crossval.cache``), unless ``force``;
-a case with an "error" status is always rerun. The summary files are rewritten at the end
+resumes. A study that measures the suite's cases (``StudyType.needs_cases``) runs after them,
+in this process, reading what was stored. A case is reused when its cache key matches
+(``crossval.cache``), unless ``force``; a case with an "error" status is always rerun. The summary files are rewritten at the end
 from all cases. Checks: ``evaluate_checks`` below.
 """
 
@@ -32,10 +33,11 @@ from pathlib import Path
 from crossval.progress import Progress
 from crossval.cache import reuse_cached, suite_keys
 from crossval.cases import CASE_ERROR, SIM_ERROR, case_failure_record
-from crossval.executor import DEFAULT_EXECUTOR, EXECUTORS, Executor, executor_provenance
+from crossval.executor import (DEFAULT_EXECUTOR, EXECUTORS, Executor, executor_provenance,
+                               serial_executor)
 from crossval.integrity import check_claim, claim, clean_leftovers, folder_lock
 from crossval.provenance import package_versions, portable_path
-from crossval.results import ResultsDir
+from crossval.results import CaseResults, ResultsDir
 from crossval.suite import STUDIES, Check, Suite, metric_pairs
 from crossval.summary import case_rows, format_summary, metric_rows, run_document
 from models.trajectory import OK
@@ -191,17 +193,24 @@ def _run_suite(suite: Suite, root: Path, jobs, force, progress, executor) -> Run
     keys, skeys = suite_keys(suite, studies, versions)
     records, study_recs, cached = ({}, {}, set()) if force else reuse_cached(out, suite, keys, skeys)
 
-    # the studies first: they are the longest tasks
+    # the studies first: they are the longest tasks; a study that measures the suite's cases
+    # (StudyType.needs_cases) runs after every case is stored, given them (CaseResults)
     tasks = [("study", s, {"workdir": str(out.study_workdir(k))}) for k, s in studies.items()
-             if k not in study_recs]
+             if k not in study_recs and not STUDIES[k].needs_cases]
     tasks += [("case", c) for c in suite.cases if c.name not in records]
-    bar = Progress(len(tasks), suite.name, progress)
-    bar.begin([f"[{s.kind}]" if k == "study" else s.name for k, s, *_ in tasks], jobs)
+    after = [("study", s, {"workdir": str(out.study_workdir(k)),
+                           "cases": CaseResults(out.root, {c.name: c for c in suite.cases})})
+             for k, s in studies.items() if k not in study_recs and STUDIES[k].needs_cases]
+    bar = Progress(len(tasks) + len(after), suite.name, progress)
+    bar.begin([f"[{s.kind}]" if k == "study" else s.name for k, s, *_ in tasks + after], jobs)
     if cached:
         print(f"crossval: {suite.name}: reusing {len(cached)} cached task(s) from {out.root}; "
-              f"running {len(tasks)}", file=sys.stderr, flush=True)
+              f"running {len(tasks) + len(after)}", file=sys.stderr, flush=True)
     try:
         _collect(run_tasks(tasks, jobs), suite, out, keys, skeys, records, study_recs, bar)
+        if after:  # in this process: they read the results folder (any executor's workers
+            # may not see it), and measure stored arrays (seconds)
+            _collect(serial_executor(after), suite, out, keys, skeys, records, study_recs, bar)
     except KeyboardInterrupt:
         bar.close()
         print(f"crossval: {len(records)} finished case(s) are kept in {out.root}; "

@@ -76,7 +76,7 @@ _CASE_KEYS = {"name", "description", "simulators", "t_end", "dt_out", "max_angle
               "q0", "qdot0", "settings", "growth_window", "expect_error"}
 _DEFAULT_KEYS = _CASE_KEYS - {"name", "description"}
 # the study tables (re-exported: STUDIES, study_config_class, study_result_class)
-from crossval.studies.tables import (STUDIES, build_study as _build_study,  # noqa: E402,F401
+from crossval.studies.tables import (STUDIES, build_study as _build_study, check_study_cases,  # noqa: E402,F401
                                      study_config_class, study_result_class)
 
 #: the top-level keys besides the study tables (every registered study, ``crossval.studies``)
@@ -629,5 +629,6 @@ def build_suite(raw: dict, path: Path, sha256: str = "") -> Suite:
         raise _type_error(file, "suite", "checks", raw_checks, "an array of tables [[checks]]")
     checks = tuple(_build_check(file, rc, i, cases) for i, rc in enumerate(raw_checks))
     studies = {k: _build_study(file, k, raw[k], defaults) for k in STUDIES if k in raw}
+    check_study_cases(file, studies, cases)
     return Suite(name=name, description=desc, path=Path(path), sha256=sha256, cases=cases,
                  checks=checks, studies=studies)

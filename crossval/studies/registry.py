@@ -15,6 +15,16 @@ A study is a module with
 ``cache/studies/<name>.json`` and in run.json's file manifest, provenance in run.json), and
 the readers (``crossval.results.load_results``) give it back typed, validated on read.
 
+A study that measures the suite's own cases declares ``needs_cases=True``: it runs after
+every case of the suite has finished and been stored, and its run function is
+``run(params, config, cases)``, ``cases`` a ``crossval.results.CaseResults`` (the suite's
+resolved ``CaseSpec`` by name, and ``cases.trajectories(name)`` -> {simulator: Trajectory}
+as stored in the results folder). Its cache key contains the cache keys of all the suite's
+cases, so a case that reruns reruns the study; a study whose cases are all reused is reused.
+Which cases it measures is declared in its config (by name, never by a name pattern); a
+config that names cases gives ``case_names() -> names`` and optionally
+``check_cases(specs)`` (raising ``ParameterError``), both checked when the suite is read.
+
 Adding a study = its module + ONE line in ``REGISTRY`` below, e.g.::
 
     StudyType("hopf", "crossval.studies.hopf", config="HopfConfig", result="HopfResult"),
@@ -44,6 +54,8 @@ class StudyType:
              ``RESULT_CLASS``)
     depends: further crossval modules its result depends on (dotted names), for the cache
              key's source fingerprint (models/ and reference/ are always in it)
+    needs_cases: the study measures the suite's cases: it runs after them and gets them
+             (``run(params, config, cases)``, see the module docstring)
     """
 
     name: str
@@ -52,6 +64,7 @@ class StudyType:
     config: str | None = None
     result: str | None = None
     depends: tuple[str, ...] = ()
+    needs_cases: bool = False
 
     @property
     def sources(self) -> tuple[str, ...]:
@@ -102,6 +115,11 @@ REGISTRY: dict[str, StudyType] = {t.name: t for t in (
               result="HopfMaps", depends=("crossval.hopf_study",)),
     StudyType("bistability", "crossval.bistability_study", run="run_bistability",
               config="BistabilityConfig", result="BistabilityStudy"),
+    StudyType("damping", "crossval.studies.damping", config="DampingConfig",
+              result="DampingStudy",
+              depends=("crossval.damping_study", "crossval.records",
+                       "crossval.postflutter.measures", "crossval.results"),
+              needs_cases=True),
     StudyType("lyapunov", "crossval.studies.hopf", run="run_lyapunov_study",
               config="LyapunovConfig", result="LyapunovStudy",
               depends=("crossval.lyapunov_study",)),

@@ -79,3 +79,28 @@ def build_study(file, kind: str, raw, defaults: dict):
         except ParameterError as exc:
             raise SuiteError(file, where, exc.field, str(exc)) from None
     return StudySpec(kind=kind, params=params, config=config)
+
+
+def check_study_cases(file, studies: dict, cases) -> None:
+    """Every case a study's config names (its ``case_names()``) is a case of the suite, and
+    the config's own ``check_cases(specs)`` accepts them (``SuiteError`` naming file, table,
+    field and the suite's cases otherwise)."""
+    import dataclasses
+
+    from crossval.suite import SuiteError
+    from models.column import ParameterError
+    specs = {c.name: c for c in cases}
+    for kind, spec in studies.items():
+        cls = study_config_class(kind)
+        if cls is None or not dataclasses.is_dataclass(cls) or not hasattr(cls, "case_names"):
+            continue
+        config = cls(**spec.config)
+        for field, name in config.case_names():
+            if name not in specs:
+                raise SuiteError(file, f"[{kind}]", field, f"names case {name!r}, which is not "
+                                 f"a case of the suite (cases: {', '.join(specs)})")
+        if hasattr(config, "check_cases"):
+            try:
+                config.check_cases(specs)
+            except ParameterError as exc:
+                raise SuiteError(file, f"[{kind}]", exc.field, str(exc)) from None

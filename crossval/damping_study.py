@@ -530,6 +530,7 @@ def golden_study():
     """The ``[damping]`` study's stored result (``crossval.studies.damping.DampingStudy``,
     read back from its results folder) of ``golden_suite()``, run in a temporary folder."""
     import tempfile
+    from pathlib import Path
 
     from crossval.results import load_results
     from crossval.runner import run_suite

@@ -152,22 +152,30 @@ def test_section_renders_without_computing(small_run, monkeypatch):
 
     def boom(*a, **k):
         raise AssertionError("the report computed")
-    for mod, names in ((S, ("fit_modes", "match_modes", "logarithmic_decrement", "cycle_measure",
-                            "linear_upper_eigenvalues")),
-                       (D, ("measure_decay", "measure_paradox", "measure_cycles",
-                            "stability_map")),
-                       (ds, ("flutter_load", "flutter_load_map", "eigenvalues",
-                             "vanishing_damping_limit"))):
-        for n in names:
-            monkeypatch.setattr(mod, n, boom)
-    html = R.section(res)
-    md = "\n".join(R.summary_md(res))
+    patched = ((S, ("fit_modes", "match_modes", "logarithmic_decrement", "cycle_measure",
+                    "linear_upper_eigenvalues")),
+               (D, ("measure_decay", "measure_paradox", "measure_cycles", "stability_map")),
+               (ds, ("flutter_load", "flutter_load_map", "eigenvalues",
+                     "vanishing_damping_limit")))
+    with monkeypatch.context() as m:
+        for mod, names in patched:
+            for n in names:
+                m.setattr(mod, n, boom)
+        html = R.section(res)
+        md = "\n".join(R.summary_md(res))
     assert "destabilization paradox" in html and "Free decay" in html and "limit cycle" in html
     sigma = st.paradox[0].runs[0].sigma
     assert f"{sigma:+.5e}" in html and f"{sigma:+.5e}" in md
     assert f"{st.cycles[0].inside.amplitude_q2:.6f}" in md
+    from crossval.report.sections import SECTIONS
+    assert "damped" in [s.id for s in SECTIONS if s.shown(res)]
+
+
+@pytest.mark.slow
+def test_report_page_holds_the_damped_section(small_run):
+    """The whole page (every section's figures: ~1 min on a loaded 2-core box)."""
     page = build_report(small_run).read_text()
-    assert 'id="damped"' in page
+    assert 'id="damped"' in page and "destabilization paradox" in page
 
 
 def test_section_only_when_asked(tmp_path, run_suite_in):
@@ -175,8 +183,9 @@ def test_section_only_when_asked(tmp_path, run_suite_in):
     text = SUITE.split("[damping]")[0] + "[[case]]" + SUITE.split("[[case]]", 2)[1]
     out = run_suite_in(tmp_path, text.replace("t_end = 4.0", "t_end = 0.5"))
     res = load_results(out)
+    from crossval.report.sections import SECTIONS
     assert not R.applies(res) and R.section(res) == "" and res.missing == []
-    assert 'id="damped"' not in build_report(out).read_text()
+    assert "damped" not in [s.id for s in SECTIONS if s.shown(res)]
 
 
 @pytest.mark.parametrize("line, field", [

@@ -16,13 +16,14 @@ A study is a module with
 the readers (``crossval.results.load_results``) give it back typed, validated on read.
 
 A study that measures the suite's own cases declares ``needs_cases=True``: it runs after
-every case of the suite has finished and been stored, and its run function is
-``run(params, config, cases)``, ``cases`` a ``crossval.results.CaseResults`` (the suite's
+every case of the suite has finished and been stored (in the parent process), and its run
+function is ``run(params, config, cases)``: the keyword ``cases`` of the task's context
+(``crossval.executor``) is a ``crossval.results.CaseResults`` (the suite's
 resolved ``CaseSpec`` by name, and ``cases.trajectories(name)`` -> {simulator: Trajectory}
 as stored in the results folder). Its cache key contains the cache keys of all the suite's
 cases, so a case that reruns reruns the study; a study whose cases are all reused is reused.
 Which cases it measures is declared in its config (by name, never by a name pattern); a
-config that names cases gives ``case_names() -> names`` and optionally
+config that names cases gives ``case_names() -> [(field, name)]`` and optionally
 ``check_cases(specs)`` (raising ``ParameterError``), both checked when the suite is read.
 
 Adding a study = its module + ONE line in ``REGISTRY`` below, e.g.::

@@ -15,8 +15,13 @@ Measurements (all from a trajectory on a uniform grid):
   amplitude, amplitude band, stationarity, attracting test, amplitude exponent; the period
   from ``crossval.metrics.frequency_estimate``.
 
-Case builders (``free_decay_case``, ``paradox_cases``, ``limit_cycle_cases``) give the
-parameters and initial states the tests, the ``damped`` suite and the report share.
+The ``[damping]`` suite study (``crossval.studies.damping``) applies these measurements to the
+stored cases of a suite (``crossval/suites/damped.toml``: ``crossval run damped``); the report
+renders its result. The case builders (``free_decay_case``, ``paradox_cases``,
+``flutter_mode_state``, ``cycle_starts``) give the parameters and initial states of those
+cases; the run helpers (``run_on_grid``, ``free_decay``, ``paradox_table`` with its refined-run
+error bars, ``limit_cycle_study``, ``critical_envelope``) make runs of their own for the slow
+tests and the slow golden figures.
 """
 
 from __future__ import annotations
@@ -355,7 +360,7 @@ def limit_cycle_study(simulators, dFs, settings: dict | None = None) -> list[dic
     return rows
 
 
-# -- tables (the closing note, the slow tests, ``python -m crossval.damping_study``) ---------
+# -- tables of runs of their own (the slow tests; the suite's are the [damping] study's) --
 def refined_settings(simulator: str) -> tuple[dict, float]:
     """(settings, factor) of the refined run of the error bar: a fixed-step engine at half its
     step (error ~ h^p: bar = |x(h) - x(h/2)| / (2^p - 1)), an adaptive simulator at a tenth of
@@ -443,59 +448,6 @@ def format_cycles(rows) -> str:
                      f"      {i['amplitude'][1]:.6f} / {o['amplitude'][1]:.6f}      "
                      f"{i['period']:.6f}    {r['attracting']['attracting']}")
     return "\n".join(lines)
-
-
-def main(argv=None) -> int:
-    import argparse
-    import json
-
-    from models.engines import ENGINES
-    from reference.models import MODELS
-
-    ap = argparse.ArgumentParser(prog="python -m crossval.damping_study",
-                                 description="damped column tables")
-    ap.add_argument("what", choices=["decay", "paradox", "cycles", "hopf", "all"])
-    ap.add_argument("--simulators", default=None, help="comma-separated (default: exact, paper "
-                    "and every engine)")
-    ap.add_argument("--json", metavar="FILE", help="also write the rows as JSON")
-    ap.add_argument("--figure", metavar="FILE.png", help="paradox: the headline figure")
-    args = ap.parse_args(argv)
-    sims = (args.simulators.split(",") if args.simulators
-            else ["exact", "paper", "consistent"] + list(ENGINES))
-    unknown = [s for s in sims if s not in MODELS and s not in ENGINES]
-    if unknown or not sims:
-        ap.error(f"--simulators {args.simulators!r}: unknown {', '.join(unknown) or 'empty'}; "
-                 f"allowed: {', '.join(list(MODELS) + list(ENGINES))}")
-    out = {}
-    if args.what in ("decay", "all"):
-        out["decay"] = [free_decay(s, settings=PARADOX_SETTINGS.get(s)) for s in sims]
-        print(format_decay(out["decay"]))
-    if args.what in ("paradox", "all"):
-        out["paradox"] = paradox_table(sims)
-        print(format_paradox(out["paradox"]))
-        if args.figure:
-            from crossval.plots import figure_to_png
-            from crossval.plots_damped import paradox_growth
-            loads = list(dict.fromkeys(r["case"] for r in out["paradox"]))
-            with open(args.figure, "wb") as fh:
-                fh.write(figure_to_png(paradox_growth(out["paradox"], loads), dpi=100))
-    if args.what in ("hopf", "all"):
-        out["hopf"] = [critical_envelope(s, settings=PARADOX_SETTINGS.get(s)) for s in sims]
-        for h in out["hopf"]:
-            print(f"{h['simulator']:<12} l1 = {h['l1']}  {h.get('hopf')}  peaks {h.get('peak_first')} -> "
-                  f"{h.get('peak_last')}")
-    if args.what in ("cycles", "all"):
-        models = [s for s in sims if s in MODELS]
-        engines = [s for s in sims if s in ENGINES]
-        out["cycles"] = (limit_cycle_study(models, CYCLE_DF_MODELS)
-                         + limit_cycle_study(engines, CYCLE_DF_ENGINES))
-        print(format_cycles(out["cycles"]))
-    if args.json:
-        from crossval.serialize import jsonable
-        with open(args.json, "w") as fh:
-            json.dump(jsonable(out), fh, indent=1)
-    return 0
-
 
 
 # -- golden figures of the damped column --------------------------------------------------------
@@ -593,7 +545,3 @@ def golden_figures(slow: bool = False) -> dict[str, dict]:
                 "slope of 1/peak^2 over 400 s at F = F_c (least squares over ~600 peaks, "
                 "reproducible to ~1e-9); rel 1e-5", True)
     return out
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -1332,16 +1332,6 @@ def test_library_budgets_refused():
             integrate_batch(["exact"], [ColumnParams()], [ColumnState(q=(0.1, 0.1))], t, **kw)
 
 
-def test_damping_study_unknown_simulator(capsys):
-    """``python -m crossval.damping_study decay --simulators bogus`` exited 0 with an empty
-    table; it is refused (exit 2) naming the simulator."""
-    from crossval import damping_study
-    with pytest.raises(SystemExit) as exc:
-        damping_study.main(["decay", "--simulators", "bogus"])
-    assert exc.value.code == 2
-    assert "--simulators 'bogus': unknown bogus" in capsys.readouterr().err
-
-
 # commands added this stop, specific rows (the walk covers every option of each as well)
 drow("errata-write-fifo", ["errata", "--write", "ff"], r"--write ff: " + NOT_REGULAR.format(
     r"a FIFO \(named pipe\)"), "ff", "fifo")
@@ -1783,7 +1773,6 @@ ALIAS_BAD_INPUT = (["--no-such-option"], ["no-such-thing"])
 #: study modules still run by ``python -m`` while they become suite studies (each entry goes
 #: when its module's main does; then the test below holds them to ALIASES)
 NOT_YET_SUITE_STUDIES = {
-    "crossval.damping_study": "the [damping] suite study",
     "crossval.postflutter.study": "the [postflutter] suite study",
 }
 

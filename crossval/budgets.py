@@ -10,7 +10,7 @@ budget, the run can only end in status budget after spending it (a stiff c1 = 1e
 m = 1e-6 with k = 1e6, or t_end = 1e300): with the default budget it is refused before it
 starts, naming the time scale and what to do instead (a budget the user gives is honoured:
 the run ends in status budget). |lambda|_max is taken from the column
-linearized about the upright state (``reference.damped_stability.eigenvalues``, damping
+linearized about the upright state (``reference.stability.eigenvalues``, damping
 included; for N links the chain's), at the run's load.
 
 Memory: ``check_bytes`` refuses an allocation above ``MAX_BYTES`` before it is made, naming
@@ -41,13 +41,8 @@ STABILITY_MAX_LINKS = 128
 def fastest_rate(params: ColumnParams) -> float:
     """|lambda|_max (1/s) of the column linearized about the upright state at its load."""
     import numpy as np
-    if params.N == 2:
-        from reference.damped_stability import eigenvalues
-        s = eigenvalues(params)
-    else:
-        from reference.continuum.chain import eigenvalues_si
-        s = eigenvalues_si(params)
-    s = np.asarray(s)
+    from reference.stability import eigenvalues      # any column (N, dampers)
+    s = np.asarray(eigenvalues(params))
     return float(np.max(np.abs(s))) if s.size and np.all(np.isfinite(s)) else math.inf
 
 

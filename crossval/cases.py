@@ -172,7 +172,7 @@ def _compare_pairs(case: CaseSpec, trajs: dict) -> tuple[list[dict], list[dict]]
 
 def _growth(case: CaseSpec, trajs: dict) -> tuple[str, dict | None, float | None]:
     """(linear classification, measured growth or None, linear growth rate or None)."""
-    from reference.damped_stability import FLUTTER, classify, modal_summary  # = undamped at c = 0
+    from reference.stability import FLUTTER, classify, modal_summary  # any column (N, dampers)
     classification = classify(case.params)
     if classification != FLUTTER:
         return classification, None, None
@@ -187,7 +187,7 @@ def _growth(case: CaseSpec, trajs: dict) -> tuple[str, dict | None, float | None
 
 
 def _case_status(sims: dict, errors: list, classification: str, growth: dict | None) -> str:
-    from reference.damped_stability import FLUTTER
+    from reference.stability import FLUTTER
     statuses = [s["status"] for s in sims.values()]
     if SIM_ERROR in statuses or any(st in FAILURES for st in statuses) or errors:
         return CASE_ERROR

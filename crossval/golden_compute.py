@@ -184,7 +184,7 @@ def _upper_flutter_closed_form(params) -> float:
 
 def _stability_figures(specs, probe: bool, out: Fresh) -> None:
     from reference.stability import (divergence_load, flutter_load, flutter_load_closed_form,
-                                     stability_report)
+                                     undamped_report)
     _, params, _ = study_setup()
     for s in specs:
         col = params.with_(F=0.0) if s.case == "g" else params.with_(F=0.0, g=0.0)
@@ -198,7 +198,7 @@ def _stability_figures(specs, probe: bool, out: Fresh) -> None:
         elif fld == "divergence_load":
             value = divergence_load(col)
         else:
-            value = stability_report(col)["flutter_upper_load"]
+            value = undamped_report(col)["flutter_upper_load"]
         out.values[s.id] = value
         out.details[s.id] = {"gamma": col.gamma, "params": col.as_dict()}
         if value is None:

@@ -140,9 +140,9 @@ def column_at(g: float, ratio: float, base=None):
     """``base`` (default: the project's default column) with self-weight g at F = ratio F_fl
     (undamped flutter load)."""
     from models.column import DEFAULT_COLUMN
-    from reference.stability import flutter_load
+    from reference.stability import undamped_flutter_load
     col = (DEFAULT_COLUMN if base is None else base).with_(g=g, F=0.0)
-    return col.with_(F=ratio * flutter_load(col))
+    return col.with_(F=ratio * undamped_flutter_load(col))
 
 
 def run_lyapunov(config: LyapunovConfig = LyapunovConfig(), base=None) -> LyapunovStudy:

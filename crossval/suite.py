@@ -359,15 +359,13 @@ def _merge(defaults: dict, case: dict) -> dict:
 def _flutter_load_at_zero(base: ColumnParams) -> float | None:
     """The flutter load of a column (F = 0), once per distinct column: the cases of a suite
     mostly share theirs, and validating them stays linear in their number."""
-    from reference.continuum.chain import flutter_load_si
-    from reference.damped_stability import flutter_load  # the damped one if c1 or c2 > 0
-    return (flutter_load if base.N == 2 else flutter_load_si)(base)
+    from reference.stability import flutter_load  # any column: N links, dampers included
+    return flutter_load(base)
 
 
 def _resolve_params(file, where, table) -> tuple[ColumnParams, float | None, float | None]:
     """params table -> (ColumnParams with F in N, flutter load, load ratio). The flutter load
-    is the two-bar column's (damped if c1 or c2 > 0, ``reference.damped_stability``) for
-    N = 2, the linear chain's (``reference.continuum.chain``, dampers included) otherwise."""
+    is the column's own, N links and dampers included (``reference.stability.flutter_load``)."""
     _check_keys(file, where, table, _PARAM_KEYS, "params.")
     if "F" in table and "load_ratio" in table:
         raise SuiteError(file, where, "params.load_ratio", "give either F (N) or load_ratio "

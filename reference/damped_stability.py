@@ -7,6 +7,14 @@ Linearization (R5 of ``reference/derivation_damping.py``)::
 with M, K of ``reference.stability.linear_matrices``. Dimensionless: f = F L/k,
 gamma = m g L/k, zeta_i = c_i / sqrt(k m L^2), s~ = s sqrt(m L^2/k).
 
+This is the damped two-bar branch of the one linear-stability API, ``reference.stability``
+(``flutter_load``, ``classify``, ``eigenvalues``, ... of any column): use that. Here: the
+derivation-specific functions (Hurwitz determinant, closed forms D1, D2, the vanishing-
+damping limit, a damping matrix of one's own choice: ``state_matrix``, ``eigenvalues``,
+``classify``, ``modal_summary`` and ``flutter_load_for_damping`` with ``damping``).
+``flutter_load(params)``, and ``classify`` / ``modal_summary`` without ``damping``, are
+the one API's (thin aliases kept for their callers).
+
 * Eigenvalues: of the 4x4 state matrix [[0, I], [-M^-1 K, -M^-1 C]].
 * Damped flutter load (``flutter_load``): the lowest f >= 0 at which the Hurwitz
   determinant H3 = a1 a2 a3 - a0 a3^2 - a4 a1^2 of det(M s^2 + C s + K) (quartic
@@ -32,8 +40,8 @@ gamma = m g L/k, zeta_i = c_i / sqrt(k m L^2), s~ = s sqrt(m L^2/k).
 * Mass-proportional damping C = alpha M (``flutter_load_for_damping``, not a joint damper):
   the flutter load tends to the undamped one as alpha -> 0 (R10): no paradox.
 
-At c1 = c2 = 0 every function here returns ``reference.stability``'s undamped result
-(H3 is identically zero there), so undamped callers see no change.
+At c1 = c2 = 0 the thin aliases return ``reference.stability``'s undamped result (H3 is
+identically zero there).
 """
 
 from __future__ import annotations
@@ -76,13 +84,11 @@ def eigenvalues(params: ColumnParams, damping: np.ndarray | None = None) -> np.n
     return s[np.lexsort((s.real, s.imag))]
 
 
-def _is_damped(params: ColumnParams, damping) -> bool:
-    return damping is not None or params.damped
-
-
 def classify(params: ColumnParams, damping: np.ndarray | None = None) -> str:
-    """"stable", "flutter" (a complex pair with Re s > 0) or "divergence" (a real s > 0)."""
-    if not _is_damped(params, damping):
+    """"stable", "flutter" (a complex pair with Re s > 0) or "divergence" (a real s > 0) of
+    the two-bar column with the damping matrix ``damping`` (SI); without it: the one API's
+    ``reference.stability.classify``."""
+    if damping is None:
         return undamped.classify(params)
     s = eigenvalues(params, damping)
     scale = max(1.0, float(np.max(np.abs(s))))
@@ -93,8 +99,9 @@ def classify(params: ColumnParams, damping: np.ndarray | None = None) -> str:
 
 
 def modal_summary(params: ColumnParams, damping: np.ndarray | None = None) -> ModalSummary:
-    """As ``reference.stability.modal_summary``, for the damped system."""
-    if not _is_damped(params, damping):
+    """As ``reference.stability.modal_summary``, for the two-bar column with the damping
+    matrix ``damping`` (SI); without it: the one API's ``reference.stability.modal_summary``."""
+    if damping is None:
         return undamped.modal_summary(params)
     s = eigenvalues(params, damping)
     tol = 1e-12
@@ -137,7 +144,8 @@ def flutter_load_for_damping(params: ColumnParams, damping: np.ndarray | None = 
     def h3(F):
         return hurwitz_determinant(params.with_(F=F), damping)
 
-    if classify(params.with_(F=0.0), damping) != STABLE:
+    C = damping_matrix(params) if damping is None else damping
+    if classify(params.with_(F=0.0), C) != STABLE:
         return None
     # H3 is a polynomial of degree <= 2 in F (a3 constant, a2, a1, a0 at most linear):
     # three samples determine it; its real roots are then polished on h3 itself
@@ -160,11 +168,9 @@ def flutter_load_for_damping(params: ColumnParams, damping: np.ndarray | None = 
 
 
 def flutter_load(params: ColumnParams) -> float | None:
-    """Flutter load (N) of the column of ``params``, damped or not: the damped Hurwitz
-    boundary if c1 or c2 > 0, else ``reference.stability.flutter_load``."""
-    if not params.damped:
-        return undamped.flutter_load(params)
-    return flutter_load_for_damping(params)
+    """The one API's ``reference.stability.flutter_load`` (damped Hurwitz boundary if c1 or
+    c2 > 0, else the undamped coalescence; the chain's for N != 2)."""
+    return undamped.flutter_load(params)
 
 
 def flutter_load_closed_form(params: ColumnParams) -> float | None:
@@ -231,7 +237,7 @@ def flutter_load_map(betas, zetas, gamma: float = 0.0) -> np.ndarray:
 
 def report_fields(params: ColumnParams, beta: float | None = None) -> dict:
     """The damping part of ``crossval stability``: merged over
-    ``reference.stability.stability_report`` (its flutter_load, classification, eigenvalues,
+    ``reference.stability.undamped_report`` (its flutter_load, classification, eigenvalues,
     frequencies and growth rates replaced by the damped ones when the column is damped)."""
     out: dict = {
         "damping": {"c1": params.c1, "c2": params.c2, "zeta1": params.zeta1,
@@ -245,7 +251,7 @@ def report_fields(params: ColumnParams, beta: float | None = None) -> dict:
             "classification": ms.classification,
             "flutter_load": fl,
             "flutter_load_closed_form": flutter_load_closed_form(params),
-            "flutter_load_undamped": undamped.flutter_load(params.with_(c1=0.0, c2=0.0)),
+            "flutter_load_undamped": undamped.undamped_flutter_load(params),
             "flutter_upper_load": None,
             "frequencies": list(ms.frequencies),
             "growth_rates": list(ms.growth_rates),

@@ -1,4 +1,28 @@
-"""Linear stability of the straight column under the follower force.
+"""Linear stability of the straight column under the follower force: ONE API for every column
+the project models, the two-bar column (the paper's and the general mu, kappa, J), with or
+without joint dampers, and the N-link chain.
+
+    state_matrix(params)   A of y' = A y about the straight column, (2N, 2N), SI
+    eigenvalues(params)    its eigenvalues s (1/s), (2N,), sorted by imaginary then real part
+    classify(params)       "stable", "flutter" or "divergence"
+    flutter_load(params)   the lowest F (N) of flutter from a stable column, or None
+    modal_summary(params)  frequencies, growth rates and eigenvalues at the given load
+    report(params, damping_limit=None)
+                           everything ``crossval stability`` prints, with the Hopf normal
+                           form (``reference.hopf``) wherever the flutter is a Hopf point
+
+The column (its N, its dampers c1, c2) picks the derivation that answers:
+
+* the two-bar column without dampers: this module's ``undamped_*`` functions below (S1, S2:
+  the coalescence of two squared frequencies), which also hold the two-bar boundaries,
+  closed forms and maps (``flutter_boundaries``, ``divergence_load``, ``frequency_paths``,
+  ``stability_map``, ...);
+* with joint dampers: ``reference.damped_stability`` (Hurwitz boundary R7-R9, closed forms
+  D1, D2 for the paper's column);
+* the N-link chain (N != 2, damped or not): ``reference.continuum.chain`` (Eq. C5).
+
+The undamped two-bar column
+---------------------------
 
 Linearized equations (``reference.models.linear``):
 
@@ -86,7 +110,7 @@ def _dimensionless_state_matrix(f: float, gamma: float, col: tuple = PAPER_COLUM
     return A
 
 
-def state_matrix(params: ColumnParams) -> np.ndarray:
+def undamped_state_matrix(params: ColumnParams) -> np.ndarray:
     """A of y' = A y with y = [q1, q2, q1', q2'] (SI: the lower left block is 1/T^2 times the
     dimensionless one)."""
     A = _dimensionless_state_matrix(params.f, params.gamma, column_shape(params))
@@ -100,7 +124,7 @@ def _dimensionless_eigenvalues(f: float, gamma: float, col: tuple = PAPER_COLUMN
     return s[np.lexsort((s.real, s.imag))]
 
 
-def eigenvalues(params: ColumnParams) -> np.ndarray:
+def undamped_eigenvalues(params: ColumnParams) -> np.ndarray:
     """Eigenvalues s of the state matrix (1/s), sorted by imaginary then real part."""
     return _dimensionless_eigenvalues(params.f, params.gamma, column_shape(params)) / params.time_scale
 
@@ -138,7 +162,7 @@ def _classify(f: float, gamma: float, col: tuple = PAPER_COLUMN) -> str:
     return STABLE if np.all(lam > 0) else DIVERGENCE
 
 
-def classify(params: ColumnParams) -> str:
+def undamped_classify(params: ColumnParams) -> str:
     """"stable", "flutter" (complex omega^2) or "divergence" (a real omega^2 <= 0)."""
     return _classify(params.f, params.gamma, column_shape(params))
 
@@ -195,7 +219,7 @@ def _flutter_f(gamma: float, col: tuple = PAPER_COLUMN) -> float | None:
     return None
 
 
-def flutter_load(params: ColumnParams) -> float | None:
+def undamped_flutter_load(params: ColumnParams) -> float | None:
     """Lowest F >= 0 (N) at which the straight column loses stability by flutter (frequency
     coalescence with omega^2 > 0); None if there is none. Numerical, from the (dimensionless)
     matrices: it depends on gamma only, F = f(gamma) k / L."""
@@ -271,7 +295,7 @@ class ModalSummary:
     eigenvalues: tuple[complex, ...]
 
 
-def modal_summary(params: ColumnParams) -> ModalSummary:
+def undamped_modal_summary(params: ColumnParams) -> ModalSummary:
     """Frequencies = Im(s) > 0 of the eigenvalue pairs, growth rates = their Re(s); for
     real eigenvalues (divergence) the frequency is 0 and the growth rate the largest s."""
     # sorted and split in units of 1/T (the thresholds are relative to O(1) eigenvalues),
@@ -285,20 +309,20 @@ def modal_summary(params: ColumnParams) -> ModalSummary:
     if real:
         freqs.append(0.0)
         rates.append(float(real[0] / T))
-    return ModalSummary(classify(params), tuple(freqs), tuple(rates),
+    return ModalSummary(undamped_classify(params), tuple(freqs), tuple(rates),
                         tuple(complex(z / T) for z in sig))
 
 
 def natural_frequencies(params: ColumnParams) -> tuple[float, ...]:
     """Linear natural frequencies (rad/s) at the given F, ascending."""
-    return modal_summary(params).frequencies
+    return undamped_modal_summary(params).frequencies
 
 
-def stability_report(params: ColumnParams) -> dict:
+def undamped_report(params: ColumnParams) -> dict:
     """Everything ``crossval stability`` prints, as plain JSON-able data (SI)."""
-    ms = modal_summary(params)
+    ms = undamped_modal_summary(params)
     bounds = flutter_boundaries(params)
-    fl = flutter_load(params)
+    fl = undamped_flutter_load(params)
     upper = next((F for F in bounds if fl is not None and F > fl), None)
     return {
         "params": params.as_dict(),
@@ -325,7 +349,7 @@ def frequency_paths(params: ColumnParams, loads) -> dict[str, np.ndarray]:
     im = np.full((len(loads), 2), np.nan)
     re = np.full((len(loads), 2), np.nan)
     for i, F in enumerate(loads):
-        s = eigenvalues(params.with_(F=F))
+        s = undamped_eigenvalues(params.with_(F=F))
         top = sorted(s, key=lambda z: (-z.imag, z.real))[:2]
         im[i] = sorted(abs(z.imag) for z in top)
         re[i] = sorted(z.real for z in top)
@@ -339,5 +363,127 @@ def stability_map(params: ColumnParams, f_values, gamma_values) -> np.ndarray:
     for i, gam in enumerate(gamma_values):
         for j, f in enumerate(f_values):
             p = params.with_(g=gam * params.k / (params.m * params.L), F=f * params.k / params.L)
-            out[i, j] = code[classify(p)]
+            out[i, j] = code[undamped_classify(p)]
     return out
+
+
+# -- the one API: any column (N, dampers) -------------------------------------------------------
+def state_matrix(params: ColumnParams) -> np.ndarray:
+    """A (1/s units), shape (2N, 2N): y = [q1..qN, q1'..qN']."""
+    if params.N != 2:
+        from reference.continuum import chain
+        return chain.state_matrix_si(params)
+    if params.damped:
+        from reference import damped_stability as ds
+        return ds.state_matrix(params, ds.damping_matrix(params))
+    return undamped_state_matrix(params)
+
+
+def eigenvalues(params: ColumnParams) -> np.ndarray:
+    """Eigenvalues s (1/s) of ``state_matrix``, sorted by imaginary then real part, (2N,)."""
+    if params.N != 2:
+        from reference.continuum import chain
+        return chain.eigenvalues_si(params)
+    if params.damped:
+        from reference import damped_stability as ds
+        return ds.eigenvalues(params, ds.damping_matrix(params))
+    return undamped_eigenvalues(params)
+
+
+def classify(params: ColumnParams) -> str:
+    """"stable", "flutter" (a growing oscillation) or "divergence" (a real growing mode)."""
+    if params.N != 2:
+        from reference.continuum import chain
+        return chain.classify(params)
+    if params.damped:
+        from reference import damped_stability as ds
+        return ds.classify(params, ds.damping_matrix(params))
+    return undamped_classify(params)
+
+
+def flutter_load(params: ColumnParams) -> float | None:
+    """Lowest F >= 0 (N) at which the column of ``params`` (its N, its dampers) loses
+    stability by flutter from a stable state; None if there is none."""
+    if params.N != 2:
+        from reference.continuum import chain
+        return chain.flutter_load_si(params)
+    if params.damped:
+        from reference import damped_stability as ds
+        return ds.flutter_load_for_damping(params)
+    return undamped_flutter_load(params)
+
+
+def modal_summary(params: ColumnParams) -> ModalSummary:
+    """Frequencies (rad/s) = Im s > 0 of the eigenvalue pairs, growth rates (1/s) = their
+    Re s, and every eigenvalue, at the given load; a real growing mode adds frequency 0 with
+    the largest real s."""
+    if params.N != 2:
+        s = eigenvalues(params)
+        osc = sorted((z for z in s if z.imag > 1e-12 * max(1.0, abs(z))), key=lambda z: z.imag)
+        real = sorted((z.real for z in s if abs(z.imag) <= 1e-12 * max(1.0, abs(z))),
+                      reverse=True)
+        freqs, rates = [float(z.imag) for z in osc], [float(z.real) for z in osc]
+        if real:
+            freqs.append(0.0)
+            rates.append(float(real[0]))
+        return ModalSummary(classify(params), tuple(freqs), tuple(rates),
+                            tuple(complex(z) for z in s))
+    if params.damped:
+        from reference import damped_stability as ds
+        return ds.modal_summary(params, ds.damping_matrix(params))
+    return undamped_modal_summary(params)
+
+
+def report(params: ColumnParams, damping_limit: float | None = None) -> dict:
+    """``crossval stability`` for any column: the two-bar report (``undamped_report`` with the
+    damped fields of ``reference.damped_stability`` merged over it) or the chain's; then the
+    chain/continuum keys (n_links, load_coefficient, flutter_load_coefficient) and, for a
+    damped two-bar column, ``hopf`` (H1-H4 of ``reference.hopf``, exact model;
+    ``hopf_models``: l1 of each model) or None."""
+    from models.column import ParameterError
+    from reference import damped_stability as ds
+    if params.N == 2:
+        out = undamped_report(params)
+        out.update(ds.report_fields(params, damping_limit))
+        out.update(hopf_fields(params))
+    else:
+        if damping_limit is not None:
+            raise ParameterError("damping_limit", damping_limit, "is derived for the two-bar "
+                                 "column only (N = 2)")
+        from reference.continuum import chain
+        s = chain.eigenvalues_si(params)
+        osc = sorted((z for z in s if z.imag > 1e-12 * max(1.0, abs(z))), key=lambda z: z.imag)
+        out = {
+            "params": params.as_dict(),
+            "dimensionless": {"f": params.f, "gamma": params.gamma, "time_scale": params.time_scale},
+            "classification": chain.classify(params),
+            "flutter_load": chain.flutter_load_si(params),
+            "frequencies": [float(z.imag) for z in osc],
+            "growth_rates": [float(z.real) for z in osc],
+            "eigenvalues": [[float(z.real), float(z.imag)] for z in s],
+            "units": {"loads": "N", "frequencies": "rad/s", "growth_rates": "1/s"},
+        }
+    fl = out["flutter_load"]
+    out["n_links"] = params.N
+    out["load_coefficient"] = params.load_coefficient
+    out["flutter_load_coefficient"] = None if fl is None else params.with_(F=fl).load_coefficient
+    out["units"] = {**out["units"], "load_coefficient": "P L_total^2 / EI, L_total = N L, EI = k L"}
+    return out
+
+
+def hopf_fields(params: ColumnParams) -> dict:
+    """{"hopf": ..., "hopf_models": ...} of a damped two-bar column with a flutter load (None
+    otherwise: an undamped flutter is a coalescence, not a Hopf point)."""
+    from models.column import ParameterError
+    from reference import hopf
+    if not params.damped or params.N != 2 or flutter_load(params.with_(F=0.0)) is None:
+        return {"hopf": None}
+    models = ("exact", "consistent") + (() if params.general else ("paper",))
+    try:
+        points = {m: hopf.hopf_point(params, m) for m in models}
+    except ParameterError as exc:     # e.g. no oscillatory critical pair: said, not hidden
+        return {"hopf": None, "hopf_note": str(exc)}
+    return {"hopf": points["exact"].json_fields(),
+            "hopf_models": {m: {"l1": h.l1, "criticality": h.criticality,
+                                "amplitude_q2": h.amplitude_q2} for m, h in points.items()}}
+

@@ -148,7 +148,7 @@ def test_natural_frequencies_of_default_column_at_F0():
 
 
 def test_stability_report_is_json_and_consistent():
-    rep = S.stability_report(DEFAULT_COLUMN)
+    rep = S.undamped_report(DEFAULT_COLUMN)
     json.dumps(rep)
     assert rep["flutter_load"] == S.flutter_load(DEFAULT_COLUMN)
     assert rep["divergence_load"] == S.divergence_load(DEFAULT_COLUMN)

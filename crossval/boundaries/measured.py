@@ -18,13 +18,9 @@ BRACKET = 0.02
 
 def exact_load(params: ColumnParams, kind: str) -> float | None:
     """The linear analysis' load (N): flutter (damped or not, any N) or divergence."""
-    if kind == FLUTTER:
-        if params.N == 2:
-            from reference import damped_stability
-            return damped_stability.flutter_load(params)
-        from reference.continuum.chain import flutter_load_si
-        return flutter_load_si(params)
     from reference import stability
+    if kind == FLUTTER:
+        return stability.flutter_load(params)
     return stability.divergence_load(params) if params.N == 2 else None
 
 

@@ -168,12 +168,11 @@ LOAD_RATIO_HELP = ("F = R x the flutter load of the column as given: self-weight
 
 def column_flutter_load(params) -> float | None:
     """The flutter load (N) of ``params``' column as given (F ignored): the two-bar column's,
-    damped if c1 or c2 > 0 (``reference.damped_stability``), or the N-link chain's
-    (``reference.continuum.chain``, dampers included); None if it has none. The reference
+    damped if c1 or c2 > 0, or the N-link chain's, dampers included
+    (``reference.stability.flutter_load``); None if it has none. The reference
     of ``load_ratio`` everywhere (the suite's ``params.load_ratio`` uses the same rule)."""
-    from reference.continuum.chain import flutter_load_si
-    from reference.damped_stability import flutter_load
-    return (flutter_load if params.N == 2 else flutter_load_si)(params.with_(F=0.0))
+    from reference.stability import flutter_load
+    return flutter_load(params.with_(F=0.0))
 
 
 def add_load_ratio_argument(parser) -> None:

@@ -23,7 +23,7 @@ def add_arguments(s) -> None:
 
 
 def run(args) -> int:
-    from reference.linear_stability import report as stability_report
+    from reference.stability import report as stability_report
 
     if args.continuum:
         from reference.continuum.beck import report as continuum_report

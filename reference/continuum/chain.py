@@ -187,10 +187,3 @@ def classify(params) -> str:
     if not len(unstable):
         return "stable"
     return "flutter" if np.any(np.abs(unstable.imag) > _RE_TOL * scale) else "divergence"
-
-
-def stability_report(params, damping_limit: float | None = None) -> dict:
-    """``crossval stability`` for any N: ``reference.linear_stability.report`` (kept here
-    for callers of the chain module)."""
-    from reference.linear_stability import report
-    return report(params, damping_limit)

@@ -209,7 +209,7 @@ def postflutter_statement(res: Results) -> str:
     it, else the growth of the suite's flutter cases against the linear eigenvalue."""
     from reference import stability as st
     p = base_params(res)
-    fl = st.flutter_load(p)
+    fl = st.undamped_flutter_load(p)
     head = (f"Past the flutter load F_fl = {fmt(fl)} N (f = FL/k = {fmt(fl * p.L / p.k)})"
             if fl else "Past the flutter load")
     facts = postflutter_facts(res)
@@ -351,7 +351,7 @@ def figures_rows(res: Results) -> list[tuple[str, str]]:
             for e, value, setting in _worst_engines(res)]
     from reference import stability as st
     p = base_params(res)
-    fl, div = st.flutter_load(p), st.divergence_load(p)
+    fl, div = st.undamped_flutter_load(p), st.divergence_load(p)
     if fl:
         rows.append(("flutter load of the column", f"{fmt(fl)} N (f = {fmt(fl * p.L / p.k)})"))
     if div:

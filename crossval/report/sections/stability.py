@@ -13,7 +13,7 @@ from crossval.results import Results
 def render(res: Results) -> str:
     from reference import stability as st
     p = base_params(res)
-    fl = st.flutter_load(p)
+    fl = st.undamped_flutter_load(p)
     bounds = st.flutter_boundaries(p)
     F_max = 1.3 * (max(bounds) if bounds else (fl or 5 * p.k / p.L))
     loads = np.linspace(0.0, F_max, 500)
@@ -42,7 +42,7 @@ def render(res: Results) -> str:
                                             marker, "stability of the straight column"),
                         "Regions of the (f, γ) plane from the eigenvalues of the linearization, "
                         "with the closed-form flutter boundary (S2) drawn over them."))
-    rep = st.stability_report(p.with_(F=0.0))
+    rep = st.undamped_report(p.with_(F=0.0))
     facts = (f"Flutter load {fmt(fl)} N (f = {fmt(fl * p.L / p.k if fl else None)}), closed form "
              f"{fmt(rep['flutter_load_closed_form'])} N; divergence load "
              f"{fmt(rep['divergence_load'])} N; Ziegler's load of the weightless column "

@@ -35,6 +35,8 @@ decay = ["free"]
 paradox = ["above"]
 cycles = [["ring_in", "ring_out"]]
 late_fraction = 0.2
+error_bars = true
+jobs = 1
 map_betas = 5
 map_zetas = [0.01, 0.1]
 [[case]]
@@ -119,6 +121,17 @@ def test_study_measures_the_stored_cases(small_run):
         # started on the mode: the fit sees the linear rate up to the amplitude effect
         # (~3e-8 1/s of 7.2e-4 measured over 4 s: rel 1e-3 leaves margin)
         assert r.sigma > 0 and abs(r.sigma / par.sigma_linear - 1) < 1e-3, r
+    # error bars: the refined rerun from the engine's class data (MuJoCo: RK4, half its step,
+    # the difference scaled by 1/(2^p - 1)); the models at a tenth of the tolerance, unscaled
+    from models.engines import get_engine
+    mj = get_engine("mujoco")()
+    runs = {r.simulator: r for r in par.runs}
+    assert runs["mujoco"].refined["dt"] == mj.default_dt / 2
+    assert runs["mujoco"].factor == 1.0 / (2.0 ** mj.order - 1.0)
+    assert runs["exact"].refined["rtol"] == pytest.approx(1e-13, rel=1e-12) and runs["exact"].factor == 1
+    assert par.amplitude_effect == abs(runs["exact"].sigma - par.sigma_linear)
+    for r in par.runs:
+        assert r.error_bar == abs(r.sigma - r.sigma_refined) * r.factor + par.amplitude_effect
     rows = {r.simulator: r for r in st.cycles}
     assert set(rows) == {"exact", "mujoco"}
     ex, mj = rows["exact"], rows["mujoco"]
@@ -196,6 +209,8 @@ def test_section_only_when_asked(tmp_path, run_suite_in):
     ('cycles = [["ring_in", "free"]]', "cycles"),
     ('cycles = [["ring_in"]]', "cycles"),
     ("map_beta_range = [10.0, 1.0]", "map_beta_range"),
+    ("error_bars = 1", "error_bars"),
+    ("jobs = -1", "jobs"),
 ])
 def test_bad_damping_table_is_one_line_exit_2(tmp_path, line, field, capsys):
     """Refused when the suite is read (before any engine starts), one line naming the

@@ -9,6 +9,7 @@ trajectory with the functions of ``crossval.damping_study``:
 * the destabilization paradox (``paradox``): the growth rate of the least stable mode by the
   one-step fit, and by the peak fit over the whole run (``crossval.cases.measure_growth``),
   against the linear one; the load relative to the damped flutter load and Ziegler's;
+  optionally each simulator's error bar from a refined rerun (``error_bars``);
 * the damped post-flutter limit cycle (``cycles``: pairs [inside, outside] of cases at one
   load, started inside and outside the cycle): late-window amplitudes of q1 and q2, band and
   stationarity of q2, period, the attracting test on the two bands
@@ -27,6 +28,15 @@ Suite table (the case lists name cases of the suite; every key optional)::
     map_zetas = [0.005, 0.02, 0.05, 0.1, 0.2]   # zeta of the flutter-load figure's lines, (0, 2]
     map_betas = 121            # points of beta = c2/c1 (log-spaced over map_beta_range), 2..1000
     map_beta_range = [1e-2, 1e2]
+    error_bars = false         # paradox: each simulator rerun refined (its own error bar)
+    jobs = 0                   # processes of those reruns (0: every core)
+
+With ``error_bars`` the study reruns every paradox case's simulators once more, refined
+(``refine``: a fixed-step engine at half its step, error ~ h^p, bar = |sigma(h) -
+sigma(h/2)| / (2^p - 1); an adaptive one, and the analytic models, at a tenth of the
+tolerance, bar = the whole difference: at rtol 1e-12 the tolerance proportionality no longer
+holds, so no factor is claimed), and adds the amplitude effect |sigma_exact - sigma_linear| of
+the case (the cubic terms at the case's amplitude, which every simulator shares).
 
 The report's damped section renders this result (``DampingStudy``); it computes nothing.
 """
@@ -70,6 +80,8 @@ class DampingConfig:
     map_zetas: tuple = (0.005, 0.02, 0.05, 0.1, 0.2)
     map_betas: int = 121
     map_beta_range: tuple = (1e-2, 1e2)
+    error_bars: bool = False
+    jobs: int = 0
 
     def __post_init__(self):
         decay = _names("decay", self.decay)
@@ -96,6 +108,11 @@ class DampingConfig:
                            and math.isfinite(b) and 1e-4 <= b <= 1e4 for b in r) or r[0] >= r[1]):
             raise ParameterError("map_beta_range", r, "must be [low, high] with "
                                  "1e-4 <= low < high <= 1e4")
+        if not isinstance(self.error_bars, bool):
+            raise ParameterError("error_bars", self.error_bars, "must be true or false")
+        j = self.jobs
+        if not isinstance(j, int) or isinstance(j, bool) or not (0 <= j <= 256):
+            raise ParameterError("jobs", j, "must be an integer in 0..256 (0: every core)")
         for name, value in (("decay", decay), ("paradox", paradox), ("cycles", cycles),
                             ("late_fraction", late), ("attracting_tol", tol),
                             ("map_zetas", zetas),
@@ -170,6 +187,13 @@ class ParadoxRun(Record):
     omega: float | None = None
     fit_residual: float | None = None
     sigma_peaks: float | None = None
+    #: with ``error_bars``: sigma of the refined rerun, its settings, the factor applied to
+    #: the difference, and the error bar (difference x factor + the case's amplitude effect)
+    sigma_refined: float | None = optional()
+    refined: dict | None = optional()
+    refined_status: str | None = optional()
+    factor: float | None = optional()
+    error_bar: float | None = optional()
 
 
 class ParadoxCase(Record):
@@ -187,6 +211,9 @@ class ParadoxCase(Record):
     sigma_linear: float
     omega_linear: float
     runs: tuple[ParadoxRun, ...]
+    #: |sigma_exact - sigma_linear| (1/s), the amplitude's share of every error bar (with
+    #: ``error_bars`` and an ok exact run)
+    amplitude_effect: float | None = optional()
 
 
 class CycleRun(Record):
@@ -326,6 +353,73 @@ def measure_paradox(cases, name: str) -> ParadoxCase:
                        omega_linear=s_lin.imag, runs=tuple(runs))
 
 
+def refine(simulator: str, settings) -> tuple[object, float]:
+    """(refined ``RunSettings``, factor) of the error-bar rerun (module docstring): from the
+    simulator's own settings in the case and the engine's class data (step kind, order,
+    default step or tolerance)."""
+    from dataclasses import replace
+
+    from models.engines import ENGINES, get_engine
+    if simulator in ENGINES:
+        eng = get_engine(simulator)()          # an instance: the order of its integrator
+        if eng.step_kind == "fixed":
+            return (replace(settings, dt=(settings.dt or eng.default_dt) / 2.0),
+                    1.0 / (2.0 ** eng.order - 1.0))
+        return replace(settings, rtol=(settings.rtol or eng.default_rtol) / 10.0), 1.0
+    return replace(settings, rtol=settings.rtol / 10.0,
+                   atol=None if settings.atol is None else settings.atol / 10.0), 1.0
+
+
+def refined_sigma(item) -> tuple[str, float | None, dict, float]:
+    """One refined rerun, ``item`` = (CaseSpec, simulator, linear eigenvalue s): (status,
+    sigma of the mode nearest s or None, the refined settings, factor). Module level: it runs
+    in worker processes."""
+    from crossval import damping_study as S
+    from crossval.cases import simulator_settings, stored_samples
+    from crossval.simulators import simulate
+    from models.trajectory import Trajectory
+    spec, sim, s_lin = item
+    settings, factor = refine(sim, simulator_settings(spec, sim))
+    traj = simulate(sim, spec.params, spec.state0, settings)
+    shown = {k: v for k, v in settings.as_dict().items() if v is not None}
+    if traj.status != "ok":
+        return traj.status, None, shown, factor
+    t, y = stored_samples(traj, spec.dt_out)
+    t, y = _grid(Trajectory(t=t, q=y[:, :2], qdot=y[:, 2:], source=sim))
+    s = min(S.fit_modes(t, y).s, key=lambda z: abs(z - s_lin))
+    return "ok", float(s.real), shown, factor
+
+
+def add_error_bars(cases, paradox: tuple[ParadoxCase, ...], jobs: int
+                   ) -> tuple[ParadoxCase, ...]:
+    """Each ok run of each paradox case with its refined rerun and error bar."""
+    import dataclasses
+    import os
+
+    from crossval.executor import map_tasks
+    items = [(cases.spec(c.case), r.simulator, complex(c.sigma_linear, c.omega_linear))
+             for c in paradox for r in c.runs if r.status == "ok"]
+    done = iter(map_tasks(refined_sigma, items, jobs=jobs or os.cpu_count() or 1,
+                          name="damping-refined"))
+    out = []
+    for c in paradox:
+        exact = next((r for r in c.runs if r.simulator == "exact" and r.sigma is not None), None)
+        amp = abs(exact.sigma - c.sigma_linear) if exact is not None else None
+        runs = []
+        for r in c.runs:
+            if r.status != "ok":
+                runs.append(r)
+                continue
+            status, sigma, shown, factor = next(done)
+            bar = (abs(r.sigma - sigma) * factor + amp
+                   if sigma is not None and amp is not None else None)
+            runs.append(dataclasses.replace(r, sigma_refined=sigma, refined=shown,
+                                            refined_status=status, factor=factor,
+                                            error_bar=bar))
+        out.append(dataclasses.replace(c, runs=tuple(runs), amplitude_effect=amp))
+    return tuple(out)
+
+
 def _cycle_run(case: str, tr, t_end: float, late_fraction: float) -> tuple[CycleRun, object]:
     """(the run's record, its q2 Band or None)."""
     from crossval.damping_study import cycle_measure
@@ -390,7 +484,10 @@ def stability_map(config: DampingConfig) -> StabilityMap:
 def run(params: ColumnParams, config: DampingConfig, cases) -> DampingStudy:
     """The study on the suite's stored cases (``cases``: ``crossval.results.CaseResults``;
     ``params`` unused: each case has its own column)."""
+    paradox = tuple(measure_paradox(cases, n) for n in config.paradox)
+    if config.error_bars:
+        paradox = add_error_bars(cases, paradox, config.jobs)
     return DampingStudy(late_fraction=config.late_fraction, attracting_tol=config.attracting_tol,
                         decay=tuple(measure_decay(cases, n) for n in config.decay),
-                        paradox=tuple(measure_paradox(cases, n) for n in config.paradox),
+                        paradox=paradox,
                         cycles=measure_cycles(cases, config), stability=stability_map(config))

@@ -8,7 +8,8 @@ its stored, typed result (``res.studies["damping"]``, a ``DampingStudy``) and no
 * free decay: both modes' fitted eigenvalues, logarithmic decrements and frequencies against
   the linear eigenvalues;
 * the destabilization paradox: the least stable mode's growth rate (one-step fit and peak fit)
-  against the linear one, per simulator, with its figure;
+  against the linear one, per simulator, with its error bar when the study measured it, and
+  its figure;
 * the damped post-flutter limit cycle: late-window amplitudes inside and outside, period, the
   attracting test and the amplitude's error against ``exact``, with its figure.
 
@@ -91,6 +92,12 @@ def section(res) -> str:
     return f'<section id="damped"><h2>{TITLE}</h2>{body(res)}</section>'
 
 
+def _has_error_bars(study) -> bool:
+    """Whether the study reran the paradox cases refined (``error_bars``)."""
+    return any(r.error_bar is not None or r.refined_status is not None
+               for c in study.paradox for r in c.runs)
+
+
 def _status_cell(r) -> str:
     return "" if r.status == "ok" else f" ({html.escape(r.status)})"
 
@@ -128,16 +135,24 @@ def body(res) -> str:
         parts.append(_img(paradox_growth(rows, [c.case for c in st.paradox]),
                           "Growth rate of the least stable mode per simulator (markers) and the "
                           "linear eigenvalue (bars) at each paradox load."))
+        bars = _has_error_bars(st)
+        if bars:
+            parts.append('<p class="note">Error bar: the difference to a refined rerun (a '
+                         "fixed-step engine at half its step, scaled by 1/(2^p − 1); an adaptive "
+                         "one and the models at a tenth of the tolerance, unscaled) plus the "
+                         "amplitude effect |σ_exact − σ_linear| of the case.</p>")
         parts.append("<table><tr><th>case</th><th>ζ1, ζ2</th><th>F/F_c</th>"
                      "<th>F/F_Ziegler</th><th>simulator</th>"
-                     "<th>σ (1/s)</th><th>σ linear</th><th>σ peaks</th></tr>")
+                     "<th>σ (1/s)</th><th>σ linear</th><th>σ peaks</th>"
+                     + ("<th>error bar</th>" if bars else "") + "</tr>")
         for c in st.paradox:
             for r in c.runs:
                 parts.append(f"<tr><td>{html.escape(c.case)}</td><td>{c.zeta1:g}, {c.zeta2:g}</td>"
                              + _td(c.ratio_to_damped, "{:.3f}") + _td(c.ratio_to_ziegler, "{:.3f}")
                              + f"<td>{html.escape(r.simulator)}{_status_cell(r)}</td>"
                              + _td(r.sigma, "{:+.5e}") + _td(c.sigma_linear, "{:+.5e}")
-                             + _td(r.sigma_peaks, "{:+.5e}") + "</tr>")
+                             + _td(r.sigma_peaks, "{:+.5e}")
+                             + (_td(r.error_bar, "{:.2e}") if bars else "") + "</tr>")
         parts.append("</table>")
     if st.cycles:
         from crossval.plots_damped import cycle_amplitudes
@@ -190,11 +205,14 @@ def markdown(res) -> list[str]:
                        f"{m.decrement_linear:.7f} | {m.error:.2e} |" for i, m in enumerate(r.modes)]
         md.append("")
     if st.paradox:
+        bars = _has_error_bars(st)
         md += ["| case | zeta1, zeta2 | F/F_c | F/F_Z | simulator | sigma (1/s) | linear (1/s) | "
-               "peaks (1/s) |", "|---|---|---|---|---|---|---|---|"]
+               "peaks (1/s) |" + (" error bar |" if bars else ""),
+               "|---|---|---|---|---|---|---|---|" + ("---|" if bars else "")]
         md += [f"| {c.case} | {c.zeta1:g}, {c.zeta2:g} | {c.ratio_to_damped:.3f} | "
                f"{c.ratio_to_ziegler:.3f} | {r.simulator}{'' if r.status == 'ok' else f' ({r.status})'} | "
                f"{_md(r.sigma, '{:+.5e}')} | {c.sigma_linear:+.5e} | {_md(r.sigma_peaks, '{:+.5e}')} |"
+               + (f" {_md(r.error_bar, '{:.2e}')} |" if bars else "")
                for c in st.paradox for r in c.runs]
         md.append("")
     if st.cycles:

@@ -15,6 +15,10 @@ included; for N links the chain's), at the run's load.
 
 Memory: ``check_bytes`` refuses an allocation above ``MAX_BYTES`` before it is made, naming
 what it would hold.
+
+Wall clock: a single run (``crossval simulate``, ``crossval postflutter``) that is given no
+``--max-wall-time`` gets ``DEFAULT_RUN_WALL_TIME``; a whole study gets the budget of its
+table (``crossval.study_budget``).
 """
 
 from __future__ import annotations
@@ -36,6 +40,22 @@ MAX_BYTES = 4 * 2 ** 30
 #: one run took 15 s at N = 128, 72 s at N = 256 and 200 s at N = 512 (4.6x, then 2.8x per
 #: doubling) -- N = 128 keeps an answer within seconds to a minute
 STABILITY_MAX_LINKS = 128
+
+
+#: s, wall-clock budget of a single run given none. The step budget (1e6 accepted steps of
+#: an adaptive run; each engine's step limit for fixed steps) bounds the steps, not what one
+#: step costs: this ends what it cannot see -- steps far dearer than measured (a Newton
+#: iteration that barely converges, a loop of rejected steps), with status budget and the
+#: samples computed so far. Its size: a legitimate run within the step budget costs at most
+#: ~6 min on a quiet machine (Pinocchio's 1e6 steps at ~0.36 ms per step, ``crossval bench
+#: engines``), ~25 min on a machine 4x slower; 1 h leaves a further factor ~2.5 for a shared
+#: machine. A longer run (e.g. Exudyn near its 1e8-step limit) gives --max-wall-time itself.
+DEFAULT_RUN_WALL_TIME = 3600.0
+
+
+def run_wall_time(given: float | None) -> float:
+    """The wall-clock budget of a single run: the one given, else DEFAULT_RUN_WALL_TIME."""
+    return DEFAULT_RUN_WALL_TIME if given is None else given
 
 
 def fastest_rate(params: ColumnParams) -> float:

@@ -79,15 +79,21 @@ def _execute_study(spec: StudySpec, context: dict | None = None) -> dict:
     the exception; or the result's own ``status`` and ``message`` when it has them, e.g.
     "budget": stored and shown, never reused from the cache), wall time."""
     from crossval import progress
+    from crossval.study_budget import StudyBudgetSpent, enforce
     start = time.perf_counter()
     try:
-        with progress.task(spec.kind):  # the study's own loops report under its name
+        # the study's own loops report under its name; its budget (the table's
+        # max_wall_time / max_steps) is checked at each unit they report and by a timer
+        with progress.task(spec.kind), enforce(getattr(spec, "budget", None)):
             result, files, typed = run_study_payload(spec, context)
         status = getattr(typed, "status", "ok")
         status = status if isinstance(status, str) and status else "ok"
         message = getattr(typed, "message", "") if status != "ok" else ""
         return {"result": result, "files": files, "status": status,
                 "message": message if isinstance(message, str) else str(message),
+                "wall_time": time.perf_counter() - start}
+    except StudyBudgetSpent as exc:   # stored with its status and time; never reused
+        return {"result": None, "status": "budget", "message": str(exc),
                 "wall_time": time.perf_counter() - start}
     except Exception as exc:
         return {"result": None, "status": "error", "message": f"{type(exc).__name__}: {exc}",

@@ -181,6 +181,8 @@ class Steps:
 
     def __call__(self, k: int = 1) -> None:
         self.n += k
+        from crossval.study_budget import checkpoint
+        checkpoint(k, self.unit)        # a study's budget (crossval.study_budget), if any
         if self.bar is not None:
             self.bar.update(k)
             return

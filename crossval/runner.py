@@ -34,7 +34,7 @@ from crossval.progress import Progress
 from crossval.cache import reuse_cached, suite_keys
 from crossval.cases import CASE_ERROR, SIM_ERROR, case_failure_record
 from crossval.executor import (DEFAULT_EXECUTOR, EXECUTORS, Executor, executor_provenance,
-                               serial_executor)
+                               joblib_executor, serial_executor)
 from crossval.integrity import check_claim, claim, clean_leftovers, folder_lock
 from crossval.provenance import package_versions, portable_path
 from crossval.results import CaseResults, ResultsDir
@@ -198,6 +198,12 @@ def _run_suite(suite: Suite, root: Path, jobs, force, progress, executor) -> Run
     tasks = [("study", s, {"workdir": str(out.study_workdir(k))}) for k, s in studies.items()
              if k not in study_recs and not STUDIES[k].needs_cases]
     tasks += [("case", c) for c in suite.cases if c.name not in records]
+    if len(tasks) == 1 and tasks[0][0] == "study" and run_tasks in (joblib_executor,
+                                                                     serial_executor):
+        # a study alone (the suite's only task left) runs in this process with the machine
+        # to itself: a study that spreads its own runs (a ``jobs`` keyword) gets the cores;
+        # in a pool every worker already has one core, and its study runs serially
+        tasks[0][2]["jobs"] = min(jobs, os.cpu_count() or 1)
     after = [("study", s, {"workdir": str(out.study_workdir(k)),
                            "cases": CaseResults(out.root, {c.name: c for c in suite.cases})})
              for k, s in studies.items() if k not in study_recs and STUDIES[k].needs_cases]

@@ -184,6 +184,9 @@ class StudySpec:
     kind: str
     params: ColumnParams
     config: dict = field(hash=False)
+    #: the study's budget (``crossval.study_budget.StudyBudget``: its table's max_wall_time,
+    #: max_steps) or None; not part of its config, result or cache key
+    budget: object = field(default=None, hash=False, compare=False)
 
 
 @dataclass(frozen=True)

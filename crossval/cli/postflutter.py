@@ -38,13 +38,16 @@ def add_arguments(s) -> None:
     s.add_argument("--rtol", type=float, help="tolerance of adaptive integrators/engines")
     s.add_argument("--max-steps", type=int, metavar="N", help="step budget of an adaptive "
                    "run (default 1e6 accepted steps); beyond it the run ends with status budget")
+    from crossval.budgets import DEFAULT_RUN_WALL_TIME
     s.add_argument("--max-wall-time", type=float, metavar="S", help="wall-clock budget of "
-                   "the run (s); beyond it the run ends with status budget")
+                   f"the run (s, default {DEFAULT_RUN_WALL_TIME:g}); beyond it the run ends "
+                   "with status budget")
     s.add_argument("--json", action="store_true", help="print a JSON object")
 
 
 def run(args) -> int:
     """One long run of one model or engine, measured over its late window -> JSON."""
+    from crossval.budgets import run_wall_time
     from crossval.postflutter.measures import Window
     from crossval.postflutter.runs import check_window, run_long
     from models.column import ColumnState, ParameterError
@@ -63,7 +66,8 @@ def run(args) -> int:
     from models.settings import RunSettings
     try:  # every number checked before the run starts, naming its flag
         probe = RunSettings(t_end=args.t_end, dt=args.dt, rtol=args.rtol,
-                            max_steps=args.max_steps, max_wall_time=args.max_wall_time)
+                            max_steps=args.max_steps,
+                            max_wall_time=run_wall_time(args.max_wall_time))
     except ParameterError as exc:
         raise _bad(f"--{exc.field.replace('_', '-')}", exc.value, exc.allowed) from None
     from reference.models import MODELS
@@ -76,7 +80,7 @@ def run(args) -> int:
     try:
         traj, m = run_long(args.engine, params, state0, args.t_end, window=window, dt=args.dt,
                            rtol=args.rtol, max_steps=args.max_steps,
-                           max_wall_time=args.max_wall_time)
+                           max_wall_time=run_wall_time(args.max_wall_time))
     except ParameterError as exc:
         if exc.field in ("dt", "rtol", "atol", "t_end"):
             raise _bad(f"--{exc.field.replace('_', '-')}", exc.value, exc.allowed) from None

@@ -28,12 +28,15 @@ def add_arguments(s) -> None:
     s.add_argument("--rtol", type=float, help="relative tolerance of adaptive integrators")
     s.add_argument("--max-steps", type=int, metavar="N", help="step budget of an adaptive "
                    "run (default 1e6 accepted steps); beyond it the run ends with status budget")
+    from crossval.budgets import DEFAULT_RUN_WALL_TIME
     s.add_argument("--max-wall-time", type=float, metavar="S", help="wall-clock budget of "
-                   "the run (s); beyond it the run ends with status budget")
+                   f"the run (s, default {DEFAULT_RUN_WALL_TIME:g}); beyond it the run ends "
+                   "with status budget")
     s.add_argument("--out", metavar="FILE.csv", help="write the CSV here (default: stdout)")
 
 
 def run(args) -> int:
+    from crossval.budgets import run_wall_time
     from crossval.simulators import simulate
     from models.column import ColumnState, ParameterError
     from models.settings import RunSettings
@@ -51,8 +54,8 @@ def run(args) -> int:
                          "output grid)")
     try:
         settings = RunSettings(t_end=args.t_end, dt=args.dt, rtol=args.rtol,
-                               max_steps=args.max_steps, max_wall_time=args.max_wall_time,
-                               **extra)
+                               max_steps=args.max_steps,
+                               max_wall_time=run_wall_time(args.max_wall_time), **extra)
     except ParameterError as exc:  # name the flag the user typed
         flag = "integrator" if exc.field == "method" else exc.field.replace("_", "-")
         raise UsageError(f"--{flag}: {exc}") from None

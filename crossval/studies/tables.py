@@ -30,7 +30,8 @@ def _study_attr(kind: str, attr: str):
 
 def build_study(file, kind: str, raw, defaults: dict):
     """A study table of a suite file -> ``crossval.suite.StudySpec``: an optional ``params``
-    table (merged over ``[defaults].params``) and the study's own config, validated by its
+    table (merged over ``[defaults].params``), the optional budget keys ``max_wall_time`` /
+    ``max_steps`` (``crossval.study_budget``) and the study's own config, validated by its
     config dataclass when the module offers one (``SuiteError`` naming file, table, key)."""
     import dataclasses
 
@@ -40,7 +41,12 @@ def build_study(file, kind: str, raw, defaults: dict):
     where = f"[{kind}]"
     if not isinstance(raw, dict):
         raise _type_error(file, where, kind, raw, "a table")
-    config = {k: v for k, v in raw.items() if k != "params"}
+    from crossval.study_budget import BUDGET_KEYS, StudyBudget
+    config = {k: v for k, v in raw.items() if k != "params" and k not in BUDGET_KEYS}
+    try:
+        budget = StudyBudget.from_table(raw)
+    except ParameterError as exc:
+        raise SuiteError(file, where, exc.field, str(exc)) from None
     table = dict(defaults.get("params", {}))
     if "params" in raw:
         if not isinstance(raw["params"], dict):
@@ -78,7 +84,7 @@ def build_study(file, kind: str, raw, defaults: dict):
             validator(config)
         except ParameterError as exc:
             raise SuiteError(file, where, exc.field, str(exc)) from None
-    return StudySpec(kind=kind, params=params, config=config)
+    return StudySpec(kind=kind, params=params, config=config, budget=budget)
 
 
 def check_study_cases(file, studies: dict, cases) -> None:

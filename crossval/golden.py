@@ -30,7 +30,7 @@ figure recomputed with far tighter integration: the "probe", stored under ``meas
 stated floor. Rule: |new - golden| <= abs + rel * |golden|; a figure that is undefined in the
 golden file (None, e.g. a threshold not reached) must stay undefined.
 
-Mutations (tests/test_regression.py): a coefficient of Eq. (41) changed in-process, or an
+Mutations (tests/test_golden.py): a coefficient of Eq. (41) changed in-process, or an
 engine's tip load made a dead load, must move at least one figure beyond its tolerance.
 
 Modules: ``crossval.golden_specs`` (which figures), ``crossval.golden_compute`` (computing
@@ -65,7 +65,8 @@ __all__ = ["run_golden", "format_outcome", "GoldenOutcome", "load_golden", "writ
            "COMPARISON_RULE"]
 
 #: crossval modules whose source goes into the golden file's code fingerprint
-GOLDEN_MODULES = ("truncation", "golden", "golden_specs", "golden_compute", "golden_tolerances")
+GOLDEN_MODULES = ("truncation", "truncation_config", "truncation_limits", "golden", "golden_specs",
+                  "golden_compute", "golden_tolerances", "golden_file")
 
 #: the group of this golden file in ``crossval.golden_groups``, and its title
 GROUP = "truncation"

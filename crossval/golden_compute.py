@@ -137,6 +137,7 @@ def _study_figures(specs, probe: bool, out: Fresh) -> None:
     import numpy as np
 
     from crossval import truncation as tr
+    from crossval import truncation_limits as lim
     _, params, cfg = study_setup()
     common = dict(t_end=cfg["t_end"], shape=cfg["shape"], dt_out=cfg["dt_out"])
     rtol = PROBE_RTOL if probe else cfg["rtol"]
@@ -160,14 +161,14 @@ def _study_figures(specs, probe: bool, out: Fresh) -> None:
             out.details[s.id] = {k: getattr(d, k) for k in ("predicted_order", "n_points",
                                                             "a_range", "spread_decades", "rule")}
         if bud_specs:
-            budget = ErrorBudget.from_dict(tr.error_budget(p, cfg["budget_amplitude"], rtol=rtol,
+            budget = ErrorBudget.from_dict(lim.error_budget(p, cfg["budget_amplitude"], rtol=rtol,
                                                            **common))
             for s in bud_specs:
                 out.values[s.id] = budget_figure(budget, s)
                 out.details[s.id] = {"amplitude": budget.amplitude, "status": budget.status}
         if val_specs:
             rel = [np.nan if v is None else v for v in sweep.models["paper"].rel_err]
-            validity = Validity.from_dict(tr.validity_amplitudes(
+            validity = Validity.from_dict(lim.validity_amplitudes(
                 p, cfg["validity_thresholds"], a_max=cfg["validity_a_max"],
                 sweep=(sweep.amplitudes, rel),
                 rtol=PROBE_VALIDITY_RTOL if probe else tr.VALIDITY_RTOL, **common))

@@ -11,10 +11,11 @@ Parts
   predicted ``error_order()`` beside it.
 * ``backbone``: the frequency of q1 vs amplitude for every model and, optionally, engine,
   started on the lowest linear mode shape, with the linear frequency (a -> 0).
-* ``error_budget``: the ``paper`` model's error attributed to its four truncated terms by
-  restoring each exact term in turn (hybrid models).
-* ``validity_amplitudes``: the amplitude at which the ``paper`` model's relative error first
-  exceeds given thresholds (brentq on a monotone-checked sweep, up to ``VALIDITY_A_MAX``).
+* ``error_budget``, ``validity_amplitudes`` (``crossval.truncation_limits``): the ``paper``
+  model's error attributed to its four truncated terms (hybrid models), and the amplitude
+  at which its relative error first exceeds given thresholds.
+* the settings and their validation: ``crossval.truncation_config`` (its DEFAULT_CONFIG,
+  resolve_config and validate_config are this study module's).
 * ``run_truncation_study``: all of it, from one config dict, per column variant (load as a
   fraction of that variant's flutter load, self-weight on or off).
 
@@ -26,18 +27,20 @@ atol = rtol * a.
 
 from __future__ import annotations
 
-import copy
 import math
 import time
 from typing import Iterable, Sequence
 
 import numpy as np
-from scipy.optimize import brentq
 
 from crossval.serialize import jsonable
+from crossval.truncation_config import (BACKBONE_T_END, DEFAULT_CONFIG, DEFAULT_DT_OUT,  # noqa: F401
+                                        DEFAULT_RTOL, DEFAULT_T_END, FIT_A_MAX,
+                                        FIT_REL_CAP, FIT_REL_FLOOR_FACTOR, VALIDITY_A_MAX,
+                                        VALIDITY_RTOL, VALIDITY_XTOL_REL, resolve_config,
+                                        validate_config)
 from crossval.study_results import TruncationStudy
-from crossval.metrics import (compare, fit_loglog_slope, frequency_estimate, oscillation_amplitude,
-                              resample)
+from crossval.metrics import compare, fit_loglog_slope, frequency_estimate, oscillation_amplitude
 from models.column import ColumnParams, ColumnState, ParameterError, check_real
 from models.settings import RunSettings
 from models.trajectory import Trajectory
@@ -55,33 +58,6 @@ TERM_DESCRIPTIONS = {
     "follower": "follower-force torque: sin(q1 - q2) instead of the cubic of Eq. 29",
     "gravity": "self-weight torques: (3 sin q1, sin q2) instead of (3 q1, q2) (Eq. 40)",
 }
-
-DEFAULT_T_END = 10.0       # s, about 6 periods of the lower mode of the default column
-DEFAULT_RTOL = 1e-12       # DOP853 tolerance of the sweep runs (atol = rtol * amplitude)
-DEFAULT_DT_OUT = 0.002     # s, output grid: omega_2 dt = 0.03 for the default column, so the
-                           # sampled max of an error oscillation is within (omega dt)^2/8 ~ 1e-4
-
-#: order fit ("small-amplitude range"): sweep points with
-#:   rel_max_err >= FIT_REL_FLOOR_FACTOR * rtol   (the two runs' integration errors, of order
-#:                                                 rtol relative, stay below ~0.1 % of it), and
-#:   rel_max_err <= FIT_REL_CAP                   (error << amplitude: the error stays linear in
-#:                                                 the neglected terms; beyond, the phase drift
-#:                                                 saturates it near 2a and the slope drops), and
-#:   a <= FIT_A_MAX                               (the next Maclaurin terms, ~a^2/20 relative,
-#:                                                 stay below ~0.2 %)
-FIT_REL_FLOOR_FACTOR = 1e3
-FIT_REL_CAP = 1e-2
-FIT_A_MAX = 0.2            # rad
-
-#: validity amplitudes are searched for up to this amplitude (rad, ~29 deg): beyond it the
-#: cubic Maclaurin series itself is off by > 0.26 % (sin 0.5 vs 0.5 - 0.5^3/6) and the
-#: column is far from the small-deflection regime the cubic model is meant for
-VALIDITY_A_MAX = 0.5
-VALIDITY_RTOL = 1e-10      # thresholds are >= 1e-3 relative: 1e-10 integration error is ample
-VALIDITY_XTOL_REL = 1e-5   # brentq relative tolerance on the amplitude
-
-BACKBONE_T_END = 8.0       # s, about 5 periods of the lower mode of the default column
-
 
 # -- small helpers ----------------------------------------------------------------
 def _amplitudes(values, field: str = "amplitudes") -> np.ndarray:
@@ -344,254 +320,7 @@ def backbone(params: ColumnParams, amplitudes, simulators=("exact", "paper", "co
     })
 
 
-# -- error budget -------------------------------------------------------------------
-def error_budget(params: ColumnParams, amplitude: float = 0.1, t_end: float = DEFAULT_T_END,
-                 rtol: float = DEFAULT_RTOL, shape=(1, 1), qdot0=0,
-                 dt_out: float = DEFAULT_DT_OUT) -> dict:
-    """Attribute the ``paper`` model's error against ``exact`` to its four truncated terms.
-
-    Runs: exact, paper, the four hybrids ``hybrid_model({i})`` (paper with the exact term i)
-    and the hybrid with all four restored (the exact equations again: a check, its error
-    must vanish). On the common output grid, with e(t) = q_paper - q_exact (both angles):
-
-    Reduction view (max norms, as asked of a budget):
-        E_paper = max|e|, E_i = max|q_hybrid_i - q_exact|, E_all likewise
-        reduction_i       = E_paper - E_i            (rad; < 0 if restoring i alone makes the
-                                                      error larger: term errors that cancel)
-        reduction_share_i = reduction_i / sum_j reduction_j   (None unless the sum is > 0)
-        reduction_remainder = E_paper - E_all - sum_j reduction_j
-
-    Additive view (the signed error decomposition, the ``share`` reported first):
-        c_i(t) = q_paper - q_hybrid_i                (what term i's truncation does)
-        share_i = <c_i, e> / <e, e>                  (L2 over the grid and both angles)
-        remainder(t) = e - (q_all - q_exact) - sum_i c_i,  remainder_share = <remainder, e>/<e, e>
-    so that sum_i share_i + remainder_share + <q_all - q_exact, e>/<e, e> = 1 identically;
-    the remainder is the interaction of the terms (zero if their effects superposed
-    linearly), a negative share a term whose error opposes the total.
-
-    With g = 0 the self-weight terms vanish from both models, the gravity hybrid *is* the
-    paper model, and its reduction and shares are exactly 0.
-    """
-    a = check_real("amplitude", amplitude, lower=0.0, upper=np.pi, unit="rad")
-    shape = _shape(shape)
-    start = time.perf_counter()
-    st, s = _state(a, shape, qdot0), _settings(t_end, rtol, a, dt_out)
-    classes = {"exact": ExactModel, "paper": PaperModel,
-               **{t: hybrid_model({t}) for t in TERMS}, "all": hybrid_model(TERMS)}
-    trajs = dict(zip(classes, integrate_jobs([(cls(params), st, s) for cls in classes.values()])))
-    grid = trajs["exact"].t
-    t_lo, t_hi = max(tr.t[0] for tr in trajs.values()), min(tr.t[-1] for tr in trajs.values())
-    grid = grid[(grid >= t_lo) & (grid <= t_hi)]
-    q = {k: resample(tr, grid).q for k, tr in trajs.items()}
-    e = q["paper"] - q["exact"]
-    ee = float(np.sum(e * e))
-
-    def proj(v):
-        return float(np.sum(v * e)) / ee if ee > 0 else math.nan
-
-    max_err = {k: float(np.max(np.abs(q[k] - q["exact"]))) for k in classes if k != "exact"}
-    e_paper, e_all = max_err["paper"], max_err["all"]
-    reductions = {t: e_paper - max_err[t] for t in TERMS}
-    total = sum(reductions.values())
-    effects = {t: q["paper"] - q[t] for t in TERMS}
-    residual = e - (q["all"] - q["exact"]) - sum(effects.values())
-    terms = {}
-    for t in TERMS:
-        terms[t] = {
-            "description": TERM_DESCRIPTIONS[t],
-            "model": classes[t].name,
-            "share": proj(effects[t]),
-            "effect_max": float(np.max(np.abs(effects[t]))),
-            "max_err_restored": max_err[t],
-            "reduction": reductions[t],
-            "reduction_share": reductions[t] / total if total > 0 else None,
-            "reduction_fraction_of_paper_error": reductions[t] / e_paper if e_paper > 0 else None,
-        }
-    return jsonable({
-        "params": params.as_dict(), "amplitude": a, "shape": shape, "t_end": t_end,
-        "rtol": rtol, "dt_out": dt_out, "t_compared": float(grid[-1] - grid[0]),
-        "paper_max_err": e_paper,
-        "paper_rel_err": e_paper / float(np.max(np.abs(q["exact"]))),
-        "all_restored_max_err": e_all,
-        "terms": terms,
-        "remainder_share": proj(residual),
-        "remainder_max": float(np.max(np.abs(residual))),
-        "all_restored_share": proj(q["all"] - q["exact"]),
-        "sum_of_reductions": total,
-        "reduction_remainder": e_paper - e_all - total,
-        "share_definition": "share_i = <q_paper - q_hybrid_i, e> / <e, e>, e = q_paper - q_exact "
-                            "(L2 over grid and both angles); remainder_share likewise for "
-                            "e - (q_all - q_exact) - sum_i (q_paper - q_hybrid_i); "
-                            "shares + remainder_share + all_restored_share = 1",
-        "reduction_definition": "reduction_i = max_err(paper) - max_err(paper with exact term i); "
-                                "reduction_share_i = reduction_i / sum of reductions (if > 0); "
-                                "reduction_remainder = max_err(paper) - max_err(all restored) "
-                                "- sum of reductions",
-        "status": {k: tr.status for k, tr in trajs.items()},
-        "wall_time": time.perf_counter() - start,
-    })
-
-
-# -- validity amplitudes ------------------------------------------------------------
-def paper_relative_error(params: ColumnParams, a: float, t_end: float = DEFAULT_T_END,
-                         rtol: float = VALIDITY_RTOL, shape=(1, 1), qdot0=0,
-                         dt_out: float = DEFAULT_DT_OUT) -> float:
-    """rel_max_err of ``paper`` vs ``exact`` over [0, t_end] from q0 = a * shape."""
-    shape = _shape(shape)
-    st, s = _state(a, shape, qdot0), _settings(t_end, rtol, a, dt_out)
-    paper, exact = integrate_jobs([(PaperModel(params), st, s), (ExactModel(params), st, s)])
-    return compare(paper, exact)["rel_max_err"]
-
-
-def validity_amplitudes(params: ColumnParams, thresholds=(0.01, 0.10), sweep_amplitudes=None,
-                        t_end: float = DEFAULT_T_END, rtol: float = VALIDITY_RTOL, shape=(1, 1),
-                        qdot0=0, dt_out: float = DEFAULT_DT_OUT, a_max: float = VALIDITY_A_MAX,
-                        sweep=None) -> dict:
-    """Amplitude a* at which the ``paper`` model's relative error (``rel_max_err`` vs exact
-    over [0, t_end]) first exceeds each threshold, for a <= a_max (default 0.5 rad).
-
-    A sweep (``sweep_amplitudes``, default 10 geometric points 0.005..a_max, plus a_max; or
-    ``sweep`` = (amplitudes, rel errors) computed by the caller) gives the first point above
-    the threshold; brentq on log(rel(a)) - log(threshold) between it and the sweep point
-    before it refines a*. ``monotone_below`` says whether rel(a) increased monotonically
-    over the sweep up to that bracket (if not, an earlier crossing between sweep points
-    cannot be excluded). None when the threshold is not reached at a <= a_max, or already
-    exceeded at the smallest sweep amplitude (``below_sweep``).
-    """
-    thresholds = [float(check_real("thresholds", v, lower=0.0, upper=10.0)) for v in thresholds]
-    a_max = check_real("a_max", a_max, lower=0.0, upper=np.pi, unit="rad")
-    start = time.perf_counter()
-    kw = dict(t_end=t_end, rtol=rtol, shape=shape, qdot0=qdot0, dt_out=dt_out)
-    if sweep is not None:
-        amps = np.asarray(sweep[0], dtype=float)
-        rel = np.asarray(sweep[1], dtype=float)
-        keep = amps <= a_max
-        amps, rel = amps[keep], rel[keep]
-        sweep_source = "given"
-    else:
-        amps = (_amplitudes(sweep_amplitudes, "sweep_amplitudes") if sweep_amplitudes is not None
-                else np.geomspace(0.005, a_max, 11))
-        amps = amps[amps <= a_max]
-        rel = np.array([paper_relative_error(params, a, **kw) for a in amps])
-        sweep_source = "computed"
-    n_evals = 0
-
-    def log_excess(a, thr):
-        nonlocal n_evals
-        n_evals += 1
-        return math.log(paper_relative_error(params, a, **kw)) - math.log(thr)
-
-    results = []
-    for thr in thresholds:
-        entry = {"threshold": thr, "amplitude": None, "bracket": None, "monotone_below": None,
-                 "rel_err_at_amplitude": None}
-        above = np.flatnonzero(rel > thr)
-        if len(above) == 0:
-            entry["reason"] = f"not reached for a <= {amps.max():g} rad"
-        elif above[0] == 0:
-            entry["reason"] = f"already exceeded at the smallest sweep amplitude {amps[0]:g} rad"
-            entry["below_sweep"] = True
-        else:
-            i = int(above[0])
-            lo, hi = float(amps[i - 1]), float(amps[i])
-            entry["bracket"] = [lo, hi]
-            entry["monotone_below"] = bool(np.all(np.diff(rel[: i + 1]) > 0))
-            a_star = brentq(log_excess, lo, hi, args=(thr,), xtol=1e-12, rtol=VALIDITY_XTOL_REL)
-            entry["amplitude"] = a_star
-            entry["rel_err_at_amplitude"] = paper_relative_error(params, a_star, **kw)
-        results.append(entry)
-    return jsonable({
-        "params": params.as_dict(), "t_end": t_end, "rtol": rtol, "shape": _shape(shape),
-        "a_max": a_max, "sweep_source": sweep_source, "sweep_amplitudes": amps, "sweep_rel_err": rel,
-        "rel_err_definition": "max |q_paper - q_exact| / max |q_exact| over both angles, [0, t_end]",
-        "results": results, "brentq_evaluations": n_evals,
-        "wall_time": time.perf_counter() - start,
-    })
-
-
 # -- the whole study ------------------------------------------------------------------
-DEFAULT_CONFIG: dict = {
-    "load_fractions": [0.5],               # F as fractions of each variant's flutter load
-    "gravity": [True, False],              # self-weight on (params.g) / off (g = 0)
-    "t_end": DEFAULT_T_END,                # s, error measured over [0, t_end]
-    "rtol": DEFAULT_RTOL,
-    "dt_out": DEFAULT_DT_OUT,
-    "shape": [1.0, 1.0],                   # q0 = a * shape for sweep, budget, validity
-    "sweep_amplitudes": np.geomspace(0.002, 0.5, 10).tolist(),
-    "models": ["paper", "consistent", "linear"],
-    "budget_amplitude": 0.1,
-    "validity_thresholds": [0.01, 0.10],
-    "validity_a_max": VALIDITY_A_MAX,
-    "backbone_amplitudes": [0.01, 0.05, 0.1, 0.2, 0.3],
-    "backbone_t_end": BACKBONE_T_END,
-    "include_engines": True,
-    "engines": None,                       # None: every registered engine
-    "engine_amplitudes": [0.05, 0.2],      # engines are expensive: two amplitudes
-}
-
-
-def resolve_config(config: dict | None) -> dict:
-    """``DEFAULT_CONFIG`` updated with ``config`` (unknown keys and load fractions outside
-    [0, 1) raise ParameterError): the configuration the study runs with."""
-    cfg = copy.deepcopy(DEFAULT_CONFIG)
-    for key, val in (config or {}).items():
-        if key not in cfg:
-            raise ParameterError("config", key, "unknown key; allowed: " + ", ".join(cfg))
-        cfg[key] = val
-    for frac in cfg["load_fractions"]:
-        if check_real("load_fractions", frac, lower=0.0, strict=False, upper=1.0) >= 1.0:
-            raise ParameterError("load_fractions", frac, "must be >= 0 and < 1 (below flutter)")
-    return cfg
-
-
-def _numbers(key, values, lower, upper, strict_upper=False, n=None) -> None:
-    """Each of ``values`` a finite number in (lower, upper]; a non-empty list (of n)."""
-    if not isinstance(values, (list, tuple)) or not values or (n is not None and len(values) != n):
-        raise ParameterError(key, values, f"must be a non-empty list{f' of {n}' if n else ''} "
-                             "of numbers")
-    for v in values:
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise ParameterError(key, v, "must be a number")
-        x = check_real(key, v, lower=lower, upper=upper)
-        if strict_upper and x >= upper:
-            raise ParameterError(key, v, f"must be > {lower:g} and < {upper:g}")
-
-
-def validate_config(config: dict | None) -> dict:
-    """The study's configuration checked key by key before anything runs (``crossval.suite``
-    calls it while validating a suite): ParameterError naming the key and its range."""
-    from reference.models import MODELS
-    cfg = resolve_config(config)
-    for key in ("t_end", "backbone_t_end"):
-        check_real(key, cfg[key], lower=0.0, unit="s")
-    check_real("rtol", cfg["rtol"], lower=0.0, upper=0.1)
-    check_real("dt_out", cfg["dt_out"], lower=0.0, upper=cfg["t_end"], unit="s")
-    _numbers("sweep_amplitudes", cfg["sweep_amplitudes"], 0.0, math.pi)
-    _numbers("backbone_amplitudes", cfg["backbone_amplitudes"], 0.0, math.pi)
-    _numbers("engine_amplitudes", cfg["engine_amplitudes"], 0.0, math.pi)
-    _numbers("validity_thresholds", cfg["validity_thresholds"], 0.0, 1.0, strict_upper=True)
-    _numbers("shape", cfg["shape"], -10.0, 10.0, n=2)
-    check_real("budget_amplitude", cfg["budget_amplitude"], lower=0.0, upper=math.pi)
-    check_real("validity_a_max", cfg["validity_a_max"], lower=0.0, upper=math.pi)
-    if not isinstance(cfg["load_fractions"], (list, tuple)) or not cfg["load_fractions"]:
-        raise ParameterError("load_fractions", cfg["load_fractions"], "must be a non-empty list")
-    if not isinstance(cfg["gravity"], (list, tuple)) or not cfg["gravity"] or not all(
-            isinstance(g, bool) for g in cfg["gravity"]):
-        raise ParameterError("gravity", cfg["gravity"], "must be a non-empty list of true/false")
-    models = cfg["models"]
-    if not isinstance(models, (list, tuple)) or not models or any(m not in MODELS or m == "exact"
-                                                                   for m in models):
-        raise ParameterError("models", models, "must be a non-empty list of the models "
-                             f"{', '.join(m for m in MODELS if m != 'exact')}")
-    if cfg["engines"] is not None:
-        from models.engines import ENGINES
-        if not isinstance(cfg["engines"], (list, tuple)) or any(e not in ENGINES
-                                                                for e in cfg["engines"]):
-            raise ParameterError("engines", cfg["engines"], "must be a list of the engines "
-                                 f"{', '.join(ENGINES)}")
-    return cfg
-
-
 def run_truncation_study(params: ColumnParams, config: dict | None = None) -> TruncationStudy:
     """Sweep, backbone, budget and validity for every column variant of ``config``.
 
@@ -600,6 +329,7 @@ def run_truncation_study(params: ColumnParams, config: dict | None = None) -> Tr
     modes are real). Returns the typed content of ``truncation.json`` (its ``as_dict()`` is
     what is written).
     """
+    from crossval.truncation_limits import error_budget, validity_amplitudes
     cfg = resolve_config(config)
     start = time.perf_counter()
     engines: list[str] = []

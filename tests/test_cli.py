@@ -128,7 +128,7 @@ def test_load_ratio_is_relative_to_the_damped_flutter_load(capsys):
     the column as given, dampers included (at zeta = 0.1 the damped load is well below the
     undamped one, so the undamped reading would put R = 1.05 far past the damped load)."""
     from crossval.cli.common import column_flutter_load, params_with_load_ratio
-    from crossval.suite import _resolve_params
+    from crossval.suite_cases import _resolve_params
     from reference.stability import undamped_flutter_load as undamped
 
     for extra in (["c1=1", "c2=1"], ["c1=0.5", "c2=0.2", "g=0"], ["N=4", "g=0"]):

@@ -1,7 +1,7 @@
 """One golden schema and one comparison rule over every group (``crossval.golden_groups``).
 
 The recomputation of each group's figures is tested by the group's own regression tests
-(test_regression, test_damped_golden, test_chain_report, test_postflutter_golden); here: every
+(test_golden, test_damped_golden, test_chain_report, test_postflutter_golden); here: every
 golden file reads in the common schema, the rule passes a figure within its tolerance and
 fails one outside, a check that compares nothing is an error, and the CLI maps these to its
 exit codes. Compute functions are replaced by the stored values (plus a chosen shift): the

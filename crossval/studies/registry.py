@@ -102,7 +102,8 @@ class StudyType:
 
 #: every study, in the order a suite's studies run and are listed
 REGISTRY: dict[str, StudyType] = {t.name: t for t in (
-    StudyType("truncation", "crossval.truncation", run="run_truncation_study"),
+    StudyType("truncation", "crossval.truncation", run="run_truncation_study",
+              depends=("crossval.truncation_config", "crossval.truncation_limits")),
     StudyType("workprecision", "crossval.workprecision", run="run_workprecision",
               config="WorkPrecisionConfig"),
     StudyType("chain", "crossval.studies.chain", config="ChainConfig", result="ChainStudy",

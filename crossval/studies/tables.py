@@ -35,8 +35,8 @@ def build_study(file, kind: str, raw, defaults: dict):
     config dataclass when the module offers one (``SuiteError`` naming file, table, key)."""
     import dataclasses
 
-    from crossval.suite import (StudySpec, SuiteError, _check_keys, _merge, _resolve_params,
-                                _type_error)
+    from crossval.suite import StudySpec, SuiteError
+    from crossval.suite_cases import _check_keys, _merge, _resolve_params, _type_error
     from models.column import ParameterError
     where = f"[{kind}]"
     if not isinstance(raw, dict):

@@ -1,14 +1,16 @@
 """The budget of a whole study: how long it may run and how many units of work it may do.
 
-A study table of a suite may set, beside its own keys::
+A study table of a suite may hold, beside its own keys, a ``budget`` table::
 
-    [workprecision]
+    [workprecision.budget]
     max_wall_time = 600      # s of wall clock for the whole study
     max_steps = 40           # units of work: what the study's progress counts (runs, cells, rows)
 
-``crossval.studies.tables.build_study`` takes them out of the table (they are not part of
-the study's config, its result or its cache key: a study that finishes within its budget
-gives the same result with any budget) into ``StudySpec.budget``; ``crossval.executor``
+(a table of its own, so that it never meets a study's own keys -- the [map] study's
+``max_steps`` is the step budget of each of its cell runs). ``crossval.studies.tables.
+build_study`` takes it out of the study's table (it is not part of the study's config, its
+result or its cache key: a study that finishes within its budget gives the same result with
+any budget) into ``StudySpec.budget``; ``crossval.executor``
 runs the study under ``enforce(budget)``. The budget is checked
 
 * at every unit of work the study reports (``crossval.progress.steps``: each ``step()``
@@ -37,7 +39,8 @@ from dataclasses import dataclass
 
 from models.column import ParameterError
 
-#: the keys a study table may set for its budget
+#: the table of a study table that holds its budget, and the keys it may set
+BUDGET_TABLE = "budget"
 BUDGET_KEYS = ("max_wall_time", "max_steps")
 #: the largest budgets accepted (a year of wall clock; 1e12 units of work)
 MAX_WALL_TIME = 3.2e7
@@ -70,10 +73,19 @@ class StudyBudget:
             object.__setattr__(self, "max_wall_time", float(t))
 
     @classmethod
-    def from_table(cls, table: dict) -> "StudyBudget | None":
-        """The budget keys of a study table (None when it sets none)."""
-        got = {k: table[k] for k in BUDGET_KEYS if k in table}
-        return cls(**got) if got else None
+    def from_table(cls, table) -> "StudyBudget | None":
+        """The budget of a study's ``budget`` table (None when there is none); unknown keys
+        and a value that is not a table are refused (ParameterError naming the key)."""
+        if table is None:
+            return None
+        if not isinstance(table, dict):
+            raise ParameterError(BUDGET_TABLE, table, "must be a table with max_wall_time "
+                                 "and/or max_steps")
+        for key in table:
+            if key not in BUDGET_KEYS:
+                raise ParameterError(key, table[key], f"unknown key; allowed: "
+                                     f"{', '.join(BUDGET_KEYS)}")
+        return cls(**table)
 
     def as_dict(self) -> dict:
         return {k: getattr(self, k) for k in BUDGET_KEYS if getattr(self, k) is not None}

@@ -1,5 +1,5 @@
-"""Budgets of whole studies (``crossval.study_budget``): a study table's ``max_wall_time`` /
-``max_steps`` are read apart from its config, validated at parse time (one line naming the
+"""Budgets of whole studies (``crossval.study_budget``): a study table's ``budget`` table
+(``max_wall_time``, ``max_steps``) is read apart from its config, validated at parse time (one line naming the
 key, exit 2), and honoured by the executor: a study that spends its budget ends with
 status "budget", the budget, the time and how far it got -- exit 1, no result stored as if
 whole, never reused from the cache. No timed assertion: the wall budgets used are tiny or
@@ -51,7 +51,8 @@ def test_budget_keys_are_not_part_of_the_config_or_the_key(tmp_path):
     from crossval.cache import suite_keys
     from crossval.suite import load_suite
     (tmp_path / "a.toml").write_text(SUITE.format(budget=""))
-    (tmp_path / "b.toml").write_text(SUITE.format(budget="max_wall_time = 600\nmax_steps = 40"))
+    (tmp_path / "b.toml").write_text(SUITE.format(budget="budget = { max_wall_time = 600, "
+                                                        "max_steps = 40 }"))
     a, b = load_suite(tmp_path / "a.toml"), load_suite(tmp_path / "b.toml")
     spec = b.studies["workprecision"]
     assert spec.budget == StudyBudget(max_wall_time=600.0, max_steps=40)
@@ -62,14 +63,16 @@ def test_budget_keys_are_not_part_of_the_config_or_the_key(tmp_path):
 
 
 @pytest.mark.parametrize("line,field", [
-    ("max_wall_time = -1", "max_wall_time"), ("max_wall_time = 0", "max_wall_time"),
-    ("max_wall_time = nan", "max_wall_time"), ("max_wall_time = inf", "max_wall_time"),
-    ('max_wall_time = "1 h"', "max_wall_time"), ("max_wall_time = 1e300", "max_wall_time"),
-    ("max_steps = 0", "max_steps"), ("max_steps = 1.5", "max_steps"),
-    ("max_steps = true", "max_steps"), ("max_steps = 1e13", "max_steps"),
+    ("max_wall_time = -1", "budget.max_wall_time"), ("max_wall_time = 0", "budget.max_wall_time"),
+    ("max_wall_time = nan", "budget.max_wall_time"), ("max_wall_time = inf", "budget.max_wall_time"),
+    ('max_wall_time = "1 h"', "budget.max_wall_time"),
+    ("max_wall_time = 1e300", "budget.max_wall_time"),
+    ("max_steps = 0", "budget.max_steps"), ("max_steps = 1.5", "budget.max_steps"),
+    ("max_steps = true", "budget.max_steps"), ("max_steps = 1e13", "budget.max_steps"),
+    ("max_stepz = 3", "budget.max_stepz"),
 ])
 def test_bad_budget_is_refused_before_anything_runs(tmp_path, capsys, line, field):
-    code, out = _run(tmp_path, line, capsys)
+    code, out = _run(tmp_path, f"budget = {{ {line} }}", capsys)
     err = out.err.strip().splitlines()
     assert code == 2 and len(err) == 1, out.err
     assert err[0].startswith("crossval: error: ") and "[workprecision]" in err[0] and field in err[0]
@@ -80,7 +83,7 @@ def test_a_study_past_its_step_budget_ends_in_status_budget(tmp_path, capsys):
     """5 runs, each one unit of the study's progress: max_steps = 2 stops it when the third
     is reported -- status budget with the budget, the time and the units done; exit 1; the
     study is stored without a result and run again next time (never reused)."""
-    code, out = _run(tmp_path, "max_steps = 2", capsys)
+    code, out = _run(tmp_path, "budget = { max_steps = 2 }", capsys)
     assert code == 1, out.err
     rec = json.loads((tmp_path / "res" / "cache" / "studies" / "workprecision.json").read_text())
     rec = rec.get("record", rec)
@@ -90,7 +93,7 @@ def test_a_study_past_its_step_budget_ends_in_status_budget(tmp_path, capsys):
     assert rec["wall_time"] > 0
     assert not (tmp_path / "res" / "workprecision.json").exists()
     assert "budget" in out.out
-    code, out = _run(tmp_path, "max_steps = 5", capsys)      # within the budget: runs again
+    code, out = _run(tmp_path, "budget = { max_steps = 5 }", capsys)   # within it: runs again
     assert code == 0, out.err
     assert (tmp_path / "res" / "workprecision.json").exists()
 
@@ -104,11 +107,24 @@ def test_the_timer_ends_a_study_that_reports_nothing(tmp_path, capsys, monkeypat
         while True:
             time.sleep(0.01)
     monkeypatch.setattr(wp, "run_point", stuck)
-    code, out = _run(tmp_path, "max_wall_time = 0.3", capsys)
+    code, out = _run(tmp_path, "budget = { max_wall_time = 0.3 }", capsys)
     assert code == 1, out.err
     rec = json.loads((tmp_path / "res" / "cache" / "studies" / "workprecision.json").read_text())
     rec = rec.get("record", rec)
     assert rec["status"] == "budget" and "max_wall_time = 0.3 s" in rec["message"], rec
+
+
+def test_a_study_whose_own_keys_are_called_max_steps_keeps_them(tmp_path):
+    """The [map] study's max_steps / max_wall_time are its cells' run budgets, its own
+    config: they stay in it; the study budget is only the ``budget`` table."""
+    from crossval.suite import load_suite
+    (tmp_path / "m.toml").write_text(SUITE.format(budget="").split("[workprecision]")[0]
+                                     + "[map]\nn = 2\n"
+                                     "max_steps = 1234\nmax_wall_time = 60.0\n"
+                                     "budget = { max_steps = 7 }\n")
+    spec = load_suite(tmp_path / "m.toml").studies["map"]
+    assert spec.config["max_steps"] == 1234 and spec.config["max_wall_time"] == 60.0
+    assert spec.budget == StudyBudget(max_steps=7) and "budget" not in spec.config
 
 
 def test_checkpoint_is_free_without_a_budget_and_counts_with_one():

@@ -30,8 +30,8 @@ def _study_attr(kind: str, attr: str):
 
 def build_study(file, kind: str, raw, defaults: dict):
     """A study table of a suite file -> ``crossval.suite.StudySpec``: an optional ``params``
-    table (merged over ``[defaults].params``), the optional budget keys ``max_wall_time`` /
-    ``max_steps`` (``crossval.study_budget``) and the study's own config, validated by its
+    table (merged over ``[defaults].params``), the optional ``budget`` table (``max_wall_time``,
+    ``max_steps``: ``crossval.study_budget``) and the study's own config, validated by its
     config dataclass when the module offers one (``SuiteError`` naming file, table, key)."""
     import dataclasses
 
@@ -41,12 +41,12 @@ def build_study(file, kind: str, raw, defaults: dict):
     where = f"[{kind}]"
     if not isinstance(raw, dict):
         raise _type_error(file, where, kind, raw, "a table")
-    from crossval.study_budget import BUDGET_KEYS, StudyBudget
-    config = {k: v for k, v in raw.items() if k != "params" and k not in BUDGET_KEYS}
+    from crossval.study_budget import BUDGET_TABLE, StudyBudget
+    config = {k: v for k, v in raw.items() if k not in ("params", BUDGET_TABLE)}
     try:
-        budget = StudyBudget.from_table(raw)
+        budget = StudyBudget.from_table(raw.get(BUDGET_TABLE))
     except ParameterError as exc:
-        raise SuiteError(file, where, exc.field, str(exc)) from None
+        raise SuiteError(file, where, f"{BUDGET_TABLE}.{exc.field}", str(exc)) from None
     table = dict(defaults.get("params", {}))
     if "params" in raw:
         if not isinstance(raw["params"], dict):

@@ -336,7 +336,9 @@ def run_truncation_study(params: ColumnParams, config: dict | None = None) -> Tr
     if cfg["include_engines"]:
         from models.engines import ENGINES
         engines = list(ENGINES) if cfg["engines"] is None else list(cfg["engines"])
+    from crossval import progress
     variants = []
+    step = progress.steps(len(cfg["gravity"]) * len(cfg["load_fractions"]), "column variant")
     for grav in cfg["gravity"]:
         base = params if grav else params.with_(g=0.0)
         F_fl = flutter_load(base.with_(F=0.0))
@@ -365,6 +367,8 @@ def run_truncation_study(params: ColumnParams, config: dict | None = None) -> Tr
                                      t_end=cfg["backbone_t_end"], rtol=cfg["rtol"],
                                      dt_out=cfg["dt_out"]),
             }))
+            step()
+    step.close()
     return TruncationStudy.from_dict(jsonable({
         "config": cfg, "base_params": params.as_dict(), "integrator": integrator_name(),
         "variants": variants, "wall_time": time.perf_counter() - start}), "truncation study")

@@ -46,6 +46,7 @@ t_end = 4.0
 engine_cells = 2
 engines = ["mujoco"]
 sensitivity = false
+jobs = 1
 mujoco = true
 """
 
@@ -241,3 +242,37 @@ def test_edited_but_valid_cell_is_caught_by_the_seal(tiny, tmp_path, capsys):
     code, err = _report(copy, capsys)
     assert code == EXIT_BAD_INPUT and len(err) == 1
     assert "mujoco.csv" in err[0] and "sha256" in err[0], err
+
+
+@pytest.mark.parametrize("flag, value", [("--max-steps", "0"), ("--max-steps", "-3"),
+                                         ("--max-steps", "10000000000000"),
+                                         ("--max-steps", "abc"), ("--max-wall-time", "0"),
+                                         ("--max-wall-time", "-1"), ("--max-wall-time", "nan"),
+                                         ("--max-wall-time", "inf"), ("--max-wall-time", "1e99")])
+def test_map_command_refuses_bad_budgets(tmp_path, capsys, flag, value):
+    out = tmp_path / "m"
+    code = main(["map", "--n", "3", "--out", str(out), flag, value])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == EXIT_BAD_INPUT and len(err) == 1 and flag in err[0], err
+    assert not out.exists()
+
+
+def test_map_command_budgets_end_in_status_budget_and_progress_goes_to_stderr(tmp_path, capsys):
+    """The step budget (3 accepted steps cannot cover 4 s) and the wall-time budget (spent
+    before the first chunk) both end the command with exit 1 and the cells 'not finished';
+    progress (done/total and the time) is a line on stderr, nothing with --quiet, and never
+    on stdout."""
+    out = tmp_path / "m"
+    base = ["map", "--n", "3", "--t-end", "4", "--model", "exact", "--out", str(out), "--json"]
+    assert main(base + ["--max-steps", "3"]) == EXIT_CHECK_FAILED
+    cap = capsys.readouterr()
+    summary = json.loads(cap.out)
+    assert summary["status"] == "budget" and "step budget" in summary["maps"]["exact"]["message"]
+    assert "map load-amplitude exact: 9/9 cells (100 %)" in cap.err
+    assert main(base + ["--max-wall-time", "1e-9", "--quiet"]) == EXIT_CHECK_FAILED
+    cap = capsys.readouterr()
+    assert cap.err == ""
+    m = json.loads(cap.out)["maps"]["exact"]
+    assert m["computed"] == 0 and "wall-time budget" in m["message"]
+    assert main(base + ["--quiet"]) == EXIT_OK                 # the default budgets: finished
+    assert json.loads(capsys.readouterr().out)["status"] == "ok"

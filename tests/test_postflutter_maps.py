@@ -142,7 +142,7 @@ def test_engine_cells_straddle_boundaries_and_sit_inside_regions():
 def test_section_names_missing_results_instead_of_inventing_them(tmp_path):
     from crossval.postflutter.section import render
     page, md = render(tmp_path)
-    assert "No post-flutter study" in page and "No load-amplitude map" in page
+    assert "No post-flutter study" in page and "No map results" in page
     from crossval.report.sections import SECTIONS
     assert "postflutter" in [s.id for s in SECTIONS]
 

@@ -11,7 +11,6 @@ from matplotlib.figure import Figure
 
 from crossval.postflutter import engine_cells as ec
 from crossval.postflutter import plots, section
-from crossval.report.sections import maps as maps_section
 from crossval.postflutter.maps import NEAR, POST
 from models.column import DEFAULT_COLUMN
 from models.engines import BUILTIN_ENGINES, ENGINES
@@ -70,16 +69,12 @@ def test_engine_table_and_cells_name_every_engine(committed):
     captured, html, md = committed
     for name in ENGINES:
         assert f"engine {name} vs exact over loads and g" in md, name
-    for plane in ("load-amplitude", "load-gamma"):
-        if (REPORTS / "maps" / plane / "engine_cells.json").is_file():
-            for name in ENGINES:
-                assert f"{plane} engine cells, {name}:" in md, (plane, name)
-    # every stored step ladder is tabulated
-    ladders = list(REPORTS.glob("postflutter/ladder_*.json")) + list(REPORTS.glob("maps/*/ladder_*.json"))
-    assert ladders and md.count("- ladder ") == len(ladders)
-    # the engine marks are drawn on the exact maps, one set per engine
-    drawn = [m for m in captured["marks"] if m]
-    assert drawn and all(set(ENGINES) <= set(m) <= set(BUILTIN_ENGINES) for m in drawn)
+    # every stored step ladder of the study is tabulated (the maps' own ladders, engine
+    # cells and marks: tests/test_map_section.py)
+    ladders = list(REPORTS.glob("postflutter/ladder_*.json"))
+    study_ladders = [line for line in md.splitlines()
+                     if line.startswith("- ladder ") and " cell (" not in line]
+    assert ladders and len(study_ladders) == len(ladders)
 
 
 def _cells_doc():
@@ -107,33 +102,6 @@ def test_compare_uses_exact_on_the_engine_grid_and_counts_exact_s_own_bar():
     assert c["e1"]["amplitude_within_error_bar"] == 1          # only the near cell
     assert c["e1"]["amplitude_within_combined_bar"] == 2
     assert (c["e1"]["class_agrees"], c["e2"]["class_agrees"]) == (2, 1)
-
-
-def test_cells_part_lists_every_disagreement(tmp_path, captured):
-    d = tmp_path / "maps" / "load-gamma"
-    d.mkdir(parents=True)
-    (d / "map.json").write_text(json.dumps({"maps": {}, "near_ratio": 3.0}))
-    (d / "engine_cells.json").write_text(json.dumps(_cells_doc()))
-    html, md = section.render(tmp_path, figures=False)
-    assert "load-gamma engine cells, e1: class agrees 2/2" in md
-    assert "load-gamma engine cells, e2: class agrees 1/2" in md
-    # the disagreements as a count, the list in a closed block
-    assert "3 engine runs on 2 cells disagree with exact" in html
-    table = html[html.index("Every engine run that disagrees with exact (3 rows)"):]
-    # e1, e2 at cell 0 (amplitude outside the bar), e2 at cell 1 (class)
-    assert table.count("<tr><td>e1") == 1 and table.count("<tr><td>e2") == 2
-    assert "class bounded post-flutter motion vs exact's bounded near the equilibrium" in table
-    # the dissipation indicator: median of 0.05/0.01 and 0.01/0.01
-    assert "<td>3</td>" in html
-
-
-def test_engine_marks_colour_by_agreement_and_sit_side_by_side():
-    doc = _cells_doc()
-    ec.compare(doc["rows"])
-    marks = maps_section.engine_marks(doc, np.linspace(0.0, 6.0, 7), False)
-    (x1, _, c1), (x2, _, c2) = marks["e1"], marks["e2"]
-    assert c1 == [maps_section.ORANGE, maps_section.GREEN] and c2 == [maps_section.ORANGE, maps_section.RED]
-    assert x1[0] < 1.0 < x2[0] and x2[0] - x1[0] < 1.0          # within one cell width
 
 
 def test_subsampled_exact_is_the_run_on_the_coarser_grid():

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from crossval.cli.common import (add_quiet_argument, add_scheduler_argument, scheduler_client,
                                  writable)
-from crossval.errors import EXIT_OK
+from crossval.errors import EXIT_CHECK_FAILED, EXIT_OK
 
 HELP = ("dynamic stability maps (long runs on a grid, each cell classified) of analytic "
         "models -> tidy tables")
@@ -32,6 +32,14 @@ def add_arguments(s) -> None:
                    help="run length per cell (s, default 200)")
     s.add_argument("--out", metavar="DIR", help="results folder (default reports/maps/PLANE)")
     s.add_argument("--force", action="store_true", help="ignore cached cells")
+    from models.settings import DEFAULT_MAX_STEPS
+    s.add_argument("--max-steps", type=int, default=DEFAULT_MAX_STEPS, metavar="N",
+                   help=f"step budget per cell: accepted steps (default {DEFAULT_MAX_STEPS:,}, "
+                   "~100x what a 200-s cell takes); a cell that needs more is 'not finished'")
+    s.add_argument("--max-wall-time", type=float, default=None, metavar="S",
+                   help="wall-clock budget of the whole command (s; default none): the cells "
+                   "not computed when it runs out are 'not finished' (the finished ones are "
+                   "cached: the same command resumes), exit 1")
     s.add_argument("--json", action="store_true", help="print the summary as JSON")
     add_scheduler_argument(s, "chunks of cells")
 
@@ -49,14 +57,21 @@ def run(args) -> int:
     except ParameterError as exc:
         flag = {"model": "--model", "n": "--n", "t_end": "--t-end"}.get(exc.field, exc.field)
         raise _bad(flag, exc.value, exc.allowed) from None
+    from crossval.postflutter.maps import check_map_budgets
+    try:
+        check_map_budgets(args.max_steps, args.max_wall_time)
+    except ParameterError as exc:
+        raise _bad("--" + exc.field.replace("_", "-"), exc.value, exc.allowed) from None
     client = scheduler_client(args.scheduler)
     try:
-        summary = map_study(specs, out, force=args.force, scheduler=client)
+        summary = map_study(specs, out, force=args.force, scheduler=client,
+                            max_steps=args.max_steps, max_wall_time=args.max_wall_time,
+                            progress=True)
     finally:
         if client is not None:
             client.close()
     print(json.dumps(summary, indent=2) if args.json else format_map_summary(summary))
-    return EXIT_OK
+    return EXIT_OK if summary["status"] == "ok" else EXIT_CHECK_FAILED
 
 
 def format_map_summary(summary: dict) -> str:
@@ -65,6 +80,8 @@ def format_map_summary(summary: dict) -> str:
         fr = ", ".join(f"{k} {v:.1%}" for k, v in m["fractions"].items())
         lines.append(f"  {name:<11} {m['n']}x{m['n']} cells ({m['computed']} computed, "
                      f"{m['cached']} cached) in {m['wall_time']:.1f} s: {fr}")
+        if m.get("status", "ok") != "ok":
+            lines.append(f"  {name:<11} status {m['status']}: {m['message']}")
     for pair, d in summary.get("disagreement", {}).items():
         lines.append(f"  disagreement {pair}: {d['cells']} cells = {d['fraction']:.2%} of the "
                      f"map, area {d['area']:.4g} ({d['area_units']})")

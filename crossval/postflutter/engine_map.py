@@ -47,6 +47,12 @@ NOT_RUN = {"status": BUDGET, "t_fail": None, "amp_q1": None, "amp_q2": None,
            "low_q1": None, "high_q1": None}
 
 
+def spread_order(n: int) -> list[int]:
+    """0 .. n-1 in van der Corput (bit-reversed) order: every prefix spreads over the range."""
+    bits = max(1, (n - 1).bit_length())
+    return sorted(range(n), key=lambda i: (int(f"{i:0{bits}b}"[::-1], 2), i))
+
+
 def run_engine_map(spec: MapSpec, cache_dir, dt: float = DEFAULT_DT, *, force: bool = False,
                    chunk: int = CHUNK, progress=None, max_steps: int | None = None,
                    deadline: float | None = None, top=None) -> MapResult:
@@ -66,7 +72,11 @@ def run_engine_map(spec: MapSpec, cache_dir, dt: float = DEFAULT_DT, *, force: b
     cells = [(i, j, float(x), float(y),
               cell_key(spec, float(x), float(y), dt, identity, max_steps))
              for i, x in enumerate(spec.x) for j, y in enumerate(spec.y)]
-    todo = [c for c in cells if c[4] not in stored]
+    # columns of the grid in van der Corput order (0, n/2, n/4, 3n/4, ...): a map cut short by
+    # its budget covers the whole plane at a coarser resolution, not its left part only (a
+    # cell's record does not depend on the chunk it is computed in)
+    rank = {i: k for k, i in enumerate(spread_order(n))} if (n := spec.n) else {}
+    todo = sorted((c for c in cells if c[4] not in stored), key=lambda c: (rank[c[0]], c[1]))
     t0, status, message, computed = time.perf_counter(), OK, "", 0
     for k in range(0, len(todo), chunk):
         part = todo[k:k + chunk]
@@ -87,6 +97,11 @@ def run_engine_map(spec: MapSpec, cache_dir, dt: float = DEFAULT_DT, *, force: b
         if progress:
             progress(computed, len(todo))
     compute = time.perf_counter() - t0
+    stepped = sum(1 for c in cells if c[4] in stored and stored[c[4]]["status"] == BUDGET)
+    if stepped:
+        status = BUDGET
+        message = "; ".join(m for m in (message, f"{stepped} cell(s) stopped by the step "
+                                        f"budget of {max_steps:,} steps") if m)
     if computed:
         cache.compact("cells", stored)
     n = spec.n

@@ -18,7 +18,8 @@ Classes (thresholds stated, ``classify``)
   |q| = pi, a non-finite state, or the integrator gave up: for a truncated model a singular
   mass matrix or a runaway solution);
 * ``UNFINISHED`` (3) -- stopped by its step budget (``models.settings.DEFAULT_MAX_STEPS``,
-  ~100x the steps a 200-s cell takes): not a physical outcome, reported apart (none so far);
+  ~100x the steps a 200-s cell takes, or ``--max-steps``), or not run because the map's
+  wall-time budget ran out: not a physical outcome, reported apart (none at the defaults);
 * ``NEAR`` (0) -- "bounded near the equilibrium": reached t_end with the late-window
   amplitude of q1 at most ``NEAR_RATIO`` = 3 times the initial amplitude a0. The linear
   motion from rest at (a0, a0) stays within 1.0 a0 (q1) up to 0.95 F_fl and 1.87 a0 at
@@ -71,7 +72,7 @@ from models.trajectory import BUDGET, OK, atomic_write
 PLANES = ("load-amplitude", "load-gamma")
 NEAR, POST, ESCAPED, UNFINISHED, BUCKLED = 0, 1, 2, 3, 4
 CLASS_NAMES = {NEAR: "bounded near the equilibrium", POST: "bounded post-flutter motion",
-               ESCAPED: "swing-over or blow-up", UNFINISHED: "not finished (step budget)",
+               ESCAPED: "swing-over or blow-up", UNFINISHED: "not finished (step or wall-time budget)",
                BUCKLED: "post-buckling (settled about a buckled equilibrium)"}
 #: linear regions of the straight column (``reference.stability.classify``)
 REGIONS = ("stable", "flutter", "divergence")
@@ -433,10 +434,18 @@ def run_map(spec: MapSpec, out_dir: str | Path, *, force: bool = False,
         storing += time.perf_counter() - t1
         if progress:
             progress(computed, len(todo))
+        if scheduler is not None and deadline is not None and time.perf_counter() > deadline:
+            break                   # on a cluster: the deadline is checked as chunks arrive
     if computed < len(todo):
         status = BUDGET
         message = (f"wall-time budget reached: {computed} of {len(todo)} cells computed, "
                    f"{len(todo) - computed} not finished")
+    stepped = sum(1 for c in cells if stored.get(c[4], NOT_RUN)["status"] == BUDGET
+                  and c[4] in stored)
+    if stepped:
+        status = BUDGET
+        message = "; ".join(m for m in (message, f"{stepped} cell(s) stopped by the step "
+                                        f"budget of {max_steps:,} steps") if m)
     compute = time.perf_counter() - t0 - storing
     if computed:
         cache.compact("cells", stored)
@@ -557,14 +566,35 @@ def executor_provenance(scheduler) -> dict:
     return {"backend": "local", "processes": 1, "batch_threads_per_process": available_workers()}
 
 
+class CellProgress:
+    """``progress(done, total)`` of one map's cells through ``crossval.progress.steps``."""
+
+    def __init__(self, label: str):
+        self.label, self.steps = label, None
+
+    def __call__(self, done: int, total: int) -> None:
+        from crossval import progress
+        if self.steps is None:
+            self.steps = progress.steps(total, "cell", label=self.label)
+        self.steps(done - self.steps.n)
+
+    def close(self) -> None:
+        if self.steps is not None:
+            self.steps.close()
+
+
 def map_study(specs: list[MapSpec], out_dir: str | Path, *, force: bool = False,
-              scheduler=None) -> dict:
+              scheduler=None, max_steps: int = DEFAULT_MAX_STEPS,
+              max_wall_time: float | None = None, progress: bool = False) -> dict:
     """Run the maps ``specs`` (one plane) into ``out_dir``: per model the cell cache
     (``<model>/cells``) and the tidy table ``<model>.csv``; ``map.json`` with the summary
     (classes, thresholds, timings with the load average, what computed the cells --
     ``executor`` --, disagreement of every model with exact when exact is among them).
-    scheduler: a Dask cluster for the cells (``run_map``), None for this process. Returns
-    that summary."""
+    scheduler: a Dask cluster for the cells (``run_map``), None for this process;
+    max_steps: step budget per cell; max_wall_time: s for the whole study (None: none; the
+    deadline is checked before every chunk of cells), status "budget" in the summary when it
+    ran out; progress: a ``crossval.progress.steps`` bar per map (rate, ETA). Returns that
+    summary."""
     from crossval.paths import refuse_unsafe
     out = Path(out_dir)
     refuse_unsafe(out)          # no link or device in the folder: nothing written through one
@@ -578,15 +608,27 @@ def map_study(specs: list[MapSpec], out_dir: str | Path, *, force: bool = False,
     summary["executor"] = executor_provenance(scheduler)
     summary["regions"] = list(REGIONS)
     summary["linear_boundaries"] = linear_boundaries(specs[0])
+    check_map_budgets(max_steps, max_wall_time)
+    deadline = None if max_wall_time is None else time.perf_counter() + max_wall_time
+    summary["status"] = OK
     for spec in specs:
-        r = run_map(spec, out, force=force, scheduler=scheduler)
+        bar = CellProgress(f"map {spec.plane} {spec.model}") if progress else None
+        try:
+            r = run_map(spec, out, force=force, scheduler=scheduler, progress=bar,
+                        deadline=deadline, max_steps=max_steps)
+        finally:
+            if bar is not None:
+                bar.close()
         results[spec.model] = r
         write_table(r, out / f"{spec.model}.csv", root=out)
         summary["maps"][spec.model] = {
             "spec": spec.content(), "n": spec.n, "computed": r.n_computed, "cached": r.n_cached,
             "wall_time": r.wall_time, "compute_time": r.compute_time,
             "time_per_computed_cell": r.compute_time / r.n_computed if r.n_computed else None,
-            "fractions": r.fractions(), "load_average": load_average()}
+            "fractions": r.fractions(), "load_average": load_average(),
+            "status": r.status, "message": r.message}
+        if r.status != OK:
+            summary["status"] = r.status
     if "exact" in results:
         for name, r in results.items():
             if name != "exact":

@@ -507,25 +507,6 @@ def read_grid(data: bytes, path) -> MapGrid:
 
 
 # -- the study ------------------------------------------------------------------------------
-class _CellProgress:
-    """``progress(done, total)`` for one map's cells through ``crossval.progress.steps``
-    (a bar with rate and ETA on a terminal, a line every 15 s elsewhere, nothing when quiet),
-    opened on the first report, when the number of cells to compute is known."""
-
-    def __init__(self, label: str):
-        self.label, self.steps = label, None
-
-    def __call__(self, done: int, total: int) -> None:
-        from crossval import progress
-        if self.steps is None:
-            self.steps = progress.steps(total, "cell", label=self.label)
-        self.steps(done - self.steps.n)
-
-    def close(self) -> None:
-        if self.steps is not None:
-            self.steps.close()
-
-
 def run(params: ColumnParams, config: MapConfig, workdir=None) -> MapStudy:
     """The maps of ``config`` (``params`` unused: the maps are of the default column, as
     ``crossval map``'s); ``workdir``: the folder of the cells' cache (None: a temporary one)."""
@@ -570,7 +551,7 @@ def _load():
 def _plane(plane: str, config: MapConfig, work: Path, deadline
            ) -> tuple[PlaneMaps, dict, list[str]]:
     """The maps of one plane, their tables, and what the wall-time budget left out."""
-    from crossval.postflutter.maps import (NEAR_RATIO, MapSpec, disagreement,
+    from crossval.postflutter.maps import (NEAR_RATIO, CellProgress, MapSpec, disagreement,
                                            executor_provenance, linear_boundaries, run_map)
     from crossval.postflutter.cells import SWING_OVER
     from crossval.serialize import jsonable
@@ -578,7 +559,7 @@ def _plane(plane: str, config: MapConfig, work: Path, deadline
     results, summaries, files = {}, {}, {}
     for model in config.models:
         spec = MapSpec(plane, model, n=config.n, t_end=config.t_end)
-        bar = _CellProgress(f"map {plane} {model}")
+        bar = CellProgress(f"map {plane} {model}")
         r = run_map(spec, work / plane, cache_top=work, progress=bar, deadline=deadline,
                     max_steps=config.max_steps)
         bar.close()
@@ -588,7 +569,7 @@ def _plane(plane: str, config: MapConfig, work: Path, deadline
     if config.mujoco and plane == PLANES[0]:
         from crossval.postflutter.engine_map import run_engine_map
         spec = MapSpec(plane, "exact", n=config.n, t_end=config.t_end)
-        bar = _CellProgress(f"map {plane} mujoco")
+        bar = CellProgress(f"map {plane} mujoco")
         r = run_engine_map(spec, work / f"mujoco-dt{config.mujoco_dt:g}", config.mujoco_dt,
                            top=work, progress=bar, max_steps=config.max_steps,
                            deadline=deadline)

@@ -276,3 +276,32 @@ def test_map_command_budgets_end_in_status_budget_and_progress_goes_to_stderr(tm
     assert m["computed"] == 0 and "wall-time budget" in m["message"]
     assert main(base + ["--quiet"]) == EXIT_OK                 # the default budgets: finished
     assert json.loads(capsys.readouterr().out)["status"] == "ok"
+
+
+def test_a_cell_runs_no_code_left_out_of_its_fingerprint():
+    """The cells' code fingerprint leaves out reference/ files a two-bar cell never runs
+    (``maps.NOT_IN_CELLS``): a cell of every mapped model, run under a profiler after every
+    module is imported, calls no Python function defined in them."""
+    import sys
+
+    from crossval.postflutter import maps
+    from crossval.postflutter.cells import _ROOT, late_grid
+    spec = maps.MapSpec("load-amplitude", "exact", n=2, t_end=2.0)
+    params, y0 = spec.cell_inputs(1.2, 0.1)
+    items = [(m, [params], np.array([y0]), late_grid(2.0, 0.05), 1e-9, 1e-11, 1, 10**6)
+             for m in ("exact", "paper", "consistent")]
+    maps.measure_chunk_budget(items[0])                   # imports and compiles first
+    called = set()
+
+    def profile(frame, event, arg):
+        if event == "call":
+            called.add(frame.f_code.co_filename)
+    sys.setprofile(profile)
+    try:
+        for item in items:
+            maps.measure_chunk_budget(item)
+    finally:
+        sys.setprofile(None)
+    left_out = [str(_ROOT / p) for p in maps.NOT_IN_CELLS]
+    assert any(f.startswith(str(_ROOT / "reference")) for f in called)     # it did run them
+    assert not [f for f in called if f.startswith(tuple(left_out))]

@@ -64,7 +64,7 @@ from typing import Iterator
 import numpy as np
 
 from crossval.postflutter.cells import (MAP_ATOL, MAP_DT_OUT, MAP_RTOL, SWING_OVER, cell_key,
-                                        code_identity, late_grid, measure_chunk, sha256_json)
+                                        late_grid, measure_chunk, sha256_json)
 from models.column import DEFAULT_COLUMN, ColumnParams, ParameterError
 from models.settings import DEFAULT_MAX_STEPS
 from models.trajectory import BUDGET, OK, atomic_write
@@ -293,12 +293,40 @@ class CellCache:
 
 
 # -- the map ------------------------------------------------------------------------------
+#: the files of reference/ a two-bar map cell never runs -- the linear analysis, the
+#: continuum and the chain model: left out of the cells' code fingerprint (the cell inputs
+#: the linear analysis gives, F from F_fl, are in each key as numbers), so that work on them
+#: does not invalidate stored cells (tests/test_map_study.py runs a cell of every mapped
+#: model under a profiler: no function of these files is called)
+NOT_IN_CELLS = ("reference/stability.py", "reference/damped_stability.py",
+                "reference/linear_stability.py", "reference/hopf.py", "reference/lyapunov.py",
+                "reference/errata.py", "reference/continuum/", "reference/models/chain.py")
+
+
+def cells_fingerprint() -> str:
+    """sha256 over the files a map cell's record depends on: ``cells.code_fingerprint``'s
+    files (reference/**.py and the column, trajectory, settings, metrics, measures and cells
+    modules) without ``NOT_IN_CELLS``."""
+    import hashlib
+
+    from crossval.postflutter.cells import _FILES, _ROOT
+    files = [p for p in sorted((_ROOT / "reference").rglob("*.py"))
+             if not str(p.relative_to(_ROOT)).startswith(NOT_IN_CELLS)]
+    h = hashlib.sha256()
+    for p in files + [_ROOT / f for f in _FILES]:
+        if p.exists():
+            h.update(str(p.relative_to(_ROOT)).encode())
+            h.update(p.read_bytes())
+    return h.hexdigest()
+
+
 @functools.lru_cache(maxsize=1)
 def process_identity() -> dict:
-    """``cells.code_identity()`` once per process: reading the package metadata costs ~0.3 s,
-    more than reusing a small map, and neither the loaded code nor the installed packages
-    change while a process runs."""
-    return code_identity()
+    """Package versions and ``cells_fingerprint()``, once per process: reading the package
+    metadata costs ~0.3 s, more than reusing a small map, and neither the loaded code nor
+    the installed packages change while a process runs."""
+    from crossval.runner import package_versions
+    return {"versions": package_versions(), "code": cells_fingerprint()}
 
 
 

@@ -114,7 +114,7 @@ def checkpoint(k: int = 1, unit: str = "step") -> None:
     _ACTIVE["units"] += k
     _ACTIVE["unit"] = unit
     if budget.max_steps is not None and _ACTIVE["units"] > budget.max_steps:
-        raise _spent(f"max_steps = {budget.max_steps} units of work done")
+        raise _spent(f"max_steps = {budget.max_steps} (units of work)")
     if (budget.max_wall_time is not None
             and time.perf_counter() - _ACTIVE["start"] > budget.max_wall_time):
         raise _spent(f"max_wall_time = {budget.max_wall_time:g} s")

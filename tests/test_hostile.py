@@ -1332,7 +1332,7 @@ def test_library_budgets_refused():
             integrate_batch(["exact"], [ColumnParams()], [ColumnState(q=(0.1, 0.1))], t, **kw)
 
 
-# commands added this stop, specific rows (the walk covers every option of each as well)
+# commands added later, specific rows (the walk covers every option of each as well)
 drow("errata-write-fifo", ["errata", "--write", "ff"], r"--write ff: " + NOT_REGULAR.format(
     r"a FIFO \(named pipe\)"), "ff", "fifo")
 lrow("errata-write-link", ["errata", "--write", "l.md"], r"--write l.md: is a symbolic link to "
@@ -1357,6 +1357,93 @@ row("report-browser-no-chromium", A, ["report", "res", "--browser"], 2,
 drow("report-browser-screenshot-fifo", ["report", "res", "--browser", "--out", "r/report.html"],
      r"--browser screenshot r/first-screen-1280.png: " + NOT_REGULAR.format(r"a FIFO \(named pipe\)"),
      "r/first-screen-1280.png", "fifo", results=True)
+
+# == class tables: study tables, study budgets and the flags added with them ===================
+T = "tables"
+
+
+def trow(id, table: str, message: str, code: int = 2, **kw):
+    """A suite of the small case plus one study table (``table``: its TOML lines)."""
+    srow(id, suite_text() + table + "\n", message, code=code, **kw)
+    ROWS[-1].cls = T
+
+
+# [damping]: one row per input; each refused at parse time naming the field and its range
+for _id, _line, _msg in (
+        ("decay-unknown-case", 'decay = ["nope"]', r"field 'decay': names case 'nope', which is "
+         r"not a case of the suite \(cases: c\)"),
+        ("paradox-unknown-case", 'paradox = ["c", "zz"]', r"field 'paradox': names case 'zz'"),
+        ("late-fraction-above", "late_fraction = 1.5", r"field 'late_fraction': late_fraction = "
+         r"1.5 is out of range: must be a number in \(0, 0.5\]"),
+        ("late-fraction-nan", "late_fraction = nan", r"field 'late_fraction': late_fraction = nan"),
+        ("map-betas-zero", "map_betas = 0", r"field 'map_betas': .*must be an integer in 2..1000"),
+        ("map-zetas-empty", "map_zetas = []", r"field 'map_zetas': .*list of 1..20 numbers"),
+        ("beta-range-reversed", "map_beta_range = [100.0, 0.01]",
+         r"field 'map_beta_range': .*\[low, high\] with 1e-4 <= low < high <= 1e4"),
+        ("error-bars-text", 'error_bars = "yes"', r"field 'error_bars': .*must be true or false"),
+        ("jobs-negative", "jobs = -1", r"field 'jobs': jobs = -1 is out of range"),
+        ("attracting-tol-negative", "attracting_tol = -1", r"field 'attracting_tol'"),
+        ("unknown-key", "colour = 1", r"field 'colour': unknown key; allowed: attracting_tol")):
+    trow(f"damping-{_id}", f"[damping]\n{_line}", r"s.toml: \[damping\]: " + _msg)
+
+# [map]: one row per input
+for _id, _line, _msg in (
+        ("n-zero", "n = 0", r"field 'n': n = 0 is out of range: must be an integer in 2 .. 1000"),
+        ("n-huge", "n = 100000", r"field 'n': n = 100000 is out of range"),
+        ("t-end-negative", "t_end = -1", r"field 't_end': t_end = -1 is out of range"),
+        ("t-end-inf", "t_end = inf", r"field 't_end': t_end = inf is out of range"),
+        ("models-bogus", 'models = ["bogus"]', r"field 'models': .*among exact, paper"),
+        ("planes-bogus", 'planes = ["bogus"]', r"field 'planes': .*among load-amplitude"),
+        ("engines-unknown", 'engines = ["warp"]', r"field 'engines': .*among exudyn"),
+        ("max-steps-zero", "max_steps = 0", r"field 'max_steps': max_steps = 0 is out of range"),
+        ("max-wall-negative", "max_wall_time = -1", r"field 'max_wall_time': max_wall_time = -1"),
+        ("jobs-negative", "jobs = -1", r"field 'jobs': jobs = -1 is out of range"),
+        ("mujoco-dt-zero", "mujoco_dt = 0", r"field 'mujoco_dt': mujoco_dt = 0 is out of range"),
+        ("engine-cells-negative", "engine_cells = -5", r"field 'engine_cells'"),
+        ("sensitivity-number", "sensitivity = 3", r"field 'sensitivity': .*true or false"),
+        ("ladders-not-tables", "ladders = [1]", r"field 'ladders\[0\]': .*must be a table")):
+    trow(f"map-{_id}", f"[map]\n{_line}", r"s.toml: \[map\]: " + _msg)
+
+# a study's budget table ([STUDY.budget]: max_wall_time, max_steps), in any study table
+WP = "[workprecision]\nt_end = 0.2\nengines = []\ndop853_rtols = [1e-6]\nradau_rtols = [1e-4]\n" \
+     "rk4_dts = [1e-2]\n"
+for _id, _val, _msg in (
+        ("not-a-table", "5", r"field 'budget': budget = 5 is out of range: must be a table"),
+        ("wall-negative", "{ max_wall_time = -1 }", r"field 'budget.max_wall_time': "
+         r"max_wall_time = -1 is out of range: must be a number of seconds > 0"),
+        ("wall-zero", "{ max_wall_time = 0 }", r"field 'budget.max_wall_time'"),
+        ("wall-nan", "{ max_wall_time = nan }", r"field 'budget.max_wall_time': .*= nan"),
+        ("wall-inf", "{ max_wall_time = inf }", r"field 'budget.max_wall_time': .*= inf"),
+        ("wall-huge", "{ max_wall_time = 1e300 }", r"field 'budget.max_wall_time'"),
+        ("wall-text", '{ max_wall_time = "1 h" }', r"field 'budget.max_wall_time': .*'1 h'"),
+        ("steps-zero", "{ max_steps = 0 }", r"field 'budget.max_steps': max_steps = 0 is out "
+         r"of range: must be an integer >= 1"),
+        ("steps-float", "{ max_steps = 2.5 }", r"field 'budget.max_steps': max_steps = 2.5"),
+        ("steps-bool", "{ max_steps = true }", r"field 'budget.max_steps'"),
+        ("steps-huge", "{ max_steps = 10000000000000 }", r"field 'budget.max_steps'"),
+        ("unknown-key", "{ max_stepz = 3 }", r"field 'budget.max_stepz': .*unknown key; "
+         r"allowed: max_wall_time, max_steps")):
+    trow(f"study-budget-{_id}", WP + f"budget = {_val}", r"s.toml: \[workprecision\]: " + _msg)
+trow("study-budget-in-truncation", "[truncation]\nbudget = { max_steps = -1 }",
+     r"s.toml: \[truncation\]: field 'budget.max_steps'")
+trow("study-budget-in-map", "[map]\nn = 2\nbudget = { max_wall_time = -1 }",
+     r"s.toml: \[map\]: field 'budget.max_wall_time'")
+# a study that spends its budget: ran, status budget with the time and how far it got, exit 1
+trow("study-budget-spent", WP + "budget = { max_steps = 1 }",
+     r"\[workprecision\]: budget .*study budget spent: max_steps = 1 \(units of work\), at "
+     r".* s, after 2 runs of work", code=1, may_change=("res/*",), marks=())
+ROWS[-1].argv = ["run", "s.toml", "--jobs", "1", "--out", "res"]
+
+# crossval ladder: --jobs (1 to the cores) and --scheduler
+for _id, _val, _msg in (("zero", "0", r"--jobs 0: must be an integer from 1 to \d+ \(the cores"),
+                        ("beyond-cores", "100000", r"--jobs 100000: must be an integer from 1"),
+                        ("text", "two", r"argument --jobs: invalid int value: 'two'")):
+    row(f"ladder-jobs-{_id}", T, ["ladder", "mujoco", "--jobs", _val], 2, _msg, no_compute=True)
+row("ladder-scheduler-other-protocol", T, ["ladder", "mujoco", "--scheduler",
+                                           "ucx://127.0.0.1:8786"], 2,
+    r"--scheduler .*: must be an address like tcp://HOST:PORT", no_compute=True)
+row("ladder-table-with-integrator", T, ["ladder", "--table", "--integrator", "RK4"], 2,
+    r"--integrator: --table runs every integrator", no_compute=True)
 
 # == the test ====================================================================================
 def _snapshot(root: Path) -> dict[str, bytes]:

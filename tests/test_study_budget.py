@@ -88,7 +88,7 @@ def test_a_study_past_its_step_budget_ends_in_status_budget(tmp_path, capsys):
     rec = json.loads((tmp_path / "res" / "cache" / "studies" / "workprecision.json").read_text())
     rec = rec.get("record", rec)
     assert rec["status"] == "budget"
-    assert "max_steps = 2 units of work done" in rec["message"]
+    assert "max_steps = 2 (units of work)" in rec["message"]
     assert "after 3 runs of work" in rec["message"] and " s, " in rec["message"]
     assert rec["wall_time"] > 0
     assert not (tmp_path / "res" / "workprecision.json").exists()

@@ -244,6 +244,9 @@ def bench_engines(quick: bool = False, repeat: int | None = None) -> dict:
                 continue
             out["engines"][name] = _row(name, cls, params, state0, repeat)
             bar.done(name, "done", time.perf_counter() - t0)
+    from models.engines import NOT_INSTALLED
+    for name, install in NOT_INSTALLED.items():    # an optional engine: said, not measured
+        out["engines"][name] = {"available": False, "reason": f"not installed ({install})"}
     out["load_average_end"] = list(os.getloadavg())
     return out
 

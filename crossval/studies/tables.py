@@ -46,7 +46,8 @@ def build_study(file, kind: str, raw, defaults: dict):
     try:
         budget = StudyBudget.from_table(raw.get(BUDGET_TABLE))
     except ParameterError as exc:
-        raise SuiteError(file, where, f"{BUDGET_TABLE}.{exc.field}", str(exc)) from None
+        field = exc.field if exc.field == BUDGET_TABLE else f"{BUDGET_TABLE}.{exc.field}"
+        raise SuiteError(file, where, field, str(exc)) from None
     table = dict(defaults.get("params", {}))
     if "params" in raw:
         if not isinstance(raw["params"], dict):

@@ -63,7 +63,8 @@ def test_bench_out_writes_a_results_file_with_provenance_and_ratios(tmp_path, mo
     assert prov["versions"]["numpy"] and prov["cpu_count"] and len(prov["load_average_start"]) == 3
     assert doc["ratios"]["mujoco"]["glue_factor"] == 2.0
     assert doc["targets"] == {"mujoco": {"glue_factor": 2.0, "met": True}}
-    assert set(doc["measurements"]["engines"]) == set(doc["ratios"])
+    measured = doc["measurements"]["engines"]     # (an optional engine not installed: said)
+    assert {k for k, r in measured.items() if r["available"]} == set(doc["ratios"])
     assert "ratios" in doc["note"] and "4x" in doc["note"]
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(TEMP_PREFIX)]
     assert str(tmp_path) not in out.read_text() and '"/' not in out.read_text()

@@ -18,7 +18,6 @@ depends on (``engine_rollout.ENGINE_FILES``).
 
 from __future__ import annotations
 
-import os
 import time
 from pathlib import Path
 
@@ -27,7 +26,7 @@ import numpy as np
 from crossval.postflutter.engine_rollout import (WallBudgetReached, cell_key, engine_identity,
                                                  rollout_cells, steps_of)
 from crossval.postflutter.maps import (CLASS_NAMES, PLANES, CellCache, MapResult, MapSpec,
-                                       classify, disagreement, load_average, run_map)
+                                       classify, load_average)
 from models.trajectory import BUDGET, OK
 
 #: cells per chunk (one chunk of rollouts, stored as one cache file)
@@ -173,5 +172,6 @@ def format_ladder(res: dict) -> str:
         lines.append(f"  {r['dt']:>8g}{r['x']:>8g}{r['a0']:>7g}{r['class']:>6}{r['class_dt0']:>5}"
                      f"{r['class_exact']:>6}{f(r['amp_q1']):>10}{f(r['rel_vs_dt0']):>12}"
                      f"{f(r['rel_vs_exact']):>13}")
-    lines.append("  us per step: " + ", ".join(f"dt {k}: {v:.2f}" for k, v in res["us_per_step"].items()))
+    lines.append("  us per step: " + ", ".join(f"dt {k}: {v:.2f}"
+                                               for k, v in res["us_per_step"].items()))
     return "\n".join(lines)

@@ -130,7 +130,7 @@ REGISTRY: dict[str, StudyType] = {t.name: t for t in (
                        "crossval.postflutter.engine_rollout", "crossval.postflutter.engine_cells",
                        "crossval.postflutter.cells", "crossval.postflutter.measures",
                        "crossval.postflutter.runs", "crossval.postflutter.study",
-                       "crossval.records")),
+                       "crossval.studies.map_result", "crossval.records")),
 )}
 
 

@@ -131,7 +131,7 @@ def _plane_part(res, study, plane: str, md: list[str], figures: bool) -> str:
     for lad in pm.ladders:
         parts.append(_ladder_table(lad, md))
     text = "; ".join(f"{m}: {d.computed} cells computed, {d.cached} cached, "
-                     f"{sig(d.wall_time, 3)} s" + (f", load average "
+                     f"{sig(d.wall_time, 3)} s" + (", load average "
                                                    + ", ".join(sig(v, 3) for v in d.load_average)
                                                    if d.load_average else "")
                      for m, d in pm.maps.items())

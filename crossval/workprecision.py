@@ -403,7 +403,13 @@ def _concurrency(jobs: int, scheduler) -> dict:
     import os
     cores = os.cpu_count() or 1
     backend = "dask" if scheduler is not None else ("joblib" if jobs > 1 else "serial")
-    return {"backend": backend, "concurrent_runs": 1 if backend == "serial" else jobs,
+    runs = 1 if backend == "serial" else jobs
+    if backend == "dask":     # the cluster's worker threads (None when it cannot say)
+        try:
+            runs = int(sum(scheduler.nthreads().values()))
+        except Exception:     # an address, or a cluster that does not answer: unknown
+            runs = None
+    return {"backend": backend, "concurrent_runs": runs,
             "cores": cores, "load_average_start": round(os.getloadavg()[0], 2),
             "rule": TIMING_RULE}
 
@@ -411,8 +417,10 @@ def _concurrency(jobs: int, scheduler) -> dict:
 #: how the cost axis stays honest when runs are concurrent (stored with every result)
 TIMING_RULE = ("each run is timed where it runs (least wall and CPU time of its repeats), "
                "one run per worker process and at most one worker per core, so no two timed "
-               "runs share a core; wall_time is the cost axis, cpu_time its witness (a wall "
-               "time well above the CPU time means the run waited for a core)")
+               "runs share a core; on a Dask cluster one run per worker thread, as many at "
+               "once as concurrent_runs (whether they share cores is the cluster's setup); "
+               "wall_time is the cost axis, cpu_time its witness (a wall time well above the "
+               "CPU time means the run waited for a core)")
 
 
 def check_jobs(jobs, scheduler=None) -> int:

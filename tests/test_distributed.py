@@ -313,3 +313,25 @@ def test_a_batch_call_in_a_task_takes_one_thread_unless_told(local_cluster):
     cores = local_cluster.run(lambda: __import__("reference.batch", fromlist=["x"]).available_workers())
     assert got[0] == cd.TASK_THREADS
     assert got[1] == min(2, min(cores.values()))
+
+
+def test_work_precision_and_ladder_runs_on_the_cluster_are_the_local_ones(local_cluster):
+    """Every run of the work-precision study and of an engine ladder is one Dask task; the
+    records are the local serial run's but for the timing fields, and the study stores
+    that it ran on the cluster's two worker threads."""
+    from crossval import workprecision as wp
+    from models.engines import get_engine
+    from models.engines.ladder import convergence_ladder
+    from tests.test_workprecision import _without_timing
+    cfg = wp.WorkPrecisionConfig(t_end=0.5, engines=("mujoco",),
+                                 engine_dts={"mujoco": (4e-3, 2e-3)}, dop853_rtols=(1e-6,),
+                                 radau_rtols=(1e-4,), rk4_dts=(1e-2,))
+    local = wp.run_workprecision(config=cfg)
+    remote = wp.run_workprecision(config=cfg, scheduler=local_cluster)
+    assert remote.timing["backend"] == "dask" and remote.timing["concurrent_runs"] == 2
+    assert _without_timing(remote.as_dict()) == _without_timing(local.as_dict())
+    engine = get_engine("mujoco")(integrator="RK4")
+    rows, order = convergence_ladder(engine)
+    rows_d, order_d = convergence_ladder(engine, scheduler=local_cluster)
+    strip = lambda rs: [{k: v for k, v in r.items() if k != "wall_per_s"} for r in rs]  # noqa: E731
+    assert strip(rows) == strip(rows_d) and order == order_d

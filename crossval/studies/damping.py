@@ -396,11 +396,18 @@ def add_error_bars(cases, paradox: tuple[ParadoxCase, ...], jobs: int
     import dataclasses
     import os
 
-    from crossval.executor import map_tasks
+    from joblib import Parallel, delayed
+
+    from crossval import progress
     items = [(cases.spec(c.case), r.simulator, complex(c.sigma_linear, c.omega_linear))
              for c in paradox for r in c.runs if r.status == "ok"]
-    done = iter(map_tasks(refined_sigma, items, jobs=jobs or os.cpu_count() or 1,
-                          name="damping-refined"))
+    results = []
+    with progress.steps(len(items), "refined run") as step:
+        for res in Parallel(n_jobs=jobs or os.cpu_count() or 1, return_as="generator")(
+                delayed(refined_sigma)(item) for item in items):
+            results.append(res)
+            step()
+    done = iter(results)
     out = []
     for c in paradox:
         exact = next((r for r in c.runs if r.simulator == "exact" and r.sigma is not None), None)
@@ -484,10 +491,20 @@ def stability_map(config: DampingConfig) -> StabilityMap:
 def run(params: ColumnParams, config: DampingConfig, cases) -> DampingStudy:
     """The study on the suite's stored cases (``cases``: ``crossval.results.CaseResults``;
     ``params`` unused: each case has its own column)."""
-    paradox = tuple(measure_paradox(cases, n) for n in config.paradox)
+    from crossval import progress
+    with progress.steps(len(config.decay) + len(config.paradox), "case") as step:
+        decay = []
+        for n in config.decay:
+            decay.append(measure_decay(cases, n))
+            step()
+        paradox = []
+        for n in config.paradox:
+            paradox.append(measure_paradox(cases, n))
+            step()
+    paradox = tuple(paradox)
     if config.error_bars:
         paradox = add_error_bars(cases, paradox, config.jobs)
     return DampingStudy(late_fraction=config.late_fraction, attracting_tol=config.attracting_tol,
-                        decay=tuple(measure_decay(cases, n) for n in config.decay),
+                        decay=tuple(decay),
                         paradox=paradox,
                         cycles=measure_cycles(cases, config), stability=stability_map(config))

@@ -187,7 +187,8 @@ def compare_figures(golden: dict, values: dict, details: dict | None = None,
         if g is None:
             out.append(FigureCheck(fid, fid, "?", "", None, new, 0.0, 0.0, False,
                                    f"{fid}: {source} {fmt_figure(new)} is not in the golden file "
-                                   f"(regenerate it deliberately: crossval golden --update)"))
+                                   f"(regenerate it deliberately: crossval golden {GROUP} "
+                                   "--update)"))
             continue
         rel, abs_ = float(g["rel"]), float(g["abs"])
         ok = within(g["value"], new, rel, abs_)

@@ -27,8 +27,19 @@ MODEL_CASES: dict[str, tuple[str, ...]] = {
                    "a010_f075_g", "a010_f095_g0", "a020_f095_g", "a010_f000_g0_v"),
 }
 #: the engines whose error bars are figures (canonical case, default settings): every built-in
-#: engine of the registry whose dependency is not optional (every installation has them)
+#: engine of the registry whose dependency is not optional (every installation has them) --
+#: the engines the default suite's ``required-engines`` runs. A new one is taken up by
+#: ``golden_specs`` (read from the registry when called); its figures are then new to the
+#: golden file: ``crossval golden truncation --update`` writes them (``REGENERATE_NEW_ENGINE``)
 ENGINES_CHECKED: tuple[str, ...] = tuple(n for n in BUILTIN_ENGINES if n not in OPTIONAL_ENGINES)
+#: what to rerun after adding a built-in engine (nothing is edited by hand)
+REGENERATE_NEW_ENGINE = "crossval run default --report, then crossval golden truncation --update"
+
+
+def engines_checked() -> tuple[str, ...]:
+    """``ENGINES_CHECKED`` as the registry holds it now (the required built-ins)."""
+    from models import engines as reg
+    return tuple(n for n in reg.REQUIRED if n in reg.ENGINES)
 
 GROUPS = ("suite", "sweep", "budget", "validity", "stability")
 
@@ -92,7 +103,7 @@ def golden_specs() -> list[FigureSpec]:
             specs.append(FigureSpec(f"suite/{case}/max_err/{model}~exact", "suite",
                                     f"max_err {model} vs exact", case, "rad",
                                     (model, "exact"), ("max_err", model, "exact")))
-    for eng in ENGINES_CHECKED:
+    for eng in engines_checked():
         specs.append(FigureSpec(f"suite/{CANONICAL_CASE}/max_err/{eng}~exact", "suite",
                                 f"max_err {eng} vs exact (engine error bar)", CANONICAL_CASE,
                                 "rad", (eng, "exact"), ("max_err", eng, "exact")))

@@ -67,6 +67,36 @@ MAX_CASES = 10_000
 
 #: every simulator a suite may name: the analytic models, then the engine builds
 SIMULATOR_NAMES: tuple[str, ...] = tuple(MODELS) + tuple(ENGINES)
+#: names a suite's ``simulators`` may hold that stand for engine lists, resolved when the
+#: suite loads (``expand_simulators``): so a suite that runs every engine needs no edit when
+#: an engine is added
+ENGINE_KEYWORDS = {
+    "required-engines": "every built-in engine every installation has (not the optional "
+                        "ones), in registry order: the same cases on every machine",
+    "installed-engines": "every engine usable here (required, installed optional, plug-ins), "
+                         "in registry order",
+}
+
+
+def expand_simulators(sims) -> list:
+    """``sims`` with each keyword of ``ENGINE_KEYWORDS`` replaced by its engines (read from
+    the engine registry when called)."""
+    from models import engines as reg
+    out = []
+    for s in sims:
+        if s == "required-engines":
+            out += [e for e in reg.REQUIRED if e in reg.ENGINES]
+        elif s == "installed-engines":
+            out += list(reg.ENGINES)
+        else:
+            out.append(s)
+    return out
+
+
+def simulator_names() -> tuple[str, ...]:
+    """Every simulator a suite may name here, now (the models, then the registry's engines)."""
+    from models import engines as reg
+    return tuple(MODELS) + tuple(reg.ENGINES)
 
 
 _CASE_KEYS = {"name", "description", "simulators", "t_end", "dt_out", "max_angle", "params",

@@ -15,8 +15,9 @@ import math
 from crossval.metrics import METRIC_UNITS
 from crossval.simulators import unknown_simulator_text
 from crossval.suite import (_CASE_KEYS, _CHECK_KEYS, _ENGINE_SETTING_KEYS,
-                            _MODEL_SETTING_KEYS, _PARAM_KEYS, NAME_RULE, SIMULATOR_NAMES,
-                            CaseSpec, Check, SuiteError, is_plain_name, metric_pairs)
+                            _MODEL_SETTING_KEYS, _PARAM_KEYS, ENGINE_KEYWORDS, NAME_RULE, CaseSpec,
+                            Check, SuiteError, expand_simulators, is_plain_name, metric_pairs,
+                            simulator_names)
 from models.column import ColumnParams, ColumnState, ParameterError, check_real
 from models.engines import ENGINES, get_engine
 from models.settings import METHODS, RunSettings
@@ -134,10 +135,11 @@ def _resolve_params(file, where, table) -> tuple[ColumnParams, float | None, flo
 def _resolve_settings(file, where, sims, table, t_end, dt_out, max_angle) -> dict[str, RunSettings]:
     if not isinstance(table, dict):
         raise _type_error(file, where, "settings", table, "a table of simulator -> table")
+    names = simulator_names()
     for sim in table:
-        if sim not in SIMULATOR_NAMES:
+        if sim not in names:
             raise SuiteError(file, where, f"settings.{sim}", f"{unknown_simulator_text(sim)}; "
-                             f"allowed: {', '.join(SIMULATOR_NAMES)}")
+                             f"allowed: {', '.join(names)}")
     out = {}
     for sim in sims:
         st = table.get(sim, {})
@@ -219,12 +221,19 @@ def _build_case(file, raw: dict, defaults: dict, index: int) -> CaseSpec:
     sims = spec["simulators"]
     if not isinstance(sims, list) or not sims or not all(isinstance(s, str) for s in sims):
         raise _type_error(file, where, "simulators", sims, "a non-empty list of names")
+    names = simulator_names()
     for s in sims:
-        if s not in SIMULATOR_NAMES:
+        if s not in names and s not in ENGINE_KEYWORDS:
             raise SuiteError(file, where, "simulators", f"{unknown_simulator_text(s)}; "
-                             f"allowed: {', '.join(SIMULATOR_NAMES)}")
+                             f"allowed: {', '.join(names)}, or the keywords "
+                             f"{', '.join(ENGINE_KEYWORDS)}")
+    listed = sims
+    sims = expand_simulators(sims)
     if len(set(sims)) != len(sims):
-        raise SuiteError(file, where, "simulators", f"{sims!r} names a simulator twice")
+        twice = sorted({s for s in sims if sims.count(s) > 1})
+        raise SuiteError(file, where, "simulators", f"{listed!r} names a simulator twice "
+                         f"({', '.join(twice)}" + (", through a keyword)" if listed != sims
+                                                   else ")"))
     t_end = _number(file, where, "t_end", spec["t_end"], lower=0.0, unit="s")
     dt_out = _number(file, where, "dt_out", spec["dt_out"], lower=0.0, upper=t_end, unit="s")
     max_angle = _number(file, where, "max_angle", spec.get("max_angle", math.pi), lower=0.0,
@@ -269,10 +278,11 @@ def _build_check(file, raw, index: int, cases: tuple[CaseSpec, ...]) -> Check:
     if metric not in METRIC_UNITS:
         raise SuiteError(file, where, "metric", f"unknown metric {metric!r}; allowed: "
                          f"{', '.join(METRIC_UNITS)}")
+    names = simulator_names()
     for key, sim in (("a", a), ("b", b)):
-        if sim not in SIMULATOR_NAMES:
+        if sim not in names:
             raise SuiteError(file, where, key, f"{unknown_simulator_text(sim)}; allowed: "
-                             f"{', '.join(SIMULATOR_NAMES)}")
+                             f"{', '.join(names)}")
     if "max" not in raw and "min" not in raw:
         raise SuiteError(file, where, "max", "missing field (a check needs max, min or both)")
     lim = {k: _number(file, where, k, raw[k]) for k in ("max", "min") if k in raw}

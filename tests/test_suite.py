@@ -242,14 +242,72 @@ def test_shipped_smoke_suite_is_small():
     assert len(engine_runs) <= 1 and all(c.t_end <= 3.2 for c in suite.cases)
 
 
-def test_default_suite_runs_every_builtin_engine():
-    """A built-in engine (not optional) that the default suite does not run is caught here,
-    with what to do: the golden truncation figures take every such engine up by themselves
-    (crossval.golden_specs.ENGINES_CHECKED), the default suite lists its simulators."""
+def test_default_suite_runs_every_builtin_engine_through_its_keyword():
+    """The default suite names its engines by the keyword ``required-engines`` (no engine by
+    name), which resolves to every built-in engine every installation has: exactly the
+    engines whose error bars are golden figures."""
+    import re
     from crossval.golden_specs import ENGINES_CHECKED
+    from crossval.suite import SUITES_DIR
+    from models.engines import ENGINES
+    text = (SUITES_DIR / "default.toml").read_text()
+    m = re.search(r"^simulators = \[(.*?)\]", text, re.M | re.S)
+    listed = re.findall(r'"([^"]+)"', m.group(1))
+    assert "required-engines" in listed and not set(listed) & set(ENGINES), listed
     suite = load_suite("default")
-    sims = set().union(*(c.simulators for c in suite.cases))
-    missing = [e for e in ENGINES_CHECKED if e not in sims]
-    assert not missing, (f"engines {missing} are not in crossval/suites/default.toml: add them "
-                         "to [defaults].simulators, then regenerate with `crossval run --report` "
-                         "and `crossval golden truncation --update`")
+    for c in suite.cases:
+        engines = [s for s in c.simulators if s in ENGINES]
+        assert tuple(engines) == ENGINES_CHECKED, (c.name, engines)
+
+
+def test_a_new_builtin_engine_is_taken_up_without_a_hand_edit(monkeypatch):
+    """Adding a built-in engine (its module, one registry line): the default suite runs it
+    and the golden truncation figures include its error bar with no edit; what then has to
+    be regenerated is said in one line (``REGENERATE_NEW_ENGINE``), and ``crossval golden``
+    names it for the figures the file does not hold yet."""
+    import sys
+    import types
+    from pathlib import Path
+
+    from crossval import golden as G
+    from crossval import golden_specs
+    from crossval.golden_file import read_golden
+    from models import engines as reg
+    from models.engines.mujoco_column import MujocoColumn
+
+    class NewEngine(MujocoColumn):                       # a stand-in build under a new name
+        name = "newengine"
+    module = types.ModuleType("newengine_build")
+    module.NewEngine = NewEngine
+    monkeypatch.setitem(sys.modules, "newengine_build", module)
+    target = "newengine_build:NewEngine"
+    monkeypatch.setitem(reg.REQUIRED, "newengine", target)
+    monkeypatch.setitem(reg.ENGINES, "newengine", target)
+    suite = load_suite("default")
+    assert all("newengine" in c.simulators for c in suite.cases)
+    assert "newengine" in golden_specs.engines_checked()
+    new = [s.id for s in golden_specs.golden_specs() if "newengine" in s.id]
+    assert new == [f"suite/{golden_specs.CANONICAL_CASE}/max_err/newengine~exact",
+                   f"suite/{golden_specs.CANONICAL_CASE}/max_err/paper~newengine"]
+    golden = read_golden(Path(__file__).parent / "golden" / "truncation_golden.json").as_dict()
+    checks = G.compare_figures(golden, {fid: 1e-6 for fid in new})
+    assert not any(c.passed for c in checks)
+    assert all("crossval golden truncation --update" in c.message for c in checks)
+    assert "crossval golden truncation --update" in golden_specs.REGENERATE_NEW_ENGINE
+    assert "crossval run default --report" in golden_specs.REGENERATE_NEW_ENGINE
+
+
+def test_engine_keywords_resolve_and_refuse_a_doubled_engine(tmp_path):
+    from models.engines import ENGINES
+    base = ('[defaults]\nt_end = 1.0\ndt_out = 0.01\nmax_angle = 1.5\nq0 = [0.1, 0.1]\n'
+            '[[case]]\nname = "c"\nsimulators = {}\n')
+    p = tmp_path / "s.toml"
+    p.write_text(base.format('["exact", "installed-engines"]'))
+    assert load_suite(p).cases[0].simulators == ("exact", *ENGINES)
+    p.write_text(base.format('["exact", "mujoco", "required-engines"]'))
+    with pytest.raises(SuiteError, match=r"field 'simulators': .* names a simulator twice "
+                                         r"\(mujoco, through a keyword\)"):
+        load_suite(p)
+    p.write_text(base.format('["exact", "every-engine"]'))
+    with pytest.raises(SuiteError, match=r"or the keywords required-engines, installed-engines"):
+        load_suite(p)

@@ -1445,6 +1445,25 @@ row("ladder-scheduler-other-protocol", T, ["ladder", "mujoco", "--scheduler",
 row("ladder-table-with-integrator", T, ["ladder", "--table", "--integrator", "RK4"], 2,
     r"--integrator: --table runs every integrator", no_compute=True)
 
+# crossval map: the cell runs' step budget and the command's wall-clock budget
+MAPCMD = ["map", "--model", "exact", "--n", "2", "--t-end", "1", "--out", "mp"]
+for _id, _flag, _val, _msg in (
+        ("steps-zero", "--max-steps", "0", r"--max-steps = 0 is out of range: must be an "
+         r"integer in 1 .. 1e12"),
+        ("steps-negative", "--max-steps", "-5", r"--max-steps = -5 is out of range"),
+        ("steps-text", "--max-steps", "many", r"argument --max-steps: invalid int value: 'many'"),
+        ("steps-huge", "--max-steps", "10000000000000", r"--max-steps = 10000000000000 is out"),
+        ("wall-negative", "--max-wall-time", "-1", r"--max-wall-time = -1.0 is out of range: "
+         r"must be a number of seconds in \(0, 604800\]"),
+        ("wall-zero", "--max-wall-time", "0", r"--max-wall-time = 0.0 is out of range"),
+        ("wall-nan", "--max-wall-time", "nan", r"--max-wall-time = nan is out of range"),
+        ("wall-inf", "--max-wall-time", "inf", r"--max-wall-time = inf is out of range")):
+    row(f"map-budget-{_id}", T, MAPCMD + [_flag, _val], 2, _msg, no_compute=True)
+# a budget that every cell spends: the map runs, its cells are "not finished", exit 1
+row("map-budget-spent", T, MAPCMD + ["--max-steps", "1"], 1,
+    r"exact +status budget: 4 cell\(s\) stopped by the step budget of 1 steps",
+    may_change=("mp/*", "mp/*/*", "mp/*/*/*"))
+
 # == the test ====================================================================================
 def _snapshot(root: Path) -> dict[str, bytes]:
     """Every stored file and its bytes (the lock file is bookkeeping: its holder changes)."""

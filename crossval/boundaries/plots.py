@@ -3,8 +3,6 @@ predicted leading law c dt^p drawn (plotting only; the numbers come from the stu
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 
 from crossval.boundaries.ladder import DEPARTURE_CAUSES, RESOLUTION_NEWTON, RESOLUTION_ROUNDOFF
@@ -61,11 +59,3 @@ def figure(study):
         ax.legend(fontsize=6.5, loc="best")
     return fig
 
-
-def shift_figure(study, path: Path) -> Path:
-    """``figure(study)`` saved as PNG at ``path``."""
-    fig = figure(study)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    return path

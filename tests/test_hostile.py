@@ -1464,6 +1464,25 @@ row("map-budget-spent", T, MAPCMD + ["--max-steps", "1"], 1,
     r"exact +status budget: 4 cell\(s\) stopped by the step budget of 1 steps",
     may_change=("mp/*", "mp/*/*", "mp/*/*/*"))
 
+# crossval bench --out: the results file is checked before anything is measured
+BENCH = ["bench", "engines", "--quick"]
+prow("bench-out-is-dir", BENCH + ["--out", "notes"], r"--out notes: is a directory")
+prow("bench-out-under-file", BENCH + ["--out", "cases.csv/b.json"],
+     r"--out cases.csv/b.json: cases.csv is not a directory \(a file is in the way\)")
+prow("bench-out-read-only", BENCH + ["--out", f"{RO}/b.json"],
+     rf"--out {RO}/b.json: (folder /proc is not writable|/proc/crossval-hostile)")
+prow("bench-out-empty", BENCH + ["--out", ""], r"--out : is not a file name")
+drow("bench-out-fifo", BENCH + ["--out", "ff"], r"--out ff: " + NOT_REGULAR.format(
+    r"a FIFO \(named pipe\)"), "ff", "fifo")
+drow("bench-out-char-device", BENCH + ["--out", "dev"], r"--out dev: " + NOT_REGULAR.format(
+    "a character device"), "dev", "chr")
+lrow("bench-out-link", BENCH + ["--out", "l.json"], r"--out l.json: is a symbolic link",
+     "l.json", "t.csv", results=False)
+row("bench-unknown-section", A, ["bench", "warp"], 2, r"argument section: invalid choice: "
+    r"'warp'", no_compute=True)
+row("bench-workers-zero", A, ["bench", "--workers", "0", "--no-dask"], 2,
+    r"--workers 0: must be an integer >= 1", no_compute=True)
+
 # == the test ====================================================================================
 def _snapshot(root: Path) -> dict[str, bytes]:
     """Every stored file and its bytes (the lock file is bookkeeping: its holder changes)."""

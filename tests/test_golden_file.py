@@ -3,8 +3,10 @@ before use, and the rewrite into it kept every figure.
 
 Prediction for the rewrite: ``crossval golden --reformat`` moves bytes, not numbers, so every
 figure of every group must come out with the same id, the same value, tolerance (rel, abs)
-and reason, bit for bit, as in the last committed file of the older layout (read here from
-the git history with this test's own reading of those layouts, not the converter's).
+and reason, bit for bit, as in the last committed file of the older layout: the two versions
+on either side of the rewrite are read from the git history (the older one with this test's
+own reading of those layouts, not the converter's), so a later deliberate ``--update`` of a
+group does not make this test fail.
 """
 
 from __future__ import annotations
@@ -29,17 +31,22 @@ def _git(*args) -> str:
                           check=True, timeout=60).stdout
 
 
-def _last_older_layout(rel: str) -> dict | None:
-    """The newest committed version of ``rel`` that is not of the current schema."""
+def _at_the_rewrite(rel: str) -> tuple[dict, dict] | None:
+    """(the last committed version of ``rel`` in an older layout, the version that rewrote it
+    into the current schema): the commit just after the old one in the file's history, or
+    the working tree when the rewrite is not committed yet. None if it never was older."""
     if shutil.which("git") is None or not (ROOT / ".git").exists():
         pytest.skip("not a git checkout: no history of the golden files")
-    for commit in _git("log", "--format=%H", "--", rel).split():
+    commits = _git("log", "--format=%H", "--", rel).split()       # newest first
+    for i, commit in enumerate(commits):
         try:
             doc = json.loads(_git("show", f"{commit}:{rel}"))
         except (subprocess.CalledProcessError, ValueError):
             continue
         if doc.get("schema") != SCHEMA_VERSION:
-            return doc
+            rewrite = (json.loads(_git("show", f"{commits[i - 1]}:{rel}")) if i > 0
+                       else json.loads((ROOT / rel).read_text()))
+            return doc, rewrite
     return None
 
 
@@ -58,28 +65,32 @@ def _old_figures(doc: dict) -> dict[str, tuple]:
 @pytest.mark.parametrize("name", list(gg.GROUPS))
 def test_the_rewrite_kept_every_value_tolerance_and_reason(name):
     group = gg.GROUPS[name]
-    old = _last_older_layout(f"tests/golden/{group.file}")
-    if old is None:
+    pair = _at_the_rewrite(f"tests/golden/{group.file}")
+    if pair is None:
         pytest.skip(f"{group.file} has no committed version of an older layout")
-    now = gg.read_group(group, GOLDEN_DIR)
+    old, rewrite = pair
+    now = GoldenDoc.from_dict(rewrite).by_id()
+    assert rewrite["group"] == name
     new = {k: (g.value, g.rel, g.abs, g.reason, g.slow) for k, g in now.items()}
     before = _old_figures(old)
-    assert list(new) == list(before) or set(new) == set(before), name
+    assert set(new) == set(before), name
     changed = [f"{k}: {before[k]} -> {new[k]}" for k in before if before[k] != new[k]]
     assert not changed, "\n".join(changed)
     assert len(new) == len(before) > 0
 
 
 def test_reformat_converts_an_older_file_into_the_committed_one(tmp_path):
-    """``--reformat`` of the last older truncation file gives the committed figures exactly
-    (details included), and a second ``--reformat`` changes no figure."""
-    old = _last_older_layout("tests/golden/truncation_golden.json")
-    if old is None:
+    """``--reformat`` of the last older truncation file gives the figures (details included)
+    and sources of the version that rewrote it, and a second ``--reformat`` changes no
+    figure."""
+    pair = _at_the_rewrite("tests/golden/truncation_golden.json")
+    if pair is None:
         pytest.skip("no committed truncation file of an older layout")
+    old, rewrite = pair
     (tmp_path / "truncation_golden.json").write_text(json.dumps(old))
     gg.reformat(["truncation"], tmp_path)
     got = read_golden(tmp_path / "truncation_golden.json", "truncation")
-    committed = read_golden(GOLDEN_DIR / "truncation_golden.json", "truncation")
+    committed = GoldenDoc.from_dict(rewrite)
     assert got.figures == committed.figures and got.sources == committed.sources
     assert got.title == gg.GROUPS["truncation"].title
     gg.reformat(["truncation"], tmp_path)

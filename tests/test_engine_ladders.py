@@ -99,16 +99,18 @@ class TestDrakeRK2(EngineLadder):
 
 
 
+@pytest.mark.slow   # starting two worker processes that import the engines: ~20 s when loaded
 def test_parallel_ladder_rows_are_the_serial_ones():
     """The runs of a ladder (and of the engine table) are independent and deterministic:
     over two worker processes they give the same rows but for each run's own wall time
-    (``wall_per_s``, measured where it ran). MuJoCo RK4 and exudyn-tree: ~1 s."""
+    (``wall_per_s``, measured where it ran). exudyn-tree (milliseconds a run): the cost is
+    the two worker processes' start."""
     from models.engines.ladder import engine_table
 
     def strip(rows):
         return [{k: v for k, v in r.items() if k != "wall_per_s"} for r in rows]
 
-    engine = get_engine("mujoco")(integrator="RK4")
+    engine = get_engine("exudyn-tree")()
     serial, order = convergence_ladder(engine)
     parallel, order_p = convergence_ladder(engine, jobs=2)
     assert strip(serial) == strip(parallel) and order == order_p

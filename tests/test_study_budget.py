@@ -170,6 +170,7 @@ def test_the_default_wall_budget_is_what_a_single_run_gets(monkeypatch):
     assert seen["settings"].max_wall_time == 7.0
 
 
+@pytest.mark.slow   # two suite runs and a pool of two processes: ~20 s on a loaded machine
 def test_a_study_alone_in_its_suite_run_gets_the_cores(tmp_path, capsys):
     """With other tasks in flight every pool worker has one core and the work-precision
     study runs its runs serially; once it is the only task left (its case cached) it runs

@@ -1483,6 +1483,30 @@ row("bench-unknown-section", A, ["bench", "warp"], 2, r"argument section: invali
 row("bench-workers-zero", A, ["bench", "--workers", "0", "--no-dask"], 2,
     r"--workers 0: must be an integer >= 1", no_compute=True)
 
+# the column's mass ratio mu, spring ratio kappa and tip inertia J: every command that takes
+# the column's parameters, one row per input
+MU_KAPPA_J = (
+    ("mu-zero", "mu=0", r"mu = 0.0 is out of range: must be a finite number >= 0.001 and <= "
+     r"1000 \(mass at B / mass at C\)"),
+    ("mu-negative", "mu=-1", r"mu = -1.0 is out of range"),
+    ("mu-nan", "mu=nan", r"mu = nan is out of range"),
+    ("mu-huge", "mu=1e300", r"mu = 1e\+300 is out of range"),
+    ("kappa-zero", "kappa=0", r"kappa = 0.0 is out of range: .*\(spring at B / spring at A\)"),
+    ("kappa-negative", "kappa=-2", r"kappa = -2.0 is out of range"),
+    ("kappa-inf", "kappa=inf", r"kappa = inf is out of range"),
+    ("J-negative", "J=-1", r"J = -1.0 is out of range: must be a finite number >= 0 kg m\^2"),
+    ("J-nan", "J=nan", r"J = nan is out of range"),
+    ("J-huge", "J=1e300", r"J/\(m\*L\^2\) = 1e\+300 is out of range: must be <= 1000"))
+for _id, _kv, _msg in MU_KAPPA_J:
+    row(f"simulate-{_id}", T, sim("--param", _kv), 2, _msg, no_compute=True)
+    row(f"stability-{_id}", T, ["stability", "--param", _kv], 2, _msg, no_compute=True)
+for _id, _toml, _msg in (("mu-zero", "mu = 0.0", r"field 'params.mu': mu = 0.0 is out of range"),
+                         ("kappa-text", 'kappa = "x"', r"field 'params.kappa': 'x' \(str\) is "
+                          r"not a number"),
+                         ("J-negative", "J = -1", r"field 'params.J': J = -1 is out of range")):
+    trow(f"suite-{_id}", "", r"s.toml: case 'c': " + _msg)
+    ROWS[-1].files = {"s.toml": suite_text(case_extra=f"params = {{ {_toml} }}")}
+
 # == the test ====================================================================================
 def _snapshot(root: Path) -> dict[str, bytes]:
     """Every stored file and its bytes (the lock file is bookkeeping: its holder changes)."""

@@ -1507,6 +1507,19 @@ for _id, _toml, _msg in (("mu-zero", "mu = 0.0", r"field 'params.mu': mu = 0.0 i
     trow(f"suite-{_id}", "", r"s.toml: case 'c': " + _msg)
     ROWS[-1].files = {"s.toml": suite_text(case_extra=f"params = {{ {_toml} }}")}
 
+# crossval golden: groups, --golden-dir and --reformat
+for _id, _argv, _msg in (
+        ("unknown-group", ["golden", "warp"], r"unknown golden group 'warp'; groups: truncation"),
+        ("dir-missing", ["golden", "--golden-dir", "nosuch"],
+         r"nosuch/truncation_golden.json: no golden file; create it deliberately"),
+        ("dir-is-file", ["golden", "--golden-dir", "cases.csv"],
+         r"cases.csv/truncation_golden.json: unreadable golden file: .*Not a directory"),
+        ("reformat-empty-dir", ["golden", "--reformat", "--golden-dir", "notes"],
+         r"notes/truncation_golden.json: no golden file"),
+        ("reformat-and-update", ["golden", "--reformat", "--update"],
+         r"--update and --reformat: choose one")):
+    row(f"golden-{_id}", T, _argv, 2, _msg, no_compute=True)
+
 # == the test ====================================================================================
 def _snapshot(root: Path) -> dict[str, bytes]:
     """Every stored file and its bytes (the lock file is bookkeeping: its holder changes)."""

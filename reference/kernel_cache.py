@@ -18,8 +18,8 @@ so the functions are defined in a file and numba caches their machine code besid
 Dask worker) loads. The same operations in the same order as the generic kernel: the same
 bits (tested).
 
-key = sha256 of the terms' source and numbers, the source of ``_batch_numba``, ``dop853``
-and ``dop853_tableau`` (the code fingerprint), numba's version and ``GENERATOR_VERSION``: any change
+key = sha256 of the terms' source and numbers, the source of ``_batch_numba`` and ``dop853``
+and the tableau's values (the code fingerprint), numba's version and ``GENERATOR_VERSION``: any change
 gives a new file, never a stale kernel. An existing file is used only if its text is the
 text this process would write (else it is rewritten, atomically). Folder: the environment
 variable ``CROSSVAL_KERNEL_CACHE``, else ``$XDG_CACHE_HOME/crossval/kernels`` (default
@@ -122,10 +122,11 @@ def _chain_globals() -> set:
 
 
 def _fingerprint() -> str:
-    from reference import _batch_numba, dop853, dop853_tableau
+    from reference import _batch_numba, dop853
     h = hashlib.sha256()
-    for mod in (_batch_numba, dop853, dop853_tableau):
+    for mod in (_batch_numba, dop853):
         h.update(Path(mod.__file__).read_bytes())
+    h.update(dop853.tableau_bytes())             # the tableau's values, read from scipy
     h.update(f"numba {numba.__version__} generator {GENERATOR_VERSION}".encode())
     return h.hexdigest()
 

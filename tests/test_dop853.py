@@ -1,5 +1,6 @@
-"""The DOP853 tableau of the batch kernels (``reference.dop853``, from
-``reference.dop853_tableau``): an 8th-order pair, and the very doubles ``solve_ivp`` uses.
+"""The DOP853 tableau of the batch kernels (``reference.dop853``, read from scipy's public
+``scipy.integrate.DOP853``): an 8th-order pair, assembled into the extended tableau as
+``solve_ivp`` steps with it.
 
 Theory: a Runge-Kutta method of order 8 satisfies the quadrature conditions
 sum_i b_i c_i^k = 1/(k+1) for k = 0..7 (and, being a DOP853 of order exactly 8, not for
@@ -33,16 +34,22 @@ def test_stages_consistent_and_estimators_sum_to_zero():
                for a in (d.A, d.B, d.C, d.E3, d.E5, d.D))
 
 
-def test_the_same_doubles_as_solve_ivp():
-    """The batch kernels reproduce ``solve_ivp(method="DOP853")``'s algorithm: the tableau
-    must be its tableau bit for bit (read from the public solver class)."""
+def test_the_extended_tableau_is_solve_ivps():
+    """The kernels step and interpolate as solve_ivp does: the 12 stages are the solver's,
+    row 12 is the FSAL stage (the weights B at c = 1), rows 13..15 its dense-output stages;
+    their values are the solver class's, bit for bit."""
     from scipy.integrate import DOP853
     n = DOP853.n_stages
     assert n == d.N_STAGES and DOP853.error_estimator_order + 1 == -1.0 / d.ERROR_EXPONENT
-    ours = {"A": d.A[:n, :n], "B": d.B, "C": d.C[:n], "E3": d.E3, "E5": d.E5, "D": d.D}
-    for name, mine in ours.items():
-        theirs = np.asarray(getattr(DOP853, name), dtype=float)
+    parts = {"A": (d.A[:n, :n], DOP853.A), "B": (d.A[n, :n], DOP853.B),
+             "A_EXTRA": (d.A[n + 1:], DOP853.A_EXTRA), "C": (d.C[:n], DOP853.C),
+             "C_EXTRA": (d.C[n + 1:], DOP853.C_EXTRA), "E3": (d.E3, DOP853.E3),
+             "E5": (d.E5, DOP853.E5), "D": (d.D, DOP853.D)}
+    for name, (mine, theirs) in parts.items():
+        theirs = np.asarray(theirs, dtype=float)
         assert theirs.shape == mine.shape and theirs.tobytes() == mine.tobytes(), name
+    assert d.C[n] == 1.0 and not d.A[:n, n:].any()      # explicit, FSAL
+    assert len(d.tableau_bytes()) == 8 * sum(a.size for a in (d.A, d.B, d.C, d.E3, d.E5, d.D))
 
 
 def test_no_private_scipy_module_is_imported_by_the_library():

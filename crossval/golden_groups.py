@@ -84,8 +84,10 @@ def _chain_figures(slow: bool) -> dict:
 
 
 def _postflutter_compute(slow: bool) -> dict:
-    from crossval.postflutter.golden import compute
-    return compute()
+    # the figures the [postflutter] study stored (reports/postflutter, `crossval run
+    # postflutter`: a cached rerun recomputes them only when the code they depend on changed)
+    from crossval.postflutter.golden import stored_figures
+    return stored_figures()
 
 
 def _postflutter_figures(slow: bool) -> dict:

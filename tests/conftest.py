@@ -13,6 +13,7 @@
 from __future__ import annotations
 
 import functools
+import sys
 import textwrap
 from pathlib import Path
 
@@ -123,3 +124,32 @@ def pytest_collection_modifyitems(config, items):
     for item in items:
         if item.get_closest_marker("serial") is not None:
             item.add_marker(skip)
+
+
+# -- files opened (the report reads its results folder only) --------------------------------
+_OPENED: list[str] | None = None
+
+
+def _audit(event, args):
+    if _OPENED is not None and event == "open" and isinstance(args[0], (str, bytes, Path)):
+        _OPENED.append(str(Path(args[0] if not isinstance(args[0], bytes)
+                                else args[0].decode()).resolve()))
+
+
+@pytest.fixture(scope="session")
+def opened_files():
+    """``with opened_files() as opened:`` records (resolved paths) every file opened in the
+    block (``sys.addaudithook`` cannot be removed: it is installed once per session and
+    inert outside a block)."""
+    sys.addaudithook(_audit)
+
+    class Recorder:
+        def __enter__(self):
+            global _OPENED
+            _OPENED = []
+            return _OPENED
+
+        def __exit__(self, *exc):
+            global _OPENED
+            _OPENED = None
+    return Recorder

@@ -69,12 +69,13 @@ def test_engine_table_and_cells_name_every_engine(committed):
     captured, html, md = committed
     for name in ENGINES:
         assert f"engine {name} vs exact over loads and g" in md, name
-    # every stored step ladder of the study is tabulated (the maps' own ladders, engine
-    # cells and marks: tests/test_map_section.py)
-    ladders = list(REPORTS.glob("postflutter/ladder_*.json"))
+    # every step ladder the study stored is tabulated (the maps' own ladders, engine cells
+    # and marks: tests/test_map_section.py)
+    from crossval.results import load_results
+    study = load_results(REPORTS / "postflutter").studies["postflutter"]
     study_ladders = [line for line in md.splitlines()
                      if line.startswith("- ladder ") and " cell (" not in line]
-    assert ladders and len(study_ladders) == len(ladders)
+    assert study.ladders and len(study_ladders) == len(study.ladders)
 
 
 def _cells_doc():
@@ -135,10 +136,3 @@ def test_exact_sensitivity_counts_an_engine_class_inside_exact_s_spread(tmp_path
     assert s["cells"]["0,0"]["classes"] == [int(m.klass[0, 0])] * len(ec.SENSITIVITY_RTOLS)
     assert s["engines"]["e"]["class_within_exact_spread"] == 1
     assert s["engines"]["f"]["class_within_exact_spread"] == 0
-
-
-def test_step_ladder_cli_names_a_bad_cell(capsys):
-    from crossval.postflutter.study import main
-    with pytest.raises(SystemExit):
-        main(["--ladder", "mujoco", "--cell", "load-speed,1,2"])
-    assert "--cell" in capsys.readouterr().err

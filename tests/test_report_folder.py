@@ -10,10 +10,8 @@ opened, and nothing of it may appear. A study the suite never asked for is not "
 from __future__ import annotations
 
 import shutil
-import sys
 from pathlib import Path
 
-import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 SUITE = """\
@@ -27,33 +25,6 @@ name = "small"
 params = { load_ratio = 0.5 }
 q0 = [0.05, 0.05]
 """
-
-_OPENED: list[str] | None = None
-
-
-def _audit(event, args):
-    if _OPENED is not None and event == "open" and isinstance(args[0], (str, bytes, Path)):
-        _OPENED.append(str(Path(args[0] if not isinstance(args[0], bytes)
-                                else args[0].decode()).resolve()))
-
-
-@pytest.fixture(scope="module")
-def opened_files():
-    """A recorder of every file opened while it is active (``sys.addaudithook`` cannot be
-    removed: it is installed once and inert outside ``record``)."""
-    sys.addaudithook(_audit)
-
-    class Recorder:
-        def __enter__(self):
-            global _OPENED
-            _OPENED = []
-            return _OPENED
-
-        def __exit__(self, *exc):
-            global _OPENED
-            _OPENED = None
-    return Recorder
-
 
 def _siblings(parent: Path) -> None:
     """Other results beside the suite's folder: the committed post-flutter study and maps,

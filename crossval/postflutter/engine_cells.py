@@ -88,12 +88,13 @@ def output_dt(settings: dict) -> float:
     return float(settings.get("dt", DT_OUT))
 
 
-def subsample(traj, dt: float):
-    """``traj`` (on the EXACT_DT grid) on the coarser grid of step ``dt`` (a multiple)."""
+def subsample(traj, dt: float, base: float = EXACT_DT):
+    """``traj`` (on the grid of step ``base``, default EXACT_DT) on the coarser grid of step
+    ``dt`` (a multiple)."""
     from dataclasses import replace
-    k = int(round(dt / EXACT_DT))
-    if k < 1 or abs(k * EXACT_DT - dt) > 1e-9 * dt:
-        raise ValueError(f"output dt {dt:g} s is not a multiple of EXACT_DT = {EXACT_DT:g} s")
+    k = int(round(dt / base))
+    if k < 1 or abs(k * base - dt) > 1e-9 * dt:
+        raise ValueError(f"output dt {dt:g} s is not a multiple of the base grid {base:g} s")
     return replace(traj, t=traj.t[::k], q=traj.q[::k], qdot=traj.qdot[::k])
 
 
@@ -102,20 +103,22 @@ def engine_grids(names) -> list[float]:
     return sorted({output_dt(map_settings(n)[0]) for n in names if n != "exact"})
 
 
-def exact_on_grids(params, y0s, t_end: float, grids) -> list[dict]:
-    """exact at each (params, y0) (DOP853 at EXACT_RTOL on the EXACT_DT grid, and at
-    EXACT_REFINE x EXACT_RTOL for its error bar), measured on each output step of ``grids``:
-    per member {"record": measures on EXACT_DT, "amp_by_grid": {dt: [A1, A2] | None},
-    "bar_by_grid": {dt: [|dA1|, |dA2|] | None}} (dt keys formatted with :g)."""
-    runs = [run_long_batch("exact", params, y0s, t_end, dt=EXACT_DT, rtol=rt, atol=rt * 1e-2)
+def exact_on_grids(params, y0s, t_end: float, grids, window=None,
+                   base: float = EXACT_DT) -> list[dict]:
+    """exact at each (params, y0) (DOP853 at EXACT_RTOL on the grid of step ``base``, default
+    EXACT_DT, and at EXACT_REFINE x EXACT_RTOL for its error bar), measured over ``window``
+    (default the late window of [0, t_end]) on each output step of ``grids`` (multiples of
+    ``base``): per member {"record": measures on the base grid, "amp_by_grid": {dt: [A1, A2]
+    | None}, "bar_by_grid": {dt: [|dA1|, |dA2|] | None}} (dt keys formatted with :g)."""
+    runs = [run_long_batch("exact", params, y0s, t_end, dt=base, rtol=rt, atol=rt * 1e-2)
             for rt in (EXACT_RTOL, EXACT_REFINE * EXACT_RTOL)]
     out = []
     for tr, tc in zip(*runs):
-        rec = _record(measure(tr, t_end=t_end))
+        rec = _record(measure(tr, window, t_end=t_end))
         amp, bar = {}, {}
         for dt in grids:
-            a = _record(measure(subsample(tr, dt), t_end=t_end))
-            b = _record(measure(subsample(tc, dt), t_end=t_end))
+            a = _record(measure(subsample(tr, dt, base), window, t_end=t_end))
+            b = _record(measure(subsample(tc, dt, base), window, t_end=t_end))
             ok = a["amp_q1"] is not None
             amp[f"{dt:g}"] = [a["amp_q1"], a["amp_q2"]] if ok else None
             bar[f"{dt:g}"] = ([abs(b["amp_q1"] - a["amp_q1"]), abs(b["amp_q2"] - a["amp_q2"])]

@@ -134,6 +134,25 @@ def compute_detail(rtol: float = FIG_RTOL, atol: float = FIG_ATOL, dt_out: float
     return out, se
 
 
+#: the results folder of the committed post-flutter study (``crossval run postflutter``)
+STUDY_RESULTS = Path(__file__).resolve().parents[2] / "reports" / "postflutter"
+
+
+def stored_figures(results_dir=STUDY_RESULTS) -> dict[str, float]:
+    """The golden figures as the ``[postflutter]`` study (``golden = true``) computed and
+    stored them in the results folder ``results_dir`` (read and validated through
+    ``crossval.results.load_results``); ``GoldenFileError`` in one line when the folder has
+    no such study or the study stored no figures."""
+    from crossval.golden import GoldenFileError
+    from crossval.results import load_results
+    res = load_results(results_dir)
+    study = res.studies["postflutter"] if res.asked("postflutter") else None
+    if study is None or study.golden is None:
+        raise GoldenFileError(f"{results_dir}: no [postflutter] study with golden = true stored "
+                              "(run `crossval run postflutter`)")
+    return dict(study.golden)
+
+
 def build(values: dict[str, float], se: dict[str, float], probe_rtol: dict[str, float],
           probe_grid: dict[str, float], ens_probes: list[tuple[dict, dict]]) -> dict:
     """The golden figures (``{"figures": {id: fields}}``) from the figures (and the standard errors ``se`` of the ensemble

@@ -15,7 +15,6 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
@@ -92,25 +91,28 @@ def _from_case(res, case: dict, key: str, what: str) -> MotionCase | None:
 
 def _postflutter(res) -> MotionCase | None:
     """The first stored late window of the post-flutter study (exact, paper, consistent),
-    when the suite asked for that study (its files in the results folder)."""
-    from crossval.report.sections.postflutter import STUDY_DIR
-    path = Path(res.root) / STUDY_DIR / "portraits.npz"
-    if not res.asked("postflutter") or not path.is_file():
+    when the suite asked for that study and it stored portraits (its side file
+    ``postflutter/portraits.npz``, read through the results folder)."""
+    from crossval.studies.postflutter import PORTRAITS_FILE, portrait_arrays
+    if not res.asked("postflutter") or res.studies["postflutter"] is None:
         return None
-    with np.load(path) as z:
-        tags = sorted({k.split("_", 1)[1] for k in z.files if k.startswith("exact_")
-                       and not k.endswith("_t")})
-        if not tags or f"paper_{tags[0]}" not in z.files:
-            return None
-        tag = tags[0]
-        runs = {n: (z[f"{n}_{tag}_t"], z[f"{n}_{tag}"]) for n in ("exact", "paper", "consistent")
-                if f"{n}_{tag}" in z.files}
-    ratio, a0 = tag.split("_")
+    study = res.studies["postflutter"]
+    if not study.portraits:
+        return None
+    first = (study.portraits[0].load_ratio, study.portraits[0].a0)
+    sel = {p.model: p for p in study.portraits if (p.load_ratio, p.a0) == first
+           and p.model in ("exact", "paper", "consistent")}
+    if "exact" not in sel or "paper" not in sel:
+        return None
+    npz = res.study_file("postflutter", PORTRAITS_FILE)
+    runs = {n: portrait_arrays(npz, p)[:2] for n, p in sel.items()}
+    ratio, a0 = (f"{v:g}" for v in first)
     t0 = float(runs["exact"][0][0])
     frames = frame_times(t0, min(float(t[-1]) for t, _ in runs.values()))
     q = {n: resample(t, y[:, :2], frames) for n, (t, y) in runs.items()}
     return MotionCase("postflutter", f"past flutter: F = {ratio} F_fl, from a = {a0} rad, "
-                      f"with self-weight, {fmt(frames[-1] - frames[0])} s from t = {fmt(t0)} s",
+                      f"g = {sel['exact'].g:g} m/s², {fmt(frames[-1] - frames[0])} s from "
+                      f"t = {fmt(t0)} s",
                       "exact ODE, the paper's Eq. (41) and the consistent cubic (the "
                       "post-flutter study stores no engine trajectory over this window)",
                       frames, q)

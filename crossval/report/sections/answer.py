@@ -14,10 +14,8 @@ Names explain themselves: a column variant is written by its parameters ("with s
 
 from __future__ import annotations
 
-import json
 import math
 import re
-from pathlib import Path
 
 from crossval import plots
 from crossval.report.data import (base_params, checks, checks_sentence, engine_setting,
@@ -176,19 +174,17 @@ def engines_statement(res: Results) -> str:
 
 
 def postflutter_facts(res: Results) -> dict | None:
-    """The post-flutter study's headline numbers, when the suite asked for it (its files in
-    the results folder, as the post-flutter section reads them); None otherwise."""
-    from crossval.report.sections.postflutter import STUDY_DIR
-    path = Path(res.root) / STUDY_DIR / "study.json"
-    if not res.asked("postflutter") or not path.is_file():
+    """The post-flutter study's headline numbers, when the suite asked for it and it is
+    stored (``res.studies["postflutter"]``, as the post-flutter section reads it); None
+    otherwise."""
+    if not res.asked("postflutter") or res.studies["postflutter"] is None:
         return None
-    s = json.loads(path.read_text())
-    att = s.get("attracting") or {}
-    exps = {k: v["slope"] for k, v in (s.get("exponents") or {}).items()
-            if k.startswith("exact")}
-    paper = {k: v["rel_err_q1"] for k, v in (s.get("amplitude_errors") or {}).items()
+    s = res.studies["postflutter"]
+    exps = {k: v.slope for k, v in s.exponents.items() if k.startswith("exact")}
+    paper = {k: v.rel_err_q1 for k, v in s.amplitude_errors.items()
              if k.startswith("paper g=9.81")}
-    return {"sets": len(att), "attracting": sum(1 for v in att.values() if v.get("attracting")),
+    return {"sets": len(s.attracting),
+            "attracting": sum(1 for v in s.attracting.values() if v.attracting),
             "exponents": exps, "paper_rel_err": paper}
 
 

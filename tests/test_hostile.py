@@ -1935,7 +1935,6 @@ ALIAS_BAD_INPUT = (["--no-such-option"], ["no-such-thing"])
 #: study modules still run by ``python -m`` while they become suite studies (each entry goes
 #: when its module's main does; then the test below holds them to ALIASES)
 NOT_YET_SUITE_STUDIES = {
-    "crossval.postflutter.study": "the [postflutter] suite study",
 }
 
 

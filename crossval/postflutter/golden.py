@@ -45,6 +45,7 @@ every figure. Rule: |new - golden| <= abs + rel |golden|.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 from models.column import DEFAULT_COLUMN
 

@@ -258,15 +258,18 @@ def ladder_doc(head: dict, steps, results, load_average_start=None,
             "load_average_end": load_average_end}
 
 
-def step_ladder(name: str, ratio: float, g: float, steps, t_end: float, a0: float = 0.01,
-                base: ColumnParams = DEFAULT_COLUMN, window=None,
-                cell: tuple[str, float, float] | None = None, jobs: int = 1) -> dict:
-    """One engine's step ladder (``ladder_items``, ``ladder_doc``), its runs over ``jobs``
-    processes, with the load average before and after."""
+def step_ladder(name: str, ratio: float, g: float, steps, t_end: float,
+                cell: tuple[str, float, float] | None = None, *, a0: float = 0.01,
+                base: ColumnParams = DEFAULT_COLUMN, window=None, jobs: int = 1) -> dict:
+    """One engine's step ladder (``ladder_items``, ``ladder_doc``) at a load or at the map
+    cell ``cell``, its runs over ``jobs`` processes, with the load average before and after
+    and the run's provenance (``engine_cells.provenance``)."""
+    from crossval.postflutter.engine_cells import provenance
     from crossval.postflutter.maps import load_average
     load0 = load_average()
     head, items = ladder_items(name, ratio, g, steps, t_end, a0, base, window, cell)
-    return ladder_doc(head, steps, run_pool(items, jobs), load0, load_average())
+    doc = ladder_doc(head, steps, run_pool(items, jobs), load0, load_average())
+    return {**doc, "provenance": provenance()}
 
 
 def summarize(rows: list[dict], cfg) -> dict:

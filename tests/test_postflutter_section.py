@@ -56,8 +56,8 @@ def test_amplitude_curves_show_every_model_and_engine_with_and_without_self_weig
     assert len(captured["curves"]) == 2                                    # g on, g off
     for title, curves in captured["curves"]:
         # the linear model leaves |q| <= pi in every run (reported, not drawn)
-        # every installed engine is drawn; an optional engine not installed here (drake) is
-        # drawn too where the committed study holds its runs (they were measured elsewhere)
+        # every installed engine is drawn; an optional engine (drake) where the committed
+        # study holds its runs (the suite lists the engines of the machine that ran it)
         models = set(MODELS) - {"linear"}
         assert models | set(ENGINES) <= set(curves) <= models | set(BUILTIN_ENGINES), title
         for name in ENGINES:

@@ -237,3 +237,20 @@ def test_the_golden_figures_are_read_from_the_stored_study(tiny, tmp_path):
     with pytest.raises(GoldenFileError, match="golden = true"):
         stored_figures(tiny[0])       # the tiny suite did not ask for them
     assert Path(tiny[0]).is_dir()
+
+
+@pytest.mark.slow
+def test_the_engine_pool_does_not_change_any_result():
+    """Every engine run is an independent task (same inputs, same code, no shared state), so
+    over two worker processes the study must store the same records, bit for bit, but for
+    the wall times."""
+    import tomllib
+
+    from crossval.studies.postflutter import PostflutterConfig, run
+    from models.column import DEFAULT_COLUMN
+    table = tomllib.loads(TINY)["postflutter"]
+    one, two = (run(DEFAULT_COLUMN, PostflutterConfig(**{**table, "jobs": j})) for j in (1, 2))
+    assert one.runs == two.runs and one.engine_error_bars == two.engine_error_bars
+    strip = [[{k: v for k, v in r.as_dict().items() if k != "wall_s"} for r in lad.rows]
+             for lad in (one.ladders[0], two.ladders[0])]
+    assert strip[0] == strip[1]

@@ -225,9 +225,13 @@ def test_the_names_kept_for_older_callers_are_the_api(params):
 
 
 def test_report_covers_every_column():
-    """One report for every column; the flutter load it states is the API's."""
-    for params in (UNDAMPED, DAMPED, CHAIN):
+    """One report for every column; the flutter load it states is the API's (the damped
+    column's fields without its Hopf block, which ``crossval stability`` tests cover: ~14 s)."""
+    for params in (UNDAMPED, CHAIN):
         rep = st.report(params)
         assert rep["flutter_load"] == st.flutter_load(params)
         assert rep["n_links"] == params.N and rep["classification"] == st.classify(params)
-    assert st.report(DAMPED)["flutter_load_undamped"] == st.undamped_flutter_load(DAMPED)
+    fields = ds.report_fields(DAMPED)
+    assert fields["flutter_load"] == st.flutter_load(DAMPED)
+    assert fields["classification"] == st.classify(DAMPED)
+    assert fields["flutter_load_undamped"] == st.undamped_flutter_load(DAMPED)

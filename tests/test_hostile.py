@@ -1932,10 +1932,6 @@ ALIASES = {"crossval.cli": (), "models.engines.ladder": ("ladder",)}
 #: bad input every alias must refuse: an unknown option, and an unknown first word (a
 #: command, an engine ...)
 ALIAS_BAD_INPUT = (["--no-such-option"], ["no-such-thing"])
-#: study modules still run by ``python -m`` while they become suite studies (each entry goes
-#: when its module's main does; then the test below holds them to ALIASES)
-NOT_YET_SUITE_STUDIES = {
-}
 
 
 def _python_m_modules() -> set[str]:
@@ -1951,10 +1947,10 @@ def _python_m_modules() -> set[str]:
 
 
 def test_every_python_m_module_is_an_alias():
-    assert _python_m_modules() - set(NOT_YET_SUITE_STUDIES) == set(ALIASES), (
+    assert _python_m_modules() == set(ALIASES), (
         "python -m modules that are not a thin alias of a crossval command (make them one and "
         "name them in ALIASES, or remove them): "
-        f"{sorted(_python_m_modules() - set(ALIASES) - set(NOT_YET_SUITE_STUDIES))}; named but gone: "
+        f"{sorted(_python_m_modules() - set(ALIASES))}; named but gone: "
         f"{sorted(set(ALIASES) - _python_m_modules())}")
 
 

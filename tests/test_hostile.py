@@ -1434,6 +1434,38 @@ trow("study-budget-spent", WP + "budget = { max_steps = 1 }",
      r".* s, after 2 runs of work", code=1, may_change=("res/*",), marks=())
 ROWS[-1].argv = ["run", "s.toml", "--jobs", "1", "--out", "res"]
 
+# [postflutter]: one row per input
+for _id, _line, _msg in (
+        ("load-below-flutter", "load_ratios = [0.5]", r"field 'load_ratios': load_ratios = "
+         r"\[0.5\] is out of range: must be a non-empty list of distinct load ratios F/F_fl in "
+         r"\(1, 2\]"),
+        ("loads-empty", "load_ratios = []", r"field 'load_ratios': load_ratios = \[\]"),
+        ("g-huge", "g = [1000]", r"field 'g': g = \[1000\] is out of range: .*in \[0, 100\]"),
+        ("amplitude-zero", "amplitudes = [0]", r"field 'amplitudes': .*in \(0, 1\]"),
+        ("engine-a0-above", "engine_a0 = 2", r"field 'engine_a0': engine_a0 = 2 is out of range"),
+        ("t-end-negative", "t_end = -1", r"field 't_end': t_end = -1 is out of range: must be a "
+         r"run length \(s\) in \(0, 10000\]"),
+        ("t-end-huge", "t_end = 1e9", r"field 't_end': t_end = 1000000000.0 is out of range"),
+        ("window-reversed", "window = [150, 100]", r"field 'window': .*0 <= t0 < t1 <= t_end"),
+        ("models-bogus", 'models = ["bogus"]', r"field 'models': models = 'bogus' is out of "
+         r"range: must be one of exact"),
+        ("engines-unknown", 'engines = ["warp"]', r"field 'engines': engines = 'warp'"),
+        ("portrait-off-grid", "portraits = [[1.5, 0.01]]", r"field 'portraits': .*pairs of the "
+         r"grid"),
+        ("portrait-g-off-grid", "portrait_g = 3.0", r"field 'portrait_g': .*must be one of g"),
+        ("default-step-g-negative", "default_step_g = -1", r"field 'default_step_g'"),
+        ("jobs-zero", "jobs = 0", r"field 'jobs': jobs = 0 is out of range: .*1..64"),
+        ("jobs-too-many", "jobs = 65", r"field 'jobs': jobs = 65 is out of range"),
+        ("golden-text", 'golden = "yes"', r"field 'golden': .*must be true or false"),
+        ("ladder-engine-unknown", '[[postflutter.ladders]]\nengine = "warp"\nsteps = [0.01]',
+         r"field 'ladders.engine': ladders.engine = 'warp' is out of range"),
+        ("ladder-step-negative", '[[postflutter.ladders]]\nengine = "mujoco"\nsteps = [-1]',
+         r"field 'ladders.steps': ladders.steps = \[-1\] is out of range"),
+        ("unknown-key", "colour = 1", r"field 'colour': unknown key; allowed: amplitudes")):
+    trow(f"postflutter-{_id}", f"[postflutter]\n{_line}", r"s.toml: \[postflutter\]: " + _msg)
+trow("study-budget-in-postflutter", "[postflutter]\nbudget = { max_steps = 0 }",
+     r"s.toml: \[postflutter\]: field 'budget.max_steps'")
+
 # crossval ladder: --jobs (1 to the cores) and --scheduler
 for _id, _val, _msg in (("zero", "0", r"--jobs 0: must be an integer from 1 to \d+ \(the cores"),
                         ("beyond-cores", "100000", r"--jobs 100000: must be an integer from 1"),

@@ -41,13 +41,6 @@ def captured(monkeypatch):
     return _capture(monkeypatch)
 
 
-#: the committed post-flutter folder is a results folder of `crossval run postflutter`
-REGENERATED = pytest.mark.xfail(
-    not (REPORTS / "postflutter" / "run.json").is_file(), strict=True,
-    reason="reports/postflutter holds the former python -m study's files: regenerate it with "
-           "`crossval run postflutter --report`")
-
-
 @pytest.fixture(scope="module")
 def committed():
     """The section rendered once from the committed reports/ (plots captured)."""
@@ -57,7 +50,6 @@ def committed():
     return seen, html, md
 
 
-@REGENERATED
 def test_amplitude_curves_show_every_model_and_engine_with_and_without_self_weight(committed):
     captured = committed[0]
     assert len(captured["curves"]) == 2                                    # g on, g off
@@ -72,7 +64,6 @@ def test_amplitude_curves_show_every_model_and_engine_with_and_without_self_weig
             assert len(dF) >= 3 and err is not None, (title, name)       # with error bars
 
 
-@REGENERATED
 def test_engine_table_and_cells_name_every_engine(committed):
     captured, html, md = committed
     for name in ENGINES:

@@ -30,10 +30,6 @@ SUITES = REPO / "crossval" / "suites"
 STALE = {
     "damped": "written before the file manifest, by an earlier damped.toml: regenerate with "
               "`crossval run damped --report`",
-    "hopf": "hopf_maps.json, lyapunov.json, bistability.json written by the studies' former "
-            "commands, without run.json: regenerate with `git rm -r reports/hopf && nice -n 10 "
-            "crossval run hopf --report --out reports/hopf` (about 1.5-2 h on 2 shared cores, "
-            "measured on reduced copies)",
 }
 FOLDERS = sorted(p.name for p in (REPO / "reports").iterdir()
                  if ((p / "run.json").is_file() or p.name in STALE)

@@ -226,7 +226,7 @@ def test_the_names_kept_for_older_callers_are_the_api(params):
 
 def test_report_covers_every_column():
     """One report for every column; the flutter load it states is the API's (the damped
-    column's fields without its Hopf block, which ``crossval stability`` tests cover: ~14 s)."""
+    column's fields without its Hopf block, which tests/test_hopf.py covers: ~14 s)."""
     for params in (UNDAMPED, CHAIN):
         rep = st.report(params)
         assert rep["flutter_load"] == st.flutter_load(params)

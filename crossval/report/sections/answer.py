@@ -154,6 +154,12 @@ def _worst_engines(res: Results) -> list[tuple[str, float, str]]:
 def engines_statement(res: Results) -> str:
     """How far each engine can be trusted (HTML)."""
     worst = _worst_engines(res)
+    if not worst and postflutter_facts(res) is not None:
+        bars = res.studies["postflutter"].engine_error_bars
+        within = ", ".join(f"{n} {c.within_bar} of {c.compared}" for n, c in bars.items())
+        return ("No engine ran against the exact equations in the suite's cases. In the "
+                "post-flutter study's long runs against exact, the runs within the engine's "
+                "own error bar: " + esc(within or "no engine ran") + " (section below).")
     if not worst:
         return "No engine ran against the exact equations in these results."
     n_ok = sum(1 for c in res.cases if c.get("status") == "ok")

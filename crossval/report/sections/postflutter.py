@@ -231,27 +231,26 @@ def study_parts(study, npz: bytes | None, md: list[str], figures: bool = True) -
     return parts
 
 
-def ladder_table(d: dict, name: str, md: list[str]) -> str:
-    """One step ladder (the dict of a stored ladder: ``Ladder.as_dict()``, or a map cell's
-    with ``cell`` in place of load_ratio and g): how one engine's amplitude, band and outcome
-    converge with its step at one load or map cell; its line in ``md``."""
-    where = (f"F = {d['load_ratio']:g} F_fl, g = {d['g']:g} m/s²" if "load_ratio" in d else
-             f"{d['cell']['plane']} cell ({d['cell']['x']:.4g}, {d['cell']['y']:.4g})")
+def ladder_table(lad, md: list[str]) -> str:
+    """One stored step ladder (``crossval.studies.postflutter.Ladder``): how one engine's
+    amplitude, band and outcome converge with its step at one load; its line in ``md``."""
+    where = f"F = {lad.load_ratio:g} F_fl, g = {lad.g:g} m/s²"
     body = "".join(
-        f"<tr><td>{sig(r['step'], 3)}</td><td>{html.escape(r['status'])}</td>"
-        f"<td>{sig(r['t_fail'])}</td><td>{sig(r.get('amp_q1'), 6)}</td>"
-        f"<td>{sig(r['exact_amp_q1'], 6)}</td><td>{sig(r.get('rel_err_q1'), 3)}</td>"
-        f"<td>{sig(r.get('observed_order'), 3)}</td><td>{sig(r.get('low_q1'), 4)}</td>"
-        f"<td>{sig(r['exact_low_q1'], 4)}</td></tr>" for r in d["rows"])
-    last = d["rows"][-1]
-    md.append(f"- ladder {d['engine']} at {where}: finest step {last['step']:g}: "
-              f"{last['status']}, relative error {sig(last.get('rel_err_q1'), 3)}")
-    return (f"<p>Step ladder of {html.escape(d['engine'])} at {html.escape(where)}, "
-            f"{d['t_end']:g} s ({html.escape(name)}):</p><table><thead><tr>"
-            f"<th>{'dt (s)' if d['step_kind'] == 'fixed' else 'rtol'}</th><th>status"
+        f"<tr><td>{sig(r.step, 3)}</td><td>{html.escape(r.status)}</td>"
+        f"<td>{sig(r.t_fail)}</td><td>{sig(r.amp_q1, 6)}</td>"
+        f"<td>{sig(r.exact_amp_q1, 6)}</td><td>{sig(r.rel_err_q1, 3)}</td>"
+        f"<td>{sig(r.observed_order, 3)}</td><td>{sig(r.low_q1, 4)}</td>"
+        f"<td>{sig(r.exact_low_q1, 4)}</td><td>{sig(r.wall_s, 3)}</td></tr>" for r in lad.rows)
+    last = lad.rows[-1]
+    md.append(f"- ladder {lad.engine} at {where}: finest step {last.step:g}: "
+              f"{last.status}, relative error {sig(last.rel_err_q1, 3)}")
+    return (f"<p>Step ladder of {html.escape(lad.engine)} at {html.escape(where)}, a0 = "
+            f"{lad.a0:g} rad, {lad.t_end:g} s, against exact on the same output grid (wall "
+            "times of runs sharing the machine: compare within the table):</p><table><thead><tr>"
+            f"<th>{'dt (s)' if lad.step_kind == 'fixed' else 'rtol'}</th><th>status"
             "</th><th>t_fail (s)</th><th>A_q1</th><th>A_q1 exact</th><th>relative "
             "error</th><th>observed order</th><th>lower band edge</th><th>exact's</th>"
-            f"</tr></thead><tbody>{body}</tbody></table>")
+            f"<th>wall (s)</th></tr></thead><tbody>{body}</tbody></table>")
 
 
 def ladders_block(tables: list[str]) -> str:
@@ -270,8 +269,7 @@ def render_study(study, npz: bytes | None, figures: bool = True) -> tuple[str, s
     out = [THEORY, details("<strong>Long runs beyond flutter</strong>: amplitude against "
                            "load, every engine against exact, fitted exponents, phase "
                            "portraits", "".join(parts))]
-    out.append(ladders_block([ladder_table(lad.as_dict(), f"{lad.engine} ladder", md)
-                              for lad in study.ladders]))
+    out.append(ladders_block([ladder_table(lad, md) for lad in study.ladders]))
     return "\n".join(p for p in out if p), "\n".join(md)
 
 

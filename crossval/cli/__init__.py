@@ -19,7 +19,7 @@ import importlib
 import sys
 
 from crossval.cli.common import (Parser, add_scheduler_argument, did_you_mean, parse_params,
-                                 parse_vector, scheduler_client, scheduler_for)
+                                 parse_vector, scheduler_client)
 from crossval.errors import (EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_INTERNAL, EXIT_OK,
                              UsageError, exit_code_and_message, exit_codes_epilog,
                              show_traceback)
@@ -122,4 +122,4 @@ def main(argv: list[str] | None = None) -> int:
 
 __all__ = ["COMMANDS", "main", "build_parser", "command_module", "UsageError", "EXIT_OK",
            "EXIT_CHECK_FAILED", "EXIT_BAD_INPUT", "EXIT_INTERNAL", "parse_params",
-           "parse_vector", "add_scheduler_argument", "scheduler_client", "scheduler_for"]
+           "parse_vector", "add_scheduler_argument", "scheduler_client"]

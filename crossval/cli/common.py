@@ -119,15 +119,6 @@ def scheduler_client(address):
     return _on_scheduler(address, lambda d, a: d.connect(a))
 
 
-def scheduler_for(parser, address):
-    """``scheduler_client`` for a study's own ``python -m`` parser: bad input ends it through
-    ``parser.error`` (exit 2, one line)."""
-    try:
-        return scheduler_client(address)
-    except UsageError as exc:
-        parser.error(str(exc))
-
-
 def scheduler_executor(address):
     """``--scheduler`` -> the Dask executor of a suite (None: the local joblib default)."""
     return _on_scheduler(address, lambda d, a: d.dask_executor(a))

@@ -34,12 +34,7 @@ PATH_INPUTS = {
 #: generated results written before their text was cleaned: (file, what it still says).
 #: Each entry must still be true (the test fails once the file is regenerated, so that the
 #: entry is removed here); they go with the next run of the command named.
-STALE_GENERATED = {
-    ("reports/default/cases.csv", "issue 3"): "crossval run default",
-    ("reports/default/report.html", "issue 3"): "crossval run default --report",
-    ("reports/engines/cases.csv", "issue 3"): "crossval run engines",
-    ("reports/engines/report.html", "issue 3"): "crossval run engines --report",
-}
+STALE_GENERATED: dict[tuple[str, str], str] = {}
 TEXT_SUFFIXES = {".py", ".md", ".toml", ".txt", ".json", ".csv", ".html", ".cfg", ".ini",
                  ".yml", ".yaml", ".sh", ".rst", ""}
 

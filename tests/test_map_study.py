@@ -305,3 +305,15 @@ def test_a_cell_runs_no_code_left_out_of_its_fingerprint():
     left_out = [str(_ROOT / p) for p in maps.NOT_IN_CELLS]
     assert any(f.startswith(str(_ROOT / "reference")) for f in called)     # it did run them
     assert not [f for f in called if f.startswith(tuple(left_out))]
+
+
+def test_ladder_at_a_cell_where_exact_escapes_is_a_record_without_exact_amplitude():
+    """At f = 3, gamma = 0.25 (load-gamma plane, beyond the upper flutter boundary) exact
+    swings over within a few seconds: the ladder row has no exact amplitude to compare with
+    (None, not a crash and not NaN), and the typed Ladder takes it."""
+    from crossval.postflutter.study import step_ladder
+    from crossval.serialize import jsonable
+    from crossval.studies.maps import Ladder
+    doc = step_ladder("mujoco", 0.0, 0.0, [1e-2], 4.0, ("load-gamma", 3.0, 0.25))
+    lad = Ladder.from_dict(jsonable(doc))
+    assert lad.rows[0].exact_amp_q1 is None and lad.rows[0].rel_err_q1 is None

@@ -243,12 +243,13 @@ def ladder_doc(head: dict, steps, results, load_average_start=None,
                                window=None if window is None else Window(*window),
                                base=min(grid, ec.EXACT_DT))[0]
         ea = ex["amp_by_grid"][f"{grid:g}"]
+        # exact escaped at this cell (ea None): no amplitude to compare with
         row = {"step": h, "status": m.status, "t_fail": m.t_fail, "wall_s": wall,
-               "exact_amp_q1": ea[0], "exact_low_q1": ex["record"]["low_q1"]}
+               "exact_amp_q1": ea[0] if ea else None, "exact_low_q1": ex["record"]["low_q1"]}
         if m.ok:
             row.update(amp_q1=float(m.amplitude[0]), amp_q2=float(m.amplitude[1]),
                        low_q1=m.band_q1.low, spectrum=m.spectrum,
-                       rel_err_q1=float(m.amplitude[0]) / ea[0] - 1.0)
+                       rel_err_q1=float(m.amplitude[0]) / ea[0] - 1.0 if ea else None)
         rows.append(row)
     for a, b in zip(rows, rows[1:]):
         if a.get("rel_err_q1") and b.get("rel_err_q1"):

@@ -170,6 +170,11 @@ class EngineCells(Record):
 
 
 class LadderRow(Record):
+    """One step of a ladder (the [map] and [postflutter] studies): step (s, or rtol of an
+    adaptive engine), status, t_fail, wall time (s), exact's amplitude of q1 and lower band
+    edge on the same grid (None where exact escaped at that cell); when ok: amp_q1, amp_q2,
+    low_q1 (rad), spectrum, rel_err_q1, and observed_order against the step before."""
+
     step: float
     status: str
     t_fail: float | None

@@ -46,6 +46,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from crossval.records import Record, optional
+from crossval.studies.map_result import LadderRow  # one ladder row for both studies
 from models.column import ColumnParams, ParameterError
 
 #: the stored side files (in the study's folder ``postflutter/`` of the results folder)
@@ -356,25 +357,6 @@ class DefaultSteps(Record):
 
     def __post_init__(self):
         _tuples(self, ("load_ratios",))
-
-
-class LadderRow(Record):
-    """One step of a ladder: step (s, or rtol of an adaptive engine), status, t_fail, wall
-    time (s), exact's amplitude of q1 and lower band edge on the same grid; when ok: amp_q1,
-    amp_q2, low_q1 (rad), spectrum, rel_err_q1, and observed_order against the step before."""
-
-    step: float
-    status: str
-    t_fail: float | None
-    wall_s: float
-    exact_amp_q1: float
-    exact_low_q1: float | None
-    amp_q1: float | None = optional()
-    amp_q2: float | None = optional()
-    low_q1: float | None = optional()
-    spectrum: str | None = optional()
-    rel_err_q1: float | None = optional()
-    observed_order: float | None = optional()
 
 
 class Ladder(Record):

@@ -241,7 +241,7 @@ def numeric_rhs(key: str, params):
 
 
 __all__ = ["mu", "kappa", "J", "GENERAL_PARAMS", "PAPER_VALUES", "param_values", "energies",
-           "general_equations", "linear_matrices", "taylor_parts", "cubic_field",
+           "general_equations", "linear_matrices", "taylor_parts",
            "lambdified_parts", "VectorField", "model_equations", "homogeneous_parts",
            "maclaurin", "lambdified_linear",
            "state_matrix", "numeric_rhs", "QDD"]

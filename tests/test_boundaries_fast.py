@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from crossval.boundaries import loads, predictions
-from crossval.boundaries.measured import DIVERGENCE, FLUTTER, boundary, exact_load
+from crossval.boundaries.measured import FLUTTER, boundary, exact_load
 from crossval.boundaries.step_map import Stepper, measure
 from models.column import ColumnParams
 

@@ -23,7 +23,7 @@ import pytest
 
 from crossval.boundaries import predictions
 from crossval.boundaries.ladder import DEPARTURE_CAUSES, RESOLUTION_NEWTON, run_ladder
-from crossval.boundaries.measured import FLUTTER, boundary, exact_load
+from crossval.boundaries.measured import FLUTTER, exact_load
 from crossval.boundaries.step_map import Stepper, measure
 from crossval.boundaries.study import (CHAIN_LINKS, DAMPED, LADDERS, UNDAMPED, paradox,
                                        point)

@@ -15,7 +15,6 @@ Predictions stated before measuring:
   positive by more than three errors from 1.1 F_fl.
 """
 
-import math
 
 import pytest
 

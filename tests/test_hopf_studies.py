@@ -16,7 +16,6 @@ import math
 import numpy as np
 import pytest
 
-from models.column import ColumnParams
 
 
 def test_map_cells_signs_and_round_trip():

@@ -4,7 +4,6 @@ outside the folder, each engine's agreement on the map cells, every disagreement
 
 from __future__ import annotations
 
-import json
 import shutil
 import sys
 import textwrap

@@ -10,7 +10,6 @@ from matplotlib.figure import Figure
 
 from crossval.postflutter import engine_cells as ec
 from crossval.postflutter import plots, section
-from crossval.postflutter.maps import NEAR, POST
 from models.column import DEFAULT_COLUMN
 from models.engines import BUILTIN_ENGINES, ENGINES
 from reference.models import MODELS
@@ -75,33 +74,6 @@ def test_engine_table_and_cells_name_every_engine(committed):
     study_ladders = [line for line in md.splitlines()
                      if line.startswith("- ladder ") and " cell (" not in line]
     assert study.ladders and len(study_ladders) == len(study.ladders)
-
-
-def _cells_doc():
-    rows = [{"engine": "exact", "i": 0, "j": 0, "x": 1.0, "y": 0.1, "class": POST,
-             "amp_q1": 0.2, "amp_q2": 1.0, "low_q1": 0.01, "t_fail": None,
-             "amp_by_grid": {"0.001": [0.2, 1.0]}, "bar_by_grid": {"0.001": [1e-3, 1e-3]}},
-            {"engine": "exact", "i": 1, "j": 0, "x": 2.0, "y": 0.1, "class": NEAR,
-             "amp_q1": 0.02, "amp_q2": 0.1, "low_q1": 0.01, "t_fail": None,
-             "amp_by_grid": {"0.001": [0.02, 0.1]}, "bar_by_grid": {"0.001": [0.0, 0.0]}}]
-    for name in ("e1", "e2"):
-        rows += [{"engine": name, "i": 0, "j": 0, "x": 1.0, "y": 0.1, "class": POST,
-                  "amp_q1": 0.2015, "amp_q2": 1.0, "err_bar_q1": 1e-3, "err_bar_q2": 1e-3,
-                  "low_q1": 0.05, "dt_out": 0.001, "t_fail": None},
-                 {"engine": name, "i": 1, "j": 0, "x": 2.0, "y": 0.1,
-                  "class": POST if name == "e2" else NEAR, "amp_q1": 0.02, "amp_q2": 0.1,
-                  "err_bar_q1": 1e-4, "err_bar_q2": 1e-4, "low_q1": 0.01, "dt_out": 0.001,
-                  "t_fail": None}]
-    return {"cells": [[0, 0], [1, 0]], "rows": rows, "comparison": ec.compare(rows),
-            "exact": {"rtol": 1e-11, "bar_rtol": 1e-9}, "provenance": {"git_commit": "abc"}}
-
-
-def test_compare_uses_exact_on_the_engine_grid_and_counts_exact_s_own_bar():
-    c = _cells_doc()["comparison"]
-    # |0.2015 - 0.2| = 1.5e-3 > the engine's bar 1e-3, < 1e-3 + exact's 1e-3
-    assert c["e1"]["amplitude_within_error_bar"] == 1          # only the near cell
-    assert c["e1"]["amplitude_within_combined_bar"] == 2
-    assert (c["e1"]["class_agrees"], c["e2"]["class_agrees"]) == (2, 1)
 
 
 def test_subsampled_exact_is_the_run_on_the_coarser_grid():

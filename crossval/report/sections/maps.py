@@ -16,6 +16,7 @@ import numpy as np
 
 from crossval.postflutter.maps import CLASS_NAMES, PLANES
 from crossval.report.markup import counts_text, details, lazy_figure, settings_text, sig
+from crossval.report.sections.postflutter import ladder_cells
 
 MAPS_DIR = Path("maps")
 TITLE = "Dynamic stability maps"
@@ -237,11 +238,7 @@ def _engine_cells_part(plane: str, cells, md: list[str]) -> list[str]:
 def _ladder_table(lad, md: list[str]) -> str:
     """One step ladder (``crossval.studies.maps.Ladder``) and its line in ``md``."""
     where = f"{lad.cell['plane']} cell ({lad.cell['x']:.4g}, {lad.cell['y']:.4g})"
-    body = "".join(
-        f"<tr><td>{sig(r.step, 3)}</td><td>{html.escape(r.status)}</td><td>{sig(r.t_fail)}</td>"
-        f"<td>{sig(r.amp_q1, 6)}</td><td>{sig(r.exact_amp_q1, 6)}</td>"
-        f"<td>{sig(r.rel_err_q1, 3)}</td><td>{sig(r.observed_order, 3)}</td>"
-        f"<td>{sig(r.low_q1, 4)}</td><td>{sig(r.exact_low_q1, 4)}</td></tr>" for r in lad.rows)
+    body = "".join(f"<tr>{ladder_cells(r)}</tr>" for r in lad.rows)
     last = lad.rows[-1]
     md.append(f"- ladder {lad.engine} at {where}: finest step {last.step:g}: {last.status}, "
               f"relative error {sig(last.rel_err_q1, 3)}")

@@ -231,16 +231,21 @@ def study_parts(study, npz: bytes | None, md: list[str], figures: bool = True) -
     return parts
 
 
+def ladder_cells(r) -> str:
+    """The table cells of one ladder row (``crossval.studies.map_result.LadderRow``, the
+    post-flutter and map studies' ladders): step, status, t_fail, A_q1 and exact's, relative
+    error, observed order, lower band edge and exact's."""
+    return (f"<td>{sig(r.step, 3)}</td><td>{html.escape(r.status)}</td><td>{sig(r.t_fail)}</td>"
+            f"<td>{sig(r.amp_q1, 6)}</td><td>{sig(r.exact_amp_q1, 6)}</td>"
+            f"<td>{sig(r.rel_err_q1, 3)}</td><td>{sig(r.observed_order, 3)}</td>"
+            f"<td>{sig(r.low_q1, 4)}</td><td>{sig(r.exact_low_q1, 4)}</td>")
+
+
 def ladder_table(lad, md: list[str]) -> str:
     """One stored step ladder (``crossval.studies.postflutter.Ladder``): how one engine's
     amplitude, band and outcome converge with its step at one load; its line in ``md``."""
     where = f"F = {lad.load_ratio:g} F_fl, g = {lad.g:g} m/s²"
-    body = "".join(
-        f"<tr><td>{sig(r.step, 3)}</td><td>{html.escape(r.status)}</td>"
-        f"<td>{sig(r.t_fail)}</td><td>{sig(r.amp_q1, 6)}</td>"
-        f"<td>{sig(r.exact_amp_q1, 6)}</td><td>{sig(r.rel_err_q1, 3)}</td>"
-        f"<td>{sig(r.observed_order, 3)}</td><td>{sig(r.low_q1, 4)}</td>"
-        f"<td>{sig(r.exact_low_q1, 4)}</td><td>{sig(r.wall_s, 3)}</td></tr>" for r in lad.rows)
+    body = "".join(f"<tr>{ladder_cells(r)}<td>{sig(r.wall_s, 3)}</td></tr>" for r in lad.rows)
     last = lad.rows[-1]
     md.append(f"- ladder {lad.engine} at {where}: finest step {last.step:g}: "
               f"{last.status}, relative error {sig(last.rel_err_q1, 3)}")

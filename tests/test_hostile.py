@@ -1426,8 +1426,13 @@ for _id, _val, _msg in (
     trow(f"study-budget-{_id}", WP + f"budget = {_val}", r"s.toml: \[workprecision\]: " + _msg)
 trow("study-budget-in-truncation", "[truncation]\nbudget = { max_steps = -1 }",
      r"s.toml: \[truncation\]: field 'budget.max_steps'")
-trow("study-budget-in-map", "[map]\nn = 2\nbudget = { max_wall_time = -1 }",
-     r"s.toml: \[map\]: field 'budget.max_wall_time'")
+trow("study-budget-in-map", "[map]\nn = 2\nbudget = { max_steps = -1 }",
+     r"s.toml: \[map\]: field 'budget.max_steps'")
+# [map] has its own wall-time budget (max_wall_time, keeping the cells computed by then):
+# [map.budget] max_wall_time, any value, is refused naming the key to use instead
+trow("study-budget-wall-in-map", "[map]\nn = 2\nbudget = { max_wall_time = 60 }",
+     r"s.toml: \[map\]: field 'budget.max_wall_time': not taken in \[map.budget\]; use "
+     r"max_wall_time in \[map\] instead")
 # a study that spends its budget: ran, status budget with the time and how far it got, exit 1
 trow("study-budget-spent", WP + "budget = { max_steps = 1 }",
      r"\[workprecision\]: budget .*study budget spent: max_steps = 1 \(units of work\), at "

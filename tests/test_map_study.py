@@ -137,6 +137,7 @@ def test_map_grid_reads_what_was_written(tiny):
     ("n = 3", "n = 3\ngrid = 4"),
     ("n = 3", "n = 3\nmax_steps = 0"),
     ("n = 3", "n = 3\nmax_wall_time = -1"),
+    ("n = 3", "n = 3\nbudget = { max_wall_time = 60 }"),  # [map]'s own max_wall_time instead
     ("n = 3", "n = 3\nmujoco_dt = 0.03"),                   # does not divide 0.05 s
     ("n = 3", 'n = 3\nladders = [{ engine = "bogus", plane = "load-amplitude", i = 0, j = 0, '
               "steps = [1e-3] }]"),

@@ -115,8 +115,9 @@ def test_the_timer_ends_a_study_that_reports_nothing(tmp_path, capsys, monkeypat
 
 
 def test_a_study_whose_own_keys_are_called_max_steps_keeps_them(tmp_path):
-    """The [map] study's max_steps / max_wall_time are its cells' run budgets, its own
-    config: they stay in it; the study budget is only the ``budget`` table."""
+    """The [map] study's max_steps (each cell's step budget) and max_wall_time (the whole
+    study's, which keeps the cells computed by then) are its own config: they stay in it;
+    the study budget is only the ``budget`` table."""
     from crossval.suite import load_suite
     (tmp_path / "m.toml").write_text(SUITE.format(budget="").split("[workprecision]")[0]
                                      + "[map]\nn = 2\n"
@@ -125,6 +126,20 @@ def test_a_study_whose_own_keys_are_called_max_steps_keeps_them(tmp_path):
     spec = load_suite(tmp_path / "m.toml").studies["map"]
     assert spec.config["max_steps"] == 1234 and spec.config["max_wall_time"] == 60.0
     assert spec.budget == StudyBudget(max_steps=7) and "budget" not in spec.config
+
+
+def test_the_map_study_takes_its_wall_time_budget_in_its_own_table_only(tmp_path, capsys):
+    """[map] max_wall_time keeps the cells computed by then; [map.budget] max_wall_time would
+    end the study with no map: refused when the suite is read -- exit 2, one line naming the
+    table, the field and the key to use instead, nothing written."""
+    (tmp_path / "m.toml").write_text(SUITE.format(budget="").split("[workprecision]")[0]
+                                     + "[map]\nn = 2\nbudget = { max_wall_time = 60.0 }\n")
+    code = main(["run", str(tmp_path / "m.toml"), "--out", str(tmp_path / "res")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1, err
+    assert ("[map]: field 'budget.max_wall_time': not taken in [map.budget]; use "
+            "max_wall_time in [map] instead") in err[0], err
+    assert not (tmp_path / "res").exists()
 
 
 def test_checkpoint_is_free_without_a_budget_and_counts_with_one():

@@ -31,8 +31,10 @@ def _study_attr(kind: str, attr: str):
 def build_study(file, kind: str, raw, defaults: dict):
     """A study table of a suite file -> ``crossval.suite.StudySpec``: an optional ``params``
     table (merged over ``[defaults].params``), the optional ``budget`` table (``max_wall_time``,
-    ``max_steps``: ``crossval.study_budget``) and the study's own config, validated by its
-    config dataclass when the module offers one (``SuiteError`` naming file, table, key)."""
+    ``max_steps``: ``crossval.study_budget``; a key of it that the config class lists in
+    ``budget_keys_replaced`` is refused, naming the study's own key to use instead) and the
+    study's own config, validated by its config dataclass when the module offers one
+    (``SuiteError`` naming file, table, key)."""
     import dataclasses
 
     from crossval.suite import StudySpec, SuiteError
@@ -43,6 +45,15 @@ def build_study(file, kind: str, raw, defaults: dict):
         raise _type_error(file, where, kind, raw, "a table")
     from crossval.study_budget import BUDGET_TABLE, StudyBudget
     config = {k: v for k, v in raw.items() if k not in ("params", BUDGET_TABLE)}
+    cls = study_config_class(kind)
+    # a budget key the study's own table replaces (``budget_keys_replaced`` of its config
+    # class, e.g. [map] max_wall_time, which keeps the cells computed by then) is refused
+    replaced = getattr(cls, "budget_keys_replaced", None) or {}
+    for key in raw.get(BUDGET_TABLE) if isinstance(raw.get(BUDGET_TABLE), dict) else ():
+        if key in replaced:
+            raise SuiteError(file, where, f"{BUDGET_TABLE}.{key}", f"not taken in "
+                             f"[{kind}.{BUDGET_TABLE}]; use {replaced[key]} in [{kind}] "
+                             "instead (docs/suite-schema.md)")
     try:
         budget = StudyBudget.from_table(raw.get(BUDGET_TABLE))
     except ParameterError as exc:
@@ -54,7 +65,6 @@ def build_study(file, kind: str, raw, defaults: dict):
             raise _type_error(file, where, "params", raw["params"], "a table")
         table = _merge({"params": table}, {"params": raw["params"]})["params"]
     params, _, _ = _resolve_params(file, where, table)
-    cls = study_config_class(kind)
     defaults_table = _study_attr(kind, "DEFAULT_CONFIG")
     if cls is None and isinstance(defaults_table, dict):
         # a dict-configured study: the keys of its DEFAULT_CONFIG, and each value of the same

@@ -283,6 +283,20 @@ def read_owner(root) -> dict | None:
     return data if isinstance(data, dict) and isinstance(data.get("suite"), str) else None
 
 
+def suite_folder_holding(path) -> tuple[Path, str] | None:
+    """(folder, suite) of the results folder of a suite that ``path`` is or lies inside (the
+    nearest folder above it, itself included, with an owner.json or a run.json naming its
+    suite), or None: a writer that is not ``crossval run`` of that suite must not write
+    there (the folder's files are sealed in its run.json)."""
+    p = Path(os.path.abspath(path))
+    for d in (p, *p.parents):
+        owner = read_owner(d)
+        suite = owner["suite"] if owner else _legacy_owner(d)
+        if suite is not None:
+            return d, suite
+    return None
+
+
 def _legacy_owner(root: Path) -> str | None:
     """The suite of a results folder written before owner.json existed (its run.json)."""
     try:

@@ -45,7 +45,9 @@ def test_every_suite_folder_is_found():
     """The folders this module checks: a committed folder that is not found is not checked,
     so every other folder under reports/ must be named, with what writes it."""
     assert {"default", "engines", "chain", "damped", "postflutter"} <= set(FOLDERS), FOLDERS
-    others = {p.name for p in (REPO / "reports").iterdir() if p.is_dir()} - set(FOLDERS)
+    # reports/_scratch*/ (``crossval map``'s default folder, ignored by git) is never committed
+    others = {p.name for p in (REPO / "reports").iterdir()
+              if p.is_dir() and not p.name.startswith("_scratch")} - set(FOLDERS)
     unnamed = sorted(others - set(NOT_SUITE_FOLDERS))
     assert not unnamed, (f"reports/{unnamed}: neither a results folder of the shipped suite of "
                          "that name (run.json) nor named in NOT_SUITE_FOLDERS")

@@ -16,11 +16,14 @@ from __future__ import annotations
 import json
 import shutil
 import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from crossval.cli import EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_OK, main
+
+REPO = Path(__file__).resolve().parents[1]
 
 TINY = """
 name = "maptiny"
@@ -277,6 +280,44 @@ def test_map_command_budgets_end_in_status_budget_and_progress_goes_to_stderr(tm
     assert m["computed"] == 0 and "wall-time budget" in m["message"]
     assert main(base + ["--quiet"]) == EXIT_OK                 # the default budgets: finished
     assert json.loads(capsys.readouterr().out)["status"] == "ok"
+
+
+def test_map_command_writes_by_default_outside_every_suite_folder(tmp_path, monkeypatch, capsys):
+    """Without --out the maps go to reports/_scratch-map/PLANE: a folder git ignores and no
+    shipped suite's results folder (reports/<suite>). A wall-time budget already spent
+    computes no cell, so only the folder is at stake here."""
+    import fnmatch
+
+    from crossval.cli.map import DEFAULT_OUT
+    from crossval.suite import SUITES_DIR
+    top = Path(DEFAULT_OUT)
+    assert top.parts[0] == "reports" and top.parts[1] not in {p.stem for p in
+                                                              SUITES_DIR.glob("*.toml")}
+    ignored = [line.strip() for line in (REPO / ".gitignore").read_text().splitlines()]
+    assert any(fnmatch.fnmatch(f"{DEFAULT_OUT}/", pat) for pat in ignored), ignored
+    monkeypatch.chdir(tmp_path)
+    argv = ["map", "--n", "2", "--t-end", "4", "--model", "exact", "--quiet",
+            "--plane", "load-gamma", "--max-wall-time", "1e-9"]
+    assert main(argv) == EXIT_CHECK_FAILED                   # budget spent: nothing computed
+    capsys.readouterr()
+    assert (tmp_path / DEFAULT_OUT / "load-gamma" / "map.json").is_file()
+    assert sorted(p.name for p in (tmp_path / "reports").iterdir()) == [top.name]
+
+
+def test_map_command_refuses_an_out_inside_a_suite_folder(tmp_path, monkeypatch, capsys):
+    """A folder holding a suite's results (owner.json) is that suite's: --out inside it is
+    refused before any cell runs -- exit 2, one line naming --out and the suite."""
+    import json as json_
+    monkeypatch.chdir(tmp_path)
+    suite_dir = tmp_path / "reports" / "maps"
+    suite_dir.mkdir(parents=True)
+    (suite_dir / "owner.json").write_text(json_.dumps({"suite": "maps"}))
+    code = main(["map", "--n", "2", "--out", "reports/maps/load-amplitude"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == EXIT_BAD_INPUT and len(err) == 1, err
+    assert "--out reports/maps/load-amplitude: inside the results folder reports/maps of " \
+        "suite 'maps'" in err[0], err
+    assert sorted(p.name for p in suite_dir.iterdir()) == ["owner.json"]
 
 
 def test_a_cell_runs_no_code_left_out_of_its_fingerprint():

@@ -3,14 +3,20 @@
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 from crossval.cli.common import (add_quiet_argument, add_scheduler_argument, scheduler_client,
                                  writable)
-from crossval.errors import EXIT_CHECK_FAILED, EXIT_OK
+from crossval.errors import EXIT_CHECK_FAILED, EXIT_OK, UsageError
 
 HELP = ("dynamic stability maps (long runs on a grid, each cell classified) of analytic "
         "models -> tidy tables")
+
+
+#: the default folder of ``crossval map`` (one sub-folder per plane): outside every suite's
+#: results folder (``reports/<suite>``), ignored by git (``reports/_scratch*/``)
+DEFAULT_OUT = "reports/_scratch-map"
 
 
 def _bad(flag: str, value, allowed: str):
@@ -30,7 +36,10 @@ def add_arguments(s) -> None:
     s.add_argument("--n", type=int, default=100, help="cells per axis (default 100)")
     s.add_argument("--t-end", type=float, default=200.0, metavar="T",
                    help="run length per cell (s, default 200)")
-    s.add_argument("--out", metavar="DIR", help="results folder (default reports/maps/PLANE)")
+    s.add_argument("--out", metavar="DIR",
+                   help=f"folder of the tables and map.json (default {DEFAULT_OUT}/PLANE, a "
+                   "scratch folder git ignores); never inside a suite's results folder, whose "
+                   "files its run.json seals (the maps of the maps suite: `crossval run maps`)")
     s.add_argument("--force", action="store_true", help="ignore cached cells")
     from models.settings import DEFAULT_MAX_STEPS
     s.add_argument("--max-steps", type=int, default=DEFAULT_MAX_STEPS, metavar="N",
@@ -50,8 +59,16 @@ def run(args) -> int:
     from models.column import ParameterError
 
     models = args.model or list(DEFAULT_MODELS)
-    out = Path(args.out) if args.out else Path("reports") / "maps" / args.plane
+    out = Path(args.out) if args.out else Path(DEFAULT_OUT) / args.plane
     writable("dir", "--out" if args.out else "results folder", out)  # no link, no device
+    from crossval.integrity import suite_folder_holding
+    owner = suite_folder_holding(out)
+    if owner is not None:     # its files are sealed in its run.json: not ours to write
+        where = os.path.relpath(owner[0]) if owner[0].is_relative_to(Path.cwd()) else owner[0]
+        raise UsageError(f"--out {out}: inside the results folder {where} of suite "
+                         f"'{owner[1]}', whose files its run.json seals (`crossval run "
+                         f"{owner[1]}` writes it); give a folder outside it (default "
+                         f"{DEFAULT_OUT}/PLANE)")
     try:
         specs = [MapSpec(args.plane, m, n=args.n, t_end=args.t_end) for m in models]
     except ParameterError as exc:

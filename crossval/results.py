@@ -207,7 +207,10 @@ class ResultsDir:
     def store_study(self, kind: str, key: str, payload: dict) -> None:
         """Side files first (``payload["files"]``: {path relative to ``<kind>/``: bytes}, each
         atomic; the study's other files in ``<kind>/`` are removed), then ``<kind>.json``,
-        then the cache record sealed with the sha256 of both."""
+        then the cache record sealed with the sha256 of both. A study that ended with no
+        result (status budget or error: ``payload["result"]`` None) removes the
+        ``<kind>.json`` of an earlier run: the folder holds what this run measured, and an
+        older result is never read (or sealed in run.json) as this one's."""
         from crossval.integrity import STUDY_FILE_SUFFIXES
         from crossval.paths import safe_remove
         files = payload.get("files") or {}
@@ -231,6 +234,8 @@ class ResultsDir:
             text = json.dumps(jsonable(payload["result"]), indent=1, sort_keys=False) + "\n"
             atomic_write(self.study_result(kind), lambda fh: fh.write(text), root=self.root)
             digest = sha256_bytes(text.encode())
+        else:
+            safe_remove(self.root, self.study_result(kind))
         rec = jsonable({k: v for k, v in payload.items() if k not in ("result", "files")})
         if written:
             rec["files_sha256"] = written
@@ -286,8 +291,9 @@ def case_statuses(npz) -> dict[str, tuple[str, str, float | None]]:
 class Results:
     """A finished results folder as stored: run.json, the rows of cases.csv and metrics.csv
     (``value`` as float, NaN where stored empty), the studies the suite asked for as typed
-    records (None when the file is absent: its name is then in ``missing``; a study the
-    suite did not ask for is neither in ``studies`` nor missing)."""
+    records (None when the file is absent: its name is then in ``missing``, unless the run
+    ended the study with no result -- status budget or error, in ``unfinished``; a study
+    the suite did not ask for is neither in ``studies`` nor missing)."""
 
     root: Path
     run: dict
@@ -305,6 +311,16 @@ class Results:
     def asked(self, kind: str) -> bool:
         """Whether the suite asked for study ``kind``."""
         return kind in self.requested
+
+    @property
+    def unfinished(self) -> dict[str, tuple[str, str]]:
+        """kind -> (status, message) of every study this run ended in a status other than
+        ok (run.json ``studies``), in stored order: with no result (budget, error) or with
+        a partial one (e.g. the [map] study's own wall-time budget)."""
+        studies = self.run.get("studies")
+        return {k: (str(v.get("status")), str(v.get("message") or ""))
+                for k, v in (studies.items() if isinstance(studies, dict) else ())
+                if isinstance(v, dict) and v.get("status") != "ok"}
 
     def study_file(self, kind: str, rel: str) -> bytes:
         """The side file ``<kind>/<rel>`` of study ``kind`` (``ResultsDir.store_study``), its
@@ -456,12 +472,23 @@ def load_results(results_dir) -> Results:
     run = read_json(root / RUN_JSON)
     asked = run.get("studies") if isinstance(run.get("studies"), dict) else {}
     missing, studies = [], {}
+    from crossval.validate import StoredFileError
     for kind in STUDIES:
         if kind not in asked:
             continue
         p = root / f"{kind}.json"
         studies[kind] = study_result(kind, read_json(p)) if p.is_file() else None
+        ran = asked[kind].get("status") if isinstance(asked[kind], dict) else None
         if studies[kind] is None:
-            missing.append(p.name)
+            if ran in (None, "ok"):
+                missing.append(p.name)
+            continue
+        # the stored result's own status is the one the run recorded for it (the executor
+        # takes it from the result), or the file is not this run's
+        stored = getattr(studies[kind], "status", "ok")
+        if ran is not None and stored != ran:
+            raise StoredFileError(p, f"a result of status {stored!r}, but run.json says this "
+                                  f"run's [{kind}] study ended in status {ran!r}: not this "
+                                  "run's result (an earlier run's); run the suite again")
     return Results(root=root, run=run, cases=read_csv(root / CASES_CSV),
                    metrics=read_metrics(root), studies=studies, missing=missing)

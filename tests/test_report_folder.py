@@ -68,17 +68,27 @@ def test_sibling_results_are_neither_read_nor_shown(tmp_path, monkeypatch, run_s
 
 
 def test_a_study_asked_for_but_absent_is_named_missing(tmp_path, monkeypatch, run_suite_in):
-    """The other side: a suite that asked for the truncation study whose file is gone says so."""
+    """The other side: a suite that asked for the truncation study whose file is gone says so;
+    one whose run ended the study with no result (status error) says that instead."""
     import json
 
     from crossval.report import render
     from crossval.results import load_results
     out = run_suite_in(tmp_path, SUITE)
     run = json.loads((out / "run.json").read_text())
-    run["studies"] = {"truncation": {"status": "error", "message": "boom"}}
+    run["studies"] = {"truncation": {"status": "ok", "message": ""}}
     (out / "run.json").write_text(json.dumps(run))
     _without_stability_map(monkeypatch)
     res = load_results(out)
     assert res.missing == ["truncation.json"] and res.requested == ["truncation"]
     page, md = render(res)
     assert "Missing from the results: truncation.json" in page and "Truncation study" in page
+    run["studies"] = {"truncation": {"status": "error", "message": "boom"}}
+    (out / "run.json").write_text(json.dumps(run))
+    res = load_results(out)
+    assert res.missing == [] and res.unfinished == {"truncation": ("error", "boom")}
+    import crossval.report as report
+    monkeypatch.setattr(report, "SECTIONS", [])         # the intro is the part at stake
+    page, md = render(res)
+    assert "[truncation] did not finish (status error: boom)." in page
+    assert "Missing from the results" not in page + md

@@ -98,6 +98,57 @@ def test_a_study_past_its_step_budget_ends_in_status_budget(tmp_path, capsys):
     assert (tmp_path / "res" / "workprecision.json").exists()
 
 
+@pytest.mark.parametrize("ending", ["budget", "error"])
+def test_a_rerun_that_ends_in_budget_or_error_leaves_no_older_result(tmp_path, capsys,
+                                                                     monkeypatch, ending):
+    """A folder holds an ok result of the study; a rerun of it (--force) ends in status
+    budget (its max_steps spent) or error (a run raises): exit 1, and the folder says what
+    this run measured -- no workprecision.json (the older one is gone, not sealed in run.json
+    as this run's), the status and message in run.json, the study read back as absent and
+    not "missing", the report saying it did not finish. A folder where the older result was
+    left in place and sealed (as this fix's predecessor wrote it) is refused by the reader,
+    one line naming the file (exit 2)."""
+    import hashlib
+
+    import crossval.report as report
+    import crossval.workprecision as wp
+    from crossval.results import load_results
+    code, out = _run(tmp_path, "", capsys)
+    root = tmp_path / "res"
+    older = (root / "workprecision.json").read_bytes()
+    assert code == 0, out.err
+    if ending == "error":
+        def boom(task):
+            raise RuntimeError("this run fails")
+        monkeypatch.setattr(wp, "run_point", boom)
+    (tmp_path / "s.toml").write_text(SUITE.format(
+        budget="budget = { max_steps = 2 }" if ending == "budget" else ""))
+    code = main(["run", str(tmp_path / "s.toml"), "--out", str(root), "--jobs", "1", "--force"])
+    capsys.readouterr()
+    assert code == 1
+    assert not (root / "workprecision.json").exists()
+    run = json.loads((root / "run.json").read_text())
+    assert run["studies"]["workprecision"]["status"] == ending
+    assert "workprecision.json" not in run["files"]
+    res = load_results(root)
+    assert res.studies["workprecision"] is None and res.missing == []
+    assert list(res.unfinished) == ["workprecision"]
+    monkeypatch.setattr(report, "SECTIONS", [])         # the intro alone: no figures to draw
+    assert main(["report", str(root)]) == 0
+    capsys.readouterr()
+    summary = (root / "summary.md").read_text()
+    assert f"[workprecision] did not finish (status {ending}: " in summary, summary
+    assert "Missing from the results" not in summary
+    # the older result left in place and sealed in run.json, as if this run's
+    (root / "workprecision.json").write_bytes(older)
+    run["files"]["workprecision.json"] = hashlib.sha256(older).hexdigest()
+    (root / "run.json").write_text(json.dumps(run))
+    assert main(["report", str(root)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "workprecision.json: a result of status 'ok', but run.json says "\
+        f"this run's [workprecision] study ended in status '{ending}'" in err[0], err
+
+
 def test_the_timer_ends_a_study_that_reports_nothing(tmp_path, capsys, monkeypatch):
     """A study stuck in a loop that never reports a unit is ended by the wall-clock timer
     (it runs in this process's main thread: one job)."""

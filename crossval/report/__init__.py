@@ -52,9 +52,17 @@ def _suite_name(res: Results) -> str:
     return suite.get("name", res.root.name) if isinstance(suite, dict) else str(suite)
 
 
+def _unfinished(res: Results) -> list[str]:
+    """One sentence per study this run ended in a status other than ok (run.json), with
+    its message: what this run measured, never an earlier run's result in its place."""
+    return [f"[{kind}] did not finish (status {status}{': ' + message if message else ''})."
+            for kind, (status, message) in res.unfinished.items()]
+
+
 def _intro(res: Results, suite: str) -> str:
     missing = (f'<p class="warn">Missing from the results: {esc(", ".join(res.missing))}.</p>'
                if res.missing else "")
+    missing += "".join(f'<p class="warn">{esc(line)}</p>' for line in _unfinished(res))
     return ("<h1>Beck's column under a follower force: is the paper's Eq. (41) right?</h1>"
             f'<p class="note sub">Cross-validation report, suite {esc(suite)}, '
             f"{len(res.cases)} cases. F_fl: the flutter load; a: the initial amplitude.</p>\n"
@@ -105,6 +113,8 @@ def render(res: Results) -> tuple[str, str]:
             md += [f"## {s.title}", "", *s.markdown(res), ""]
     if res.missing:
         md += [f"Missing from the results: {', '.join(res.missing)}.", ""]
+    for line in _unfinished(res):
+        md += [line, ""]
     return page, "\n".join(md)
 
 

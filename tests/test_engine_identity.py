@@ -50,7 +50,8 @@ def test_digest_as_recorded_before_the_native_paths(case):
                     f"(here {platform_tag()}); the path-against-path tests below still apply")
     traj = run_case(case)
     want = RECORDED["digests"][case[0]]
-    assert (traj.status, len(traj.t), traj.t_fail) == (want["status"], want["samples"], want["t_fail"]), case[0]
+    assert (traj.status, len(traj.t), traj.t_fail) == (want["status"], want["samples"],
+                                                       want["t_fail"]), case[0]
     assert digest(traj) == want["sha256"], f"{case[0]}: sha256 of t, q, qdot differs from the recorded one"
 
 
@@ -181,7 +182,8 @@ def test_a_run_that_blows_up_stops_within_check_every_steps(engine, dt):
     assert bad_step <= traj.settings["steps_taken"] <= bad_step + traj.settings["check_every"]
 
 
-@pytest.mark.parametrize("params,tip_load", [(HALF, "follower"), (ColumnParams(F=50.0, c1=0.3, c2=0.2), "follower"),
+@pytest.mark.parametrize("params,tip_load", [(HALF, "follower"),
+                                             (ColumnParams(F=50.0, c1=0.3, c2=0.2), "follower"),
                                              (ColumnParams(F=30.0, N=3, c2=0.1), "follower"),
                                              (ColumnParams(F=20.0), "dead")])
 def test_pinocchio_rhs_is_its_reference_to_the_bit(params, tip_load):

@@ -51,7 +51,8 @@ def test_installed_plugin_is_discovered_and_simulates(plugin_site, tmp_path, exa
     simulate --engine example-plugin`` writes a CSV whose angles match ``exact`` to RK4's
     error at dt = 1e-3 over 1 s (~2e-10 rad; 1e-8 as its declared floor)."""
     probe = run_with_plugin(plugin_site, ["-c", "import json; from models.engines import ENGINES, "
-                                          "BUILTIN_ENGINES, NOT_INSTALLED, get_engine; c = get_engine('example-plugin'); "
+                                          "BUILTIN_ENGINES, NOT_INSTALLED, get_engine; "
+                                          "c = get_engine('example-plugin'); "
                                           "from crossval.plots import label; "
                                           "print(json.dumps([list(ENGINES), list(BUILTIN_ENGINES), "
                                           "c.__module__, c.distribution, label(c.name), "

@@ -13,11 +13,12 @@ q0 = (0.1, 0.1) rad) over ``T_END`` s; the adapter, the native path and the refe
 are run in alternation ``REPEAT`` times after a warm-up (more rounds for runs of a few
 milliseconds, see ``MIN_TIMED``) and each figure is the least of its runs (the runs
 least disturbed by a shared machine, a drift of its load hitting all paths alike); the
-load average at the start and end. MuJoCo and both Exudyn builds also run their per-step Python reference paths (``stepping="loop"``,
-``recording="callback"``) in the same run: the glue the native paths removed. The native
-Exudyn path stores q and q' only; the tree's adapter also stores q'' (its dense output
-needs it), so its glue factor includes that third sensor. Target: glue
-factor <= ``TARGET_GLUE`` for MuJoCo and Exudyn (MET / NOT MET); the others are stated.
+load average at the start and end. MuJoCo and both Exudyn builds also run their per-step
+Python reference paths (``stepping="loop"``, ``recording="callback"``) in the same run: the
+glue the native paths removed. The native Exudyn path stores q and q' only; the tree's
+adapter also stores q'' (its dense output needs it), so its glue factor includes that third
+sensor. Target: glue factor <= ``TARGET_GLUE`` for MuJoCo and Exudyn (MET / NOT MET); the
+others are stated.
 """
 
 from __future__ import annotations
@@ -214,7 +215,8 @@ def _row(name, cls, params, state0, repeat):
         row["reference_glue_factor"] = row["reference_s_per_step"] / nat
         row["speedup_vs_reference"] = row["reference_s_per_step"] / row["adapter_s_per_step"]
     row["targeted"] = name in TARGETED
-    row["met"] = (row["glue_factor"] is not None and row["glue_factor"] <= TARGET_GLUE) if row["targeted"] else None
+    row["met"] = ((row["glue_factor"] is not None and row["glue_factor"] <= TARGET_GLUE)
+                  if row["targeted"] else None)
     return row
 
 

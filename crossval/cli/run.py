@@ -5,7 +5,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from crossval.cli.common import UsageError, add_quiet_argument, add_scheduler_argument, scheduler_executor, writable
+from crossval.cli.common import (UsageError, add_quiet_argument, add_scheduler_argument,
+                                 scheduler_executor, writable)
 from crossval.errors import EXIT_CHECK_FAILED, EXIT_OK
 
 HELP = "run a cross-validation suite (TOML) -> results directory"

@@ -156,9 +156,10 @@ def stored_figures(results_dir=STUDY_RESULTS) -> dict[str, float]:
 
 def build(values: dict[str, float], se: dict[str, float], probe_rtol: dict[str, float],
           probe_grid: dict[str, float], ens_probes: list[tuple[dict, dict]]) -> dict:
-    """The golden figures (``{"figures": {id: fields}}``) from the figures (and the standard errors ``se`` of the ensemble
-    figures), their recomputation at PROBE_RTOL and on the PROBE_DT_OUT grid, and the
-    (figures, standard errors) of the independent probe ensembles ``ens_probes``."""
+    """The golden figures (``{"figures": {id: fields}}``) from the figures (and the standard
+    errors ``se`` of the ensemble figures), their recomputation at PROBE_RTOL and on the
+    PROBE_DT_OUT grid, and the (figures, standard errors) of the independent probe
+    ensembles ``ens_probes``."""
     figs = {}
     for name, v in values.items():
         d_rtol, d_grid = abs(v - probe_rtol[name]), abs(v - probe_grid[name])

@@ -7,7 +7,10 @@
 - ``write_suite``: ``write_suite(text, name="suite.toml", directory=tmp_path)`` writes a suite
   TOML file and returns its path;
 - ``run_suite_in``: ``run_suite_in(directory, text)`` writes the suite and runs it
-  serially (no progress bar) into ``directory / "results"``; returns that directory.
+  serially (no progress bar) into ``directory / "results"``; returns that directory;
+- ``tiny_map_suite``: the text of a suite with a 3 x 3 ``[map]`` study (``TINY_MAP_SUITE``);
+  ``tiny_map_run``: that suite run once per session by ``crossval run`` -> (results folder,
+  exit code); a test that changes the folder works on a copy.
 """
 
 from __future__ import annotations
@@ -78,6 +81,56 @@ def run_suite_text(directory: Path, text: str) -> Path:
 def run_suite_in():
     """``run_suite_in(directory, text)``: see ``run_suite_text``."""
     return run_suite_text
+
+
+#: a suite whose [map] study is a 3 x 3 map of 4-s cells in the load-amplitude plane (F / F_fl
+#: in {0.5, 1.0, 1.5}, a0 in {0.01, 0.1, 1.0} rad): exact's map, MuJoCo's own map at its default
+#: dt = 1e-2 s, and MuJoCo on 2 of exact's cells; one process, no sensitivity reruns
+TINY_MAP_SUITE = """
+name = "maptiny"
+description = "a 3 x 3 map of 4-s cells"
+
+[defaults]
+simulators = ["exact"]
+t_end = 0.5
+dt_out = 0.01
+params = { m = 1.0, L = 1.0, k = 100.0, g = 9.81 }
+
+[[case]]
+name = "cell"
+description = "one cell of the map's column as a case"
+params = { load_ratio = 0.8 }
+q0 = [0.05, 0.05]
+
+[map]
+planes = ["load-amplitude"]
+models = ["exact"]
+n = 3
+t_end = 4.0
+engine_cells = 2
+engines = ["mujoco"]
+sensitivity = false
+jobs = 1
+mujoco = true
+"""
+
+
+@pytest.fixture(scope="session")
+def tiny_map_suite() -> str:
+    """The text of ``TINY_MAP_SUITE`` (tests edit it with ``str.replace``)."""
+    return TINY_MAP_SUITE
+
+
+@pytest.fixture(scope="session")
+def tiny_map_run(tmp_path_factory):
+    """``TINY_MAP_SUITE`` run once by ``crossval run --jobs 1``: (results folder, exit code).
+    Shared by every test that reads it: one that changes the folder works on a copy."""
+    from crossval.cli import main
+    d = tmp_path_factory.mktemp("maptiny")
+    (d / "suite.toml").write_text(TINY_MAP_SUITE)
+    code = main(["run", "--quiet", str(d / "suite.toml"), "--out", str(d / "results"),
+                 "--jobs", "1"])
+    return d / "results", code
 
 
 @pytest.fixture(scope="session")

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import shutil
 import sys
-import textwrap
 
 import numpy as np
 import pytest
@@ -89,43 +88,13 @@ def test_engine_marks_colour_by_agreement_and_sit_side_by_side():
     assert x1[0] < 1.0 < x2[0] and x2[0] - x1[0] < 1.0          # within one cell width
 
 
-TINY = """
-name = "mapsection"
-description = "a 3 x 3 map, for the section"
-
-[defaults]
-simulators = ["exact"]
-t_end = 0.5
-dt_out = 0.01
-params = { m = 1.0, L = 1.0, k = 100.0, g = 9.81 }
-
-[[case]]
-name = "cell"
-description = "one case"
-params = { load_ratio = 0.8 }
-q0 = [0.05, 0.05]
-
-[map]
-planes = ["load-amplitude"]
-models = ["exact"]
-n = 3
-t_end = 4.0
-engine_cells = 2
-engines = ["mujoco"]
-sensitivity = false
-jobs = 1
-mujoco = true
-"""
-
-
-@pytest.fixture(scope="module")
-def results(tmp_path_factory):
-    from crossval.cli import main
-    d = tmp_path_factory.mktemp("mapsection")
-    (d / "suite.toml").write_text(textwrap.dedent(TINY))
-    assert main(["run", "--quiet", str(d / "suite.toml"), "--out", str(d / "results"),
-                 "--jobs", "1"]) == 0
-    return d / "results"
+@pytest.fixture
+def results(tiny_map_run):
+    """The results folder of the tiny map suite (``tests/conftest.py``: TINY_MAP_SUITE), run
+    once per session."""
+    root, code = tiny_map_run
+    assert code == 0
+    return root
 
 
 def test_section_renders_the_store_and_opens_nothing_outside(results, tmp_path, monkeypatch):

@@ -25,34 +25,6 @@ from crossval.cli import EXIT_BAD_INPUT, EXIT_CHECK_FAILED, EXIT_OK, main
 
 REPO = Path(__file__).resolve().parents[1]
 
-TINY = """
-name = "maptiny"
-description = "a 3 x 3 map of 4-s cells"
-
-[defaults]
-simulators = ["exact"]
-t_end = 0.5
-dt_out = 0.01
-params = { m = 1.0, L = 1.0, k = 100.0, g = 9.81 }
-
-[[case]]
-name = "cell"
-description = "one cell of the map's column as a case"
-params = { load_ratio = 0.8 }
-q0 = [0.05, 0.05]
-
-[map]
-planes = ["load-amplitude"]
-models = ["exact"]
-n = 3
-t_end = 4.0
-engine_cells = 2
-engines = ["mujoco"]
-sensitivity = false
-jobs = 1
-mujoco = true
-"""
-
 
 def _suite(tmp_path, text, name="suite.toml"):
     path = tmp_path / name
@@ -60,13 +32,11 @@ def _suite(tmp_path, text, name="suite.toml"):
     return path
 
 
-@pytest.fixture(scope="module")
-def tiny(tmp_path_factory):
-    """The tiny map suite run once by ``crossval run``: (results folder, exit code)."""
-    d = tmp_path_factory.mktemp("maptiny")
-    suite = _suite(d, TINY)
-    code = main(["run", "--quiet", str(suite), "--out", str(d / "results"), "--jobs", "1"])
-    return d / "results", code
+@pytest.fixture
+def tiny(tiny_map_run):
+    """The tiny map suite (``tests/conftest.py``: TINY_MAP_SUITE) as run once per session by
+    ``crossval run``: (results folder, exit code)."""
+    return tiny_map_run
 
 
 def test_tiny_map_suite_end_to_end(tiny):
@@ -95,13 +65,13 @@ def test_tiny_map_suite_end_to_end(tiny):
     assert plane.engine_cells is not None and plane.engine_cells.comparison["mujoco"].cells >= 2
 
 
-def test_cached_rerun_computes_nothing(tiny, tmp_path):
+def test_cached_rerun_computes_nothing(tiny, tmp_path, tiny_map_suite):
     """A second run of the same suite reuses the study from the folder's cache."""
     from crossval.results import load_results
     root, _ = tiny
     copy = tmp_path / "results"
     shutil.copytree(root, copy)
-    suite = _suite(tmp_path, TINY)
+    suite = _suite(tmp_path, tiny_map_suite)
     assert main(["run", "--quiet", str(suite), "--out", str(copy), "--jobs", "1"]) == EXIT_OK
     a, b = (json.loads((p / "map.json").read_text()) for p in (root, copy))
     assert a == b
@@ -148,10 +118,10 @@ def test_map_grid_reads_what_was_written(tiny):
               "steps = [1e-3] }]"),
     ("n = 3", "n = 3\nengines = [\"nope\"]"),
 ])
-def test_bad_map_table_refused_before_any_work(tmp_path, capsys, edit, field):
+def test_bad_map_table_refused_before_any_work(tmp_path, capsys, edit, field, tiny_map_suite):
     """Exit 2, one line naming the file, the [map] table and the field, and no folder."""
     key = field.split("\n")[-1].split(" = ")[0]
-    suite = _suite(tmp_path, TINY.replace(edit, field))
+    suite = _suite(tmp_path, tiny_map_suite.replace(edit, field))
     out = tmp_path / "results"
     code = main(["run", "--quiet", str(suite), "--out", str(out)])
     err = capsys.readouterr().err.strip().splitlines()
@@ -160,14 +130,14 @@ def test_bad_map_table_refused_before_any_work(tmp_path, capsys, edit, field):
     assert not out.exists()
 
 
-def test_wall_time_budget_ends_the_study_in_status_budget(tmp_path, capsys):
+def test_wall_time_budget_ends_the_study_in_status_budget(tmp_path, capsys, tiny_map_suite):
     """A budget far below one chunk's cost: the study is stored with status "budget", every
     cell not computed is class "not finished" (record status "budget", no amplitude), the
     run exits 1 -- no NaN standing in for a result."""
     from crossval.postflutter.maps import UNFINISHED
     from crossval.results import load_results
-    text = TINY.replace("n = 3", "n = 3\nmax_wall_time = 1e-6").replace("mujoco = true",
-                                                                        "mujoco = false")
+    text = tiny_map_suite.replace("n = 3", "n = 3\nmax_wall_time = 1e-6").replace(
+        "mujoco = true", "mujoco = false")
     text = text.replace("engine_cells = 2", "engine_cells = 0")
     suite = _suite(tmp_path, text)
     code = main(["run", "--quiet", str(suite), "--out", str(tmp_path / "r"), "--jobs", "1"])

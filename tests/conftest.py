@@ -166,13 +166,36 @@ def chromium():
     return exe
 
 
+def _module_fixture_group(item) -> str | None:
+    """The test module of ``item`` if the test uses a fixture of wider than function scope
+    defined in that module (e.g. a module-scoped suite run shared by its tests), else None."""
+    module = item.nodeid.split("::", 1)[0]
+    info = getattr(item, "_fixtureinfo", None)
+    for defs in (info.name2fixturedefs.values() if info is not None else ()):
+        for fd in defs:
+            if fd.scope != "function" and fd.baseid and fd.baseid.split("::", 1)[0] == module:
+                return module
+    return None
+
+
+@pytest.hookimpl(tryfirst=True)
 def pytest_collection_modifyitems(config, items):
-    """Tests marked ``serial`` cannot share the machine (a cluster, ports, signals, timing):
-    in a parallel run (a pytest-xdist worker) they are skipped, visibly, and .ci/run runs
-    them apart afterwards with ``-m serial``."""
+    """Two rules for a parallel run (a pytest-xdist worker):
+
+    - a test that uses a module-scoped (or wider) fixture of its own module gets that
+      module as its ``xdist_group``: with ``--dist loadgroup`` (pyproject's addopts) all such
+      tests of a module run in one worker, so the fixture is built once, not once per worker;
+      every other test is scheduled on its own. (tryfirst: the mark must be there before
+      pytest-xdist's own hook appends the group to the test ids.)
+    - tests marked ``serial`` cannot share the machine (a cluster, ports, signals, timing):
+      they are skipped, visibly, and .ci/run runs them apart afterwards with ``-m serial``."""
     import os
     if not os.environ.get("PYTEST_XDIST_WORKER"):
         return
+    for item in items:
+        group = _module_fixture_group(item)
+        if group is not None and item.get_closest_marker("xdist_group") is None:
+            item.add_marker(pytest.mark.xdist_group(group))
     skip = pytest.mark.skip(reason="serial: run apart (python -m pytest -m serial)")
     for item in items:
         if item.get_closest_marker("serial") is not None:

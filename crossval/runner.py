@@ -17,8 +17,8 @@ Each finished case is stored as soon as the parent receives it (its trajectories
 cache record, both atomic), so an interrupted run keeps every finished case and the next run
 resumes. A study that measures the suite's cases (``StudyType.needs_cases``) runs after them,
 in this process, reading what was stored. A case is reused when its cache key matches
-(``crossval.cache``), unless ``force``; a case with an "error" status is always rerun. The
-summary files are rewritten at the end from all cases. Checks: ``evaluate_checks`` below.
+(``crossval.cache``), unless ``force``; a case with an "error" status is always rerun. The summary files are rewritten at the end
+from all cases. Checks: ``evaluate_checks`` below.
 """
 
 from __future__ import annotations

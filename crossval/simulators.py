@@ -31,8 +31,7 @@ def check_simulator(name: str, field: str = "engine") -> str:
     import difflib
     close = difflib.get_close_matches(str(name), list(SIMULATORS), n=1, cutoff=0.6)
     hint = f" (did you mean {close[0]!r}?)" if close else ""
-    raise ParameterError(field, name, f"unknown model or engine{hint}; must be one of "
-                         f"{', '.join(SIMULATORS)}")
+    raise ParameterError(field, name, f"unknown model or engine{hint}; must be one of {', '.join(SIMULATORS)}")
 
 
 def simulate(name: str, params: ColumnParams, state0: ColumnState,

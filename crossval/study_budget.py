@@ -26,6 +26,13 @@ A spent budget raises ``StudyBudgetSpent`` (a ``BaseException``, so no study's o
 with status "budget" and the message saying which budget, when, and how far the study got
 -- exit 1 for the command, never a partial result passed off as whole (the study's result
 is None) and never reused from the cache.
+
+A study whose own table does a budget key's job better lists that key in its registry entry
+(``crossval.studies.registry.StudyType.budget_replaced``), and ``build_study`` refuses it
+when the suite is read, naming the key to use instead. So for ``[map]``: its own
+``max_wall_time`` keeps the map computed by then (the other cells "not finished", status
+"budget"), where ``[map.budget]`` ``max_wall_time`` would end the study with no map; so
+``[map.budget]`` takes ``max_steps`` only.
 """
 
 from __future__ import annotations

@@ -17,17 +17,10 @@ Suite table (every key optional)::
     mujoco_dt = 0.01        # its RK4 step (s; must divide the map's 0.05-s output step)
     max_steps = 1000000     # step budget per cell (accepted steps; MuJoCo: RK4 steps)
     max_wall_time = 0       # s for the whole study; 0: none. When it runs out, the cells not
-                            # computed are "not finished", the partial map is stored and the
-                            # study ends in status "budget"
+                            # computed are "not finished" and the study ends in status "budget"
     jobs = 0                # processes for the engine cells (0: every core)
     ladders = [{ engine = "pybullet", plane = "load-amplitude", i = 76, j = 64,
                  steps = [1e-3, 5e-4] }]   # an engine's step ladder at map cell (i, j)
-
-The study's wall-time budget is this table's ``max_wall_time``, and only it: the generic
-``[map.budget]`` table (``crossval.study_budget``) would end the study with no result, so its
-``max_wall_time`` is refused when the suite is read (``MapConfig.budget_keys_replaced``: one
-line naming the table, the field and the key to use instead, exit 2). ``[map.budget]``
-``max_steps`` (a number of cells) stays: it ends the study with no result, as in any study.
 
 Stored (``crossval.results.ResultsDir.store_study``): ``map.json`` (``MapStudy``: per plane
 the classes, fractions, timings, disagreements, engine cells and ladders) and one tidy table
@@ -43,7 +36,6 @@ import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import ClassVar
 
 from crossval.postflutter.maps import (CLASS_NAMES, DEFAULT_MODELS, MAX_WALL_TIME, PLANES,
                                        REGIONS)
@@ -91,11 +83,6 @@ class LadderSpec:
 @dataclass(frozen=True)
 class MapConfig:
     """The ``[map]`` table (see the module docstring)."""
-
-    #: keys of the ``[map.budget]`` table refused when the suite is read -> the key of this
-    #: table that does their job (``crossval.studies.tables.build_study``): the study's own
-    #: wall-time budget keeps the cells computed by then, the generic one would keep none
-    budget_keys_replaced: ClassVar[dict] = {"max_wall_time": "max_wall_time"}
 
     planes: tuple = PLANES
     n: int = 100

@@ -57,6 +57,10 @@ class StudyType:
              key's source fingerprint (models/ and reference/ are always in it)
     needs_cases: the study measures the suite's cases: it runs after them and gets them
              (``run(params, config, cases)``, see the module docstring)
+    budget_replaced: keys of the generic ``[name.budget]`` table (``crossval.study_budget``)
+             that the study's own table replaces, each as (budget key, the study's key):
+             refused when the suite is read, naming the key to use instead
+             (``crossval.studies.tables.build_study``)
     """
 
     name: str
@@ -66,6 +70,7 @@ class StudyType:
     result: str | None = None
     depends: tuple[str, ...] = ()
     needs_cases: bool = False
+    budget_replaced: tuple[tuple[str, str], ...] = ()
 
     @property
     def sources(self) -> tuple[str, ...]:
@@ -135,7 +140,10 @@ REGISTRY: dict[str, StudyType] = {t.name: t for t in (
                        "crossval.postflutter.engine_rollout", "crossval.postflutter.engine_cells",
                        "crossval.postflutter.cells", "crossval.postflutter.measures",
                        "crossval.postflutter.runs", "crossval.postflutter.study",
-                       "crossval.studies.map_result", "crossval.records")),
+                       "crossval.studies.map_result", "crossval.records"),
+              # [map] max_wall_time keeps the cells computed by then ("not finished" the
+              # others, status budget); [map.budget] max_wall_time would keep none
+              budget_replaced=(("max_wall_time", "max_wall_time"),)),
 )}
 
 

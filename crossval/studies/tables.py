@@ -31,8 +31,8 @@ def _study_attr(kind: str, attr: str):
 def build_study(file, kind: str, raw, defaults: dict):
     """A study table of a suite file -> ``crossval.suite.StudySpec``: an optional ``params``
     table (merged over ``[defaults].params``), the optional ``budget`` table (``max_wall_time``,
-    ``max_steps``: ``crossval.study_budget``; a key of it that the config class lists in
-    ``budget_keys_replaced`` is refused, naming the study's own key to use instead) and the
+    ``max_steps``: ``crossval.study_budget``; a key of it that the study's registry entry lists
+    in ``budget_replaced`` is refused, naming the study's own key to use instead) and the
     study's own config, validated by its config dataclass when the module offers one
     (``SuiteError`` naming file, table, key)."""
     import dataclasses
@@ -46,9 +46,9 @@ def build_study(file, kind: str, raw, defaults: dict):
     from crossval.study_budget import BUDGET_TABLE, StudyBudget
     config = {k: v for k, v in raw.items() if k not in ("params", BUDGET_TABLE)}
     cls = study_config_class(kind)
-    # a budget key the study's own table replaces (``budget_keys_replaced`` of its config
-    # class, e.g. [map] max_wall_time, which keeps the cells computed by then) is refused
-    replaced = getattr(cls, "budget_keys_replaced", None) or {}
+    # a budget key the study's own table replaces (``StudyType.budget_replaced``, e.g. [map]
+    # max_wall_time, which keeps the cells computed by then) is refused
+    replaced = dict(STUDIES[kind].budget_replaced)
     for key in raw.get(BUDGET_TABLE) if isinstance(raw.get(BUDGET_TABLE), dict) else ():
         if key in replaced:
             raise SuiteError(file, where, f"{BUDGET_TABLE}.{key}", f"not taken in "

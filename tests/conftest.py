@@ -166,11 +166,20 @@ def chromium():
     return exe
 
 
+#: session fixtures of this file that run a suite, shared by tests of several modules: the
+#: tests that use one form one xdist group of its name (the suite runs in one worker, once)
+SHARED_RUN_FIXTURES = ("tiny_map_run",)
+
+
 def _module_fixture_group(item) -> str | None:
     """The test module of ``item`` if the test uses a fixture of wider than function scope
-    defined in that module (e.g. a module-scoped suite run shared by its tests), else None."""
+    defined in that module (e.g. a module-scoped suite run shared by its tests), the name of
+    the ``SHARED_RUN_FIXTURES`` fixture it uses, else None."""
     module = item.nodeid.split("::", 1)[0]
     info = getattr(item, "_fixtureinfo", None)
+    shared = [n for n in SHARED_RUN_FIXTURES if n in getattr(item, "fixturenames", ())]
+    if shared:
+        return shared[0]
     for defs in (info.name2fixturedefs.values() if info is not None else ()):
         for fd in defs:
             if fd.scope != "function" and fd.baseid and fd.baseid.split("::", 1)[0] == module:

@@ -3,6 +3,7 @@ real runner wrote for a tiny suite (analytic models, two engines on short runs, 
 truncation and work-precision studies on small configs)."""
 
 import base64
+import contextlib
 import csv
 import io
 import math
@@ -95,10 +96,27 @@ rk4_dts = [0.01, 0.005]
 
 
 @pytest.fixture(scope="module")
-def built(tmp_path_factory, run_suite_in):
+def built_by_cli(tmp_path_factory, run_suite_in):
+    """The tiny suite run once and its report written once, through ``crossval report
+    RESULTS`` -- with ``--browser`` where chromium and playwright are installed, so that the
+    browser check reads this same page instead of building it again: (results dir, report
+    path, the command's exit code and stdout)."""
+    from crossval.report.browser import find_chromium
     results = run_suite_in(tmp_path_factory.mktemp("tiny"), TINY_SUITE)
-    path = report.build_report(results)
-    return results, path
+    argv = ["report", str(results)] + (["--browser"] if find_chromium() is not None else [])
+    stdout = io.StringIO()
+    with contextlib.redirect_stdout(stdout):
+        code = main(argv)
+    path = results / report.REPORT_NAME
+    # exit 1 is the browser's verdict (test_fresh_report_reads_well_in_a_real_browser)
+    assert code in (0, 1) and path.is_file(), (code, stdout.getvalue())
+    return results, path, argv, code, stdout.getvalue()
+
+
+@pytest.fixture(scope="module")
+def built(built_by_cli):
+    """(results dir, report.html) of the tiny suite."""
+    return built_by_cli[:2]
 
 
 class _Page(HTMLParser):
@@ -490,15 +508,16 @@ def test_details_are_closed_and_long_tables_collapsed(built):
             assert count_rows(tok) <= COLLAPSE_ROWS + 1, tok[:120]
 
 
-def test_fresh_report_reads_well_in_a_real_browser(built, chromium, capsys):
+def test_fresh_report_reads_well_in_a_real_browser(built_by_cli, chromium):
     """The report of the small suite, as Chromium renders it (see test_report_browser.py for
-    the committed reports), through ``crossval report RESULTS --browser``: no console error,
-    images loaded, no sideways scroll, the player advances, the summary on the first screen
-    (exit 0, one line per width saying "no problems"); screenshots beside the report."""
+    the committed reports), through ``crossval report RESULTS --browser`` (the run that wrote
+    the report every test here reads): no console error, images loaded, no sideways scroll,
+    the player advances, the summary on the first screen (exit 0, one line per width saying
+    "no problems"); screenshots beside the report."""
     from crossval.report import browser
-    results, path = built
-    assert main(["report", str(results), "--browser"]) == 0
-    out = capsys.readouterr().out
+    results, path, argv, code, out = built_by_cli
+    assert argv == ["report", str(results), "--browser"] and path.parent == results
+    assert code == 0, out
     for width, _ in browser.VIEWPORTS:
         assert f"report.html at {width} px: " in out and out.count("no problems") == 2, out
         assert (results / f"first-screen-{width}.png").is_file()

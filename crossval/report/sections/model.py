@@ -4,6 +4,7 @@ the matrices it is built from, each with its number."""
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -21,8 +22,10 @@ def _row_eqs(rows, number: str) -> str:
                    for i, r in enumerate(rows))
 
 
+@functools.lru_cache(maxsize=1)
 def equations_html() -> str:
-    """The exact equations (D7) and the paper's Eq. (41) with its matrices, typeset."""
+    """The exact equations (D7) and the paper's Eq. (41) with its matrices, typeset (the same
+    for every report: typeset once per process)."""
     import sympy as sp
 
     from crossval.report import mathml

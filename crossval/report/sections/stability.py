@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from crossval import plots
@@ -11,8 +13,15 @@ from crossval.results import Results
 
 
 def render(res: Results) -> str:
+    return column_stability_html(base_params(res))
+
+
+@functools.lru_cache(maxsize=8)
+def column_stability_html(p) -> str:
+    """The section's HTML for the column ``p`` (F = 0): it depends on ``p`` alone (closed-form
+    functions of ``reference.stability``, no stored result), so it is drawn once per column and
+    process (the 121 x 81 map and its two figures are most of the section's cost)."""
     from reference import stability as st
-    p = base_params(res)
     fl = st.undamped_flutter_load(p)
     bounds = st.flutter_boundaries(p)
     F_max = 1.3 * (max(bounds) if bounds else (fl or 5 * p.k / p.L))

@@ -164,65 +164,145 @@ E.OPTIONAL["stub-present"] = E.OptionalEngine("__main__:StubPresent", "json",
                                               "pip install stub-present")
 E.BUILTIN_ENGINES = (*E.BUILTIN_ENGINES, "stub-missing", "stub-present")
 E.refresh()
+"""
+
+#: runs, in the one process the stubs were registered in, each command of the JSON list
+#: ``sys.argv[1]`` (``["probe"]``: the names the suites, the work-precision study and the
+#: registry offer; else ``crossval`` arguments) in its folder, and writes to ``sys.argv[2]``
+#: what each printed -- file descriptors 1 and 2 captured, so that output from compiled
+#: code counts too -- and its exit code; item 0 is the registration itself (it must print
+#: nothing, as it printed into every command's output when each command had its own process)
+_STUB_DRIVER = """
+import json, os, tempfile
+
+def _captured(fn):
+    sys.stdout.flush(); sys.stderr.flush()
+    saved = os.dup(1), os.dup(2)
+    with tempfile.TemporaryFile() as o, tempfile.TemporaryFile() as e:
+        os.dup2(o.fileno(), 1); os.dup2(e.fileno(), 2)
+        try:
+            code = fn()
+        except SystemExit as exc:
+            code = exc.code
+        finally:
+            sys.stdout.flush(); sys.stderr.flush()
+            os.dup2(saved[0], 1); os.dup2(saved[1], 2)
+        o.seek(0); e.seek(0)
+        return [code, o.read().decode(), e.read().decode()]
+
+def _register():
+    exec(compile(STUB, "<stub>", "exec"), globals())
+    return 0
+
+def _probe():
+    import crossval.suite as S, crossval.workprecision as W
+    print(json.dumps([list(S.SIMULATOR_NAMES), list(W.ENGINE_NAMES), list(E.ENGINES)]))
+    return 0
+
+done = [_captured(_register)]
 from crossval.cli import main
-sys.exit(main(sys.argv[1:]))
+for argv, cwd in json.loads(sys.argv[1]):
+    os.chdir(cwd)
+    done.append(_captured(_probe if argv == ["probe"] else lambda: main(argv)))
+with open(sys.argv[2], "w") as fh:
+    json.dump(done, fh)
 """
 
 
-def _stub(*argv, cwd=ROOT):
+class _Proc:
+    def __init__(self, returncode, stdout, stderr):
+        self.returncode, self.stdout, self.stderr = returncode, stdout, stderr
+
+
+def _stub_commands(commands, workdir):
+    """``commands``: [(argv, cwd)]; one process registers the stubs and runs them all in
+    order (``_STUB_DRIVER``); returns one ``_Proc`` per command."""
     import os
     env = {**os.environ, "COLUMNS": "400"}  # help lines unwrapped: names are never split
-    return subprocess.run([sys.executable, "-c", _STUB, *argv], capture_output=True, text=True,
-                          cwd=cwd, timeout=180, env=env)
+    out = Path(workdir) / "stub_results.json"
+    code = "STUB = " + repr(_STUB) + "\nimport sys\n" + _STUB_DRIVER
+    proc = subprocess.run([sys.executable, "-c", code,
+                           json.dumps([[list(a), str(c)] for a, c in commands]), str(out)],
+                          capture_output=True, text=True, cwd=ROOT, timeout=600, env=env)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    (reg_code, reg_out, reg_err), *done = json.loads(out.read_text())
+    assert (reg_code, reg_out, reg_err) == (0, "", ""), (reg_out, reg_err)
+    assert len(done) == len(commands)
+    return [_Proc(*d) for d in done]
 
 
-def test_not_installed_optional_engine_is_absent_from_help_and_studies():
-    for cmd in (["simulate", "--help"], ["ladder", "--help"], ["postflutter", "--help"]):
-        proc = _stub(*cmd)
+#: the suite of the "asked for" test: it names the engine that is not installed
+_MISSING_SUITE = ('[defaults]\nsimulators = ["exact", "stub-missing"]\nt_end = 0.1\n'
+                  'dt_out = 0.01\nmax_angle = 1.5\nparams = { F = 1.0 }\n'
+                  '[[case]]\nname = "c"\nq0 = [0.1, 0.1]\n')
+#: the suite of the report test: the control engine runs in it
+_PRESENT_SUITE = ('[defaults]\nsimulators = ["exact", "linear", "stub-present"]\n'
+                  't_end = 0.2\ndt_out = 0.01\nmax_angle = 1.5\nparams = { F = 10.0 }\n'
+                  '[[case]]\nname = "c"\nq0 = [0.01, 0.01]\n')
+_HELPS = (["simulate", "--help"], ["ladder", "--help"], ["postflutter", "--help"])
+
+
+@pytest.fixture(scope="module")
+def stubbed(tmp_path_factory):
+    """Every command of the three tests below, run in ONE process with the stubs registered
+    (the process start and the imports are most of a small command's time): the helps, the
+    probe, the three commands asking for the missing engine, then the tiny suite run with
+    its report. -> (folder of the run, {label: _Proc})."""
+    tmp = tmp_path_factory.mktemp("stub")
+    (tmp / "missing.toml").write_text(_MISSING_SUITE)
+    (tmp / "present.toml").write_text(_PRESENT_SUITE)
+    commands = {
+        **{" ".join(h): (h, ROOT) for h in _HELPS},
+        "probe": (["probe"], ROOT),
+        "simulate": (["simulate", "--engine", "stub-missing", "--q0", "0.1,0.1", "--t-end", "1"],
+                     ROOT),
+        "ladder": (["ladder", "stub-missing"], ROOT),
+        "run missing": (["run", str(tmp / "missing.toml"), "--out", str(tmp / "missing-res")],
+                        ROOT),
+        "run present": (["run", str(tmp / "present.toml"), "--out", str(tmp / "res"), "--jobs",
+                         "1", "--report", "--quiet"], tmp),
+    }
+    done = _stub_commands(list(commands.values()), tmp)
+    return tmp, dict(zip(commands, done))
+
+
+def test_not_installed_optional_engine_is_absent_from_help_and_studies(stubbed):
+    _, done = stubbed
+    for cmd in _HELPS:
+        proc = done[" ".join(cmd)]
         assert proc.returncode == 0, proc.stderr
         assert "stub-present" in proc.stdout, cmd  # the control is listed ...
         assert "stub-missing" not in proc.stdout, cmd  # ... the missing one is not
-    probe = subprocess.run([sys.executable, "-c", _STUB.replace(
-        "from crossval.cli import main\nsys.exit(main(sys.argv[1:]))",
-        "import json, crossval.suite as S, crossval.workprecision as W\n"
-        "print(json.dumps([list(S.SIMULATOR_NAMES), list(W.ENGINE_NAMES), list(E.ENGINES)]))")],
-        capture_output=True, text=True, cwd=ROOT, timeout=180)
+    probe = done["probe"]
     assert probe.returncode == 0, probe.stderr
     for names in json.loads(probe.stdout):  # suites, the work-precision study, the registry
         assert "stub-present" in names and "stub-missing" not in names
 
 
-def test_not_installed_optional_engine_asked_for_gives_the_install_command(tmp_path):
-    proc = _stub("simulate", "--engine", "stub-missing", "--q0", "0.1,0.1", "--t-end", "1")
+def test_not_installed_optional_engine_asked_for_gives_the_install_command(stubbed):
+    tmp, done = stubbed
+    proc = done["simulate"]
     assert proc.returncode == EXIT_BAD_INPUT
     assert _one_error_line(proc.stderr) == (
         "crossval: error: --engine 'stub-missing': engine 'stub-missing' is not installed "
         "here; install it with: pip install stub-missing")
-    proc = _stub("ladder", "stub-missing")
+    proc = done["ladder"]
     assert proc.returncode == EXIT_BAD_INPUT
     assert "install it with: pip install stub-missing" in _one_error_line(proc.stderr)
-    suite = tmp_path / "s.toml"
-    suite.write_text('[defaults]\nsimulators = ["exact", "stub-missing"]\nt_end = 0.1\n'
-                     'dt_out = 0.01\nmax_angle = 1.5\nparams = { F = 1.0 }\n'
-                     '[[case]]\nname = "c"\nq0 = [0.1, 0.1]\n')
-    proc = _stub("run", str(suite), "--out", str(tmp_path / "res"))
+    proc = done["run missing"]
     assert proc.returncode == EXIT_BAD_INPUT
     assert "install it with: pip install stub-missing" in _one_error_line(proc.stderr)
-    assert not (tmp_path / "res").exists()
+    assert not (tmp / "missing-res").exists()
 
 
-def test_not_installed_optional_engine_is_absent_from_reports(tmp_path):
+def test_not_installed_optional_engine_is_absent_from_reports(stubbed):
     """A tiny suite run and its report rendered with both stubs registered: the control
     (installed) is a simulator of the suite and appears in report.html and summary.md, so the
     report does name registered engines where they ran; the one not installed appears in
     neither file -- not in a legend, a table, the provenance or a "raised" line."""
-    suite = tmp_path / "s.toml"
-    suite.write_text('[defaults]\nsimulators = ["exact", "linear", "stub-present"]\n'
-                     't_end = 0.2\ndt_out = 0.01\nmax_angle = 1.5\nparams = { F = 10.0 }\n'
-                     '[[case]]\nname = "c"\nq0 = [0.01, 0.01]\n')
-    res = tmp_path / "res"
-    proc = _stub("run", str(suite), "--out", str(res), "--jobs", "1", "--report", "--quiet",
-                 cwd=tmp_path)
+    tmp, done = stubbed
+    res = tmp / "res"
+    proc = done["run present"]
     assert proc.returncode == EXIT_OK, proc.stdout + proc.stderr
     for name in ("report.html", "summary.md"):
         text = (res / name).read_text(encoding="utf-8")

@@ -10,7 +10,10 @@
   serially (no progress bar) into ``directory / "results"``; returns that directory;
 - ``tiny_map_suite``: the text of a suite with a 3 x 3 ``[map]`` study (``TINY_MAP_SUITE``);
   ``tiny_map_run``: that suite run once per session by ``crossval run`` -> (results folder,
-  exit code); a test that changes the folder works on a copy.
+  exit code); a test that changes the folder works on a copy;
+- ``one_process``: ``one_process(commands, setup="", env=None)`` runs several ``crossval``
+  commands (and Python probes) in ONE fresh interpreter, each with its own captured output
+  (``run_in_one_process``).
 """
 
 from __future__ import annotations
@@ -131,6 +134,86 @@ def tiny_map_run(tmp_path_factory):
     code = main(["run", "--quiet", str(d / "suite.toml"), "--out", str(d / "results"),
                  "--jobs", "1"])
     return d / "results", code
+
+
+#: the driver of ``run_in_one_process`` (run with ``python -c``): executes SETUP, then each
+#: command of the JSON list ``sys.argv[1]`` in its folder, with file descriptors 1 and 2
+#: captured (output of compiled code counts too), and writes [exit code, stdout, stderr] per
+#: command to ``sys.argv[2]``, SETUP's own first
+_ONE_PROCESS_DRIVER = """
+import json, os, sys, tempfile
+
+def _captured(fn):
+    sys.stdout.flush(); sys.stderr.flush()
+    saved = os.dup(1), os.dup(2)
+    with tempfile.TemporaryFile() as o, tempfile.TemporaryFile() as e:
+        os.dup2(o.fileno(), 1); os.dup2(e.fileno(), 2)
+        try:
+            code = fn()
+        except SystemExit as exc:
+            code = exc.code
+        finally:
+            sys.stdout.flush(); sys.stderr.flush()
+            os.dup2(saved[0], 1); os.dup2(saved[1], 2)
+        o.seek(0); e.seek(0)
+        return [code, o.read().decode(), e.read().decode()]
+
+def _python(code):
+    exec(compile(code, "<probe>", "exec"), dict(globals()))
+    return 0
+
+def _setup():
+    exec(compile(SETUP, "<setup>", "exec"), globals())
+    return 0
+
+done = [_captured(_setup)]
+from crossval.cli import main
+for kind, payload, cwd in json.loads(sys.argv[1]):
+    os.chdir(cwd)
+    done.append(_captured((lambda: _python(payload)) if kind == "python"
+                          else (lambda: main(payload))))
+with open(sys.argv[2], "w") as fh:
+    json.dump(done, fh)
+"""
+
+
+class ProcessResult:
+    """What one command printed and its exit code (``subprocess.CompletedProcess``'s names)."""
+
+    def __init__(self, returncode, stdout, stderr):
+        self.returncode, self.stdout, self.stderr = returncode, stdout, stderr
+
+
+def run_in_one_process(commands, setup: str = "", env=None, timeout: float = 600):
+    """``commands``: [(kind, payload, cwd)], kind ``"crossval"`` (payload: its arguments,
+    run by ``crossval.cli.main``) or ``"python"`` (payload: code; its globals are SETUP's).
+    One fresh interpreter (cwd the repository, environment ``env``) runs ``setup``, then
+    the commands in order, each in its folder with its own captured stdout and stderr:
+    a process start and the imports (most of a small command's time) are paid once.
+    ``setup`` must print nothing (when each command had its own process, what it printed
+    went into every command's output). Returns one ``ProcessResult`` per command."""
+    import json
+    import os
+    import subprocess
+    import tempfile
+    with tempfile.TemporaryDirectory(prefix="one-process-") as tmp:
+        out = Path(tmp) / "results.json"
+        code = "SETUP = " + repr(textwrap.dedent(setup)) + "\n" + _ONE_PROCESS_DRIVER
+        proc = subprocess.run([sys.executable, "-c", code,
+                               json.dumps([[k, p, str(c)] for k, p, c in commands]), str(out)],
+                              capture_output=True, text=True, cwd=TESTS_DIR.parent,
+                              timeout=timeout, env=env if env is not None else dict(os.environ))
+        assert proc.returncode == 0 and out.is_file(), proc.stdout + proc.stderr
+        (setup_code, setup_out, setup_err), *done = json.loads(out.read_text())
+    assert (setup_code, setup_out, setup_err) == (0, "", ""), (setup_out, setup_err)
+    assert len(done) == len(commands)
+    return [ProcessResult(*d) for d in done]
+
+
+@pytest.fixture(scope="session")
+def one_process():
+    """``one_process(commands, setup="", env=None)``: see ``run_in_one_process``."""
+    return run_in_one_process
 
 
 @pytest.fixture(scope="session")

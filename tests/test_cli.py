@@ -165,71 +165,11 @@ E.OPTIONAL["stub-present"] = E.OptionalEngine("__main__:StubPresent", "json",
 E.BUILTIN_ENGINES = (*E.BUILTIN_ENGINES, "stub-missing", "stub-present")
 E.refresh()
 """
-
-#: runs, in the one process the stubs were registered in, each command of the JSON list
-#: ``sys.argv[1]`` (``["probe"]``: the names the suites, the work-precision study and the
-#: registry offer; else ``crossval`` arguments) in its folder, and writes to ``sys.argv[2]``
-#: what each printed -- file descriptors 1 and 2 captured, so that output from compiled
-#: code counts too -- and its exit code; item 0 is the registration itself (it must print
-#: nothing, as it printed into every command's output when each command had its own process)
-_STUB_DRIVER = """
-import json, os, tempfile
-
-def _captured(fn):
-    sys.stdout.flush(); sys.stderr.flush()
-    saved = os.dup(1), os.dup(2)
-    with tempfile.TemporaryFile() as o, tempfile.TemporaryFile() as e:
-        os.dup2(o.fileno(), 1); os.dup2(e.fileno(), 2)
-        try:
-            code = fn()
-        except SystemExit as exc:
-            code = exc.code
-        finally:
-            sys.stdout.flush(); sys.stderr.flush()
-            os.dup2(saved[0], 1); os.dup2(saved[1], 2)
-        o.seek(0); e.seek(0)
-        return [code, o.read().decode(), e.read().decode()]
-
-def _register():
-    exec(compile(STUB, "<stub>", "exec"), globals())
-    return 0
-
-def _probe():
-    import crossval.suite as S, crossval.workprecision as W
-    print(json.dumps([list(S.SIMULATOR_NAMES), list(W.ENGINE_NAMES), list(E.ENGINES)]))
-    return 0
-
-done = [_captured(_register)]
-from crossval.cli import main
-for argv, cwd in json.loads(sys.argv[1]):
-    os.chdir(cwd)
-    done.append(_captured(_probe if argv == ["probe"] else lambda: main(argv)))
-with open(sys.argv[2], "w") as fh:
-    json.dump(done, fh)
+#: the names the suites, the work-precision study and the registry offer (run after _STUB)
+_PROBE = """
+import json, crossval.suite as S, crossval.workprecision as W
+print(json.dumps([list(S.SIMULATOR_NAMES), list(W.ENGINE_NAMES), list(E.ENGINES)]))
 """
-
-
-class _Proc:
-    def __init__(self, returncode, stdout, stderr):
-        self.returncode, self.stdout, self.stderr = returncode, stdout, stderr
-
-
-def _stub_commands(commands, workdir):
-    """``commands``: [(argv, cwd)]; one process registers the stubs and runs them all in
-    order (``_STUB_DRIVER``); returns one ``_Proc`` per command."""
-    import os
-    env = {**os.environ, "COLUMNS": "400"}  # help lines unwrapped: names are never split
-    out = Path(workdir) / "stub_results.json"
-    code = "STUB = " + repr(_STUB) + "\nimport sys\n" + _STUB_DRIVER
-    proc = subprocess.run([sys.executable, "-c", code,
-                           json.dumps([[list(a), str(c)] for a, c in commands]), str(out)],
-                          capture_output=True, text=True, cwd=ROOT, timeout=600, env=env)
-    assert proc.returncode == 0, proc.stdout + proc.stderr
-    (reg_code, reg_out, reg_err), *done = json.loads(out.read_text())
-    assert (reg_code, reg_out, reg_err) == (0, "", ""), (reg_out, reg_err)
-    assert len(done) == len(commands)
-    return [_Proc(*d) for d in done]
-
 
 #: the suite of the "asked for" test: it names the engine that is not installed
 _MISSING_SUITE = ('[defaults]\nsimulators = ["exact", "stub-missing"]\nt_end = 0.1\n'
@@ -243,26 +183,28 @@ _HELPS = (["simulate", "--help"], ["ladder", "--help"], ["postflutter", "--help"
 
 
 @pytest.fixture(scope="module")
-def stubbed(tmp_path_factory):
+def stubbed(tmp_path_factory, one_process):
     """Every command of the three tests below, run in ONE process with the stubs registered
-    (the process start and the imports are most of a small command's time): the helps, the
-    probe, the three commands asking for the missing engine, then the tiny suite run with
-    its report. -> (folder of the run, {label: _Proc})."""
+    (conftest's ``run_in_one_process``; the process start and the imports are most of a
+    small command's time): the helps, the probe, the three commands asking for the missing
+    engine, then the tiny suite run with its report. -> (folder of the run, {label: result})."""
+    import os
     tmp = tmp_path_factory.mktemp("stub")
     (tmp / "missing.toml").write_text(_MISSING_SUITE)
     (tmp / "present.toml").write_text(_PRESENT_SUITE)
     commands = {
-        **{" ".join(h): (h, ROOT) for h in _HELPS},
-        "probe": (["probe"], ROOT),
-        "simulate": (["simulate", "--engine", "stub-missing", "--q0", "0.1,0.1", "--t-end", "1"],
-                     ROOT),
-        "ladder": (["ladder", "stub-missing"], ROOT),
-        "run missing": (["run", str(tmp / "missing.toml"), "--out", str(tmp / "missing-res")],
-                        ROOT),
-        "run present": (["run", str(tmp / "present.toml"), "--out", str(tmp / "res"), "--jobs",
-                         "1", "--report", "--quiet"], tmp),
+        **{" ".join(h): ("crossval", h, ROOT) for h in _HELPS},
+        "probe": ("python", _PROBE, ROOT),
+        "simulate": ("crossval", ["simulate", "--engine", "stub-missing", "--q0", "0.1,0.1",
+                                  "--t-end", "1"], ROOT),
+        "ladder": ("crossval", ["ladder", "stub-missing"], ROOT),
+        "run missing": ("crossval", ["run", str(tmp / "missing.toml"), "--out",
+                                     str(tmp / "missing-res")], ROOT),
+        "run present": ("crossval", ["run", str(tmp / "present.toml"), "--out", str(tmp / "res"),
+                                     "--jobs", "1", "--report", "--quiet"], tmp),
     }
-    done = _stub_commands(list(commands.values()), tmp)
+    env = {**os.environ, "COLUMNS": "400"}  # help lines unwrapped: names are never split
+    done = one_process(list(commands.values()), setup=_STUB, env=env)
     return tmp, dict(zip(commands, done))
 
 

@@ -1,6 +1,6 @@
 """Engines as plug-ins: the example package under examples/example_plugin/ is
 installed into a temporary directory (``pip install --no-deps --no-build-isolation --target``,
-never into the global site-packages) and then run, in subprocesses whose PYTHONPATH holds
+never into the global site-packages) and then run, in a fresh process whose PYTHONPATH holds
 that directory, through ``crossval simulate``, a suite with a work-precision study, and the
 report -- the whole path a user's own engine takes. The registry side (discovery, a name
 clash, a target that is not an Engine) is tested in-process.
@@ -39,39 +39,15 @@ def plugin_site(tmp_path_factory):
     return site
 
 
-def run_with_plugin(site, args, cwd):
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(site), str(ROOT)]), "MPLBACKEND": "Agg"}
-    return subprocess.run([sys.executable, *args], capture_output=True, text=True, env=env,
-                          cwd=cwd, timeout=600)
-
-
-def test_installed_plugin_is_discovered_and_simulates(plugin_site, tmp_path, exact_dense):
-    """Through the entry point only: the registry lists it after the built-ins, the plots
-    take its label from its class, and ``crossval
-    simulate --engine example-plugin`` writes a CSV whose angles match ``exact`` to RK4's
-    error at dt = 1e-3 over 1 s (~2e-10 rad; 1e-8 as its declared floor)."""
-    probe = run_with_plugin(plugin_site, ["-c", "import json; from models.engines import ENGINES, "
-                                          "BUILTIN_ENGINES, NOT_INSTALLED, get_engine; "
-                                          "c = get_engine('example-plugin'); "
-                                          "from crossval.plots import label; "
-                                          "print(json.dumps([list(ENGINES), list(BUILTIN_ENGINES), "
-                                          "c.__module__, c.distribution, label(c.name), "
-                                          "list(NOT_INSTALLED)]))"], tmp_path)
-    assert probe.returncode == 0, probe.stderr
-    names, builtins, module, dist, plot_label, missing = json.loads(probe.stdout)
-    builtins = [b for b in builtins if b not in missing]  # an optional one not installed
-    assert plot_label == "example plug-in (point-mass chain, RK4)"  # its class data, in the plots
-    assert names == builtins + [NAME] and module == "crossval_example_plugin"
-    assert dist == "crossval-example-plugin"
-    out = tmp_path / "run.csv"
-    P = canonical_params()
-    sim = run_with_plugin(plugin_site, ["-m", "crossval.cli", "simulate", "--engine", NAME,
-                                        "--param", f"F={P.F!r}", "--q0", "0.1,0.1", "--t-end", "1",
-                                        "--out", str(out)], tmp_path)
-    assert sim.returncode == 0, sim.stderr
-    data = np.loadtxt(out, delimiter=",", skiprows=1)
-    ref = exact_dense(P, Q0, t_end=1.0)(data[:, 0])[:2].T
-    assert len(data) == 1001 and np.max(np.abs(data[:, 1:3] - ref)) <= 1e-8
+#: what the registry and the plots make of the installed plug-in (run in its process)
+PROBE = """
+import json
+from models.engines import ENGINES, BUILTIN_ENGINES, NOT_INSTALLED, get_engine
+c = get_engine('example-plugin')
+from crossval.plots import label
+print(json.dumps([list(ENGINES), list(BUILTIN_ENGINES), c.__module__, c.distribution,
+                  label(c.name), list(NOT_INSTALLED)]))
+"""
 
 
 PLUGIN_SUITE = """
@@ -111,19 +87,58 @@ rk4_dts = [0.01]
 """
 
 
-def test_installed_plugin_runs_in_a_suite_study_and_report(plugin_site, tmp_path):
+@pytest.fixture(scope="module")
+def plugin_runs(plugin_site, tmp_path_factory, one_process):
+    """The probe, ``crossval simulate --engine example-plugin`` and ``crossval run`` of
+    PLUGIN_SUITE with ``--report``, in ONE process whose PYTHONPATH holds the plug-in's target
+    directory (conftest's ``run_in_one_process``: the process start and the imports are paid
+    once). -> (its folder, {"probe" | "simulate" | "run": result})."""
+    tmp = tmp_path_factory.mktemp("plugin-runs")
+    (tmp / "plugin.toml").write_text(PLUGIN_SUITE)
+    P = canonical_params()
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(plugin_site), str(ROOT)]),
+           "MPLBACKEND": "Agg"}
+    commands = {
+        "probe": ("python", PROBE, tmp),
+        "simulate": ("crossval", ["simulate", "--engine", NAME, "--param", f"F={P.F!r}", "--q0",
+                                  "0.1,0.1", "--t-end", "1", "--out", str(tmp / "run.csv")], tmp),
+        "run": ("crossval", ["run", str(tmp / "plugin.toml"), "--out", str(tmp / "out"),
+                             "--jobs", "1", "--report"], tmp),
+    }
+    return tmp, dict(zip(commands, one_process(list(commands.values()), env=env)))
+
+
+def test_installed_plugin_is_discovered_and_simulates(plugin_runs, exact_dense):
+    """Through the entry point only: the registry lists it after the built-ins, the plots
+    take its label from its class, and ``crossval
+    simulate --engine example-plugin`` writes a CSV whose angles match ``exact`` to RK4's
+    error at dt = 1e-3 over 1 s (~2e-10 rad; 1e-8 as its declared floor)."""
+    tmp, done = plugin_runs
+    probe = done["probe"]
+    assert probe.returncode == 0, probe.stderr
+    names, builtins, module, dist, plot_label, missing = json.loads(probe.stdout)
+    builtins = [b for b in builtins if b not in missing]  # an optional one not installed
+    assert plot_label == "example plug-in (point-mass chain, RK4)"  # its class data, in the plots
+    assert names == builtins + [NAME] and module == "crossval_example_plugin"
+    assert dist == "crossval-example-plugin"
+    sim = done["simulate"]
+    assert sim.returncode == 0, sim.stderr
+    data = np.loadtxt(tmp / "run.csv", delimiter=",", skiprows=1)
+    ref = exact_dense(canonical_params(), Q0, t_end=1.0)(data[:, 0])[:2].T
+    assert len(data) == 1001 and np.max(np.abs(data[:, 1:3] - ref)) <= 1e-8
+
+
+def test_installed_plugin_runs_in_a_suite_study_and_report(plugin_runs):
     """A suite naming the plug-in runs it, checks it (both checks pass: its own error bar and
     round-off agreement with MuJoCo's RK4, the same scheme on the same mechanics), its
     work-precision series is fitted at order 4 (+-0.3) and the report names it."""
-    suite = tmp_path / "plugin.toml"
-    suite.write_text(PLUGIN_SUITE)
-    res = run_with_plugin(plugin_site, ["-m", "crossval.cli", "run", str(suite), "--out",
-                                        str(tmp_path / "out"), "--jobs", "1", "--report"], tmp_path)
+    tmp, done = plugin_runs
+    res = done["run"]
     assert res.returncode == 0, res.stdout + res.stderr
-    wp = json.loads((tmp_path / "out" / "workprecision.json").read_text())
+    wp = json.loads((tmp / "out" / "workprecision.json").read_text())
     series = {s["name"]: s for s in wp["series"]}
     assert series[NAME]["available"] and abs(series[NAME]["fitted_order"] - 4) <= 0.3, series[NAME]
-    assert NAME in (tmp_path / "out" / "report.html").read_text()
+    assert NAME in (tmp / "out" / "report.html").read_text()
 
 
 # -- the plug-in engine itself (from its source, in-process) -------------------------------

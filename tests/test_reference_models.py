@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import sympy as sp
-from scipy.integrate import solve_ivp
 
 from models.column import DEFAULT_COLUMN, ColumnParams
 from reference import derivation as D
 from reference import paper_equations as PE
+from reference.batch import integrate_batch
 from reference.models import MODELS, get_model
 from reference.models import paper as paper_module
 from reference.stability import flutter_load
@@ -117,18 +117,17 @@ TRUNC_RTOL = 1e-13
 SLOPE_BAND = 0.3
 
 
-def _batch_q(model, amplitudes, rtol):
-    """q(t) on a 0.01 s grid for q0 = (a, a), all amplitudes in one DOP853 run: the model's RHS
-    takes a (4, n) batch; atol per component = 1e-3 rtol a, so each amplitude is controlled
-    relative to itself (the RMS error norm makes the step the one the hardest member needs)."""
-    n = len(amplitudes)
-    y0 = np.zeros((4, n))
-    y0[:2] = amplitudes
-    atol = (np.ones((4, 1)) * 1e-3 * rtol * amplitudes[None, :]).ravel()
-    sol = solve_ivp(lambda t, y: model.rhs(t, y.reshape(4, n)).ravel(), (0.0, T_END), y0.ravel(),
-                    method="DOP853", rtol=rtol, atol=atol, t_eval=np.linspace(0.0, T_END, 1001))
-    assert sol.status == 0, sol.message
-    return sol.y.reshape(4, n, -1)[:2]
+def _batch_q(name, params, amplitudes, rtol):
+    """q(t) (2, n, 1001) on a 0.01 s grid for q0 = (a, a), all amplitudes in one batch of the
+    project's DOP853 batch path (reference.batch: scipy's tableau, error norm and step
+    control, per member; checked against solve_ivp in tests/test_batch.py), compiled:
+    atol of each member = 1e-3 rtol a, so each amplitude is controlled relative to itself."""
+    amplitudes = np.asarray(amplitudes, dtype=float)
+    states = [(a, a, 0.0, 0.0) for a in amplitudes]
+    res = integrate_batch(name, params, states, np.linspace(0.0, T_END, 1001), rtol=rtol,
+                          atol=1e-3 * rtol * amplitudes, backend="auto")
+    assert all(st == "ok" for st in res.status), res.message
+    return np.moveaxis(np.ma.getdata(res.y)[:, :, :2], 2, 0)
 
 
 @pytest.fixture(scope="module")
@@ -137,9 +136,9 @@ def truncation_runs():
     for gravity in (9.81, 0.0):
         p = DEFAULT_COLUMN.with_(g=gravity)
         p = p.with_(F=LOAD_FRACTION * flutter_load(p))
-        out[gravity] = {"params": p, "exact_loose": _batch_q(get_model("exact")(p), AMPLITUDES[:1], 1e-12)}
+        out[gravity] = {"params": p, "exact_loose": _batch_q("exact", p, AMPLITUDES[:1], 1e-12)}
         for name in ("exact", "paper", "consistent", "linear"):
-            out[gravity][name] = _batch_q(get_model(name)(p), AMPLITUDES, TRUNC_RTOL)
+            out[gravity][name] = _batch_q(name, p, AMPLITUDES, TRUNC_RTOL)
     return out
 
 

@@ -8,6 +8,7 @@ and the two paths differ by at most twice that (the same controller takes the sa
 of steps up to a few, so the batch's count stands for both).
 """
 
+import functools
 import math
 
 import numpy as np
@@ -49,12 +50,21 @@ def _grid(t_end=T_END, dt=DT):
 
 
 def _run_mixed(backend, members=MIXED):
+    """The batch of ``members`` with ``backend``: computed once per module and argument set
+    (several tests read the same batch; they only read it)."""
+    return _run_mixed_once(backend, tuple(members))
+
+
+@functools.lru_cache(maxsize=None)
+def _run_mixed_once(backend, members):
     return integrate_batch([m for m, _, _ in members], [p for _, p, _ in members],
                            [s for _, _, s in members], _grid(), rtol=RTOL, atol=ATOL,
                            max_angle=MAX_ANGLE, backend=backend)
 
 
+@functools.lru_cache(maxsize=None)
 def _single(model, params, y0, rtol=RTOL, atol=ATOL, t_end=T_END):
+    """The single-trajectory path (solve_ivp): the same for every backend, computed once."""
     return integrate(get_model(model)(params), ColumnState.from_y(y0),
                      RunSettings(t_end=t_end, dt=DT, rtol=rtol, atol=atol, max_angle=MAX_ANGLE))
 
@@ -179,7 +189,7 @@ def test_monkeypatched_paper_coefficient_is_compiled_in(monkeypatch):
     before = integrate_batch("paper", params, y0, _grid(), rtol=RTOL, atol=ATOL, backend="numba")
     monkeypatch.setattr(paper, "FOLLOWER_CUBE", 1.0 / 5.0)
     after = integrate_batch("paper", params, y0, _grid(), rtol=RTOL, atol=ATOL, backend="numba")
-    single = _single("paper", params, y0)
+    single = _single.__wrapped__("paper", params, y0)   # uncached: the mutated model
     bound = 2 * local_error_budget(after.n_steps[0], RTOL, ATOL, single.y)
     assert_same_trajectory(after.trajectory(0), single, bound, "paper with FOLLOWER_CUBE = 1/5")
     moved = float(np.max(np.abs(after.y[0] - before.y[0])))

@@ -53,8 +53,17 @@ def assert_close(name: str, field: str, case: str, got, want, atol: float, t=Non
                              f"got {got[i]:.12g}, want {want[i]:.12g}, |diff| = {err[i]:.3e} > {atol:.3e}")
 
 
+#: the runs of this module by what determines them (engine, options, column, initial state,
+#: effective settings): the canonical run at the finest rung of a fixed-step ladder is also the
+#: floor run and the follower run of the dead-load test, so each engine integrates it once
+_RUNS: dict[tuple, object] = {}
+
+
 def run(name, setting=None, value=None, params=PARAMS, q0=Q0, qdot0=(0.0, 0.0), t_end=T_END,
         dt_out=OUT_DT, **engine_options):
+    """(engine, trajectory) of ``name`` at ``setting`` = ``value`` (default: the engine's
+    default step or tolerance); computed once per argument set (the engines are deterministic
+    and the tests only read the trajectory)."""
     engine = get_engine(name)(**engine_options)
     kw = {"t_end": t_end}
     if engine.step_kind == "fixed":
@@ -62,8 +71,11 @@ def run(name, setting=None, value=None, params=PARAMS, q0=Q0, qdot0=(0.0, 0.0), 
     else:
         kw["dt"] = dt_out
         kw["rtol"] = value if setting == "rtol" else engine.default_rtol
-    tr = engine.simulate(params, ColumnState(q=q0, qdot=qdot0), RunSettings(**kw))
-    return engine, tr
+    key = (name, tuple(sorted(engine_options.items())), params, tuple(q0), tuple(qdot0),
+           tuple(sorted(kw.items())))
+    if key not in _RUNS:
+        _RUNS[key] = engine.simulate(params, ColumnState(q=q0, qdot=qdot0), RunSettings(**kw))
+    return engine, _RUNS[key]
 
 
 def error_vs_exact(tr, ref) -> float:
@@ -125,14 +137,15 @@ def _mode_shapes(params):
 def test_linear_frequencies_at_zero_load(name, mode):
     """F = 0, amplitude 1e-3 rad along one linear mode shape: the oscillation frequency equals
     that linear eigenfrequency to 1e-3 relative (nonlinear shift ~ a^2 = 1e-6; the engines'
-    period errors at default settings are below 1e-5; zero-crossing interpolation on a 1e-3 s
-    grid over >= 8 periods resolves the period to ~1e-6)."""
+    period errors at default settings are below 1e-5; zero-crossing interpolation on a
+    <= 1e-3 s grid resolves each crossing to far below 1e-6 of a period, and 4 periods give
+    3 whole periods between the first and the last crossing used: the period to < 1e-6)."""
     from crossval.metrics import dominant_frequency
 
     params = DEFAULT_COLUMN.with_(F=0.0)
     omega = natural_frequencies(params)[mode]
     shape = _mode_shapes(params)[mode]
-    periods = 8
+    periods = 4   # from a turning point: crossings at 1/4, 3/4, ... 15/4 periods -> 3 whole periods
     t_end = periods * 2 * math.pi / omega
     _, tr = run(name, params=params, q0=tuple(1e-3 * shape), t_end=t_end)
     assert tr.ok, f"{name}: {tr.status} {tr.message}"

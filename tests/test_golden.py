@@ -14,6 +14,7 @@ simulated second) with its through-the-engine check, the mutation tests and the 
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import hashlib
 import json
@@ -79,10 +80,38 @@ def golden(golden_file) -> dict:
         pytest.fail(str(exc))
 
 
+#: simulators that no coefficient of reference.models.paper reaches (the exact model is built
+#: on the base class and the chain's exact terms, the engine on models/engines; neither
+#: imports the paper module): their runs are the same with and without a paper mutation, so
+#: the mutation tests take them from the default run instead of integrating them again
+PAPER_FREE = ("exact", FAST_ENGINE)
+_PAPER_FREE_RUNS: dict[tuple, object] = {}
+
+
+@contextlib.contextmanager
+def paper_free_runs_shared():
+    """Within the block, ``crossval.simulators.simulate`` of a PAPER_FREE simulator is run
+    once per (name, column, state, settings) for the module; the others run as always."""
+    import crossval.simulators as sims
+    real = sims.simulate
+
+    def simulate(name, params, state0, settings, **engine_options):
+        if name not in PAPER_FREE or engine_options:
+            return real(name, params, state0, settings, **engine_options)
+        key = (name, params, state0, settings)
+        if key not in _PAPER_FREE_RUNS:
+            _PAPER_FREE_RUNS[key] = real(name, params, state0, settings)
+        return _PAPER_FREE_RUNS[key]
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(sims, "simulate", simulate)
+        yield
+
+
 @pytest.fixture(scope="module")
 def fresh_default() -> G.Fresh:
     """Every figure of the default run, computed once per module (~10 s)."""
-    return G.compute_figures(DEFAULT_SPECS)
+    with paper_free_runs_shared():
+        return G.compute_figures(DEFAULT_SPECS)
 
 
 @pytest.fixture(scope="module")
@@ -188,7 +217,8 @@ def test_unmutated_mutation_set_passes(golden, fresh_default):
 def test_mutated_paper_coefficient_is_caught(name, value, golden, monkeypatch):
     assert getattr(paper_model, name) != value
     monkeypatch.setattr(paper_model, name, value)
-    fresh = G.compute_figures(MUTATION_SPECS)
+    with paper_free_runs_shared():
+        fresh = G.compute_figures(MUTATION_SPECS)
     checks = G.compare_figures(golden, fresh.values, fresh.details)
     _assert_moved(checks, CANONICAL_PAPER, f"paper.{name} -> {value:g}")
     # the through-the-engine check sees it too: err(paper, engine) left err(paper, exact)

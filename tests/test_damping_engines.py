@@ -30,6 +30,13 @@ pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
 STEP_ERROR = {"exudyn": (2, 1.0 / 12.0), "pybullet": (1, 0.5), "exudyn-tree": None,
               "mujoco": (4, 1.0 / 120.0), "pinocchio": None}
 ADAPTIVE_SETTINGS = {"exudyn-tree": {"rtol": 1e-12}}
+#: s, length of the free-decay runs (exact and engines alike): 2.3 periods of the slow mode
+#: (2.14 s) and 14 of the fast one (0.36 s) are enough for the fit; the bounds above do not
+#: depend on it (an error per step, and the amplitude effect measured on exact over the same
+#: run). Measured against the 10-s runs: every |ds| within 1.5x of its 10-s value (the slow
+#: mode's, from fewer periods), every bound within 1.3x, the smallest margin (mujoco's slow
+#: mode, 2x below its bound) unchanged
+DECAY_T_END = 5.0
 
 
 def engines_with_damping():
@@ -38,7 +45,7 @@ def engines_with_damping():
 
 @pytest.fixture(scope="module")
 def exact_decay():
-    return S.free_decay("exact")
+    return S.free_decay("exact", t_end=DECAY_T_END)
 
 
 def decay_bound(engine: str, s_lin: complex, amplitude_effect: float) -> float:
@@ -61,7 +68,7 @@ def test_exact_free_decay_is_the_linear_one(exact_decay):
 
 @pytest.mark.parametrize("engine", engines_with_damping())
 def test_engine_free_decay_matches_the_linear_eigenvalues(engine, exact_decay):
-    res = S.free_decay(engine, settings=ADAPTIVE_SETTINGS.get(engine))
+    res = S.free_decay(engine, t_end=DECAY_T_END, settings=ADAPTIVE_SETTINGS.get(engine))
     assert res["status"] == "ok", res["message"]
     params, _ = S.free_decay_case()
     wrong = sorted((z for z in ds.eigenvalues(params, np.diag([params.c1, params.c2]))

@@ -49,6 +49,11 @@ def _grid(t_end=T_END, dt=DT):
     return RunSettings(t_end=t_end, dt=dt).output_grid()
 
 
+#: the xdist group of the tests reading the shared batches and single-path runs below: in a
+#: parallel run (--dist loadgroup) they are scheduled on one worker, which computes each once
+SHARED = "tests/test_batch.py::shared-runs"
+
+
 def _run_mixed(backend, members=MIXED):
     """The batch of ``members`` with ``backend``: computed once per module and argument set
     (several tests read the same batch; they only read it)."""
@@ -89,6 +94,7 @@ def assert_same_trajectory(batch_traj, single_traj, bound, case):
             f"> bound {bound:.3e}")
 
 
+@pytest.mark.xdist_group(SHARED)
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_mixed_batch_matches_single_path(backend):
     res = _run_mixed(backend)
@@ -113,6 +119,7 @@ def test_mixed_batch_matches_single_path(backend):
                 f"{case}: {res.status[i]} with {res.n_samples[i]} of {len(res.t)} samples")
 
 
+@pytest.mark.xdist_group(SHARED)
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_diverging_member_does_not_touch_the_others(backend):
     """The other members' results do not depend on the supercritical one being in the batch."""
@@ -135,6 +142,7 @@ def test_diverging_member_does_not_touch_the_others(backend):
                                    f"{SUPERCRITICAL}")
 
 
+@pytest.mark.xdist_group(SHARED)
 def test_backends_agree():
     if "numba" not in BACKENDS:
         pytest.skip("numba not installed")
@@ -145,6 +153,7 @@ def test_backends_agree():
         assert_same_trajectory(a.trajectory(i), b.trajectory(i), bound, f"numba vs numpy, member {i}")
 
 
+@pytest.mark.xdist_group(SHARED)
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_error_against_tight_reference_falls_with_rtol(backend):
     """Tolerance proportionality of DOP853: global error ~ rtol^s with s = order / (estimator
@@ -249,6 +258,7 @@ def test_bad_input_names_the_field(kwargs, field):
     assert info.value.field == field, f"{kwargs}: error names {info.value.field!r}: {info.value}"
 
 
+@pytest.mark.xdist_group(SHARED)
 def test_trajectory_never_holds_nan_and_reports_the_stop():
     res = _run_mixed(BACKENDS[0])
     tr = res.trajectory(SUPERCRITICAL)

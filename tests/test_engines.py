@@ -28,6 +28,12 @@ ENGINE_NAMES = list(engine_classes())
 #: stage, ~7 s of CPU for this file) runs with ``-m slow`` only, to keep the default run short
 ENGINE_PARAMS = [pytest.param(n, marks=pytest.mark.slow) if n in OPTIONAL_ENGINES else n
                  for n in ENGINE_NAMES]
+#: the same with one xdist group per engine, for the tests that share that engine's canonical
+#: run (``run`` below computes it once per process): in a parallel run (--dist loadgroup) they
+#: are scheduled on one worker, so the run is integrated once there too
+SHARED_RUN_PARAMS = [pytest.param(n, marks=([pytest.mark.slow] if n in OPTIONAL_ENGINES else [])
+                                  + [pytest.mark.xdist_group(f"tests/test_engines.py::{n}")])
+                     for n in ENGINE_NAMES]
 
 #: the canonical case: 10 s, q0 = (0.1, 0.1) rad, F at half the flutter load, g on
 T_END = 10.0
@@ -85,7 +91,7 @@ def error_vs_exact(tr, ref) -> float:
 
 
 # -- convergence ------------------------------------------------------------------
-@pytest.mark.parametrize("name", ENGINE_PARAMS)
+@pytest.mark.parametrize("name", SHARED_RUN_PARAMS)
 def test_observed_order_matches_declared(name, exact_dense):
     """Error vs step (or tolerance) on the canonical run: log-log slope within +-0.3 of the
     order the engine declares; the errors must also stay below an absolute cap."""
@@ -112,7 +118,7 @@ def test_observed_order_matches_declared(name, exact_dense):
                              f"exceeds the cap {cap:.1e} rad")
 
 
-@pytest.mark.parametrize("name", ENGINE_PARAMS)
+@pytest.mark.parametrize("name", SHARED_RUN_PARAMS)
 def test_accuracy_floor(name, exact_dense):
     """Each engine's declared floor on the canonical run (``Engine.floor``, its reason beside
     it there): e.g. exudyn-tree at rtol 1e-12 within 1e-8 rad, pybullet at dt = 1e-4 s within
@@ -210,7 +216,7 @@ def test_tip_force_points_from_C_to_B(name, q):
     assert abs(np.linalg.norm(force) / PARAMS.F - 1) <= 1e-12, f"{name}: |F| = {np.linalg.norm(force)}"
 
 
-@pytest.mark.parametrize("name", ENGINE_PARAMS)
+@pytest.mark.parametrize("name", SHARED_RUN_PARAMS)
 def test_dead_load_changes_the_trajectory(name, exact_dense):
     """Replace the follower force by a dead load of fixed direction: the trajectory changes by
     far more than the engine's own error, while the follower version matches ``exact``."""

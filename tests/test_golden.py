@@ -213,6 +213,9 @@ def test_unmutated_mutation_set_passes(golden, fresh_default):
                                           ids=[s.id for s in MUTATION_SPECS]))
 
 
+# in the group of the module's fixture users (tests/conftest.py): the runs they share with the
+# default figures (PAPER_FREE) are then integrated once in a parallel run too
+@pytest.mark.xdist_group("tests/test_golden.py")
 @pytest.mark.parametrize("name,value", PAPER_MUTATIONS, ids=[m[0] for m in PAPER_MUTATIONS])
 def test_mutated_paper_coefficient_is_caught(name, value, golden, monkeypatch):
     assert getattr(paper_model, name) != value

@@ -31,10 +31,11 @@ def _png_size(path: Path) -> tuple[int, int]:
 def checked(chromium, tmp_path_factory):
     """{report folder: [PageCheck per width]} of the committed default and N-link reports."""
     out = {}
-    for folder in ("default", "chain"):
-        page = REPO / "reports" / folder / "report.html"
-        assert page.is_file(), f"{page} is not committed"
-        out[folder] = browser.check_page(page, tmp_path_factory.mktemp(folder), chromium)
+    with browser.open_browser(chromium) as b:   # one browser start for both reports
+        for folder in ("default", "chain"):
+            page = REPO / "reports" / folder / "report.html"
+            assert page.is_file(), f"{page} is not committed"
+            out[folder] = browser.check_page(page, tmp_path_factory.mktemp(folder), browser=b)
     return out
 
 

@@ -1,8 +1,9 @@
 """The report as a reader sees it: rendered in headless Chromium (Debian's ``chromium`` driven
 by Playwright for Python) at a desktop and a phone width, measured and photographed.
 
-``check_page(path, screenshot_dir)`` opens one report at each width of ``VIEWPORTS`` and
-returns one ``PageCheck`` per width: console errors, images that did not load, the page's
+``check_page(path, screenshot_dir)`` opens one report at each width of ``VIEWPORTS`` (in a
+browser of its own, or in one ``open_browser()`` shared by several reports) and returns one
+``PageCheck`` per width: console errors, images that did not load, the page's
 width and height with every ``<details>`` closed, whether the motion player advances its
 frame when played, and where the first-screen summary sits; ``PageCheck.problems()`` names
 what a reader would see wrong. ``crossval report RESULTS_DIR --browser`` does it for the
@@ -15,6 +16,7 @@ Playwright's own browser download is never used.
 
 from __future__ import annotations
 
+import contextlib
 import shutil
 import tempfile
 from dataclasses import asdict, dataclass, field
@@ -115,50 +117,64 @@ def _player(page) -> tuple[int, int] | None:
     return before, after
 
 
-def check_page(path, screenshot_dir=None, executable: str | None = None) -> list[PageCheck]:
-    """Render the report at ``path`` at every viewport of ``VIEWPORTS``; screenshots of the
-    first screen go to ``screenshot_dir`` (``SCREENSHOT``) when given."""
+@contextlib.contextmanager
+def open_browser(executable: str | None = None):
+    """Headless Chromium (a persistent context on a throw-away profile) for ``check_page``:
+    ``with open_browser() as b: check_page(a, browser=b); check_page(c, browser=b)`` starts
+    Playwright and the browser once for several reports (starting them is seconds)."""
     from playwright.sync_api import sync_playwright
 
-    path = Path(path).resolve()
     exe = executable or find_chromium()
     if exe is None:
         raise RuntimeError("chromium is not installed (apt-get install chromium) or "
                            "playwright is missing (pip install playwright)")
-    out = []
     with tempfile.TemporaryDirectory(prefix="crossval-chromium-") as profile, \
             sync_playwright() as pw:
         ctx_browser = pw.chromium.launch_persistent_context(
             profile, executable_path=exe, args=list(CHROMIUM_ARGS), headless=True,
             viewport={"width": VIEWPORTS[0][0], "height": VIEWPORTS[0][1]})
         try:
-            for width, height in VIEWPORTS:
-                page = ctx_browser.new_page()
-                page.set_viewport_size({"width": width, "height": height})
-                errors: list[str] = []
-                page.on("console", lambda m, e=errors: e.append(m.text) if m.type == "error"
-                        else None)
-                page.on("pageerror", lambda exc, e=errors: e.append(str(exc)))
-                page.goto(path.as_uri(), wait_until="load")
-                shot = None
-                if screenshot_dir is not None:
-                    from crossval.paths import safe_atomic_write
-                    Path(screenshot_dir).mkdir(parents=True, exist_ok=True)
-                    shot = str(Path(screenshot_dir) / SCREENSHOT.format(width=width))
-                    png = page.screenshot()
-                    safe_atomic_write(shot, lambda fh, b=png: fh.write(b), mode="wb")
-                m = page.evaluate(_MEASURE)
-                frames = _player(page)
-                out.append(PageCheck(
-                    page=path.name, width=width, viewport_height=height,
-                    page_height=int(m["height"]), page_width=int(m["width"]),
-                    console_errors=tuple(errors), broken_images=tuple(m["broken"]),
-                    images=int(m["images"]), details=int(m["details"]), player_frames=frames,
-                    summary_top=m["top"], summary_bottom=m["bottom"], screenshot=shot,
-                    file_bytes=path.stat().st_size))
-                page.close()
+            yield ctx_browser
         finally:
             ctx_browser.close()
+
+
+def check_page(path, screenshot_dir=None, executable: str | None = None,
+               browser=None) -> list[PageCheck]:
+    """Render the report at ``path`` at every viewport of ``VIEWPORTS``; screenshots of the
+    first screen go to ``screenshot_dir`` (``SCREENSHOT``) when given. ``browser``: one of
+    ``open_browser`` (default: a browser of its own, started and closed here); each width
+    is a new page of it."""
+    if browser is None:
+        with open_browser(executable) as own:
+            return check_page(path, screenshot_dir, browser=own)
+    path = Path(path).resolve()
+    out = []
+    for width, height in VIEWPORTS:
+        page = browser.new_page()
+        page.set_viewport_size({"width": width, "height": height})
+        errors: list[str] = []
+        page.on("console", lambda m, e=errors: e.append(m.text) if m.type == "error"
+                else None)
+        page.on("pageerror", lambda exc, e=errors: e.append(str(exc)))
+        page.goto(path.as_uri(), wait_until="load")
+        shot = None
+        if screenshot_dir is not None:
+            from crossval.paths import safe_atomic_write
+            Path(screenshot_dir).mkdir(parents=True, exist_ok=True)
+            shot = str(Path(screenshot_dir) / SCREENSHOT.format(width=width))
+            png = page.screenshot()
+            safe_atomic_write(shot, lambda fh, b=png: fh.write(b), mode="wb")
+        m = page.evaluate(_MEASURE)
+        frames = _player(page)
+        out.append(PageCheck(
+            page=path.name, width=width, viewport_height=height,
+            page_height=int(m["height"]), page_width=int(m["width"]),
+            console_errors=tuple(errors), broken_images=tuple(m["broken"]),
+            images=int(m["images"]), details=int(m["details"]), player_frames=frames,
+            summary_top=m["top"], summary_bottom=m["bottom"], screenshot=shot,
+            file_bytes=path.stat().st_size))
+        page.close()
     return out
 
 

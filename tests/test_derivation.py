@@ -220,13 +220,13 @@ def test_comparison_detects_a_planted_error(monkeypatch):
         pr["(20)"] = 2 * pr["(20)"]
         return pr
     monkeypatch.setattr(PE, "printed_equations", planted)
-    PE.compare_with_paper.cache_clear()
     try:
-        bad = {f.key for f in PE.compare_with_paper() if not f.agrees}
+        # the comparison itself, past its cache: the process keeps the cached comparison of
+        # the printed equations for every later caller (the errata command, the fixture)
+        bad = {f.key for f in PE.compare_with_paper.__wrapped__() if not f.agrees}
     finally:
         monkeypatch.undo()
-        PE.compare_with_paper.cache_clear()
-        PE.variant_equations.cache_clear()
+        PE.variant_equations.cache_clear()   # variants built from the planted equations
     assert ("(20)", "Lagrange term") in bad
 
 

@@ -32,6 +32,7 @@ before) -- ``kernel_for`` says which in its second value.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib.util
 import inspect
@@ -93,8 +94,11 @@ def _term_source(model_cls, name: str) -> tuple[str, dict]:
     return src, names
 
 
+@functools.lru_cache(maxsize=1)
 def _chain_source() -> str:
-    """The DOP853 chain of ``_batch_numba`` with the four term arguments removed."""
+    """The DOP853 chain of ``_batch_numba`` with the four term arguments removed (once per
+    process, as the two functions below: they read only ``_batch_numba`` and ``dop853``,
+    which a running process does not change; a model's own terms are read on every call)."""
     from reference import _batch_numba as bn
     out = []
     for name in bn.CHAIN:
@@ -107,6 +111,7 @@ def _chain_source() -> str:
     return "\n\n".join(out)
 
 
+@functools.lru_cache(maxsize=1)
 def _chain_globals() -> set:
     """The module-level numbers and arrays of ``_batch_numba`` the chain reads (imported by
     the generated file from there)."""
@@ -121,6 +126,7 @@ def _chain_globals() -> set:
     return names
 
 
+@functools.lru_cache(maxsize=1)
 def _fingerprint() -> str:
     from reference import _batch_numba, dop853
     h = hashlib.sha256()

@@ -6,8 +6,6 @@ installed (a stub registered like drake)."""
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -151,7 +149,6 @@ def test_load_ratio_is_relative_to_the_damped_flutter_load(capsys):
 
 # -- an optional engine that is not installed ------------------------------------------------
 _STUB = """
-import sys
 import models.engines as E
 E.OPTIONAL["stub-missing"] = E.OptionalEngine("no_such_pkg_for_tests.engine:Stub",
                                               "no_such_pkg_for_tests", "pip install stub-missing")

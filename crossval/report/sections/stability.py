@@ -13,14 +13,24 @@ from crossval.results import Results
 
 
 def render(res: Results) -> str:
-    return column_stability_html(base_params(res))
+    return column_stability_html(base_params(res), _drawn_by())
+
+
+def _drawn_by() -> tuple:
+    """The functions the section's HTML comes from: part of its cache key, so that a caller
+    who replaced one (a stand-in plot, a planted error) neither gets nor leaves a cached page."""
+    from reference import stability as st
+    return (plots.frequency_paths, plots.stability_map, st.undamped_flutter_load,
+            st.flutter_boundaries, st.frequency_paths, st.stability_map,
+            st.flutter_load_closed_form, st.undamped_report)
 
 
 @functools.lru_cache(maxsize=8)
-def column_stability_html(p) -> str:
+def column_stability_html(p, drawn_by: tuple = ()) -> str:
     """The section's HTML for the column ``p`` (F = 0): it depends on ``p`` alone (closed-form
     functions of ``reference.stability``, no stored result), so it is drawn once per column and
-    process (the 121 x 81 map and its two figures are most of the section's cost)."""
+    process (the 121 x 81 map and its two figures are most of the section's cost); ``drawn_by``
+    (``_drawn_by()``) only keys the cache."""
     from reference import stability as st
     fl = st.undamped_flutter_load(p)
     bounds = st.flutter_boundaries(p)

@@ -360,10 +360,26 @@ def stability_map(params: ColumnParams, f_values, gamma_values) -> np.ndarray:
     """Classification on a (gamma, f) grid: 0 stable, 1 flutter, 2 divergence."""
     code = {STABLE: 0, FLUTTER: 1, DIVERGENCE: 2}
     out = np.zeros((len(gamma_values), len(f_values)), dtype=int)
+    cell = lambda gam, f: params.with_(g=gam * params.k / (params.m * params.L),  # noqa: E731
+                                       F=f * params.k / params.L)
+    fs, gs = np.asarray(f_values, dtype=float), np.asarray(gamma_values, dtype=float)
+    if not (fs.size and gs.size and np.isfinite(fs).all() and np.isfinite(gs).all()):
+        for i, gam in enumerate(gamma_values):          # every cell validated on its own
+            for j, f in enumerate(f_values):
+                out[i, j] = code[undamped_classify(cell(gam, f))]
+        return out
+    # every check of ColumnParams on F and g is an interval (a bound on F, g or a product
+    # monotone in each), so the grid's four corners validate every cell; each cell's f and
+    # gamma are then the ones its ColumnParams would give (the same F, g and scaled_ratio),
+    # without building 10^4 validated copies (the classification is bit-identical)
+    for gam in (gs.min(), gs.max()):
+        for f in (fs.min(), fs.max()):
+            cell(float(gam), float(f))
+    col, m, L, k = column_shape(params), params.m, params.L, params.k
     for i, gam in enumerate(gamma_values):
+        gamma = scaled_ratio((m, gam * k / (m * L), L), (k,))
         for j, f in enumerate(f_values):
-            p = params.with_(g=gam * params.k / (params.m * params.L), F=f * params.k / params.L)
-            out[i, j] = code[undamped_classify(p)]
+            out[i, j] = code[_classify(scaled_ratio((f * k / L, L), (k,)), gamma, col)]
     return out
 
 

@@ -30,7 +30,7 @@ def _siblings(parent: Path) -> None:
     """Other results beside the suite's folder: the committed post-flutter study and maps,
     and another suite's results folder with truncation and work-precision studies."""
     src = REPO / "reports"
-    for rel in ("postflutter", "maps/load-gamma", "maps/load-amplitude"):
+    for rel in ("postflutter", "maps", "maps/map/load-gamma", "maps/map/load-amplitude"):
         dst = parent / rel
         dst.mkdir(parents=True)
         for p in (src / rel).iterdir():

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from models.column import DEFAULT_COLUMN, ColumnParams
+from models.column import DEFAULT_COLUMN, ColumnParams, ParameterError
 from reference import stability as S
 from reference.models import get_model
 
@@ -235,3 +235,24 @@ def test_report_covers_every_column():
     assert fields["flutter_load"] == st.flutter_load(DAMPED)
     assert fields["classification"] == st.classify(DAMPED)
     assert fields["flutter_load_undamped"] == st.undamped_flutter_load(DAMPED)
+
+
+@pytest.mark.parametrize("params", [
+    ColumnParams(m=1.0, L=1.0, k=100.0, g=9.81, F=100.0),
+    ColumnParams(m=0.3, L=2.5, k=7.0, g=1.0, F=1.0, mu=3.0, kappa=0.5, J=0.1)],
+    ids=["paper", "general"])
+def test_stability_map_is_the_classification_of_each_cell(params):
+    """The map classifies each (gamma, f) cell exactly as ``classify`` does the column built
+    for that cell (the map skips building the copies, not the arithmetic): equal codes on a
+    grid that crosses the flutter and divergence boundaries of both columns, and a cell out
+    of ColumnParams' ranges is refused as the column would be."""
+    f, g = np.linspace(0.0, 6.0, 25), np.linspace(0.0, 1.0, 17)
+    codes = {"stable": 0, "flutter": 1, "divergence": 2}
+    want = np.array([[codes[st.classify(params.with_(g=gam * params.k / (params.m * params.L),
+                                                     F=x * params.k / params.L))]
+                      for x in f] for gam in g])
+    got = st.stability_map(params, f, g)
+    assert set(np.unique(want)) == {0, 1, 2}, "the grid must cross both boundaries"
+    np.testing.assert_array_equal(got, want)
+    with pytest.raises(ParameterError, match="F"):
+        st.stability_map(params, [0.0, -1.0], [0.1])

@@ -48,12 +48,36 @@ def _tracked() -> list[str]:
             and (ROOT / f).is_file()]
 
 
-def _lines(rel: str):
+def _text(rel: str) -> str:
     try:
-        text = (ROOT / rel).read_text(encoding="utf-8")
+        return (ROOT / rel).read_text(encoding="utf-8")
     except UnicodeDecodeError:
-        return []
-    return text.splitlines()
+        return ""
+
+
+#: substrings without which a pattern cannot match (lower case): a text holding none of them
+#: is not scanned by the regular expression (a plain substring search is many times faster)
+NEEDS = {ABSOLUTE_PATH: tuple(f"/{d}/" for d in ("work", "tmp", "home", "root", "users",
+                                                 "mnt", "scratch")),
+         ISSUE_REF: ("issue", "stop", "lead")}
+
+
+def _matches(text: str, pattern: re.Pattern):
+    """(line number, match, line) of every match of ``pattern`` in ``text``: the pattern runs
+    over the whole text at once (no pattern spans a line break, and a line's start is
+    preceded by a newline, which no lookbehind here excludes), the line is found only for
+    a match."""
+    for m in pattern.finditer(text):
+        start = text.rfind("\n", 0, m.start()) + 1
+        end = text.find("\n", m.end())
+        yield text.count("\n", 0, m.start()) + 1, m, text[start:end if end >= 0 else None]
+
+
+def _scan(text: str, pattern: re.Pattern):
+    """``_matches``, skipped when the text holds none of the pattern's ``NEEDS``."""
+    low = text.lower()
+    if any(w in low for w in NEEDS[pattern]):
+        yield from _matches(text, pattern)
 
 
 def test_no_absolute_machine_paths():
@@ -61,9 +85,8 @@ def test_no_absolute_machine_paths():
     for rel in _tracked():
         if rel in PATH_INPUTS:
             continue
-        for no, line in enumerate(_lines(rel), 1):
-            for m in ABSOLUTE_PATH.finditer(line):
-                hits.append(f"{rel}:{no}: {m.group(0)}")
+        for no, m, _ in _scan(_text(rel), ABSOLUTE_PATH):
+            hits.append(f"{rel}:{no}: {m.group(0)}")
     assert not hits, ("absolute machine paths in tracked files (store paths relative to the "
                       "results folder or the repository):\n" + "\n".join(hits[:50]))
 
@@ -74,9 +97,8 @@ def test_no_issue_numbers_or_session_words():
     for rel in _tracked():
         if rel in stale or rel == "tests/test_hygiene.py":
             continue
-        for no, line in enumerate(_lines(rel), 1):
-            for m in ISSUE_REF.finditer(line):
-                hits.append(f"{rel}:{no}: {m.group(0)!r} in {line.strip()[:100]!r}")
+        for no, m, line in _scan(_text(rel), ISSUE_REF):
+            hits.append(f"{rel}:{no}: {m.group(0)!r} in {line.strip()[:100]!r}")
     assert not hits, ("the project's text speaks of the project: say what the code does, "
                       "not which issue or session it came from:\n" + "\n".join(hits[:50]))
 
@@ -100,3 +122,23 @@ def test_patterns_bite():
         assert ISSUE_REF.search(text), text
     for text in ("an issue with the step", "stop the run", "the leading constant"):
         assert not ISSUE_REF.search(text), text
+
+
+def test_matches_name_the_line_of_each_hit():
+    """The whole-text scan reports what a line-by-line scan would: every hit with its line's
+    number and text, a hit at a line's very start included."""
+    text = "first line\n/tmp/a at the start\nmid /home/b and /work/c\nlast"
+    found = [(no, m.group(0), line) for no, m, line in _matches(text, ABSOLUTE_PATH)]
+    assert found == [(2, "/tmp/a", "/tmp/a at the start"),
+                     (3, "/home/b", "mid /home/b and /work/c"),
+                     (3, "/work/c", "mid /home/b and /work/c")]
+    per_line = [(no, m.group(0)) for no, line in enumerate(text.splitlines(), 1)
+                for m in ABSOLUTE_PATH.finditer(line)]
+    assert [(no, hit) for no, hit, _ in found] == per_line
+    # the substring prefilter lets every one of the patterns' own examples through
+    for pattern, texts in ((ABSOLUTE_PATH, ("/work/wt/x", "at /tmp/d/x", "/home/ann/x",
+                                            "/Users/a", "/mnt/b", "/root/c", "/scratch/d")),
+                           (ISSUE_REF, ("of issue 3", "(Issue #12)", "the issue-3 floor",
+                                        "of STOP 10", "by the " + "Lead"))):
+        for t in texts:
+            assert list(_scan(t, pattern)), (pattern.pattern, t)

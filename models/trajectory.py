@@ -125,6 +125,18 @@ def bad_state_reason(y, max_angle: float) -> str:
     return ""
 
 
+def _quick_good_state(n_q: int, max_angle: float):
+    """``good(y)``: the per-step test of a fixed-step record loop, True exactly when
+    ``bad_state_reason(y, max_angle)`` is "" (every |q_i| <= max_angle, which NaN fails,
+    and every rate finite), written out for the two-bar column (the caller asks
+    ``bad_state_reason`` for the reason of a state it fails)."""
+    isfinite = math.isfinite
+    lo, hi = -max_angle, max_angle
+    if n_q == 2:
+        return lambda y: lo <= y[0] <= hi and lo <= y[1] <= hi and isfinite(y[2]) and isfinite(y[3])
+    return lambda y: all(lo <= v <= hi for v in y[:n_q]) and all(map(isfinite, y[n_q:]))
+
+
 class FixedStepRecorder:
     """The record loop of an engine that steps on its output grid (MuJoCo, PyBullet, Drake).
 
@@ -146,19 +158,22 @@ class FixedStepRecorder:
         self.start = time.perf_counter()
 
     def run(self, read, advance) -> None:
-        grid, n = self.grid, len(self.grid)
+        grid, n, Y = self.grid, len(self.grid), self.Y
+        max_angle, n_q = self.settings.max_angle, self.n_links
+        good = _quick_good_state(n_q, max_angle)
+        # without a wall-clock budget the step budget (2**62) cannot be spent: not counted
+        timed = self.budget.max_wall_time is not None
         for i in range(n):
             y = read()
-            reason = bad_state_reason(y, self.settings.max_angle)
-            if reason:
+            if not good(y):
                 self.status, self.t_fail = DIVERGED, float(grid[i])
-                self.message = f"{reason} at t = {grid[i]:.6g} s"
+                self.message = f"{bad_state_reason(y, max_angle)} at t = {grid[i]:.6g} s"
                 return
-            self.Y[i] = y
+            Y[i] = y
             self.filled = i + 1
             if i == n - 1:
                 return
-            if self.budget.spent(grid[i]):
+            if timed and self.budget.spent(grid[i]):
                 self.status, self.t_fail = BUDGET, float(grid[i])
                 self.message = (f"{self.name}: {self.budget.exceeded} at t = {grid[i]:.6g} s "
                                 f"of {self.settings.t_end:g} s")

@@ -19,6 +19,7 @@ against the per-step reference path kept in each engine, on any platform.
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -192,3 +193,44 @@ def test_pinocchio_rhs_is_its_reference_to_the_bit(params, tip_load):
     rng = np.random.default_rng(7)
     for y in rng.uniform(-1.0, 1.0, size=(50, 2 * params.N)):
         assert np.array_equal(build.rhs(0.0, y), build.rhs_reference(0.0, y)), y
+
+
+@pytest.mark.parametrize("params,settings,kw", [
+    (HALF, RunSettings(t_end=1.0), {}),                                # default dt = 1e-4 s
+    (HALF, RunSettings(t_end=0.50004, dt=1e-3), {}),                   # last partial step
+    (ColumnParams(F=300.0), RunSettings(t_end=5.0, dt=1e-3, max_angle=0.6), {}),   # diverges
+    (ColumnParams(F=20.0, c1=0.3, c2=0.2), RunSettings(t_end=0.5, dt=1e-3), {}),   # dampers
+    (ColumnParams(F=20.0), RunSettings(t_end=0.5, dt=1e-3), {"tip_load": "dead"}),
+], ids=["canonical", "partial", "diverged", "damped", "dead"])
+def test_pybullet_local_loop_is_the_method_loop(params, settings, kw):
+    """The two-bar column's local loop makes the PyBullet calls of ``joint_state``,
+    ``apply_loads`` and ``step`` with the same arguments in the same order: the same
+    trajectory bit for bit, with the same status, t_fail and message."""
+    from models.engines.pybullet_column import PyBulletColumn
+    fast = PyBulletColumn(**kw).simulate(params, Q0, settings)
+    ref = PyBulletColumn(**kw).simulate(params, Q0, settings, stepping="methods")
+    if settings.max_angle < 1.0:
+        assert fast.status == "diverged", fast.message
+    _assert_same("pybullet local loop vs methods", fast, ref)
+    assert (fast.status, fast.t_fail, fast.message) == (ref.status, ref.t_fail, ref.message)
+
+
+def test_fixed_step_record_loop_keeps_exactly_the_good_states():
+    """The record loop's per-step test keeps exactly the states ``bad_state_reason`` keeps
+    (finite rates, however large; every |q| <= max_angle) and ends the run, with that
+    function's reason, at a non-finite rate, an angle beyond the bound or a NaN angle."""
+    from models.trajectory import FixedStepRecorder, bad_state_reason
+    big = float(np.finfo(float).max)
+    for n_links in (2, 3):
+        for rates, q_last in [((big, big), 0.1), ((-big, big), 0.6), ((math.inf, 0.0), 0.1),
+                              ((math.nan, 0.0), 0.1), ((0.0, -math.inf), 0.1), ((0.0, 0.0), 0.7),
+                              ((0.0, 0.0), -0.7), ((0.0, 0.0), math.nan), ((1.0, 2.0), -0.6)]:
+            state = tuple([0.1] * (n_links - 1) + [q_last] + list(rates) + [0.0] * (n_links - 2))
+            states = [(0.0,) * 2 * n_links, state, (0.0,) * 2 * n_links]
+            rec = FixedStepRecorder("t", np.arange(3) * 0.1, n_links,
+                                    RunSettings(t_end=0.2, dt=0.1, max_angle=0.6))
+            rec.run(lambda: states[rec.filled], lambda i: None)
+            reason = bad_state_reason(state, 0.6)
+            assert rec.filled == (1 if reason else 3), (n_links, state, rec.filled, rec.message)
+            assert rec.status == ("diverged" if reason else "ok"), (state, rec.status)
+            assert rec.message == (f"{reason} at t = 0.1 s" if reason else ""), rec.message

@@ -328,9 +328,13 @@ class PyBulletColumnBuild:
     def spring_torques(self, theta) -> list[float]:
         """tau_A = -k theta1 (spring to ground), tau_B = -k theta2 = -k (q2 - q1) (Eq. 10);
         every joint of a chain likewise on its relative angle."""
-        k = self.params.k
-        stiff = (k,) + (self.params.kappa * k,) * (len(theta) - 1)   # k at A, kappa k at B
+        stiff = self.spring_stiffnesses(len(theta))
         return [-kj * th for kj, th in zip(stiff, theta)]
+
+    def spring_stiffnesses(self, n: int = 2) -> tuple[float, ...]:
+        """The joints' spring stiffnesses (N m/rad): k at A, kappa k at every other joint."""
+        k = self.params.k
+        return (k,) + (self.params.kappa * k,) * (n - 1)
 
     def apply_loads(self, theta) -> None:
         """Spring torques and tip load for the next step (PyBullet clears both after it)."""
@@ -344,6 +348,37 @@ class PyBulletColumnBuild:
         if current_h is not None and h != current_h:
             p.setPhysicsEngineParameter(fixedTimeStep=h, physicsClientId=self.client)
         p.stepSimulation(physicsClientId=self.client)
+
+    def two_link_loop(self, steps, dt: float):
+        """(read, advance) of the record loop of the two-bar column: ``joint_state``,
+        ``apply_loads`` and ``step`` with their PyBullet calls written out on local names
+        (the Python around those calls was a third of a step's time). The same calls with
+        the same arguments in the same order, so the same trajectory to the last bit
+        (tests/test_engine_identity.py, against ``stepping="methods"``). ``steps[i]``: the
+        step from grid time i to i + 1 (s); ``dt`` the step the build was made with."""
+        cid, body, joints = self.client, self.body, list(self.joints)
+        get_joints, set_torques = p.getJointStates, p.setJointMotorControlArray
+        push, step, TORQUE, WORLD = p.applyExternalForce, p.stepSimulation, p.TORQUE_CONTROL, p.WORLD_FRAME
+        k_A, k_B = self.spring_stiffnesses()
+        tip_load, link_C = self.tip_load, self.link_C
+        theta = [0.0, 0.0]
+
+        def read():
+            (t1, w1, *_), (t2, w2, *_) = get_joints(body, joints, physicsClientId=cid)
+            theta[0], theta[1] = t1, t2
+            return (t1, t1 + t2, w1, w1 + w2)
+
+        def advance(i):
+            set_torques(body, joints, TORQUE, forces=[-k_A * theta[0], -k_B * theta[1]],
+                        physicsClientId=cid)
+            C, force = tip_load()
+            push(body, link_C, force, C, WORLD, physicsClientId=cid)
+            h = steps[i]
+            if h != (steps[i - 1] if i else dt):
+                p.setPhysicsEngineParameter(fixedTimeStep=h, physicsClientId=cid)
+            step(physicsClientId=cid)
+
+        return read, advance
 
 
 class PyBulletColumn(Engine):
@@ -367,7 +402,13 @@ class PyBulletColumn(Engine):
     max_links = 256
 
     def simulate(self, params: ColumnParams, state0: ColumnState,
-                 settings: RunSettings) -> Trajectory:
+                 settings: RunSettings, *, stepping: str = "local") -> Trajectory:
+        """``stepping``: "local" (the two-bar column's per-step calls on local names,
+        ``PyBulletColumnBuild.two_link_loop``; a chain always steps through the methods) or
+        "methods" (``joint_state``, ``apply_loads``, ``step`` called each step: the
+        reference the local loop is tested against, bit for bit)."""
+        if stepping not in ("local", "methods"):
+            raise ParameterError("stepping", stepping, "must be 'local' or 'methods'")
         check_inputs(params, state0)
         if not isinstance(settings, RunSettings):
             raise ParameterError("settings", settings, "must be a RunSettings")
@@ -387,17 +428,21 @@ class PyBulletColumn(Engine):
             steps = [settings.dt] * (n - 1)
             if n >= 2 and grid[-1] - grid[-2] < settings.dt * (1 - 1e-9):
                 steps[-1] = float(grid[-1] - grid[-2])
-            joints = {}
+            if n_links == 2 and stepping == "local":
+                read, advance = build.two_link_loop(steps, settings.dt)
+            else:
+                joints = {}
 
-            def read():
-                theta, theta_dot = joints["now"] = build.joint_state()
-                if n_links == 2:
-                    return (theta[0], theta[0] + theta[1], theta_dot[0], theta_dot[0] + theta_dot[1])
-                return tuple(np.cumsum(theta)) + tuple(np.cumsum(theta_dot))
+                def read():
+                    theta, theta_dot = joints["now"] = build.joint_state()
+                    if n_links == 2:
+                        return (theta[0], theta[0] + theta[1], theta_dot[0],
+                                theta_dot[0] + theta_dot[1])
+                    return tuple(np.cumsum(theta)) + tuple(np.cumsum(theta_dot))
 
-            def advance(i):
-                build.apply_loads(joints["now"][0])
-                build.step(steps[i], steps[i - 1] if i else settings.dt)
+                def advance(i):
+                    build.apply_loads(joints["now"][0])
+                    build.step(steps[i], steps[i - 1] if i else settings.dt)
 
             rec.run(read, advance)
         except p.error as exc:

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 import crossval
-from crossval.cli import COMMANDS, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_OK, main
+from crossval.cli import COMMANDS, EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_OK, build_parser, main
 from crossval.cli.help import render_markdown
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -32,6 +32,21 @@ def test_every_subcommand_help_runs(name, capsys):
     out = capsys.readouterr().out
     assert out.startswith(f"usage: crossval {name}"), out[:200]
     assert COMMANDS and name in main.__globals__["COMMANDS"]
+    # named first, the command parses with its own parser alone: the same help as its
+    # parser beside all the others'
+    import argparse
+    sub = next(a for a in build_parser(commands=(name,))._actions
+               if isinstance(a, argparse._SubParsersAction))
+    assert out == sub.choices[name].format_help()
+
+
+def test_help_before_a_command_lists_every_command(capsys):
+    with pytest.raises(SystemExit):
+        main(["-h", "run"])
+    out = capsys.readouterr().out
+    assert out.startswith("usage: crossval [-h]"), out[:200]
+    for name in COMMANDS:
+        assert f"    {name}" in out, name
 
 
 def test_docs_cli_reference_is_current():

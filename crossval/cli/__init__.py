@@ -56,13 +56,16 @@ def command_module(name: str):
     return importlib.import_module(COMMANDS[name])
 
 
-def build_parser(commands=None) -> Parser:
-    """The ``crossval`` parser. Every subcommand is listed; only those in ``commands``
-    (default: all) get their arguments (which may import the registries they list)."""
+def build_parser(commands=None, listed=None) -> Parser:
+    """The ``crossval`` parser. The subcommands in ``listed`` (default: all) are listed;
+    only those in ``commands`` (default: all) get their arguments (which may import the
+    registries they list)."""
     parser = Parser(prog="crossval", description=DESCRIPTION, epilog=EPILOG)
     parser.add_argument("--version", action="version", version=f"crossval {_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     for name in COMMANDS:
+        if listed is not None and name not in listed:
+            continue
         module = command_module(name)
         s = sub.add_parser(name, help=module.HELP, description=module.HELP)
         if commands is None or name in commands:
@@ -84,7 +87,12 @@ def _parse(argv: list[str]):
     if name is not None and name not in COMMANDS:
         raise UsageError(f"unknown command {name!r}{did_you_mean(name, COMMANDS)}; commands: "
                          f"{', '.join(COMMANDS)}")
-    parser = build_parser(commands=() if name is None else (name,))
+    # a command named before any option parses with its own parser alone (the others'
+    # parsers, ~0.4 ms each, would only be listed); otherwise, e.g. ``crossval -h run``,
+    # the top-level parser's help lists every command
+    alone = name is not None and argv.index(name) == 0
+    parser = build_parser(commands=() if name is None else (name,),
+                          listed=(name,) if alone else None)
     args = parser.parse_args(argv)
     if args.command is None:  # bare `crossval`: the command list
         parser.print_help()

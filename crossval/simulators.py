@@ -36,11 +36,16 @@ def check_simulator(name: str, field: str = "engine") -> str:
 
 def simulate(name: str, params: ColumnParams, state0: ColumnState,
              settings: RunSettings, **engine_options) -> Trajectory:
-    """Simulate the column with the analytic model or engine ``name``."""
+    """Simulate the column with the analytic model or engine ``name``.
+
+    An analytic model's DOP853 run with an output grid goes through the compiled DOP853
+    (``reference.integrate_compiled``: scipy's algorithm and controller, ~100x less time
+    than ``solve_ivp`` with the Python right-hand side, the same trajectory within
+    round-off); any other run of a model through ``reference.integrate.integrate``."""
     check_simulator(name)
     check_state_matches(params, state0)
     if name in MODELS:
-        return simulate_model(name, params, state0, settings)
+        return simulate_model(name, params, state0, settings, compiled=True)
     engine = get_engine(name)(**engine_options)
     engine.check_links(params)
     return engine.simulate(params, state0, engine.resolve(settings))

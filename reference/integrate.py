@@ -157,6 +157,15 @@ def integrate(model: AnalyticModel, state0: ColumnState, settings: RunSettings) 
         elif sol.status == -1:
             status, t_fail = FAILED, float(sol.t[-1]) if len(sol.t) else 0.0
             message = f"{method} gave up at t = {t_fail:.6g} s: {sol.message}"
+    return finish(model.name, t, Y, settings, info, status, message, t_fail, start)
+
+
+def finish(source: str, t, Y, settings: RunSettings, info: dict, status: str, message: str,
+           t_fail, start: float) -> Trajectory:
+    """The ``Trajectory`` of an integrator's raw samples t (m,), Y (m, 2N): cut at the first
+    non-finite or out-of-bound sample (then "diverged"), "failed" if an "ok" run ended before
+    t_end; wall time counted from ``start`` (``time.perf_counter``). Shared by ``integrate``
+    and ``reference.integrate_compiled`` so that both report a run the same way."""
     t, Y, t_bad, reason = truncate_at_first_bad(t, Y, settings.max_angle)
     if t_bad is not None and status in (OK, BUDGET):
         status, t_fail = DIVERGED, t_bad
@@ -164,15 +173,27 @@ def integrate(model: AnalyticModel, state0: ColumnState, settings: RunSettings) 
     elif status == OK and t[-1] < settings.t_end * (1 - 1e-12):
         status, t_fail = FAILED, float(t[-1])
         message = f"stopped early at t = {t[-1]:.6g} s"
-    n = len(y0) // 2
-    return Trajectory(t=t, q=Y[:, :n], qdot=Y[:, n:], source=model.name, settings=info,
+    n = Y.shape[1] // 2
+    return Trajectory(t=t, q=Y[:, :n], qdot=Y[:, n:], source=source, settings=info,
                       status=status, message=message, t_fail=t_fail,
                       wall_time=time.perf_counter() - start)
 
 
-def simulate_model(name: str, params, state0: ColumnState, settings: RunSettings) -> Trajectory:
-    """Build the named analytic model for ``params`` and integrate it."""
+def simulate_model(name: str, params, state0: ColumnState, settings: RunSettings,
+                   compiled: bool = False) -> Trajectory:
+    """Build the named analytic model for ``params`` and integrate it.
+
+    ``compiled``: a DOP853 run with an output grid goes through the compiled DOP853 of the
+    batch integrator (``reference.integrate_compiled``: scipy's algorithm and controller,
+    one member) when the model allows it, else -- and by default -- through ``integrate``.
+    """
     from models.column import check_state_matches
     from reference.models import get_model
     check_state_matches(params, state0)
-    return integrate(get_model(name)(params), state0, settings)
+    model = get_model(name)(params)
+    if compiled:
+        from reference.integrate_compiled import integrate_compiled
+        traj = integrate_compiled(model, state0, settings)
+        if traj is not None:
+            return traj
+    return integrate(model, state0, settings)

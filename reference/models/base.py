@@ -181,3 +181,9 @@ class TwoBarColumnModel(AnalyticModel):
         r = np.array(self.residual(y), dtype=float)
         acc = np.linalg.solve(self.mass_matrix(y), r)
         return np.array([y[2], y[3], acc[0], acc[1]])
+
+
+#: the closed form of ``TwoBarColumnModel`` as defined here (read at import): the compiled
+#: DOP853 (``reference.integrate_compiled``) computes this right-hand side from the model's
+#: four terms, so it runs a model only while its ``rhs`` and ``residual`` are these functions
+CLOSED_FORM = {"rhs": TwoBarColumnModel.rhs, "residual": TwoBarColumnModel.residual}

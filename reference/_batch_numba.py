@@ -19,10 +19,12 @@ The right-hand side is compiled from the model's own four term functions
     R2 = s q1'^2 - w_k (q2 - q1) + w_g G2 - w_c2 (q2' - q1').
 
 The integrator is compiled once (and cached on disk by numba); the four term
-functions reach it as first-class function values (``numba.cfunc``), compiled per
-model and cached by the identity of those functions *and* the current values of the
-module-level numbers they read (e.g. ``paper.FOLLOWER_CUBE``), so that a
-monkeypatched coefficient is compiled in, never silently ignored. The kernel specialized
+functions reach it as first-class function values (``numba.cfunc``), held per function
+and keyed by the identity of that function *and* the current values of the module-level
+numbers it reads (e.g. ``paper.FOLLOWER_CUBE``), so that a monkeypatched coefficient is
+compiled in, never silently ignored; each is a generated file cached on disk by numba
+whose name holds a hash of the source and those numbers (``reference.kernel_cache.
+term_cfunc``), so a process loads the cfuncs instead of compiling them. The kernel specialized
 on a model's terms is written out as a file and cached on disk too
 (``reference.kernel_cache``).
 """
@@ -47,8 +49,10 @@ from reference.dop853 import E5 as _E5
 _NS, _NSE, _IP = N_STAGES, N_STAGES_EXTENDED, INTERPOLATOR_POWER
 
 TERM_NAMES = ("coupling", "gyroscopic", "gravity", "follower")
-_SIG_SCALAR = numba.types.float64(numba.types.float64, numba.types.float64)
-_SIG_PAIR = numba.types.UniTuple(numba.types.float64, 2)(numba.types.float64, numba.types.float64)
+#: the term functions' signatures as numba's text (also written into the generated files of
+#: reference.kernel_cache.term_cfunc)
+_SIG_SCALAR = "float64(float64, float64)"
+_SIG_PAIR = "UniTuple(float64, 2)(float64, float64)"
 _TERM_SIGNATURES = {"coupling": _SIG_SCALAR, "gyroscopic": _SIG_SCALAR,
                     "gravity": _SIG_PAIR, "follower": _SIG_SCALAR}
 _TERMS: dict = {}
@@ -69,14 +73,24 @@ def term_key(model_cls) -> tuple:
 
 
 def get_terms(model_cls) -> tuple:
-    """The model's four term functions compiled as cfuncs (compiled once per key)."""
-    key = term_key(model_cls)
-    terms = _TERMS.get(key)
-    if terms is None:
-        terms = tuple(numba.cfunc(_TERM_SIGNATURES[name])(getattr(model_cls, name))
-                      for name in TERM_NAMES)
-        _TERMS[key] = terms
-    return terms
+    """The model's four term functions as cfuncs, one per term function and the numbers it
+    reads (``term_key``): held once per process for every model class that shares them (the
+    error budget's hybrids share the paper's and the exact model's), loaded from the
+    generated files of ``reference.kernel_cache.term_cfunc`` (compiled once per machine),
+    else -- a term that cannot be written to a file, a cache folder that cannot be
+    written -- compiled here."""
+    from reference import kernel_cache
+    terms = []
+    for name, term in zip(TERM_NAMES, term_key(model_cls)):
+        cfunc = _TERMS.get(term)
+        if cfunc is None:
+            try:
+                cfunc = kernel_cache.term_cfunc(model_cls, name, _TERM_SIGNATURES[name])
+            except (kernel_cache.Unsupported, OSError):
+                cfunc = numba.cfunc(_TERM_SIGNATURES[name])(getattr(model_cls, name))
+            _TERMS[term] = cfunc
+        terms.append(cfunc)
+    return tuple(terms)
 
 
 def is_specialized(model_cls) -> bool:

@@ -39,7 +39,9 @@ params = [ColumnParams(F=50.0), ColumnParams(F=150.0, g=0.0)]
 t = np.linspace(0.0, 1.0, 11)
 spec = integrate_batch("exact", params, states, t, specialize=True, workers=1)
 gen = integrate_batch("exact", params, states, t, specialize=False, workers=1)
-print(json.dumps({"auto_before": auto_before, "cached_before": cached_before,
+from reference._batch_numba import get_terms
+term_hits = sum(c.cache_hits for c in get_terms(ExactModel))
+print(json.dumps({"term_hits": term_hits, "auto_before": auto_before, "cached_before": cached_before,
                   "specialized": spec.settings["specialized"],
                   "same_bits": bool(np.array_equal(np.ma.getdata(spec.y), np.ma.getdata(gen.y))),
                   **kernel_cache.compile_counts(ExactModel)}))
@@ -72,6 +74,9 @@ def test_a_second_process_loads_the_kernel_without_compiling():
     assert second["specialized"] and second["same_bits"]
     assert second["misses"] == 0 and second["hits"] >= 1, second
     assert second["cached_before"] and second["auto_before"]
+    # the generic kernel's four term cfuncs (reference.kernel_cache.term_cfunc) are loaded
+    # from their generated files too: four cache hits, no compile
+    assert second["term_hits"] == 4, second
 
 
 @pytest.mark.slow
@@ -105,3 +110,30 @@ def test_a_term_reading_a_function_falls_back(tmp_path, monkeypatch):
     monkeypatch.setattr(paper, "FOLLOWER_CUBE", np.float64)   # not a number: a type
     kernel, why = kernel_cache.kernel_for(paper.PaperModel)
     assert kernel is None and "FOLLOWER_CUBE" in why
+
+
+def test_term_cfunc_file_changes_with_a_monkeypatched_coefficient(monkeypatch):
+    """The generic kernel's term cfuncs: one generated file per function and the numbers it
+    reads -- a changed coefficient is a new file and a new cfunc, never the old one; the
+    error budget's hybrid models get the very cfuncs of the models they take terms from."""
+    from reference import _batch_numba as bn
+    from reference import kernel_cache
+    from reference.models import ExactModel, paper
+    from crossval.truncation import hybrid_model
+    path0, key0, text0 = kernel_cache.term_source(paper.PaperModel, "follower", "float64(float64, float64)")
+    before = bn.get_terms(paper.PaperModel)
+    monkeypatch.setattr(paper, "FOLLOWER_CUBE", 0.2)
+    path1, key1, text1 = kernel_cache.term_source(paper.PaperModel, "follower", "float64(float64, float64)")
+    assert key1 != key0 and path1 != path0
+    assert "FOLLOWER_CUBE = 0.2" in text1 and "FOLLOWER_CUBE = 0.16666666666666666" in text0
+    after = bn.get_terms(paper.PaperModel)
+    assert after[3] is not before[3] and after[:3] == before[:3]
+    # the follower term's value at (0.3, -0.2) with the planted 0.2 is the cfunc's
+    import ctypes
+    f = ctypes.CFUNCTYPE(ctypes.c_double, ctypes.c_double, ctypes.c_double)(after[3].address)
+    assert f(0.3, -0.2) == paper.PaperModel.follower(0.3, -0.2)
+    monkeypatch.undo()
+    hybrid = hybrid_model({"coupling"})
+    shared = bn.get_terms(hybrid)
+    exact, pap = bn.get_terms(ExactModel), bn.get_terms(paper.PaperModel)
+    assert all(s is exact[i] or s is pap[i] for i, s in enumerate(shared))

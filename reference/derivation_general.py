@@ -76,7 +76,20 @@ def energies() -> dict:
 
 @functools.lru_cache(maxsize=None)
 def general_equations() -> dict:
-    """"exact": G3 (rows E_i = 0, dampers included), "consistent": G4 (D8 of G3)."""
+    """"exact": G3 (rows E_i = 0, dampers included), "consistent": G4 (D8 of G3). Derived
+    once per machine (``derive_general_equations``, a few seconds of SymPy): kept on disk
+    by ``reference.symbolic_cache``, keyed by the source of the modules deriving it."""
+    import sys
+
+    import reference.derivation
+    import reference.derivation_damping
+    from reference.symbolic_cache import cached_expressions
+    modules = (sys.modules[__name__], reference.derivation, reference.derivation_damping)
+    return cached_expressions("general_equations", modules, derive_general_equations)
+
+
+def derive_general_equations() -> dict:
+    """What ``general_equations`` returns, derived here (no cache)."""
     e = energies()
     eom = lagrange_equations(e["T"], e["U"] + e["Vg"], e["Q_follower"])
     eom = (eom - damping_forces()).applyfunc(lambda x: sp.trigsimp(sp.expand(x)))
@@ -241,7 +254,7 @@ def numeric_rhs(key: str, params):
 
 
 __all__ = ["mu", "kappa", "J", "GENERAL_PARAMS", "PAPER_VALUES", "param_values", "energies",
-           "general_equations", "linear_matrices", "taylor_parts",
+           "general_equations", "derive_general_equations", "linear_matrices", "taylor_parts",
            "lambdified_parts", "VectorField", "model_equations", "homogeneous_parts",
            "maclaurin", "lambdified_linear",
            "state_matrix", "numeric_rhs", "QDD"]

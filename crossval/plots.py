@@ -107,13 +107,23 @@ def _tidy_log(ax):
 
 
 def figure_to_png(fig: Figure, dpi: int = DPI) -> bytes:
-    """PNG bytes of ``fig`` with an adaptive 256-colour palette (a few times smaller)."""
+    """PNG bytes of ``fig`` with an adaptive 256-colour palette (a few times smaller).
+
+    The figure is drawn ONCE, on an Agg canvas at ``dpi`` on white, its layout engine run in
+    that draw; the pixels go straight to PIL. (``savefig`` draws a figure with a layout
+    engine twice, the first time with rendering disabled only to run the layout, and then
+    writes a PNG that would be decoded again here: the same pixels, bit for bit, for about
+    a quarter more time.)"""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
     from PIL import Image
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi, facecolor="white")
+    canvas = FigureCanvasAgg(fig)
+    fig.dpi = dpi
+    fig.set_facecolor("white")
+    canvas.draw()
+    w, h = canvas.get_width_height(physical=True)
+    img = Image.frombuffer("RGBA", (w, h), canvas.buffer_rgba(), "raw", "RGBA", 0, 1)
     plt.close(fig)
-    buf.seek(0)
-    img = Image.open(buf).convert("RGB").quantize(colors=256, method=Image.Quantize.FASTOCTREE)
+    img = img.convert("RGB").quantize(colors=256, method=Image.Quantize.FASTOCTREE)
     out = io.BytesIO()
     img.save(out, format="PNG")
     return out.getvalue()

@@ -206,9 +206,20 @@ class Derivation:
 
 
 @functools.lru_cache(maxsize=None)
+def exact_equations() -> tuple[dict, sp.Matrix]:
+    """(``energies_and_forces(+1)``, the exact equations of motion D7, rows E_i = 0), cached:
+    the part of ``derive()`` that the typeset equations of the report need (about half of
+    its time); ``derive()`` is built on it."""
+    ef = energies_and_forces(+1)
+    eom = lagrange_equations(ef["T"], ef["V"], ef["Q_follower"]).applyfunc(
+        lambda e: sp.trigsimp(sp.expand(e)))
+    return ef, eom
+
+
+@functools.lru_cache(maxsize=None)
 def derive() -> Derivation:
     """The derivation of DERIVATION.md (D1-D10), cached."""
-    ef = energies_and_forces(+1)
+    ef, eom = exact_equations()
     T, U, W, V = ef["T"], ef["U"], ef["W"], ef["V"]
     terms = {
         "(19)": sp.expand(time_derivative(sp.diff(T, q1d))),
@@ -220,7 +231,6 @@ def derive() -> Derivation:
         "(25)": sp.diff(U, q2),
         "(26)": -sp.diff(W, q2),
     }
-    eom = lagrange_equations(T, V, ef["Q_follower"]).applyfunc(lambda e: sp.trigsimp(sp.expand(e)))
     eom_cons = small_parameter_series(eom, 3)
     Mq = mass_matrix_of(eom).applyfunc(sp.simplify)
     zero = {s: 0 for s in Q}

@@ -230,6 +230,30 @@ def test_comparison_detects_a_planted_error(monkeypatch):
     assert ("(20)", "Lagrange term") in bad
 
 
+def test_report_equations_are_the_derivation_typeset_now(tmp_path, monkeypatch):
+    """The model section's equations, as the disk cache gives them (the machine's cache,
+    made by whichever process came first), are the derivation typeset in this process; and
+    a planted error in the printed equations reaches the section: the cache never hides it
+    (the section's equations are read past its per-process cache)."""
+    from crossval.report import html_cache
+    from crossval.report.sections import model
+    fresh = model.typeset_equations()
+    assert model.equations_html.__wrapped__() == fresh
+    assert "(D7), row 2" in fresh and "(37)" in fresh
+    orig = PE.printed_equations
+
+    def planted():
+        pr = orig()
+        pr["(37)"] = 2 * pr["(37)"]
+        return pr
+    monkeypatch.setattr(PE, "printed_equations", planted)
+    monkeypatch.setenv(html_cache.ENV, str(tmp_path / "cache"))
+    assert not html_cache.usable(model.EQUATION_MODULES)
+    shown = model.equations_html.__wrapped__()
+    assert shown == model.typeset_equations() and shown != fresh
+    assert not (tmp_path / "cache").exists()     # nothing left for a later caller
+
+
 def test_errata_effect_numbers_are_present():
     """Every erratum section carries measured effects (numbers with units)."""
     text = _errata_text()

@@ -22,16 +22,29 @@ def _row_eqs(rows, number: str) -> str:
                    for i, r in enumerate(rows))
 
 
+#: the modules the typeset equations are made from (their source keys the disk cache)
+EQUATION_MODULES = ("reference.derivation", "reference.paper_equations",
+                    "crossval.report.mathml", "crossval.report.sections.model")
+
+
 @functools.lru_cache(maxsize=1)
 def equations_html() -> str:
-    """The exact equations (D7) and the paper's Eq. (41) with its matrices, typeset (the same
-    for every report: typeset once per process)."""
+    """The exact equations (D7) and the paper's Eq. (41) with its matrices, typeset: the
+    same for every report, so typeset once per machine (``crossval.report.html_cache``,
+    keyed on the source of ``EQUATION_MODULES`` and SymPy's version) and read once per
+    process."""
+    from crossval.report import html_cache
+    return html_cache.cached("model-equations", EQUATION_MODULES, typeset_equations)
+
+
+def typeset_equations() -> str:
+    """``equations_html()`` made from the derivation (SymPy; a few seconds)."""
     import sympy as sp
 
     from crossval.report import mathml
-    from reference.derivation import QD, QDD, Q, derive
+    from reference.derivation import QD, QDD, Q, exact_equations
     from reference.paper_equations import printed_equations
-    d = derive()
+    ef, eom_exact = exact_equations()
     pr = printed_equations()
     vec = lambda syms: mathml.body(sp.Matrix(syms))  # noqa: E731
     q, qd, qdd = vec(Q), vec(QD), vec(QDD)
@@ -39,13 +52,13 @@ def equations_html() -> str:
             f"{mathml.body(sp.Matrix([pr['(29)'], 0]))}")
     parts = ['<p>The exact equations of motion, from Lagrange\'s equations of the '
              "untruncated energies (DERIVATION.md, D7; E_i = 0):</p>",
-             _row_eqs(list(d.eom_exact), "(D7)"),
+             _row_eqs(list(eom_exact), "(D7)"),
              "<p>with the self-weight forces and the follower force's generalized forces "
              "(D5, D6):</p>",
              mathml.equation("<msub><mi>Q</mi><mi>g</mi></msub><mo>=</mo>"
-                             + mathml.body(d.Q_gravity), "(D5)"),
+                             + mathml.body(ef["Q_gravity"]), "(D5)"),
              mathml.equation("<msub><mi>Q</mi><mi>F</mi></msub><mo>=</mo>"
-                             + mathml.body(d.Q_follower), "(D6)"),
+                             + mathml.body(ef["Q_follower"]), "(D6)"),
              "<p>The paper's model as printed, Eq. (41), with the matrices (32), (36), (37) "
              "and the follower term (29):</p>",
              mathml.equation(eq41, "(41)"),

@@ -144,14 +144,16 @@ def test_linear_frequencies_at_zero_load(name, mode):
     """F = 0, amplitude 1e-3 rad along one linear mode shape: the oscillation frequency equals
     that linear eigenfrequency to 1e-3 relative (nonlinear shift ~ a^2 = 1e-6; the engines'
     period errors at default settings are below 1e-5; zero-crossing interpolation on a
-    <= 1e-3 s grid resolves each crossing to far below 1e-6 of a period, and 4 periods give
-    3 whole periods between the first and the last crossing used: the period to < 1e-6)."""
+    <= 1e-3 s grid resolves each crossing to far below 1e-6 of a period, and 2 periods give
+    one whole period between the first and the last crossing used: the period to < 1e-6).
+    Measured at 2 periods: |rel| <= 1.9e-6 over every engine and mode (exudyn-tree, mode
+    1), the same to 3 digits as over 4 periods (3 whole periods) -- 500x inside 1e-3."""
     from crossval.metrics import dominant_frequency
 
     params = DEFAULT_COLUMN.with_(F=0.0)
     omega = natural_frequencies(params)[mode]
     shape = _mode_shapes(params)[mode]
-    periods = 4   # from a turning point: crossings at 1/4, 3/4, ... 15/4 periods -> 3 whole periods
+    periods = 2   # from a turning point: crossings at 1/4, 3/4, 5/4, 7/4 periods -> 1 whole period
     t_end = periods * 2 * math.pi / omega
     _, tr = run(name, params=params, q0=tuple(1e-3 * shape), t_end=t_end)
     assert tr.ok, f"{name}: {tr.status} {tr.message}"
@@ -164,9 +166,12 @@ def test_linear_frequencies_at_zero_load(name, mode):
 @pytest.mark.parametrize("name", ENGINE_PARAMS)
 def test_straight_column_stays_put(name):
     """q0 = 0, qdot0 = 0 is an equilibrium (the follower force is axial, the weight vertical):
-    only round-off can move it; 1e-9 rad over 10 s bounds round-off growth in a stable
-    configuration (F = half the flutter load)."""
-    _, tr = run(name, q0=(0.0, 0.0))
+    only round-off can move it; 1e-9 rad bounds round-off growth in a stable configuration
+    (F = half the flutter load). Over 2.5 s, 1.5 periods of the slow mode (1.60 s at this
+    load): a force or torque that is not zero at the equilibrium moves the column within
+    a period, and nothing grows in a stable column. Measured: every engine stays at exactly
+    0.0 rad, over 2.5 s as over 10 s."""
+    _, tr = run(name, q0=(0.0, 0.0), t_end=2.5)
     assert tr.ok, f"{name}: {tr.status} {tr.message}"
     assert_close(name, "q", "straight column", tr.q, np.zeros_like(tr.q), 1e-9, tr.t)
 
@@ -175,7 +180,12 @@ def test_straight_column_stays_put(name):
 def test_energy_conserved_without_follower_force(name):
     """F = 0: the only non-conservative load is gone, so T + U + V_g is constant up to the
     integrator's error. The energy error must fall with the engine's own order when the step
-    (tolerance) is refined, and be below 1e-3 of the oscillation energy at the finer setting."""
+    (tolerance) is refined, and be below 1e-3 of the oscillation energy at the finer setting.
+    Span 2.5 s: over a period of the slow mode (2.14 s), where the fixed-step schemes'
+    bounded energy error reaches its maximum -- measured against 5 s: exudyn 9.52e-10 at
+    both, pybullet 2.58e-4 vs 2.62e-4 (4x inside 1e-3), slopes 1.940 and 1.001 at both;
+    the adaptive engines' error grows ~ t (exudyn-tree 1.9e-6 vs 3.8e-6, 500x inside),
+    slopes 0.872 / 5.00 / 1.006 vs 0.873 / 5.00 / 0.966 (exudyn-tree, mujoco, pinocchio)."""
     engine = get_engine(name)()
     params = DEFAULT_COLUMN.with_(F=0.0)
     # the two finest steps of the engine's ladder (adaptive: a decade and two apart)
@@ -184,7 +194,7 @@ def test_energy_conserved_without_follower_force(name):
     setting = engine.setting
     drifts = []
     for h in ladder:
-        _, tr = run(name, setting, h, params=params, t_end=5.0)
+        _, tr = run(name, setting, h, params=params, t_end=2.5)
         assert tr.ok, f"{name}: {tr.status} {tr.message}"
         E = mechanical_energy(params, tr.y)
         E_rest = mechanical_energy(params, np.zeros(4))

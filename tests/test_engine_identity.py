@@ -201,14 +201,18 @@ def test_pinocchio_rhs_is_its_reference_to_the_bit(params, tip_load):
     (ColumnParams(F=300.0), RunSettings(t_end=5.0, dt=1e-3, max_angle=0.6), {}),   # diverges
     (ColumnParams(F=20.0, c1=0.3, c2=0.2), RunSettings(t_end=0.5, dt=1e-3), {}),   # dampers
     (ColumnParams(F=20.0), RunSettings(t_end=0.5, dt=1e-3), {"tip_load": "dead"}),
-], ids=["canonical", "partial", "diverged", "damped", "dead"])
+    (ColumnParams(F=20.0, c1=0.3, N=3), RunSettings(t_end=0.5, dt=1e-3), {}),
+    (ColumnParams(F=10.0, N=4), RunSettings(t_end=0.3, dt=1e-3), {"tip_load": "dead"}),
+], ids=["canonical", "partial", "diverged", "damped", "dead", "chain3", "chain4-dead"])
 def test_pybullet_local_loop_is_the_method_loop(params, settings, kw):
-    """The two-bar column's local loop makes the PyBullet calls of ``joint_state``,
-    ``apply_loads`` and ``step`` with the same arguments in the same order: the same
-    trajectory bit for bit, with the same status, t_fail and message."""
+    """The local loop makes the PyBullet calls of ``joint_state``, ``apply_loads`` and
+    ``step`` with the same arguments in the same order and sums the absolute angles in
+    ``np.cumsum``'s order: the same trajectory bit for bit, with the same status, t_fail
+    and message."""
     from models.engines.pybullet_column import PyBulletColumn
-    fast = PyBulletColumn(**kw).simulate(params, Q0, settings)
-    ref = PyBulletColumn(**kw).simulate(params, Q0, settings, stepping="methods")
+    q0 = ColumnState(q=(0.1,) * params.N)
+    fast = PyBulletColumn(**kw).simulate(params, q0, settings)
+    ref = PyBulletColumn(**kw).simulate(params, q0, settings, stepping="methods")
     if settings.max_angle < 1.0:
         assert fast.status == "diverged", fast.message
     _assert_same("pybullet local loop vs methods", fast, ref)

@@ -88,6 +88,7 @@ floor.
 from __future__ import annotations
 
 import math
+from itertools import accumulate
 
 import numpy as np
 
@@ -349,28 +350,42 @@ class PyBulletColumnBuild:
             p.setPhysicsEngineParameter(fixedTimeStep=h, physicsClientId=self.client)
         p.stepSimulation(physicsClientId=self.client)
 
-    def two_link_loop(self, steps, dt: float):
-        """(read, advance) of the record loop of the two-bar column: ``joint_state``,
-        ``apply_loads`` and ``step`` with their PyBullet calls written out on local names
-        (the Python around those calls was a third of a step's time). The same calls with
-        the same arguments in the same order, so the same trajectory to the last bit
+    def local_loop(self, steps, dt: float):
+        """(read, advance) of the record loop: ``joint_state``, ``apply_loads`` and ``step``
+        with their PyBullet calls written out on local names (the Python around those calls
+        was a third of a step's time), the two-bar column's angles unrolled. The same calls
+        with the same arguments in the same order, and the absolute angles summed in the
+        same order as ``np.cumsum``, so the same trajectory to the last bit
         (tests/test_engine_identity.py, against ``stepping="methods"``). ``steps[i]``: the
         step from grid time i to i + 1 (s); ``dt`` the step the build was made with."""
         cid, body, joints = self.client, self.body, list(self.joints)
         get_joints, set_torques = p.getJointStates, p.setJointMotorControlArray
         push, step, TORQUE, WORLD = p.applyExternalForce, p.stepSimulation, p.TORQUE_CONTROL, p.WORLD_FRAME
-        k_A, k_B = self.spring_stiffnesses()
+        stiff = self.spring_stiffnesses(len(joints))
         tip_load, link_C = self.tip_load, self.link_C
-        theta = [0.0, 0.0]
+        theta = [0.0] * len(joints)
 
-        def read():
-            (t1, w1, *_), (t2, w2, *_) = get_joints(body, joints, physicsClientId=cid)
-            theta[0], theta[1] = t1, t2
-            return (t1, t1 + t2, w1, w1 + w2)
+        if len(joints) == 2:
+            k_A, k_B = stiff
+
+            def read():
+                (t1, w1, *_), (t2, w2, *_) = get_joints(body, joints, physicsClientId=cid)
+                theta[0], theta[1] = t1, t2
+                return (t1, t1 + t2, w1, w1 + w2)
+
+            def torques():
+                return [-k_A * theta[0], -k_B * theta[1]]
+        else:
+            def read():
+                js = get_joints(body, joints, physicsClientId=cid)
+                theta[:] = [s[0] for s in js]
+                return tuple(accumulate(theta)) + tuple(accumulate(s[1] for s in js))
+
+            def torques():
+                return [-kj * th for kj, th in zip(stiff, theta)]
 
         def advance(i):
-            set_torques(body, joints, TORQUE, forces=[-k_A * theta[0], -k_B * theta[1]],
-                        physicsClientId=cid)
+            set_torques(body, joints, TORQUE, forces=torques(), physicsClientId=cid)
             C, force = tip_load()
             push(body, link_C, force, C, WORLD, physicsClientId=cid)
             h = steps[i]
@@ -403,8 +418,8 @@ class PyBulletColumn(Engine):
 
     def simulate(self, params: ColumnParams, state0: ColumnState,
                  settings: RunSettings, *, stepping: str = "local") -> Trajectory:
-        """``stepping``: "local" (the two-bar column's per-step calls on local names,
-        ``PyBulletColumnBuild.two_link_loop``; a chain always steps through the methods) or
+        """``stepping``: "local" (the per-step calls on local names,
+        ``PyBulletColumnBuild.local_loop``) or
         "methods" (``joint_state``, ``apply_loads``, ``step`` called each step: the
         reference the local loop is tested against, bit for bit)."""
         if stepping not in ("local", "methods"):
@@ -428,8 +443,8 @@ class PyBulletColumn(Engine):
             steps = [settings.dt] * (n - 1)
             if n >= 2 and grid[-1] - grid[-2] < settings.dt * (1 - 1e-9):
                 steps[-1] = float(grid[-1] - grid[-2])
-            if n_links == 2 and stepping == "local":
-                read, advance = build.two_link_loop(steps, settings.dt)
+            if stepping == "local":
+                read, advance = build.local_loop(steps, settings.dt)
             else:
                 joints = {}
 

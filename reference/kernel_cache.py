@@ -57,6 +57,7 @@ ENV = "CROSSVAL_KERNEL_CACHE"
 #: the four term names and the aliases the chain calls them by
 TERM_ALIASES = {"coupling": "cpl", "gyroscopic": "gyr", "gravity": "grv", "follower": "fol"}
 _LOADED: dict[str, types.ModuleType] = {}
+_CACHED: set = set()
 
 
 class Unsupported(ValueError):
@@ -197,21 +198,34 @@ def _write(path: Path, text: str) -> None:
 
 def is_cached(model_cls) -> bool:
     """Whether the generated kernel of ``model_cls`` is on disk with numba's compiled code
-    of its kernel beside it (a process would load it, not compile it)."""
+    of its kernel beside it (a process would load it, not compile it). A True is remembered
+    for the process by the class, ``_batch_numba.term_key`` (the terms and the numbers they
+    read: a changed coefficient asks again) and the folder, as a suite's runs ask once each."""
+    from reference._batch_numba import term_key
+    try:
+        memo = (model_cls, term_key(model_cls), cache_dir())
+        if memo in _CACHED:
+            return True
+    except TypeError:                       # a number that cannot be hashed: ask each time
+        memo = None
     try:
         key, text = generated_source(model_cls)
     except (Unsupported, OSError, TypeError):
         return False
     path = _path(model_cls, key)
     if key in _LOADED:
-        return True
-    try:
-        if path.read_text() != text:
+        found = True
+    else:
+        try:
+            if path.read_text() != text:
+                return False
+        except (OSError, UnicodeDecodeError):
             return False
-    except (OSError, UnicodeDecodeError):
-        return False
-    pycache = path.parent / "__pycache__"
-    return any(pycache.glob(f"{path.stem}._kernel-*.nbi")) if pycache.is_dir() else False
+        pycache = path.parent / "__pycache__"
+        found = any(pycache.glob(f"{path.stem}._kernel-*.nbi")) if pycache.is_dir() else False
+    if found and memo is not None:
+        _CACHED.add(memo)
+    return found
 
 
 def _import(path: Path, key: str, text: str) -> types.ModuleType:

@@ -106,6 +106,10 @@ def _tidy_log(ax):
             axis.set_minor_formatter(NullFormatter())
 
 
+#: the mathtext parser of the first renderer, shared by every later one (figure_to_png)
+_MATHTEXT: list = []
+
+
 def figure_to_png(fig: Figure, dpi: int = DPI) -> bytes:
     """PNG bytes of ``fig`` with an adaptive 256-colour palette (a few times smaller).
 
@@ -113,12 +117,20 @@ def figure_to_png(fig: Figure, dpi: int = DPI) -> bytes:
     that draw; the pixels go straight to PIL. (``savefig`` draws a figure with a layout
     engine twice, the first time with rendering disabled only to run the layout, and then
     writes a PNG that would be decoded again here: the same pixels, bit for bit, for about
-    a quarter more time.)"""
+    a quarter more time.) Every figure's renderer shares ONE mathtext parser, whose cache
+    then parses a formula (a log axis's 10^-6, the tau label) once per process instead of
+    once per figure: the parse of a formula at a size and dpi is the same, so are the
+    pixels."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from PIL import Image
     canvas = FigureCanvasAgg(fig)
     fig.dpi = dpi
     fig.set_facecolor("white")
+    renderer = canvas.get_renderer()
+    if hasattr(renderer, "mathtext_parser"):
+        if not _MATHTEXT:
+            _MATHTEXT.append(renderer.mathtext_parser)
+        renderer.mathtext_parser = _MATHTEXT[0]
     canvas.draw()
     w, h = canvas.get_width_height(physical=True)
     img = Image.frombuffer("RGBA", (w, h), canvas.buffer_rgba(), "raw", "RGBA", 0, 1)

@@ -79,13 +79,24 @@ def general_equations() -> dict:
     """"exact": G3 (rows E_i = 0, dampers included), "consistent": G4 (D8 of G3). Derived
     once per machine (``derive_general_equations``, a few seconds of SymPy): kept on disk
     by ``reference.symbolic_cache``, keyed by the source of the modules deriving it."""
+    from reference.symbolic_cache import cached_expressions
+    return cached_expressions("general_equations", _deriving_modules(), derive_general_equations)
+
+
+def _deriving_modules(paper: bool = False) -> tuple:
+    """The modules whose source the derived equations depend on (the cache key): this one,
+    the derivation and the dampers'; with ``paper``, also the paper model's term functions
+    (``model_equations("paper")``)."""
     import sys
 
     import reference.derivation
     import reference.derivation_damping
-    from reference.symbolic_cache import cached_expressions
     modules = (sys.modules[__name__], reference.derivation, reference.derivation_damping)
-    return cached_expressions("general_equations", modules, derive_general_equations)
+    if paper:
+        import reference.models.base
+        import reference.models.paper
+        modules += (reference.models.paper, reference.models.base)
+    return modules
 
 
 def derive_general_equations() -> dict:
@@ -145,9 +156,19 @@ def lambdified_parts(key: str):
     """The Taylor parts of the model ``key`` (``model_equations``) as numpy functions of
     (y, params): "M0", "M1", "M2" -> (2, 2) lists, "R1", "R2", "R3" -> 2-lists, of
     (q1, q2, q1', q2', *GENERAL_PARAMS); complex y allowed."""
-    parts = taylor_parts(model_equations(key))
     return {name: sp.lambdify(STATE + GENERAL_PARAMS, list(expr), "numpy")
-            for name, expr in parts.items()}
+            for name, expr in model_taylor_parts(key).items()}
+
+
+@functools.lru_cache(maxsize=None)
+def model_taylor_parts(key: str) -> dict:
+    """``taylor_parts(model_equations(key))``, derived once per machine (kept on disk by
+    ``reference.symbolic_cache``, keyed by the source of the modules deriving them)."""
+    from reference.symbolic_cache import cached_expressions
+    if key not in ("exact", "consistent", "paper"):
+        model_equations(key)   # raises the KeyError naming the models
+    return cached_expressions(f"taylor_parts_{key}", _deriving_modules(paper=key == "paper"),
+                              lambda: taylor_parts(model_equations(key)))
 
 
 class VectorField:
@@ -255,6 +276,6 @@ def numeric_rhs(key: str, params):
 
 __all__ = ["mu", "kappa", "J", "GENERAL_PARAMS", "PAPER_VALUES", "param_values", "energies",
            "general_equations", "derive_general_equations", "linear_matrices", "taylor_parts",
-           "lambdified_parts", "VectorField", "model_equations", "homogeneous_parts",
+           "lambdified_parts", "model_taylor_parts", "VectorField", "model_equations", "homogeneous_parts",
            "maclaurin", "lambdified_linear",
            "state_matrix", "numeric_rhs", "QDD"]

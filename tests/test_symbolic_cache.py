@@ -125,3 +125,24 @@ def test_cached_general_equations_are_a_fresh_derivation():
     assert set(fresh) == set(cached)
     for k in fresh:
         assert fresh[k] == cached[k], k
+
+
+def test_cached_taylor_parts_are_the_derived_ones():
+    """The Taylor parts the Hopf computations read (G6) are those of the model's
+    equations: for "consistent" (the cheapest to derive again) checked here, for every
+    model in the slow test below."""
+    from reference import derivation_general as dg
+    fresh = dg.taylor_parts(dg.model_equations("consistent"))
+    cached = dg.model_taylor_parts("consistent")
+    assert set(fresh) == set(cached) and all(fresh[k] == cached[k] for k in fresh)
+    with pytest.raises(KeyError, match="unknown model"):
+        dg.model_taylor_parts("no-such-model")
+
+
+@pytest.mark.slow    # every model's Taylor parts derived again
+@pytest.mark.parametrize("key", ["exact", "consistent", "paper"])
+def test_cached_taylor_parts_are_a_fresh_derivation(key):
+    from reference import derivation_general as dg
+    fresh = dg.taylor_parts(dg.model_equations(key))
+    cached = dg.model_taylor_parts(key)
+    assert set(fresh) == set(cached) and all(fresh[k] == cached[k] for k in fresh), key

@@ -153,11 +153,28 @@ def _discriminant(gamma: float, f: float, col: tuple = PAPER_COLUMN) -> float:
     return a1 * a1 - 4.0 * a2 * a0
 
 
+#: the smaller real root at least this fraction of the larger: the signs of the two roots from
+#: the stable quadratic formula (each root to a few ulps) are those of ``np.roots``'s (whose
+#: error is ~1e-16 of the larger root, 1e-10 of the smaller here); closer to zero, np.roots
+#: decides as it always did
+_ROOTS_APART = 1e-6
+
+
 def _classify(f: float, gamma: float, col: tuple = PAPER_COLUMN) -> str:
     a2, a1, a0 = dimensionless_coefficients(f, gamma, col)
     disc = a1 * a1 - 4 * a2 * a0
     if disc < 0:
         return FLUTTER
+    q = -0.5 * (a1 + math.copysign(math.sqrt(disc), a1))
+    if q != 0.0 and a2 != 0.0:
+        r1, r2 = q / a2, a0 / q
+        if min(abs(r1), abs(r2)) > _ROOTS_APART * max(abs(r1), abs(r2)):
+            return STABLE if r1 > 0 and r2 > 0 else DIVERGENCE
+    return _classify_by_roots(a2, a1, a0)
+
+
+def _classify_by_roots(a2: float, a1: float, a0: float) -> str:
+    """STABLE if both roots of a2 L^2 + a1 L + a0 (real: disc >= 0) are positive, by np.roots."""
     lam = np.roots([a2, a1, a0]).real
     return STABLE if np.all(lam > 0) else DIVERGENCE
 

@@ -237,6 +237,25 @@ def test_report_covers_every_column():
     assert fields["flutter_load_undamped"] == st.undamped_flutter_load(DAMPED)
 
 
+@pytest.mark.parametrize("col", [S.PAPER_COLUMN, (3.0, 0.5, 0.1)], ids=["paper", "general"])
+def test_classification_from_the_root_formula_is_np_roots_one(col):
+    """Real roots of det(K - Lambda M): their signs from the stable quadratic formula are the
+    signs ``np.roots`` gives (the classification as it was), on the report's 121 x 81 grid and
+    at, and 1e-15 .. 1e-5 around, every flutter and divergence boundary (where a root is near
+    zero or the two meet, np.roots itself decides)."""
+    def by_roots(f, gamma):
+        a2, a1, a0 = S.dimensionless_coefficients(f, gamma, col)
+        return S.FLUTTER if a1 * a1 - 4 * a2 * a0 < 0 else S._classify_by_roots(a2, a1, a0)
+    points = [(f, g) for g in np.linspace(0.0, 1.0, 81) for f in np.linspace(0.0, 6.0, 121)]
+    for g in np.linspace(0.0, 1.5, 16):
+        for fb in S._flutter_boundaries_f(g, col) + S._divergence_boundaries_f(g, col):
+            points += [(max(fb * (1 + d) + d, 0.0), g)
+                       for d in (0.0, 1e-15, -1e-15, 1e-12, -1e-12, 1e-9, -1e-9, 1e-5, -1e-5)]
+    got = [S._classify(f, g, col) for f, g in points]
+    assert {S.STABLE, S.FLUTTER, S.DIVERGENCE} <= set(got)
+    assert got == [by_roots(f, g) for f, g in points]
+
+
 @pytest.mark.parametrize("params", [
     ColumnParams(m=1.0, L=1.0, k=100.0, g=9.81, F=100.0),
     ColumnParams(m=0.3, L=2.5, k=7.0, g=1.0, F=1.0, mu=3.0, kappa=0.5, J=0.1)],

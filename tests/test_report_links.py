@@ -36,22 +36,12 @@ def _line_data(fig):
             for ax in fig.axes if ax.get_visible() and ax.get_lines()]
 
 
-def _cheap_sections(monkeypatch):
-    """The report without its two sections that compute from closed forms for seconds each
-    (the linear stability map, the chain's continuum convergence): they read no trajectory."""
-    from crossval import report
-    monkeypatch.setattr(report, "SECTIONS", [s for s in report.SECTIONS
-                                             if s.id not in ("stability", "chain")])
-
-
 @pytest.mark.parametrize("n_links", [3, 4])
 def test_report_figures_hold_every_link_as_returned(tmp_path, monkeypatch, run_suite_in,
                                                     n_links, full=False):
     from crossval import cases
-    from crossval.report import build_report
+    from crossval.report import build_report, load_results
     from crossval.report.sections import cases as cases_section
-    if not full:
-        _cheap_sections(monkeypatch)
 
     returned = {}  # simulator -> the Trajectory its run returned (serial run: this process)
     orig_arrays = cases.case_arrays
@@ -69,7 +59,10 @@ def test_report_figures_hold_every_link_as_returned(tmp_path, monkeypatch, run_s
     orig_figure = cases_section.figure
     monkeypatch.setattr(cases_section, "figure",
                         lambda fig, cap: (figs.append((cap, fig)), orig_figure(fig, cap))[1])
-    build_report(out)
+    if full:
+        build_report(out)
+    else:   # the figures are the cases section's: its own renderer on the stored results
+        cases_section.render(load_results(out))
     by_cap = {cap.split(": ", 1)[1]: fig for cap, fig in figs}
     series = _line_data(by_cap["q1 and q2 vs time, every model and engine"])
     phase = _line_data(by_cap["phase portraits"])

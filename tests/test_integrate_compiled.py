@@ -83,6 +83,18 @@ def test_step_budget_stops_compiled_run_with_its_samples():
     assert float(np.max(np.abs(b.q - a.q[:len(b.t)]))) <= Q_TOL
 
 
+def test_wall_clock_budget_stops_compiled_run(monkeypatch):
+    # 1e4 s at ~45 steps per simulated second is ~4.5e5 steps (>= 0.5 s of the kernel):
+    # a budget of 0.05 s (the floor lowered for the test) stops it with its samples
+    import reference.integrate_compiled as ic
+    monkeypatch.setattr(ic, "MIN_WALL_BUDGET", 0.05)
+    model = get_model("linear")(DEFAULT_COLUMN.with_(F=0.5 * F_FLUTTER))
+    s = RunSettings(t_end=1e4, dt=1.0, rtol=1e-10, max_wall_time=0.05)
+    b = integrate_compiled(model, ColumnState(q=(0.1, 0.1)), s)
+    assert b.status == BUDGET and "DOP853: wall-clock budget of 0.05 s spent at t = " in b.message, b.message
+    assert len(b.t) >= 1 and b.t_fail < s.t_end and b.settings["max_wall_time"] == 0.05
+
+
 def test_planted_coefficient_is_compiled_in(monkeypatch):
     # the paper model's follower cube changed in-process: the compiled run follows it (the
     # same run as solve_ivp's of the mutated model, far from the unmutated one)
@@ -106,7 +118,7 @@ CLOSED_RESIDUAL = get_model("exact").residual
 @pytest.mark.parametrize("why,setup", [
     ("method", lambda mp: (DEFAULT_COLUMN, _settings(method="Radau"))),
     ("output grid", lambda mp: (DEFAULT_COLUMN, RunSettings(t_end=1.0))),
-    ("wall-clock budget", lambda mp: (DEFAULT_COLUMN, _settings(max_wall_time=60.0))),
+    ("wall-clock budget", lambda mp: (DEFAULT_COLUMN, _settings(max_wall_time=0.5))),
     ("chain", lambda mp: (DEFAULT_COLUMN.with_(N=3), _settings())),
     ("general", lambda mp: (DEFAULT_COLUMN.with_(mu=3.0), _settings())),
     ("residual", lambda mp: (mp.setattr(get_model("exact"), "residual", _absolute_rate_damper)

@@ -205,11 +205,55 @@ class Derivation:
     K: sp.Matrix             # K_U + K_W (conservative, symmetric)
 
 
+def _flatten(fields: dict) -> dict:
+    """{name: SymPy object}, a dict field's entries as "name/key" (for the disk cache)."""
+    out = {}
+    for name, value in fields.items():
+        if isinstance(value, dict):
+            out.update({f"{name}/{key}": v for key, v in value.items()})
+        else:
+            out[name] = value
+    return out
+
+
+def _unflatten(flat: dict) -> dict:
+    """The inverse of ``_flatten`` (entries in their stored order)."""
+    out: dict = {}
+    for name, value in flat.items():
+        if "/" in name:
+            field, key = name.split("/", 1)
+            out.setdefault(field, {})[key] = value
+        else:
+            out[name] = value
+    return out
+
+
+def _cached(name: str, compute) -> dict:
+    """``compute()`` (a dict of SymPy objects and dicts of them), derived once per machine:
+    kept on disk by ``reference.symbolic_cache``, keyed by this module's source."""
+    import sys
+
+    from reference.symbolic_cache import cached_expressions
+    return _unflatten(cached_expressions(name, (sys.modules[__name__],),
+                                         lambda: _flatten(compute())))
+
+
 @functools.lru_cache(maxsize=None)
 def exact_equations() -> tuple[dict, sp.Matrix]:
-    """(``energies_and_forces(+1)``, the exact equations of motion D7, rows E_i = 0), cached:
-    the part of ``derive()`` that the typeset equations of the report need (about half of
-    its time); ``derive()`` is built on it."""
+    """(``energies_and_forces(+1)``, the exact equations of motion D7, rows E_i = 0), cached
+    (per process, and on disk: ``derive_exact_equations``): the part of ``derive()`` that
+    the typeset equations of the report need (about half of its time); ``derive()`` is
+    built on it."""
+    def compute():
+        ef, eom = derive_exact_equations()
+        return {**ef, "eom_exact": eom}
+    ef = _cached("exact_equations", compute)
+    eom = ef.pop("eom_exact")
+    return ef, eom
+
+
+def derive_exact_equations() -> tuple[dict, sp.Matrix]:
+    """What ``exact_equations`` returns, derived here (no cache)."""
     ef = energies_and_forces(+1)
     eom = lagrange_equations(ef["T"], ef["V"], ef["Q_follower"]).applyfunc(
         lambda e: sp.trigsimp(sp.expand(e)))
@@ -218,8 +262,17 @@ def exact_equations() -> tuple[dict, sp.Matrix]:
 
 @functools.lru_cache(maxsize=None)
 def derive() -> Derivation:
-    """The derivation of DERIVATION.md (D1-D10), cached."""
-    ef, eom = exact_equations()
+    """The derivation of DERIVATION.md (D1-D10), cached (per process, and on disk:
+    ``derive_fresh``, a few seconds of SymPy)."""
+    import dataclasses
+    return Derivation(**_cached("derive", lambda: {
+        f.name: getattr(d, f.name) for d in (derive_fresh(),) for f in dataclasses.fields(d)}))
+
+
+def derive_fresh(exact=None) -> Derivation:
+    """What ``derive()`` returns, derived here from ``exact`` = (energies and forces, D7)
+    (default: ``exact_equations()``)."""
+    ef, eom = exact_equations() if exact is None else exact
     T, U, W, V = ef["T"], ef["U"], ef["W"], ef["V"]
     terms = {
         "(19)": sp.expand(time_derivative(sp.diff(T, q1d))),

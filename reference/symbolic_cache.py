@@ -14,8 +14,13 @@ else is recomputed and rewritten. ``srepr`` is exact (integers, rationals, the s
 assumptions), so the expressions read back are equal (``==``, the same tree) to the ones
 derived.
 
-Folder: the environment variable ``CROSSVAL_SYMPY_CACHE``, else
-``$XDG_CACHE_HOME/crossval/sympy`` (default ``~/.cache/crossval/sympy``).
+A module of ``modules`` holding a function that is not its own (a test's planted error,
+``reference.user_cache.own_functions``) makes the call bypass the cache: ``compute()``,
+nothing read or written; so does ``CROSSVAL_CACHE=off``.
+
+Folder: ``reference.user_cache.user_cache_dir("sympy")`` (``CROSSVAL_SYMPY_CACHE``, else
+``$CROSSVAL_CACHE/sympy``, else ``$XDG_CACHE_HOME/crossval/sympy``, default
+``~/.cache/crossval/sympy``).
 """
 
 from __future__ import annotations
@@ -29,18 +34,17 @@ from pathlib import Path
 
 import sympy as sp
 
+from reference.user_cache import KIND_ENV, caching_off, own_functions, user_cache_dir
+
 #: bump when the file's form changes
 FORMAT_VERSION = 1
-#: environment variable naming the cache folder
-ENV = "CROSSVAL_SYMPY_CACHE"
+#: environment variable naming the cache folder (``reference.user_cache.KIND_ENV``)
+ENV = KIND_ENV["sympy"]
 _NAMES = {n: getattr(sp, n) for n in dir(sp) if not n.startswith("_")}
 
 
 def cache_folder() -> Path:
-    if os.environ.get(ENV):
-        return Path(os.environ[ENV])
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "crossval" / "sympy"
+    return user_cache_dir("sympy")
 
 
 def source_key(modules) -> str:
@@ -100,6 +104,8 @@ def cached_expressions(name: str, modules, compute) -> dict:
     """``compute()`` (a dict of SymPy objects), read from the cache file when it holds
     exactly what this process would write, else computed and written (see the module
     docstring)."""
+    if caching_off() or not own_functions(modules):
+        return compute()
     path = cache_path(name, modules)
     got = _read(path)
     if got is not None:

@@ -40,6 +40,27 @@ def test_exact_eom_is_D7_as_written(dv):
     assert D.is_zero(dv.eom_exact - D7), f"derived D7 differs: {dv.eom_exact - D7}"
 
 
+def test_exact_eom_derived_here_is_the_cached_one(dv):
+    """``derive()`` reads the machine's disk cache (reference/symbolic_cache.py, keyed by
+    this module's source): the exact equations D7 and the energies and forces they come
+    from, derived again in this process, are the very trees it holds (every other field in
+    the slow test below)."""
+    ef, eom = D.derive_exact_equations()
+    assert eom == dv.eom_exact
+    cached_ef, cached_eom = D.exact_equations()
+    assert cached_eom == eom and list(cached_ef) == list(ef)
+    for name in ef:
+        assert cached_ef[name] == ef[name], name
+
+
+@pytest.mark.slow    # every field of the derivation derived again (~4 s of SymPy)
+def test_derivation_derived_here_is_the_cached_one(dv):
+    import dataclasses
+    fresh = D.derive_fresh(D.derive_exact_equations())
+    for field in dataclasses.fields(dv):
+        assert getattr(fresh, field.name) == getattr(dv, field.name), field.name
+
+
 def test_consistent_truncation_is_D9_as_written(dv):
     dd = q1 - q2
     c = 1 - dd**2 / 2

@@ -23,9 +23,10 @@ bits (tested).
 key = sha256 of the terms' source and numbers, the source of ``_batch_numba`` and ``dop853``
 and the tableau's values (the code fingerprint), numba's version and ``GENERATOR_VERSION``: any change
 gives a new file, never a stale kernel. An existing file is used only if its text is the
-text this process would write (else it is rewritten, atomically). Folder: the environment
-variable ``CROSSVAL_KERNEL_CACHE``, else ``$XDG_CACHE_HOME/crossval/kernels`` (default
-``~/.cache/crossval/kernels``).
+text this process would write (else it is rewritten, atomically). Folder:
+``reference.user_cache.user_cache_dir("kernels")`` (``CROSSVAL_KERNEL_CACHE``, else
+``$CROSSVAL_CACHE/kernels``, else ``$XDG_CACHE_HOME/crossval/kernels``, default
+``~/.cache/crossval/kernels``); ``CROSSVAL_CACHE=off``: the in-process kernel, nothing written.
 
 A model whose terms read anything but numbers, ``np`` and ``math``, or a folder that cannot
 be written, falls back to the in-process specialized kernel (compiled per process, as
@@ -50,10 +51,13 @@ from pathlib import Path
 import numba
 import numpy as np
 
+from reference.user_cache import ENV as USER_CACHE_ENV
+from reference.user_cache import KIND_ENV, caching_off, user_cache_dir
+
 #: bump when the generated text changes in form
 GENERATOR_VERSION = 1
-#: environment variable naming the cache folder
-ENV = "CROSSVAL_KERNEL_CACHE"
+#: environment variable naming the cache folder (``reference.user_cache.KIND_ENV``)
+ENV = KIND_ENV["kernels"]
 #: the four term names and the aliases the chain calls them by
 TERM_ALIASES = {"coupling": "cpl", "gyroscopic": "gyr", "gravity": "grv", "follower": "fol"}
 _LOADED: dict[str, types.ModuleType] = {}
@@ -65,12 +69,8 @@ class Unsupported(ValueError):
 
 
 def cache_dir() -> Path:
-    """The folder of the generated kernels (see the module docstring)."""
-    env = os.environ.get(ENV)
-    if env:
-        return Path(env)
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "crossval" / "kernels"
+    """The folder of the generated kernels (``reference.user_cache.user_cache_dir``)."""
+    return user_cache_dir("kernels")
 
 
 def _term_source(model_cls, name: str) -> tuple[str, dict]:
@@ -202,6 +202,8 @@ def is_cached(model_cls) -> bool:
     for the process by the class, ``_batch_numba.term_key`` (the terms and the numbers they
     read: a changed coefficient asks again) and the folder, as a suite's runs ask once each."""
     from reference._batch_numba import term_key
+    if caching_off():
+        return False
     try:
         memo = (model_cls, term_key(model_cls), cache_dir())
         if memo in _CACHED:
@@ -234,6 +236,8 @@ def _import(path: Path, key: str, text: str) -> types.ModuleType:
     module = _LOADED.get(key)
     if module is not None:
         return module
+    if caching_off():   # the callers fall back to the in-process kernel, as for a bad folder
+        raise OSError(f"caching is off ({USER_CACHE_ENV}=off): {path.name} not written")
     _write(path, text)
     name = f"_crossval_kernels.{path.stem}"
     spec = importlib.util.spec_from_file_location(name, path)

@@ -17,37 +17,32 @@ made once per machine, not once per process.
   bypass the cache: ``make()`` is called and nothing is read or written;
 * a folder that cannot be written: ``make()`` every time, no error (a cache, not a result).
 
-Folder: the environment variable ``CROSSVAL_REPORT_CACHE``, else
-``$XDG_CACHE_HOME/crossval/report`` (default ``~/.cache/crossval/report``).
+Folder: ``reference.user_cache.user_cache_dir("report")`` (``CROSSVAL_REPORT_CACHE``, else
+``$CROSSVAL_CACHE/report``, else ``$XDG_CACHE_HOME/crossval/report``, default
+``~/.cache/crossval/report``); ``CROSSVAL_CACHE=off``: ``make()`` every time.
 """
 
 from __future__ import annotations
 
-import functools
 import hashlib
 import importlib.metadata
 import importlib.util
-import inspect
 import json
-import os
 import sys
-import types
 from pathlib import Path
 from typing import Callable
 
+from reference.user_cache import KIND_ENV, caching_off, own_functions, user_cache_dir
+
 #: bump when the stored form or what goes into the key changes
 CACHE_VERSION = 1
-#: environment variable naming the cache folder
-ENV = "CROSSVAL_REPORT_CACHE"
+#: environment variable naming the cache folder (``reference.user_cache.KIND_ENV``)
+ENV = KIND_ENV["report"]
 
 
 def cache_dir() -> Path:
-    """The folder of the cached HTML (see the module docstring)."""
-    env = os.environ.get(ENV)
-    if env:
-        return Path(env)
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "crossval" / "report"
+    """The folder of the cached HTML (``reference.user_cache.user_cache_dir("report")``)."""
+    return user_cache_dir("report")
 
 
 def _source_file(module: str) -> Path:
@@ -72,29 +67,10 @@ def key_of(name: str, modules: tuple[str, ...], data: bytes = b"") -> str:
     return h.hexdigest()
 
 
-def _own(module: types.ModuleType) -> bool:
-    """Every function in ``module``'s namespace is its own (defined in its file, under its
-    name) or one it imported under its own name from the module that defines it; no
-    ``functools.partial`` or mock stands in for one."""
-    for attr, value in vars(module).items():
-        if isinstance(value, (type, types.ModuleType)) or not callable(value):
-            continue
-        if isinstance(value, functools.partial) or type(value).__module__ == "unittest.mock":
-            return False
-        fn = inspect.unwrap(value)
-        if not isinstance(fn, types.FunctionType):
-            continue    # a builtin, a ufunc, a SymPy symbol: nothing a test plants
-        if fn.__module__ == module.__name__:
-            if fn.__code__.co_filename != module.__file__ or fn.__name__ != attr:
-                return False
-        elif getattr(sys.modules.get(fn.__module__), attr, None) is not value:
-            return False
-    return True
-
-
 def usable(modules: tuple[str, ...]) -> bool:
-    """No module of ``modules`` that is imported holds a function that is not its own."""
-    return all(_own(sys.modules[m]) for m in modules if m in sys.modules)
+    """No module of ``modules`` that is imported holds a function that is not its own
+    (``reference.user_cache.own_functions``), and caching is not off (``CROSSVAL_CACHE=off``)."""
+    return not caching_off() and own_functions(modules)
 
 
 def _read(path: Path, key: str) -> str | None:

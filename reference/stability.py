@@ -393,10 +393,41 @@ def stability_map(params: ColumnParams, f_values, gamma_values) -> np.ndarray:
         for f in (fs.min(), fs.max()):
             cell(float(gam), float(f))
     col, m, L, k = column_shape(params), params.m, params.L, params.k
-    for i, gam in enumerate(gamma_values):
-        gamma = scaled_ratio((m, gam * k / (m * L), L), (k,))
-        for j, f in enumerate(f_values):
-            out[i, j] = code[_classify(scaled_ratio((f * k / L, L), (k,)), gamma, col)]
+    gammas = np.array([scaled_ratio((m, gam * k / (m * L), L), (k,)) for gam in gamma_values])
+    f_dimless = np.array([scaled_ratio((f * k / L, L), (k,)) for f in f_values])
+    classes = _classify_grid(f_dimless, gammas, col)
+    for name, c in code.items():
+        out[classes == name] = c
+    return out
+
+
+def _classify_grid(f: np.ndarray, gamma: np.ndarray, col: tuple) -> np.ndarray:
+    """``_classify(f[j], gamma[i], col)`` of every cell, shape (len(gamma), len(f)) of class
+    names: the same arithmetic on arrays (the same operations in the same order,
+    ``np.linalg.det`` of each 2 x 2 as of one: the same bits), np.roots for the cells
+    ``_classify`` gives to it."""
+    mu, kappa, jr = col
+    g2, f2 = np.meshgrid(gamma, f, indexing="ij")
+    M = np.array([[mu + 1.0, 1.0], [1.0, 1.0 + jr]])
+    K = np.empty(g2.shape + (2, 2))
+    K[..., 0, 0] = (1.0 + kappa) - (mu + 1.0) * g2 - f2
+    K[..., 0, 1] = -kappa + f2
+    K[..., 1, 0] = -kappa
+    K[..., 1, 1] = kappa - g2
+    a2 = np.linalg.det(M)
+    a1 = -(K[..., 0, 0] * M[1, 1] + K[..., 1, 1] * M[0, 0] - K[..., 0, 1] * M[1, 0]
+           - K[..., 1, 0] * M[0, 1])
+    a0 = np.linalg.det(K)
+    disc = a1 * a1 - 4 * a2 * a0
+    with np.errstate(invalid="ignore", divide="ignore"):
+        q = -0.5 * (a1 + np.copysign(np.sqrt(disc), a1))
+        r1, r2 = q / a2, a0 / q
+        apart = ((disc >= 0) & (q != 0.0) & (a2 != 0.0)
+                 & (np.minimum(abs(r1), abs(r2)) > _ROOTS_APART * np.maximum(abs(r1), abs(r2))))
+    out = np.full(g2.shape, FLUTTER, dtype=object)
+    out[apart] = np.where((r1 > 0) & (r2 > 0), STABLE, DIVERGENCE)[apart]
+    for i, j in zip(*np.nonzero(~apart & ~(disc < 0))):
+        out[i, j] = _classify_by_roots(a2, a1[i, j], a0[i, j])
     return out
 
 

@@ -86,7 +86,26 @@ def variant_equations(variant: str) -> sp.Matrix:
                        higher order than third", Sec. 3.3)
     hanging_exact    : the exact EOM from Eqs. (2)-(3) read with j = +y (gravity along -j:
                        the column hangs, self-weight stabilising)
+
+    Derived once per machine (``derive_variant``; kept on disk by ``reference.symbolic_cache``,
+    keyed by the source of this module and of the derivation).
     """
+    import sys
+
+    import reference.derivation
+    from reference.symbolic_cache import cached_expressions
+    if variant not in VARIANTS:
+        raise KeyError(f"unknown variant {variant!r}")
+    return cached_expressions(f"variant_{variant}", (sys.modules[__name__], reference.derivation),
+                              lambda: {"eom": derive_variant(variant)})["eom"]
+
+
+#: the variants of ``variant_equations``
+VARIANTS = ("printed_energies", "literal_U", "literal_text_T", "hanging_exact")
+
+
+def derive_variant(variant: str) -> sp.Matrix:
+    """What ``variant_equations(variant)`` returns, derived here (no cache)."""
     pr = printed_equations()
     Fnc = sp.Matrix([pr["(29)"], 0])
     U12 = sp.expand(pr["(12)"] + pr["(11)"])
@@ -321,7 +340,22 @@ def compare_with_paper() -> tuple[Finding, ...]:
     Energies are compared with the Maclaurin series of the exact ones to fourth order
     (what a cubic EOM needs), forces, Lagrange terms and rows of the EOM to third order,
     M and C to second order, K with the Hessian at the straight column.
+
+    Compared once per machine (``compare_fresh``, seconds of SymPy): the findings are kept on
+    disk by ``reference.symbolic_cache``, keyed by the source of this module (the printed
+    equations) and of the derivation; a planted function in either is compared afresh.
     """
+    import sys
+
+    import reference.derivation
+    from reference.symbolic_cache import cached_expressions
+    got = cached_expressions("compare_with_paper", (sys.modules[__name__], reference.derivation),
+                             lambda: {f"{i:03d}": f.as_dict() for i, f in enumerate(compare_fresh())})
+    return tuple(Finding(**d) for d in got.values())
+
+
+def compare_fresh() -> tuple[Finding, ...]:
+    """What ``compare_with_paper`` returns, compared here (no cache)."""
     dv, pr = derive(), printed_equations()
     return tuple(f for part in (_kinematics, _energies, _lagrange, _lagrange_terms, _forces,
                                 _matrices, _eom) for f in part(dv, pr))

@@ -2,7 +2,8 @@
 text, keyed by the source of the code that derives them.
 
 ``cached_expressions(name, modules, compute)`` returns ``compute()`` -- a dict of SymPy
-expressions or matrices -- from the file ``<name>-<key>.json`` of the cache folder when
+expressions or matrices (or of plain data ``srepr`` writes as Python: str, bool, None,
+numbers, dicts of them) -- from the file ``<name>-<key>.json`` of the cache folder when
 that file holds what this process would write, else computes it and writes the file
 (atomically; a folder that cannot be written only means no file). ``key`` = sha256 of the
 source text of ``modules`` (the modules whose functions derive the result), SymPy's

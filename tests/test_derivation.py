@@ -233,7 +233,11 @@ def test_eq41_is_lagrange_of_the_printed_energies():
 
 
 def test_comparison_detects_a_planted_error(monkeypatch):
-    """The comparison is not vacuous: a wrong printed coefficient is reported."""
+    """The comparison is not vacuous: a wrong printed coefficient is reported. And the
+    comparison ``compare_with_paper()`` reads from the machine's disk cache is the one made
+    here afresh (the planted function bypasses the cache) in every finding but the planted
+    equation's."""
+    cached = {f.key: f for f in PE.compare_with_paper()}
     orig = PE.printed_equations
 
     def planted():
@@ -244,11 +248,14 @@ def test_comparison_detects_a_planted_error(monkeypatch):
     try:
         # the comparison itself, past its cache: the process keeps the cached comparison of
         # the printed equations for every later caller (the errata command, the fixture)
-        bad = {f.key for f in PE.compare_with_paper.__wrapped__() if not f.agrees}
+        fresh = {f.key: f for f in PE.compare_with_paper.__wrapped__()}
     finally:
         monkeypatch.undo()
         PE.variant_equations.cache_clear()   # variants built from the planted equations
+    bad = {key for key, f in fresh.items() if not f.agrees}
     assert ("(20)", "Lagrange term") in bad
+    assert list(fresh) == list(cached)
+    assert [key for key in fresh if fresh[key] != cached[key]] == [("(20)", "Lagrange term")]
 
 
 def test_report_equations_are_the_derivation_typeset_now(tmp_path, monkeypatch):

@@ -1788,7 +1788,11 @@ TRIPWIRES = [("crossval.simulators", "simulate"), ("crossval.runner", "run_suite
              ("reference.batch", "integrate_batch"), ("reference.batch", "integrate_batch_summary"),
              ("crossval.report", "build_report"), ("crossval.bench", "run_benchmark"),
              ("crossval.golden", "compute_figures"), ("crossval.postflutter.runs", "run_long"),
-             ("crossval.postflutter.maps", "run_map")]
+             ("crossval.postflutter.maps", "run_map"),
+             # ``crossval errata --write``: the errata's effects, 10-s runs of five models
+             # (~20 s). Its one input that gets there is the file name 'nan' (every other
+             # value is refused before): accepted, as when the alarm ended it after 10 s
+             ("reference.errata", "measure_effects")]
 ALARM_S = 10.0
 
 

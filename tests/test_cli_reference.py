@@ -103,16 +103,19 @@ def test_simulate_writes_csv_on_every_dt(tmp_path, capsys):
 
 
 def test_simulate_to_stdout_matches_library(capsys):
+    """``crossval simulate`` prints what the library call it stands for returns, bit for
+    bit: ``crossval.simulators.simulate`` (the Python API of docs/python-api.md), the route
+    a suite's case takes too."""
+    from crossval.simulators import simulate
     from models.column import ColumnParams, ColumnState
     from models.settings import RunSettings
-    from reference.integrate import simulate_model
 
     assert main(GOOD) == EXIT_OK
     out = capsys.readouterr().out.splitlines()
     assert out[0] == "t,q1,q2,q1dot,q2dot"
     data = np.array([[float(x) for x in ln.split(",")] for ln in out[1:]])
-    ref = simulate_model("exact", ColumnParams(), ColumnState(q=(0.1, 0.1)),
-                         RunSettings(t_end=0.5, dt=0.05))
+    ref = simulate("exact", ColumnParams(), ColumnState(q=(0.1, 0.1)),
+                   RunSettings(t_end=0.5, dt=0.05))
     # the CSV prints %.17g: the round trip through text is exact
     np.testing.assert_array_equal(data[:, 1:], ref.y)
 

@@ -233,11 +233,12 @@ def is_cached(model_cls) -> bool:
 def _import(path: Path, key: str, text: str) -> types.ModuleType:
     """The module of the generated file ``path`` holding ``text`` (written if needed,
     imported once per process, by ``key``)."""
+    if caching_off():   # the callers fall back to the in-process kernel, as for a bad folder;
+        # checked first: a module this process loaded from the folder earlier is not used either
+        raise OSError(f"caching is off ({USER_CACHE_ENV}=off): {path.name} not used")
     module = _LOADED.get(key)
     if module is not None:
         return module
-    if caching_off():   # the callers fall back to the in-process kernel, as for a bad folder
-        raise OSError(f"caching is off ({USER_CACHE_ENV}=off): {path.name} not written")
     _write(path, text)
     name = f"_crossval_kernels.{path.stem}"
     spec = importlib.util.spec_from_file_location(name, path)

@@ -17,12 +17,12 @@ so the functions are defined in a file and numba caches their machine code besid
 (``__pycache__``): the first process compiles, every later process (a second map run, each
 Dask worker) loads. The generic kernel's term functions (``numba.cfunc``) are cached the
 same way, one generated file per term function (``term_cfunc``): every process that runs a
-truncation study or a suite's analytic models used to compile them (~0.1-0.3 s each). The same operations in the same order as the generic kernel: the same
-bits (tested).
+truncation study or a suite's analytic models used to compile them (~0.1-0.3 s each).
+The same operations in the same order as the generic kernel: the same bits (tested).
 
 key = sha256 of the terms' source and numbers, the source of ``_batch_numba`` and ``dop853``
-and the tableau's values (the code fingerprint), numba's version and ``GENERATOR_VERSION``: any change
-gives a new file, never a stale kernel. An existing file is used only if its text is the
+and the tableau's values (the code fingerprint), numba's version and ``GENERATOR_VERSION``:
+any change gives a new file, never a stale kernel. An existing file is used only if its text is the
 text this process would write (else it is rewritten, atomically). Folder:
 ``reference.user_cache.user_cache_dir("kernels")`` (``CROSSVAL_KERNEL_CACHE``, else
 ``$CROSSVAL_CACHE/kernels``, else ``$XDG_CACHE_HOME/crossval/kernels``, default
@@ -40,10 +40,8 @@ import hashlib
 import importlib.util
 import inspect
 import math
-import os
 import re
 import sys
-import tempfile
 import textwrap
 import types
 from pathlib import Path
@@ -183,17 +181,12 @@ def _write(path: Path, text: str) -> None:
             return
     except (FileNotFoundError, UnicodeDecodeError):
         pass
+    from models.trajectory import atomic_write
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+        atomic_write(path, lambda fh: fh.write(text.encode("utf-8")), mode="wb")   # mode 0o644
+    except ValueError as exc:   # crossval.paths.UnsafePathError: no regular file in its place
+        raise OSError(f"{path.name}: {exc}") from None     # the callers' fallback, as before
 
 
 def is_cached(model_cls) -> bool:

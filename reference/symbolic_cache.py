@@ -29,13 +29,11 @@ from __future__ import annotations
 import hashlib
 import inspect
 import json
-import os
-import tempfile
 from pathlib import Path
 
 import sympy as sp
 
-from reference.user_cache import KIND_ENV, caching_off, own_functions, user_cache_dir
+from reference.user_cache import KIND_ENV, caching_off, own_functions, store, user_cache_dir
 
 #: bump when the file's form changes
 FORMAT_VERSION = 1
@@ -79,22 +77,9 @@ def _read(path: Path) -> dict | None:
 
 
 def _write(path: Path, body: dict) -> None:
-    """Write the file atomically (a temporary file in the folder renamed onto ``path``);
-    an unwritable folder leaves no file and raises nothing."""
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-    except OSError:
-        return
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            json.dump({"sha256": _body_hash(body), "body": body}, fh)
-        os.replace(tmp, path)
-    except OSError:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
+    """Write the file atomically (``reference.user_cache.store``); an unwritable folder
+    leaves no file and raises nothing."""
+    store(path, json.dumps({"sha256": _body_hash(body), "body": body}))
 
 
 def cache_path(name: str, modules) -> Path:

@@ -55,6 +55,20 @@ def user_cache_dir(kind: str) -> Path:
     return Path(base) / "crossval" / kind
 
 
+def store(path: Path, text: str) -> bool:
+    """Write ``text`` to the cache file ``path`` atomically (``models.trajectory.atomic_write``:
+    a reader sees the old file or the new one, never half of one; no link is followed).
+    A folder that cannot be written, or something not a regular file in ``path``'s place,
+    leaves no file and raises nothing (a cache, not a result): returns whether it wrote."""
+    from models.trajectory import atomic_write
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write(path, lambda fh: fh.write(text.encode("utf-8")), mode="wb")
+    except (OSError, ValueError):   # ValueError: crossval.paths.UnsafePathError
+        return False
+    return True
+
+
 def _own(module: types.ModuleType) -> bool:
     """Every function in ``module``'s namespace is its own (defined in its file, under its
     name) or one it imported under its own name from the module that defines it; no
@@ -82,4 +96,4 @@ def own_functions(modules) -> bool:
     return all(_own(m) for m in loaded if m is not None)
 
 
-__all__ = ["ENV", "KIND_ENV", "caching_off", "own_functions", "user_cache_dir"]
+__all__ = ["ENV", "KIND_ENV", "caching_off", "own_functions", "store", "user_cache_dir"]

@@ -32,7 +32,7 @@ import sys
 from pathlib import Path
 from typing import Callable
 
-from reference.user_cache import KIND_ENV, caching_off, own_functions, user_cache_dir
+from reference.user_cache import KIND_ENV, caching_off, own_functions, store, user_cache_dir
 
 #: bump when the stored form or what goes into the key changes
 CACHE_VERSION = 1
@@ -100,10 +100,5 @@ def cached(name: str, modules: tuple[str, ...], make: Callable[[], str],
     html = make()
     text = json.dumps({"key": key, "sha256": hashlib.sha256(html.encode()).hexdigest(),
                        "html": html})
-    try:
-        from models.trajectory import atomic_write
-        path.parent.mkdir(parents=True, exist_ok=True)
-        atomic_write(path, lambda fh: fh.write(text.encode("utf-8")), mode="wb")
-    except (OSError, ValueError):   # ValueError: crossval.paths.UnsafePathError
-        pass    # a folder that cannot be written (or a link in its place): made again next time
+    store(path, text)   # a folder that cannot be written: made again next time
     return html
